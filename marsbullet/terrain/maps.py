@@ -1,0 +1,207 @@
+"""Hazard maps: generation, canonical maps shipped in ``assets/terrain``, user maps.
+
+A map is a :class:`TerrainMap`: hazard levels 1..5 (5 impassable) plus the continuous fields they
+were classified from, so the physics body can turn the same terrain into heights.
+
+Hazard model (documented choice, paper leaves it open): the fractal noise is a *ruggedness*
+field; hazard is its class by quantile thresholds. Level 5 is the most rugged share of the site
+(boulder fields, scarps) that a small rover cannot cross; levels 1-4 are increasingly rough but
+drivable. A second, smoother noise field is the *elevation* (large-scale relief).
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from marsbullet.core.assets import asset_path, assets_root
+from marsbullet.core.errors import InputError
+from marsbullet.core.seeding import Streams
+from marsbullet.terrain.noise import fractal_noise
+
+IMPASSABLE = 5
+
+# Quantile cut points of the ruggedness field between hazard levels 1|2|3|4|5. The last one
+# makes ~14 % of cells impassable; with pockets cut off by them the reachable share lands at
+# the paper's 83-85 %.
+DEFAULT_CUTS = (0.40, 0.60, 0.75, 0.86)
+
+
+@dataclass(frozen=True)
+class TerrainMap:
+    """A site map.
+
+    Attributes:
+        hazard: (H, W) uint8, levels 1..5; row index is grid y, column index is grid x.
+        ruggedness: (H, W) float in [0, 1] the hazard was classified from.
+        elevation: (H, W) float in [0, 1], large-scale relief (physics body scales it to metres).
+        name: where the map came from.
+    """
+
+    hazard: np.ndarray
+    ruggedness: np.ndarray
+    elevation: np.ndarray
+    name: str = "custom"
+    meta: dict = field(default_factory=dict)
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        return self.hazard.shape  # (H, W)
+
+    @property
+    def passable(self) -> np.ndarray:
+        return self.hazard < IMPASSABLE
+
+    def start_cell(self) -> tuple[int, int]:
+        """The map centre as (x, y): robots start here and the base station stands here."""
+        h, w = self.shape
+        return (w // 2, h // 2)
+
+
+def _clear_landing_site(hazard: np.ndarray, radius: int = 2) -> None:
+    """Make the centre (landing site, base station) passable so every run can start."""
+    h, w = hazard.shape
+    cy, cx = h // 2, w // 2
+    hazard[max(0, cy - radius) : cy + radius + 1, max(0, cx - radius) : cx + radius + 1] = 1
+
+
+def generate_rugged(
+    streams: Streams, width: int = 100, height: int = 100, cuts: tuple[float, ...] = DEFAULT_CUTS
+) -> TerrainMap:
+    """A seeded rugged map (any W x H), drawn from the run's ``terrain`` stream."""
+    rng = streams.rng("terrain")
+    rugged = fractal_noise(rng, height, width, beta=2.4)
+    elevation = fractal_noise(rng, height, width, beta=3.2)
+    thresholds = np.quantile(rugged, cuts)
+    hazard = (1 + np.searchsorted(thresholds, rugged, side="right")).astype(np.uint8)
+    _clear_landing_site(hazard)
+    return TerrainMap(
+        hazard,
+        rugged,
+        elevation,
+        name=f"rugged(seed={streams.seed})",
+        meta={"seed": streams.seed, "cuts": list(cuts)},
+    )
+
+
+def generate_flat(width: int = 100, height: int = 100) -> TerrainMap:
+    """The paper's baseline: no hazard anywhere."""
+    zeros = np.zeros((height, width))
+    return TerrainMap(np.ones((height, width), np.uint8), zeros, zeros.copy(), name="flat")
+
+
+# --------------------------------------------------------------------------- loading
+
+CANONICAL = ("rugged", "flat")
+
+
+def canonical_path(name: str) -> Path:
+    return asset_path("terrain", f"{name}.npz")
+
+
+def save_npz(terrain: TerrainMap, path: Path) -> None:
+    np.savez_compressed(
+        path,
+        hazard=terrain.hazard,
+        ruggedness=terrain.ruggedness.astype(np.float32),
+        elevation=terrain.elevation.astype(np.float32),
+        meta=np.array(json.dumps(terrain.meta)),
+    )
+
+
+def _from_hazard(hazard: np.ndarray, name: str) -> TerrainMap:
+    """A map given only hazard levels: ruggedness and elevation follow the levels."""
+    rugged = (hazard.astype(np.float64) - 1.0) / 4.0
+    return TerrainMap(hazard.astype(np.uint8), rugged, np.zeros_like(rugged), name=name)
+
+
+def _check_hazard(hazard: np.ndarray, field_name: str) -> np.ndarray:
+    if hazard.ndim != 2 or min(hazard.shape) < 3:
+        raise InputError(field_name, f"map must be a 2-D array of at least 3x3, got {hazard.shape}")
+    if not np.issubdtype(hazard.dtype, np.number) or not np.isfinite(hazard).all():
+        raise InputError(field_name, "map values must be finite numbers")
+    if hazard.min() < 1 or hazard.max() > 5 or not np.all(hazard == np.round(hazard)):
+        raise InputError(field_name, "hazard levels must be integers 1..5")
+    return hazard.astype(np.uint8)
+
+
+def load_map(spec: str, field_name: str = "map") -> TerrainMap:
+    """Load a map by canonical name (``rugged``, ``flat``) or by path (.npz, .npy, .png).
+
+    * ``.npz``: keys ``hazard`` (required), ``ruggedness`` and ``elevation`` (optional).
+    * ``.npy``: integer hazard levels 1..5, shape (H, W).
+    * ``.png``: 8-bit greyscale; values 1..5 are hazard levels directly, otherwise 0-255 is
+      quantised into five equal bands (255 = impassable).
+    """
+    if spec in CANONICAL:
+        try:
+            path = canonical_path(spec)
+        except FileNotFoundError as exc:
+            raise InputError(field_name, str(exc)) from None
+        terrain = _load_npz(path, field_name)
+        return TerrainMap(
+            terrain.hazard, terrain.ruggedness, terrain.elevation, name=spec, meta=terrain.meta
+        )
+    path = Path(spec)
+    if path.suffix.lower() not in {".npz", ".npy", ".png"}:
+        names = ", ".join(CANONICAL)
+        raise InputError(
+            field_name, f"unknown map {spec!r}: use one of {names} or a .npz/.npy/.png file"
+        )
+    if not path.is_file():
+        raise InputError(field_name, f"map file not found: {spec}")
+    suffix = path.suffix.lower()
+    if suffix == ".npz":
+        return _load_npz(path, field_name)
+    if suffix == ".npy":
+        try:
+            arr = np.load(path, allow_pickle=False)
+        except Exception as exc:  # malformed file: numpy raises several types
+            raise InputError(field_name, f"cannot read {spec}: {exc}") from None
+        return _from_hazard(_check_hazard(np.asarray(arr), field_name), path.name)
+    import cv2
+
+    img = cv2.imread(str(path), cv2.IMREAD_GRAYSCALE)
+    if img is None:
+        raise InputError(field_name, f"cannot read {spec} as an image")
+    if img.min() >= 1 and img.max() <= 5:
+        hazard = img
+    else:
+        hazard = 1 + np.minimum(img.astype(np.int32) * 5 // 256, 4)
+    return _from_hazard(_check_hazard(hazard, field_name), path.name)
+
+
+def _load_npz(path: Path, field_name: str) -> TerrainMap:
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            hazard = _check_hazard(np.asarray(data["hazard"]), field_name)
+            rugged = np.asarray(data["ruggedness"], np.float64) if "ruggedness" in data else None
+            elev = np.asarray(data["elevation"], np.float64) if "elevation" in data else None
+            meta = json.loads(str(data["meta"])) if "meta" in data else {}
+    except InputError:
+        raise
+    except Exception as exc:
+        raise InputError(field_name, f"cannot read {path.name}: {exc}") from None
+    base = _from_hazard(hazard, path.stem)
+    return TerrainMap(
+        hazard,
+        rugged if rugged is not None and rugged.shape == hazard.shape else base.ruggedness,
+        elev if elev is not None and elev.shape == hazard.shape else base.elevation,
+        name=path.stem,
+        meta=meta,
+    )
+
+
+__all__ = [
+    "CANONICAL",
+    "IMPASSABLE",
+    "TerrainMap",
+    "assets_root",
+    "generate_flat",
+    "generate_rugged",
+    "load_map",
+    "save_npz",
+]
