@@ -23,3 +23,12 @@ class Field(Protocol):
     def value(self, points: np.ndarray, t: float = 0.0) -> np.ndarray:
         """Field at ``points`` (..., 3) -> (...) in V/m."""
         ...
+
+
+@runtime_checkable
+class GradientField(Field, Protocol):
+    """A :class:`Field` that also knows its spatial gradient in closed form."""
+
+    def gradient(self, points: np.ndarray, t: float = 0.0) -> np.ndarray:
+        """d value / d(x, y, z) at ``points`` (..., 3) -> (..., 3) in V/m per metre."""
+        ...
