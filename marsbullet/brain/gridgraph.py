@@ -2,9 +2,9 @@
 
 Cells are addressed by flat index ``i = y * W + x``. Moves are 8-connected; a diagonal move is
 allowed only when both orthogonal cells it passes are passable (no squeezing between two
-obstacles' corners, which a rover body could not do either). Step cost is geometric length
-(1 or sqrt 2) times the hazard cost of the cell entered, so planned routes are the shortest
-*safe* routes; with unit hazard costs A* is exact shortest path in metres.
+obstacles' corners, which a rover body could not do either). A move, straight or diagonal, takes
+one tick on the grid body (Moore neighbourhood, as in the paper's Mesa model), so a move costs
+the hazard cost of the cell entered; with unit hazard costs A* finds fewest-moves routes.
 
 Pure Python with flat arrays: searches here are short (nearby frontiers, local detours), where
 a heap-based A* beats building a compiled graph each call.
@@ -18,17 +18,16 @@ from collections.abc import Iterable
 
 import numpy as np
 
-SQRT2 = math.sqrt(2.0)
-# (dx, dy, length); diagonals last so ties in BFS order prefer straight moves.
+# (dx, dy, ticks); diagonals last so ties in search order prefer straight moves.
 MOVES: tuple[tuple[int, int, float], ...] = (
     (1, 0, 1.0),
     (-1, 0, 1.0),
     (0, 1, 1.0),
     (0, -1, 1.0),
-    (1, 1, SQRT2),
-    (-1, 1, SQRT2),
-    (1, -1, SQRT2),
-    (-1, -1, SQRT2),
+    (1, 1, 1.0),
+    (-1, 1, 1.0),
+    (1, -1, 1.0),
+    (-1, -1, 1.0),
 )
 
 
@@ -48,19 +47,7 @@ class GridGraph:
 
     def neighbours(self, i: int, passable: np.ndarray | None = None) -> Iterable[tuple[int, float]]:
         """(j, length) for each legal move out of cell i over ``passable`` (default: own mask)."""
-        ok = self.passable if passable is None else passable
-        w, h = self.width, self.height
-        x, y = i % w, i // w
-        for dx, dy, length in MOVES:
-            nx, ny = x + dx, y + dy
-            if not (0 <= nx < w and 0 <= ny < h):
-                continue
-            j = ny * w + nx
-            if not ok[j]:
-                continue
-            if dx and dy and not (ok[y * w + nx] and ok[ny * w + x]):
-                continue
-            yield j, length
+        return self._moves(i, self.passable if passable is None else passable, -1)
 
     # ------------------------------------------------------------------ searches
 
@@ -80,12 +67,17 @@ class GridGraph:
                     stack.append(j)
         return seen
 
-    def astar(self, start: int, goal: int, passable: np.ndarray | None = None) -> list[int] | None:
-        """Cheapest path start -> goal (both included) or None; octile-distance heuristic."""
+    def astar(
+        self, start: int, goal: int, passable: np.ndarray | None = None, goal_open: bool = False
+    ) -> list[int] | None:
+        """Cheapest path start -> goal (both included) or None; Chebyshev-distance heuristic.
+
+        With ``goal_open`` the goal may lie off ``passable`` (e.g. an unknown frontier cell the
+        robot drives into to look at it)."""
         ok = self.passable if passable is None else passable
         if start == goal:
             return [start]
-        if not ok[goal] or not ok[start]:
+        if (not ok[goal] and not goal_open) or not ok[start]:
             return None
         w = self.width
         gx, gy = goal % w, goal // w
@@ -94,7 +86,7 @@ class GridGraph:
 
         def h(i: int) -> float:
             dx, dy = abs(i % w - gx), abs(i // w - gy)
-            return min_cost * (max(dx, dy) + (SQRT2 - 1.0) * min(dx, dy))
+            return min_cost * max(dx, dy)
 
         g = {start: 0.0}
         parent = {start: -1}
@@ -107,7 +99,7 @@ class GridGraph:
             if i == goal:
                 return _unwind(parent, goal)
             closed.add(i)
-            for j, length in self.neighbours(i, ok):
+            for j, length in self._moves(i, ok, goal if goal_open else -1):
                 gj = gi + length * cost[j]
                 if gj < g.get(j, math.inf):
                     g[j] = gj
@@ -115,33 +107,46 @@ class GridGraph:
                     heapq.heappush(heap, (gj + h(j), gj, j))
         return None
 
-    def dijkstra(
-        self,
-        start: int,
-        passable: np.ndarray | None = None,
-        targets: np.ndarray | None = None,
-        max_cost: float = math.inf,
-    ) -> tuple[dict[int, float], dict[int, int], int]:
-        """Costs from ``start``; stops at the first cell with ``targets[j]`` true (returned as the
-        third element, -1 if none). Cells in ``targets`` need not be passable: they are reached but
-        not expanded (frontier cells are unknown, hence not on the robot's passable map)."""
-        ok = self.passable if passable is None else passable
+    def _moves(self, i: int, ok: np.ndarray, extra: int) -> Iterable[tuple[int, float]]:
+        """Moves out of ``i`` over ``ok``; cell ``extra`` may be entered even if not ok."""
+        w, h = self.width, self.height
+        x, y = i % w, i // w
+        for dx, dy, length in MOVES:
+            nx, ny = x + dx, y + dy
+            if not (0 <= nx < w and 0 <= ny < h):
+                continue
+            j = ny * w + nx
+            if not (ok[j] or j == extra):
+                continue
+            if dx and dy and not (ok[y * w + nx] and ok[ny * w + x]):
+                continue
+            yield j, length
+
+    def nearest(
+        self, start: int, passable: np.ndarray, targets: np.ndarray, tie_tol: float = 1e-9
+    ) -> tuple[list[int], dict[int, int]]:
+        """Target cells at the minimum path cost from ``start`` (all ties), with the search's
+        parent map. Targets may be off ``passable``: they are entered but not expanded."""
         cost = self.step_cost
         dist = {start: 0.0}
         parent = {start: -1}
         heap = [(0.0, start)]
         done = set()
+        found: list[int] = []
+        best = math.inf
         w, h = self.width, self.height
         while heap:
             d, i = heapq.heappop(heap)
+            if d > best + tie_tol:
+                break
             if i in done:
                 continue
             done.add(i)
-            if targets is not None and targets[i] and i != start:
-                return dist, parent, i
-            if d > max_cost:
-                break
-            if not ok[i] and i != start:
+            if targets[i] and i != start:
+                found.append(i)
+                best = d
+                continue
+            if not passable[i] and i != start:
                 continue
             x, y = i % w, i // w
             for dx, dy, length in MOVES:
@@ -149,17 +154,35 @@ class GridGraph:
                 if not (0 <= nx < w and 0 <= ny < h):
                     continue
                 j = ny * w + nx
-                enter = ok[j] or (targets is not None and targets[j])
-                if not enter:
+                if not (passable[j] or targets[j]):
                     continue
-                if dx and dy and not (ok[y * w + nx] and ok[ny * w + x]):
+                if dx and dy and not (passable[y * w + nx] and passable[ny * w + x]):
                     continue
                 dj = d + length * cost[j]
                 if dj < dist.get(j, math.inf):
                     dist[j] = dj
                     parent[j] = i
                     heapq.heappush(heap, (dj, j))
-        return dist, parent, -1
+        return found, parent
+
+    def distances(self, start: int, passable: np.ndarray | None = None) -> dict[int, float]:
+        """Path cost from ``start`` to every reachable cell (full Dijkstra)."""
+        ok = self.passable if passable is None else passable
+        cost = self.step_cost
+        dist = {start: 0.0}
+        heap = [(0.0, start)]
+        done = set()
+        while heap:
+            d, i = heapq.heappop(heap)
+            if i in done:
+                continue
+            done.add(i)
+            for j, length in self._moves(i, ok, -1):
+                dj = d + length * cost[j]
+                if dj < dist.get(j, math.inf):
+                    dist[j] = dj
+                    heapq.heappush(heap, (dj, j))
+        return dist
 
 
 def _unwind(parent: dict[int, int], goal: int) -> list[int]:

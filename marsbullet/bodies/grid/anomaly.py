@@ -1,0 +1,61 @@
+"""Grid body for the anomaly mission: one cell per step, readings at cell centres.
+
+Thin by design: the policy and estimators live in :mod:`marsbullet.brain.anomaly`. This body
+holds robot cells, says which neighbour moves stay on the map, applies a move, and samples the
+field through each robot's :class:`FieldMill` at the cell centre (``sensor_height`` above ground).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from marsbullet.brain.anomaly.policy import NEIGHBOURS
+from marsbullet.fields.base import Field
+from marsbullet.fields.mill import FieldMill
+
+
+class GridAnomalyBody:
+    def __init__(
+        self,
+        width: int,
+        height: int,
+        starts: Sequence[tuple[int, int]],
+        field: Field,
+        mills: Sequence[FieldMill],
+        noise_rngs: Sequence[np.random.Generator],
+        cell_size: float = 1.0,
+        sensor_height: float = 0.0,
+    ) -> None:
+        self.width, self.height, self.cell_size = width, height, cell_size
+        self.cells = [tuple(c) for c in starts]
+        for c in self.cells:
+            if not self.inside(c):
+                raise ValueError(f"start cell {c} outside the {width}x{height} map")
+        self.field, self.mills, self.noise_rngs = field, list(mills), list(noise_rngs)
+        self.sensor_height = sensor_height
+
+    def inside(self, cell: tuple[int, int]) -> bool:
+        return 0 <= cell[0] < self.width and 0 <= cell[1] < self.height
+
+    def centre(self, cell: tuple[int, int]) -> tuple[float, float]:
+        """World position [m] of a cell's centre (cell (i, j) spans [i, i+1) x [j, j+1) cells)."""
+        return ((cell[0] + 0.5) * self.cell_size, (cell[1] + 0.5) * self.cell_size)
+
+    def allowed_moves(self, robot: int) -> list[tuple[int, int]]:
+        x, y = self.cells[robot]
+        return [o for o in NEIGHBOURS if self.inside((x + o[0], y + o[1]))]
+
+    def move(self, robot: int, offset: tuple[int, int]) -> None:
+        x, y = self.cells[robot]
+        cell = (x + offset[0], y + offset[1])
+        if not self.inside(cell):
+            raise ValueError(f"move {offset} takes robot {robot} off the map")
+        self.cells[robot] = cell
+
+    def read(self, robot: int, t: float) -> tuple[float, float, float]:
+        """(x, y, reading) for ``robot`` at its cell centre at time ``t``."""
+        x, y = self.centre(self.cells[robot])
+        true = self.field.value(np.array([x, y, self.sensor_height]), t)
+        return x, y, float(self.mills[robot].measure(true, self.noise_rngs[robot]))

@@ -1,0 +1,288 @@
+"""The exploration brain: per-robot state machines and the two transfer strategies.
+
+Written once over grid cells; a body moves the robots. Per control tick a body calls::
+
+    for k in robots: path = brain.path(k)          # the cells the robot should drive next
+    ... body moves robot k into path[0] ...        # a grid tick, or physical arrival
+    brain.entered(k, cell, body.sensed(k))          # knowledge, ledger, data gain, re-plans
+    brain.communicate(tick, body)                   # exchanges, thresholds, rendezvous protocol
+
+Strategies (``connection_time`` = threshold on new data since the last transfer):
+
+* ``base``: on the threshold a robot drives back to the base station (map centre) by the
+  cheapest known route and exchanges both ways once within short range.
+* ``rendezvous``: on the threshold a robot requests a partner over the long-range link. The
+  protocol is in :meth:`ExplorationBrain._request_rendezvous` and docs/exploration.md.
+* ``none``: never transfer (pure exploration, for reference).
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass, field
+from enum import Enum
+from typing import Literal, Protocol
+
+import numpy as np
+
+from marsbullet.brain.exploration.frontier import FrontierPolicy, plan_to_frontier
+from marsbullet.brain.exploration.knowledge import DataLedger, Knowledge
+from marsbullet.brain.planner import Planner
+
+Strategy = Literal["base", "rendezvous", "none"]
+BASE = -1  # peer id of the base station in link queries
+
+
+class Mode(Enum):
+    EXPLORE = "explore"
+    TO_BASE = "to_base"
+    TO_MEETING = "to_meeting"
+
+
+@dataclass(frozen=True)
+class ExplorationConfig:
+    """Brain settings (cells and ticks). Defaults are the documented reproduction settings."""
+
+    strategy: Strategy = "rendezvous"
+    connection_time: float = 100.0
+    frontier: FrontierPolicy = "nearest"
+    # Re-plan when the target frontier cell becomes known before arrival (the literal reading),
+    # or finish the planned trip first ("trip").
+    replan: Literal["on_known", "trip"] = "on_known"
+    retry_interval: int = 10  # ticks before a declined requester asks again
+    meeting_slack: float = 2.0  # abort a rendezvous after slack * planned travel + 20 ticks
+    max_candidates: int = 32  # meeting-point candidates per request (small message)
+
+
+class LinkOracle(Protocol):
+    """What a body tells the brain about communications and geometry."""
+
+    def short_link(self, a: int, b: int) -> bool: ...  # high-bandwidth link up (b may be BASE)
+
+    def long_link(self, a: int, b: int) -> bool: ...  # low-bandwidth link up
+
+    def position(self, k: int) -> int: ...  # cell the robot occupies
+
+
+@dataclass
+class RobotState:
+    rid: int
+    knowledge: Knowledge
+    rng: np.random.Generator
+    mode: Mode = Mode.EXPLORE
+    path: deque = field(default_factory=deque)
+    target: int = -1
+    new_data: int = 0  # data gained since the last transfer (compared with connection_time)
+    moves: int = 0
+    transfer_moves: int = 0  # moves made driving to a transfer (base or meeting point)
+    trips: int = 0  # exploration plans started
+    partner: int | None = None
+    meeting_cell: int = -1
+    meeting_deadline: int = 0
+    retry_at: int = 0
+
+
+@dataclass
+class Counters:
+    exchanges: int = 0
+    requests: int = 0
+    declined_busy: int = 0
+    declined_unreachable: int = 0
+    aborted: int = 0
+
+
+class ExplorationBrain:
+    """Decision logic for ``n_robots`` robots on a map with true passability ``passable``."""
+
+    def __init__(
+        self,
+        passable: np.ndarray,
+        step_cost: np.ndarray,
+        n_robots: int,
+        start: int,
+        config: ExplorationConfig,
+        cell_values: np.ndarray,
+        rngs: list[np.random.Generator],
+    ) -> None:
+        self.shape = passable.shape
+        self.passable = passable.reshape(-1)
+        self.planner = Planner(passable.shape, step_cost.reshape(-1))
+        self.config = config
+        self.start = start
+        n = self.passable.size
+        self.robots = [RobotState(k, Knowledge(n), rngs[k]) for k in range(n_robots)]
+        self.base = Knowledge(n)  # the base station's map (base strategy)
+        self.ledger = DataLedger(cell_values, n_robots)
+        self.team_seen = np.zeros(n, dtype=bool)
+        self.counters = Counters()
+
+    # ------------------------------------------------------------------ body interface
+
+    def path(self, k: int, position: int) -> deque:
+        """Cells robot k should drive next (plans a new exploration trip if it has none)."""
+        r = self.robots[k]
+        if not r.path and r.mode is Mode.EXPLORE:
+            plan = plan_to_frontier(
+                self.planner,
+                position,
+                r.knowledge.known,
+                r.knowledge.safe,
+                self.config.frontier,
+                r.rng,
+            )
+            if plan:
+                r.path.extend(plan)
+                r.target = plan[-1]
+                r.trips += 1
+        return r.path
+
+    def entered(self, k: int, cell: int, sensed: np.ndarray) -> None:
+        """Robot k moved into ``cell`` and sees ``sensed`` (flat indices) from there."""
+        r = self.robots[k]
+        if r.path and r.path[0] == cell:
+            r.path.popleft()
+        r.moves += 1
+        if r.mode is not Mode.EXPLORE:
+            r.transfer_moves += 1
+        self.sense(k, sensed)
+        # Re-plan when the next step turns out unsafe, or (literal reading) the target is known.
+        if r.mode is Mode.EXPLORE and r.path:
+            blocked = not self.passable[r.path[0]] and r.knowledge.known[r.path[0]]
+            if blocked or (self.config.replan == "on_known" and r.knowledge.known[r.target]):
+                r.path.clear()
+
+    def sense(self, k: int, sensed: np.ndarray) -> None:
+        """Robot k sees ``sensed``: learn hazards, gain data for cells new to it."""
+        r = self.robots[k]
+        new = r.knowledge.learn(sensed, self.passable)
+        if new.size:
+            self.team_seen[new] = True
+            gained = self.ledger.record(k, new)
+            if r.mode is Mode.EXPLORE:  # travelling to a transfer is not exploring
+                r.new_data += gained
+
+    def communicate(self, tick: int, links: LinkOracle) -> None:
+        """Exchanges between partners in range, then threshold checks and requests."""
+        for r in self.robots:
+            if r.mode is Mode.TO_BASE and links.short_link(r.rid, BASE):
+                self._exchange(r, None)
+            elif r.mode is Mode.TO_MEETING and r.partner is not None:
+                p = self.robots[r.partner]
+                if links.short_link(r.rid, p.rid):
+                    self._exchange(r, p)
+                elif tick > r.meeting_deadline:
+                    self._abort(r, p, tick)
+        for r in self.robots:
+            if r.mode is not Mode.EXPLORE or r.new_data < self.config.connection_time:
+                continue
+            if self.config.strategy == "base":
+                self._go_to_base(r, links)
+            elif self.config.strategy == "rendezvous" and tick >= r.retry_at:
+                self._request_rendezvous(r, tick, links)
+
+    # ------------------------------------------------------------------ strategies
+
+    def _go_to_base(self, r: RobotState, links: LinkOracle) -> None:
+        here = links.position(r.rid)
+        route = self.planner.route(here, self.start, r.knowledge.safe)
+        if route is None:  # cannot happen on a grid (it came from there); a physics slip might
+            return
+        r.mode = Mode.TO_BASE
+        r.path = deque(route[1:])
+
+    def _request_rendezvous(self, r: RobotState, tick: int, links: LinkOracle) -> None:
+        """Ask partners (nearest first) over the long-range link; first acceptance wins.
+
+        Messages are small: positions, a list of candidate meeting cells, accept/decline.
+        A partner declines when already committed to a transfer ("busy") or when no candidate
+        is reachable on its own known safe cells ("unreachable"). With every partner declining,
+        the requester keeps exploring and asks again after ``retry_interval`` ticks.
+        """
+        self.counters.requests += 1
+        here = links.position(r.rid)
+        peers = [p for p in self.robots if p.rid != r.rid and links.long_link(r.rid, p.rid)]
+        peers.sort(key=lambda p: (self._euclid(here, links.position(p.rid)), p.rid))
+        for p in peers:
+            if p.mode is not Mode.EXPLORE:
+                self.counters.declined_busy += 1
+                continue
+            agreed = self._agree_meeting(r, p, here, links.position(p.rid))
+            if agreed is None:
+                self.counters.declined_unreachable += 1
+                continue
+            cell, route_r, route_p = agreed
+            deadline = tick + int(self.config.meeting_slack * max(len(route_r), len(route_p))) + 20
+            for robot, route, partner in ((r, route_r, p), (p, route_p, r)):
+                robot.mode = Mode.TO_MEETING
+                robot.partner = partner.rid
+                robot.meeting_cell = cell
+                robot.meeting_deadline = deadline
+                robot.path = deque(route[1:])
+            return
+        r.retry_at = tick + self.config.retry_interval
+
+    def _agree_meeting(
+        self, r: RobotState, p: RobotState, here: int, there: int
+    ) -> tuple[int, list[int], list[int]] | None:
+        """Meeting cell minimising the later arrival, reachable by both on their own known cells.
+
+        Requester: candidates = cells of its cheapest known route towards the partner's reported
+        position (its known safe cell nearest to it), plus the landing site, which every robot
+        knows. Partner: the candidate with the least max(its cost, requester's cost)."""
+        safe_r = r.knowledge.safe
+        known_cells = np.flatnonzero(safe_r)
+        w = self.shape[1]
+        d2 = (known_cells % w - there % w) ** 2 + (known_cells // w - there // w) ** 2
+        toward = int(known_cells[np.argmin(d2)])
+        route = self.planner.route(here, toward, safe_r) or [here]
+        step = max(1, math.ceil(len(route) / self.config.max_candidates))
+        candidates = {c: i for i, c in enumerate(route) if i % step == 0 or i == len(route) - 1}
+        routes = {c: route[: i + 1] for c, i in candidates.items()}
+        if self.start not in candidates:
+            back = self.planner.route(here, self.start, safe_r)
+            if back is not None:
+                candidates[self.start] = len(back) - 1
+                routes[self.start] = back
+        cell = self.planner.best_meeting(there, p.knowledge.safe, candidates)
+        if cell is None:
+            return None
+        route_p = self.planner.route(there, cell, p.knowledge.safe)
+        if route_p is None:
+            return None
+        return cell, routes[cell], route_p
+
+    def _exchange(self, r: RobotState, p: RobotState | None) -> None:
+        self.counters.exchanges += 1
+        if p is None:
+            self.ledger.exchange(r.rid, None)
+            r.knowledge.merge(self.base)
+            self.base.merge(r.knowledge)
+            self._reset(r)
+            return
+        self.ledger.exchange(r.rid, p.rid)
+        r.knowledge.merge(p.knowledge)
+        p.knowledge.safe |= r.knowledge.safe
+        p.knowledge.known |= r.knowledge.known
+        self._reset(r)
+        self._reset(p)
+
+    def _abort(self, r: RobotState, p: RobotState, tick: int) -> None:
+        self.counters.aborted += 1
+        for robot in (r, p):
+            robot.mode = Mode.EXPLORE
+            robot.partner = None
+            robot.path.clear()
+            robot.retry_at = tick + self.config.retry_interval
+
+    @staticmethod
+    def _reset(r: RobotState) -> None:
+        r.mode = Mode.EXPLORE
+        r.partner = None
+        r.meeting_cell = -1
+        r.new_data = 0
+        r.path.clear()
+
+    def _euclid(self, a: int, b: int) -> float:
+        w = self.shape[1]
+        return math.hypot(a % w - b % w, a // w - b // w)

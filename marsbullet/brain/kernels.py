@@ -1,0 +1,151 @@
+"""Compiled (numba) breadth-first searches: the planner's hot path.
+
+On the grid body every move, straight or diagonal, takes one tick, so with unit hazard costs the
+cheapest route is the one with the fewest moves and BFS is exact. A 5-robot run plans thousands
+of times; compiled BFS keeps each plan to microseconds (pure-Python A* costs ~2 ms on 100 x 100,
+REFERENCE.md). Move rules match :class:`marsbullet.brain.gridgraph.GridGraph`: 8-connected, a
+diagonal needs both orthogonal cells it passes to be passable. ``cache=True`` stores the machine
+code next to this file so spawned sweep workers do not recompile.
+
+Masks are flat uint8/bool arrays, index y * width + x.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+_DX = np.array([1, -1, 0, 0, 1, -1, 1, -1], dtype=np.int64)
+_DY = np.array([0, 0, 1, -1, 1, 1, -1, -1], dtype=np.int64)
+
+
+@njit(cache=True)
+def bfs(ok, targets, width, height, start, stop_at_targets):
+    """BFS from ``start`` over ``ok`` cells; ``targets`` are entered but never expanded.
+
+    Returns (parent, dist, hits): parent[-1 = start or unvisited], dist (-1 = unvisited) and
+    the target cells at the fewest moves (all ties) when ``stop_at_targets``."""
+    n = width * height
+    parent = np.full(n, -1, dtype=np.int64)
+    dist = np.full(n, -1, dtype=np.int64)
+    queue = np.empty(n, dtype=np.int64)
+    hits = np.empty(n, dtype=np.int64)
+    nhits = 0
+    head = 0
+    tail = 0
+    queue[tail] = start
+    tail += 1
+    dist[start] = 0
+    best = -1
+    while head < tail:
+        i = queue[head]
+        head += 1
+        d = dist[i]
+        if best >= 0 and d >= best:
+            break
+        x = i % width
+        y = i // width
+        for k in range(8):
+            nx = x + _DX[k]
+            ny = y + _DY[k]
+            if nx < 0 or nx >= width or ny < 0 or ny >= height:
+                continue
+            j = ny * width + nx
+            if dist[j] >= 0:
+                continue
+            if not (ok[j] or targets[j]):
+                continue
+            if k >= 4 and not (ok[y * width + nx] and ok[ny * width + x]):
+                continue
+            dist[j] = d + 1
+            parent[j] = i
+            if targets[j]:
+                hits[nhits] = j
+                nhits += 1
+                if stop_at_targets:
+                    best = d + 1
+                continue  # targets are entered, not expanded
+            queue[tail] = j
+            tail += 1
+    return parent, dist, hits[:nhits]
+
+
+@njit(cache=True)
+def meeting_bfs(ok, offer_cost, width, height, start):
+    """The offered cell minimising max(moves from ``start``, offer_cost); -1 if none reachable.
+
+    Stops as soon as the BFS depth reaches the best score, since no later cell can beat it."""
+    n = width * height
+    dist = np.full(n, -1, dtype=np.int64)
+    queue = np.empty(n, dtype=np.int64)
+    head = 0
+    tail = 1
+    queue[0] = start
+    dist[start] = 0
+    best = np.inf
+    best_cell = -1
+    if offer_cost[start] < np.inf:
+        best = offer_cost[start]
+        best_cell = start
+    while head < tail:
+        i = queue[head]
+        head += 1
+        d = dist[i]
+        if d + 1 >= best:
+            break
+        x = i % width
+        y = i // width
+        for k in range(8):
+            nx = x + _DX[k]
+            ny = y + _DY[k]
+            if nx < 0 or nx >= width or ny < 0 or ny >= height:
+                continue
+            j = ny * width + nx
+            if dist[j] >= 0 or not ok[j]:
+                continue
+            if k >= 4 and not (ok[y * width + nx] and ok[ny * width + x]):
+                continue
+            dist[j] = d + 1
+            queue[tail] = j
+            tail += 1
+            score = max(float(d + 1), offer_cost[j])
+            if score < best:
+                best = score
+                best_cell = j
+    return best_cell
+
+
+@njit(cache=True)
+def frontier(known, safe, width, height):
+    """Unknown cells 8-adjacent to a known safe cell."""
+    n = width * height
+    out = np.zeros(n, dtype=np.bool_)
+    for i in range(n):
+        if not safe[i]:
+            continue
+        x = i % width
+        y = i // width
+        for k in range(8):
+            nx = x + _DX[k]
+            ny = y + _DY[k]
+            if 0 <= nx < width and 0 <= ny < height:
+                j = ny * width + nx
+                if not known[j]:
+                    out[j] = True
+    return out
+
+
+@njit(cache=True)
+def backtrack(parent, goal):
+    """Path start -> goal from a BFS parent array."""
+    length = 1
+    i = goal
+    while parent[i] >= 0:
+        i = parent[i]
+        length += 1
+    path = np.empty(length, dtype=np.int64)
+    i = goal
+    for k in range(length - 1, -1, -1):
+        path[k] = i
+        i = parent[i]
+    return path

@@ -1,0 +1,78 @@
+"""Route planning for the brain: one interface, two engines.
+
+With unit hazard costs (the default: one move = one tick whatever the terrain) every query is a
+compiled BFS (:mod:`marsbullet.brain.kernels`); with weighted hazard costs it falls back to the
+heap-based A*/Dijkstra of :class:`marsbullet.brain.gridgraph.GridGraph`. Masks are flat
+(index y * W + x); returned paths include the start cell.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from marsbullet.brain import kernels
+from marsbullet.brain.gridgraph import GridGraph, path_to
+
+
+class Planner:
+    def __init__(self, shape: tuple[int, int], step_cost: np.ndarray) -> None:
+        self.shape = shape
+        self.height, self.width = shape
+        finite = step_cost[np.isfinite(step_cost)]
+        self.unit = bool(finite.size == 0 or np.all(finite == 1.0))
+        self.graph = GridGraph(np.isfinite(step_cost).reshape(shape), step_cost)
+        self._none = np.zeros(self.width * self.height, dtype=bool)
+
+    def _bfs(self, start: int, safe: np.ndarray, targets: np.ndarray):
+        return kernels.bfs(safe, targets, self.width, self.height, start, True)
+
+    def route(self, start: int, goal: int, safe: np.ndarray) -> list[int] | None:
+        """Cheapest route over ``safe`` cells, or None."""
+        if start == goal:
+            return [start]
+        if not (safe[goal] and safe[start]):
+            return None
+        return self.route_into(start, goal, safe)
+
+    def route_into(self, start: int, goal: int, safe: np.ndarray) -> list[int] | None:
+        """Route over ``safe`` cells whose last step enters ``goal`` (which may be unknown)."""
+        if start == goal:
+            return [start]
+        if not self.unit:
+            return self.graph.astar(start, goal, safe, goal_open=True)
+        targets = self._none.copy()
+        targets[goal] = True
+        parent, dist, _ = self._bfs(start, safe, targets)
+        return kernels.backtrack(parent, goal).tolist() if dist[goal] >= 0 else None
+
+    def nearest(
+        self, start: int, safe: np.ndarray, targets: np.ndarray, rng: np.random.Generator
+    ) -> list[int] | None:
+        """Route to a random one of the nearest ``targets`` (which may lie off ``safe``)."""
+        if self.unit:
+            parent, _, hits = self._bfs(start, safe, targets)
+            ties = hits.tolist()
+        else:
+            ties, parent_map = self.graph.nearest(start, safe, targets)
+        if not ties:
+            return None
+        goal = ties[int(rng.integers(len(ties)))] if len(ties) > 1 else ties[0]
+        if self.unit:
+            return kernels.backtrack(parent, goal).tolist()
+        return path_to(parent_map, goal)
+
+    def reachable(self, start: int, safe: np.ndarray) -> np.ndarray:
+        """Flat mask of cells reachable from ``start``."""
+        _, dist, _ = kernels.bfs(safe, self._none, self.width, self.height, start, False)
+        return dist >= 0
+
+    def frontier(self, known: np.ndarray, safe: np.ndarray) -> np.ndarray:
+        """Unknown cells bordering known safe cells."""
+        return kernels.frontier(known, safe, self.width, self.height)
+
+    def best_meeting(self, start: int, safe: np.ndarray, offers: dict[int, float]) -> int | None:
+        """Offered cell minimising max(own moves, offered cost) over ``safe`` cells (moves)."""
+        cost = np.full(safe.size, np.inf)
+        cost[list(offers)] = list(offers.values())
+        cell = int(kernels.meeting_bfs(safe, cost, self.width, self.height, start))
+        return None if cell < 0 else cell
