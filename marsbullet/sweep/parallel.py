@@ -1,36 +1,25 @@
 """Parallel map of run commands over local worker processes, with a progress bar.
 
-``map_runs`` is the single entry point experiments use to run many runs; the sweep runner
-(``marsbullet sweep``) builds on it. Workers are spawned (never forked: PyBullet clients must be
+``map_runs`` is the single entry point experiments use to run many runs in memory (no store);
+``marsbullet sweep`` adds the results store, resume and failure recording on the same machinery
+(:mod:`marsbullet.sweep.backends`). Workers are spawned (never forked: PyBullet clients must be
 created in the process that uses them) and recycled after ``max_tasks_per_child`` runs so memory
 cannot creep.
 """
 
 from __future__ import annotations
 
-import multiprocessing as mp
 import sys
 from collections.abc import Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
-from dataclasses import dataclass, field
 from typing import Any
 
 from tqdm import tqdm
 
-from marsbullet.runs import run_by_name
+from marsbullet.sweep.backends import run_local
+from marsbullet.sweep.execute import execute_raising
+from marsbullet.sweep.spec import RunSpec, make_tasks
 
-
-@dataclass(frozen=True)
-class RunSpec:
-    """One run: a registered command, its parameters and its seed."""
-
-    command: str
-    params: dict[str, Any] = field(default_factory=dict)
-    seed: int = 0
-
-
-def _execute(spec: RunSpec) -> dict[str, Any]:
-    return run_by_name(spec.command, spec.params, spec.seed)
+__all__ = ["RunSpec", "map_runs"]
 
 
 def map_runs(
@@ -39,28 +28,31 @@ def map_runs(
     progress: bool = True,
     desc: str = "runs",
     max_tasks_per_child: int = 50,
+    timeout: float | None = None,
 ) -> list[dict[str, Any]]:
     """Run every spec and return the records in the order of ``specs``.
 
     ``workers=1`` runs in this process (no pickling, easiest to debug); more use spawned
-    processes. A run that raises propagates its exception.
+    processes. Parameters are validated up front (InputError naming the field). A run that
+    raises propagates its exception; with ``timeout`` (seconds) a run past it raises
+    :class:`marsbullet.sweep.execute.RunTimeout`.
     """
-    bar = tqdm(total=len(specs), desc=desc, disable=not progress, file=sys.stderr, leave=False)
-    results: list[dict[str, Any] | None] = [None] * len(specs)
+    tasks = make_tasks(list(specs))
+    bar = tqdm(total=len(tasks), desc=desc, disable=not progress, file=sys.stderr, leave=False)
+    results: list[dict[str, Any] | None] = [None] * len(tasks)
     try:
         if workers <= 1:
-            for k, spec in enumerate(specs):
-                results[k] = _execute(spec)
+            for k, task in enumerate(tasks):
+                results[k] = execute_raising(task, timeout, hard_exit=False)
                 bar.update()
         else:
-            ctx = mp.get_context("spawn")
-            with ProcessPoolExecutor(
-                max_workers=workers, mp_context=ctx, max_tasks_per_child=max_tasks_per_child
-            ) as pool:
-                futures = {pool.submit(_execute, spec): k for k, spec in enumerate(specs)}
-                for fut in as_completed(futures):
-                    results[futures[fut]] = fut.result()
-                    bar.update()
+            index = {id(task): k for k, task in enumerate(tasks)}
+            stream = run_local(
+                tasks, workers, timeout, max_tasks_per_child, fn=execute_raising, capture=False
+            )
+            for task, record in stream:
+                results[index[id(task)]] = record
+                bar.update()
     finally:
         bar.close()
     return results  # type: ignore[return-value]

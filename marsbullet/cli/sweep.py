@@ -1,0 +1,64 @@
+"""``marsbullet sweep FILE --out DIR``: run (or resume) a sweep into a results store."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    p = subparsers.add_parser(
+        "sweep",
+        help="run a sweep file (parameters × seeds) into a resumable results store",
+        description="Run every run of a sweep file that the store in --out does not hold yet. "
+        "Finished runs are skipped, half-written or corrupt ones redone; failing and timed-out "
+        "runs are recorded and the sweep goes on. See docs/sweeps.md.",
+    )
+    p.add_argument("file", help="sweep file (TOML), e.g. experiments/sweeps/smoke.toml")
+    p.add_argument("--out", required=True, help="results directory (created or resumed)")
+    p.add_argument(
+        "--workers",
+        type=int,
+        default=None,
+        help="worker processes (default: CPUs available; 0 = run in this process, local only)",
+    )
+    p.add_argument("--backend", choices=("local", "dask"), default="local")
+    p.add_argument(
+        "--scheduler",
+        default=None,
+        metavar="ADDRESS",
+        help="Dask scheduler, e.g. tcp://10.0.0.5:8786 (default: a LocalCluster of --workers)",
+    )
+    p.add_argument(
+        "--timeout", type=float, default=None, help="seconds per run (default: the sweep file's)"
+    )
+    p.add_argument(
+        "--retry-failed", action="store_true", help="re-run runs recorded as failed or timed out"
+    )
+    p.add_argument(
+        "--max-tasks-per-child",
+        type=int,
+        default=20,
+        help="recycle a local worker process after this many runs (default 20)",
+    )
+    p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    p.set_defaults(handler=_handle)
+
+
+def _handle(args: argparse.Namespace) -> int:
+    from marsbullet.sweep import load_sweep, run_sweep
+
+    sweep = load_sweep(args.file)
+    result = run_sweep(
+        sweep,
+        args.out,
+        backend=args.backend,
+        workers=args.workers,
+        scheduler=args.scheduler,
+        timeout=args.timeout,
+        retry_failed=args.retry_failed,
+        progress=not args.no_progress,
+        max_tasks_per_child=args.max_tasks_per_child,
+    )
+    sys.stderr.write(result.line() + "\n")
+    return 0

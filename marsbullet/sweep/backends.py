@@ -1,0 +1,190 @@
+"""Where tasks run: this process, local spawned worker processes, or a Dask cluster.
+
+Every backend is a generator of ``(task, outcome)`` pairs in completion order; the runner writes
+each one to the store as it arrives. None of them schedules anything itself: the local backend is
+a ``concurrent.futures.ProcessPoolExecutor`` (spawn context, workers recycled after
+``max_tasks_per_child`` runs so memory cannot creep), the Dask backend a ``distributed.Client``.
+
+The local backend keeps at most ``workers`` tasks in flight, so a task's submission time is its
+start time; that is what lets it tell, when a worker process dies, which run was stuck past its
+timeout (it killed its own process, see :mod:`marsbullet.sweep.execute`) and which runs merely
+shared the pool. Innocent bystanders are re-run, alone, before anything else; a run that kills
+its worker while running alone is recorded as ``crashed``.
+"""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+import time
+from collections import deque
+from collections.abc import Callable, Iterator, Sequence
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
+from typing import Any
+
+from marsbullet.core.errors import InputError
+from marsbullet.sweep.execute import HARD_GRACE_S, Outcome, execute_task
+from marsbullet.sweep.spec import Task
+
+BACKENDS = ("local", "dask")
+
+#: Seconds between checks for a worker wedged so hard that even its own watchdog cannot run.
+_POLL_S = 1.0
+
+
+def _failure(task: Task, status: str, message: str, elapsed: float) -> Outcome:
+    return Outcome(task.key, status, None, message, elapsed, 0.0, "lost")
+
+
+def run_inline(
+    tasks: Sequence[Task], timeout: float | None = None
+) -> Iterator[tuple[Task, Outcome]]:
+    """Run tasks one after another in this process (debugging; ``--workers 0``)."""
+    for task in tasks:
+        yield task, execute_task(task, timeout, hard_exit=False)
+
+
+def _kill_workers(pool: ProcessPoolExecutor) -> None:
+    # ProcessPoolExecutor gained kill_workers() only in Python 3.14; until then the process
+    # table is the way to end workers that no longer answer.
+    for proc in list(getattr(pool, "_processes", {}).values()):
+        try:
+            proc.kill()
+        except (OSError, AttributeError):
+            pass
+
+
+def run_local(
+    tasks: Sequence[Task],
+    workers: int,
+    timeout: float | None = None,
+    max_tasks_per_child: int = 20,
+    fn: Callable[[Task, float | None], Any] = execute_task,
+    capture: bool = True,
+) -> Iterator[tuple[Task, Any]]:
+    """Run tasks on ``workers`` spawned processes.
+
+    With ``capture`` (the sweep runner) ``fn`` reports failures itself and a dead worker becomes
+    an outcome; without it (``map_runs``) any exception, a broken pool included, propagates.
+    """
+    if workers < 1:
+        raise InputError("--workers", "the local backend needs at least one worker")
+    ctx = mp.get_context("spawn")
+    pending: deque[Task] = deque(tasks)
+    suspects: deque[Task] = deque()  # shared a pool that broke: re-run alone
+    while pending or suspects:
+        pool = ProcessPoolExecutor(
+            max_workers=workers, mp_context=ctx, max_tasks_per_child=max_tasks_per_child
+        )
+        inflight: dict[Future, tuple[Task, float]] = {}
+        clean = False
+        try:
+            broken = solo = False
+            while (pending or suspects or inflight) and not broken:
+                # A suspect runs alone: nothing else is submitted while one is in flight.
+                while len(inflight) < workers and (pending or suspects) and not solo:
+                    if suspects:
+                        if inflight:
+                            break
+                        task = suspects.popleft()
+                        solo = True
+                    else:
+                        task = pending.popleft()
+                    inflight[pool.submit(fn, task, timeout)] = (task, time.monotonic())
+                done, _ = wait(inflight, timeout=_POLL_S, return_when=FIRST_COMPLETED)
+                for fut in done:
+                    try:
+                        result = fut.result()
+                    except BrokenProcessPool:
+                        if not capture:
+                            raise
+                        broken = True
+                        continue
+                    task, _ = inflight.pop(fut)
+                    solo = solo and bool(inflight)
+                    yield task, result
+                if not broken and timeout is not None:
+                    # Backstop for a worker whose watchdog thread cannot run (C code holding
+                    # the GIL): end the pool; the bookkeeping below sorts out who was stuck.
+                    limit = timeout + 2 * HARD_GRACE_S
+                    if any(time.monotonic() - t0 > limit for _, t0 in inflight.values()):
+                        _kill_workers(pool)
+            if broken:
+                alone = len(inflight) == 1
+                for task, t0 in inflight.values():
+                    elapsed = time.monotonic() - t0
+                    if timeout is not None and elapsed >= timeout + HARD_GRACE_S:
+                        msg = f"run stuck past its timeout of {timeout:g} s; worker process ended"
+                        yield task, _failure(task, "timeout", msg, elapsed)
+                    elif alone:
+                        msg = "worker process died during the run (crash in native code?)"
+                        yield task, _failure(task, "crashed", msg, elapsed)
+                    else:
+                        suspects.append(task)
+                inflight.clear()
+            clean = True
+        finally:
+            if not clean:
+                _kill_workers(pool)
+            pool.shutdown(wait=clean, cancel_futures=True)
+
+
+def _dask_client(workers: int, scheduler: str | None):
+    """A Client on ``scheduler``, or on a LocalCluster of ``workers`` processes (loopback)."""
+    import dask
+    from distributed import Client, LocalCluster
+
+    if scheduler:
+        try:
+            return Client(scheduler, timeout="20s"), None
+        except (OSError, TimeoutError, ValueError) as exc:
+            raise InputError(
+                "--scheduler", f"cannot reach Dask scheduler {scheduler}: {exc}"
+            ) from None
+    if workers < 1:
+        raise InputError("--workers", "the dask backend needs at least one worker")
+    # A worker killed by a stuck run takes its task down with it; retry such a task once
+    # elsewhere, not three times (Dask's default), before it is reported as crashed.
+    with dask.config.set({"distributed.scheduler.allowed-failures": 1}):
+        cluster = LocalCluster(
+            n_workers=workers,
+            threads_per_worker=1,
+            processes=True,
+            host="127.0.0.1",
+            dashboard_address=None,
+            silence_logs=40,  # logging.ERROR
+        )
+    return Client(cluster), cluster
+
+
+def run_dask(
+    tasks: Sequence[Task],
+    workers: int,
+    timeout: float | None = None,
+    scheduler: str | None = None,
+) -> Iterator[tuple[Task, Outcome]]:
+    """Run tasks on a Dask cluster (an existing scheduler, or a LocalCluster started here)."""
+    from distributed import as_completed
+
+    client, cluster = _dask_client(workers, scheduler)
+    try:
+        by_key = {f"marsbullet-run-{t.key}": t for t in tasks}
+        # One task per run, named by its store key; a run is retried only if its worker dies.
+        futures = client.map(
+            execute_task, list(tasks), timeout=timeout, key=list(by_key), pure=False
+        )
+        for fut in as_completed(futures):
+            task = by_key[fut.key]
+            t0 = time.monotonic()
+            try:
+                outcome = fut.result()
+            except Exception as exc:  # KilledWorker, a lost scheduler, ...
+                name = type(exc).__name__
+                status = "crashed" if name == "KilledWorker" else "error"
+                outcome = _failure(task, status, f"{name}: {exc}", time.monotonic() - t0)
+            fut.release()
+            yield task, outcome
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()

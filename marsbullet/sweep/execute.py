@@ -1,0 +1,183 @@
+"""Worker side: run one task under a deadline and report an :class:`Outcome`.
+
+This is the only code that runs in a worker (a spawned local process, a Dask worker, or this
+process for ``workers=1``). The command module is imported by path, its ``run`` creates its own
+world (one PyBullet client per run, in this process), and the record comes back as plain JSON
+types. Nothing here touches the results store: only the parent writes, so a worker orphaned by a
+``kill -9`` of the sweep can never leave a half-written result behind.
+
+Deadlines. A run past its timeout is interrupted with :class:`RunTimeout`:
+
+* in a process's main thread (local workers) by ``SIGALRM`` — this also cuts a ``sleep`` short;
+* in other threads (Dask runs tasks in a thread pool) by an asynchronous exception, which lands at
+  the next Python bytecode.
+
+A run stuck in C code for ``HARD_GRACE_S`` more seconds is beyond both, so the worker process exits
+(status ``EXIT_HARD_TIMEOUT``): the local backend sees its pool break and records the run as a
+timeout; a Dask nanny restarts the worker.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import importlib
+import json
+import os
+import signal
+import socket
+import threading
+import time
+import traceback
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any, TypeVar
+
+from marsbullet.core.config import validate
+from marsbullet.sweep.spec import Task
+
+T = TypeVar("T")
+
+#: Seconds a run may stay stuck past its timeout (e.g. inside a C call) before its process exits.
+HARD_GRACE_S = 10.0
+EXIT_HARD_TIMEOUT = 75
+
+STATUSES = ("ok", "error", "timeout", "crashed")
+
+
+class RunTimeout(BaseException):
+    """Raised inside a run that exceeded its timeout (a BaseException: ``except Exception``
+    in run code must not swallow it)."""
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """What a worker reports for one task. ``record`` is None unless ``status == "ok"``."""
+
+    key: str
+    status: str
+    record: dict[str, Any] | None
+    error: str | None
+    elapsed_s: float
+    cpu_s: float
+    worker: str
+
+
+def _worker_id() -> str:
+    return f"{socket.gethostname()}:{os.getpid()}"
+
+
+def _run_module(task: Task) -> dict[str, Any]:
+    module = importlib.import_module(task.module)
+    record = module.run(validate(module.Params, task.params), task.seed)
+    if not isinstance(record, dict):
+        raise TypeError(f"run() of {task.module} returned {type(record).__name__}, not a dict")
+    try:
+        # Normalise to plain JSON types (tuples -> lists, numpy floats -> float) so what the
+        # store holds is exactly what a reader of the JSON gets back.
+        return json.loads(json.dumps(record))
+    except (TypeError, ValueError) as exc:
+        raise TypeError(
+            f"run() of {task.module} returned a record that is not JSON-able: {exc}"
+        ) from None
+
+
+def _with_alarm(fn: Callable[[], T], timeout: float) -> T:
+    def on_alarm(signum: int, frame: Any) -> None:
+        raise RunTimeout(f"run exceeded its timeout of {timeout:g} s")
+
+    previous = signal.signal(signal.SIGALRM, on_alarm)
+    try:
+        signal.setitimer(signal.ITIMER_REAL, timeout)
+        try:
+            return fn()
+        finally:
+            signal.setitimer(signal.ITIMER_REAL, 0)
+    finally:
+        signal.signal(signal.SIGALRM, previous)
+
+
+def _set_async_exc(thread_id: int, exc: type[BaseException] | None) -> None:
+    ctypes.pythonapi.PyThreadState_SetAsyncExc(
+        ctypes.c_ulong(thread_id), ctypes.py_object(exc) if exc is not None else None
+    )
+
+
+def _with_async_exc(fn: Callable[[], T], timeout: float) -> T:
+    thread_id = threading.get_ident()
+    lock = threading.Lock()
+    state = {"done": False}
+
+    def fire() -> None:
+        with lock:
+            if not state["done"]:
+                _set_async_exc(thread_id, RunTimeout)
+
+    timer = threading.Timer(timeout, fire)
+    timer.daemon = True
+    timer.start()
+    try:
+        return fn()
+    finally:
+        timer.cancel()
+        # The exception may still be pending: once ``done`` is set it cannot be armed again,
+        # and clearing it makes sure it never lands in the caller (e.g. Dask's own code).
+        while True:
+            try:
+                with lock:
+                    state["done"] = True
+                    _set_async_exc(thread_id, None)
+                break
+            except RunTimeout:
+                continue  # landed while clearing; the run is over either way
+
+
+def call_with_deadline(fn: Callable[[], T], timeout: float | None, hard_exit: bool = True) -> T:
+    """``fn()``, interrupted with RunTimeout after ``timeout`` seconds (None: no limit).
+
+    With ``hard_exit`` the process exits if the run is still stuck ``HARD_GRACE_S`` later
+    (only for worker processes: never in the sweep's own process).
+    """
+    if timeout is None:
+        return fn()
+    if timeout <= 0:
+        raise ValueError("timeout must be positive")
+    hard = threading.Timer(timeout + HARD_GRACE_S, os._exit, (EXIT_HARD_TIMEOUT,))
+    hard.daemon = True
+    if hard_exit:
+        hard.start()
+    try:
+        if threading.current_thread() is threading.main_thread() and hasattr(signal, "setitimer"):
+            return _with_alarm(fn, timeout)
+        return _with_async_exc(fn, timeout)
+    finally:
+        hard.cancel()
+
+
+def execute_task(task: Task, timeout: float | None = None, hard_exit: bool = True) -> Outcome:
+    """Run ``task`` and report how it went; never raises for a failing or hanging run."""
+    wall, cpu = time.perf_counter(), time.process_time()
+    record: dict[str, Any] | None = None
+    error: str | None = None
+    try:
+        record = call_with_deadline(lambda: _run_module(task), timeout, hard_exit)
+        status = "ok"
+    except RunTimeout as exc:
+        status, error = "timeout", str(exc)
+    except (Exception, SystemExit):
+        status, error = "error", traceback.format_exc(limit=20)
+    return Outcome(
+        key=task.key,
+        status=status,
+        record=record,
+        error=error,
+        elapsed_s=time.perf_counter() - wall,
+        cpu_s=time.process_time() - cpu,
+        worker=_worker_id(),
+    )
+
+
+def execute_raising(
+    task: Task, timeout: float | None = None, hard_exit: bool = True
+) -> dict[str, Any]:
+    """Run ``task`` and return its record; a failing run raises (``map_runs`` semantics)."""
+    return call_with_deadline(lambda: _run_module(task), timeout, hard_exit)

@@ -1,0 +1,205 @@
+"""The resumable sweep runner: a sweep file in, a results store out.
+
+``run_sweep`` checks every run of the sweep against the store (finished runs are skipped;
+missing, half-written and corrupt ones are (re)done), logs the invocation in the manifest, runs
+what is left on the chosen backend, commits each run as it arrives, and rebuilds the summary
+table. Killing it at any point loses at most the runs in flight.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+import time
+from collections import Counter
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from tqdm import tqdm
+
+from marsbullet.core.errors import InputError
+from marsbullet.sweep.backends import BACKENDS, run_dask, run_inline, run_local
+from marsbullet.sweep.execute import Outcome
+from marsbullet.sweep.spec import Task
+from marsbullet.sweep.store import ResultStore, now, versions
+from marsbullet.sweep.sweepfile import Sweep
+
+
+@dataclass
+class SweepResult:
+    """What one invocation did."""
+
+    out: Path
+    total: int
+    skipped: int
+    redone: dict[str, int]  # state before -> count (partial, corrupt, failed)
+    statuses: Counter = field(default_factory=Counter)  # of the runs done now
+    elapsed_s: float = 0.0
+
+    @property
+    def ran(self) -> int:
+        return sum(self.statuses.values())
+
+    def line(self) -> str:
+        parts = [f"{self.total} runs", f"{self.skipped} already done", f"{self.ran} run now"]
+        parts += [f"{n} {s}" for s, n in sorted(self.statuses.items())]
+        parts += [f"{n} {s} redone" for s, n in sorted(self.redone.items()) if n]
+        return f"{self.out}: " + ", ".join(parts) + f" ({self.elapsed_s:.1f} s)"
+
+
+def default_workers() -> int:
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # not on Linux
+        return max(1, os.cpu_count() or 1)
+
+
+def _check_out(out: Path) -> None:
+    if out.exists() and not out.is_dir():
+        raise InputError("--out", f"{out} exists and is not a directory")
+    if out.is_dir() and any(out.iterdir()):
+        if not (out / "manifest.jsonl").exists() and not (out / "runs").is_dir():
+            raise InputError("--out", f"{out} is not empty and is not a marsbullet results store")
+
+
+def run_sweep(
+    sweep: Sweep,
+    out: str | os.PathLike[str],
+    backend: str = "local",
+    workers: int | None = None,
+    scheduler: str | None = None,
+    timeout: float | None = None,
+    retry_failed: bool = False,
+    progress: bool = True,
+    max_tasks_per_child: int = 20,
+) -> SweepResult:
+    """Run (or resume) ``sweep`` into the store at ``out``."""
+    if backend not in BACKENDS:
+        raise InputError(
+            "--backend", f"unknown backend {backend!r}; choose {' or '.join(BACKENDS)}"
+        )
+    if scheduler and backend != "dask":
+        raise InputError("--scheduler", "only the dask backend takes a scheduler address")
+    if timeout is not None and timeout <= 0:
+        raise InputError("--timeout", "must be a positive number of seconds")
+    if max_tasks_per_child < 1:
+        raise InputError("max_tasks_per_child", "must be at least 1")
+    workers = default_workers() if workers is None else workers
+    if workers < 0:
+        raise InputError("--workers", "must be 0 (this process) or more")
+    if workers == 0 and backend != "local":
+        raise InputError("--workers", "0 (run in this process) is for the local backend only")
+    timeout = timeout if timeout is not None else sweep.timeout
+
+    root = Path(out)
+    _check_out(root)
+    store = ResultStore(root)
+    store.create()
+    t0 = time.perf_counter()
+
+    todo: list[Task] = []
+    redone: Counter = Counter()
+    for task in sweep.tasks:
+        state = store.state(task.key)
+        if state.state == "finished" and (state.status == "ok" or not retry_failed):
+            continue
+        todo.append(task)
+        if state.state != "missing":
+            redone["failed" if state.state == "finished" else state.state] += 1
+    result = SweepResult(root, len(sweep.tasks), len(sweep.tasks) - len(todo), dict(redone))
+
+    digest = store.save_sweep_file(sweep.text)
+    store.append_manifest(
+        {
+            "event": "start",
+            "time": now(),
+            "pid": os.getpid(),
+            "argv": sys.argv,
+            "sweep": {
+                "name": sweep.name,
+                "path": str(Path(sweep.path).resolve()) if sweep.path else None,
+                "sha256": digest,
+                "copy": f"sweeps/{digest[:16]}.toml",
+                "command": sweep.command,
+                "module": sweep.module,
+                "runs": len(sweep.tasks),
+                "seeds": list(sweep.seeds),
+            },
+            "options": {
+                "backend": backend,
+                "workers": workers,
+                "scheduler": scheduler,
+                "timeout": timeout,
+                "retry_failed": retry_failed,
+                "max_tasks_per_child": max_tasks_per_child,
+            },
+            "todo": len(todo),
+            "redone": dict(redone),
+            "versions": versions(),
+        }
+    )
+
+    bar = tqdm(
+        total=len(sweep.tasks),
+        initial=result.skipped,
+        desc=sweep.name,
+        unit="run",
+        file=sys.stderr,
+        disable=not progress,
+        dynamic_ncols=True,
+    )
+    try:
+        for task, outcome in _backend(
+            backend, todo, workers, timeout, scheduler, max_tasks_per_child
+        ):
+            store.write(task, outcome)
+            result.statuses[outcome.status] += 1
+            bar.update()
+            failed = result.ran - result.statuses["ok"]
+            if failed:
+                bar.set_postfix(failed=failed, refresh=False)
+    finally:
+        bar.close()
+    result.elapsed_s = time.perf_counter() - t0
+    store.write_summary()
+    store.append_manifest(
+        {
+            "event": "end",
+            "time": now(),
+            "pid": os.getpid(),
+            "sweep": {"name": sweep.name, "sha256": digest},
+            "statuses": dict(result.statuses),
+            "skipped": result.skipped,
+            "elapsed_s": round(result.elapsed_s, 3),
+        }
+    )
+    return result
+
+
+def _backend(
+    backend: str,
+    tasks: list[Task],
+    workers: int,
+    timeout: float | None,
+    scheduler: str | None,
+    max_tasks_per_child: int,
+) -> Iterator[tuple[Task, Outcome]]:
+    if not tasks:
+        return iter(())
+    if backend == "dask":
+        return run_dask(tasks, workers, timeout, scheduler)
+    if workers == 0:
+        return run_inline(tasks, timeout)
+    return run_local(tasks, workers, timeout, max_tasks_per_child)
+
+
+def sweep_summary(out: str | os.PathLike[str]) -> dict[str, Any]:
+    """Counts of run states in a store (for ``marsbullet report`` and tests)."""
+    store = ResultStore(out)
+    counts: Counter = Counter()
+    for key in store.keys():
+        state = store.state(key)
+        counts[state.status if state.state == "finished" else state.state] += 1
+    return dict(counts)

@@ -1,0 +1,205 @@
+"""Sweep files: parameters × seeds for any run command, in TOML, validated strictly.
+
+.. code-block:: toml
+
+    name = "exploration"              # optional: label for reports
+    description = "Figs 2-3, Table I" # optional
+    command = "explore"               # any registered run command
+    seeds = 20                        # 0..19; or a list [0, 5, 9]; or {start = 100, count = 20}
+    timeout = 900                     # optional: seconds per run (the CLI's --timeout wins)
+
+    [fixed]                           # optional: parameters held constant
+    steps = 4000
+
+    [grid]                            # optional: Cartesian product of these lists
+    map = ["rugged", "flat"]
+    robots = [1, 2, 3, 4, 5]
+
+    [[cases]]                         # optional: explicit combinations, each crossed with [grid]
+    strategy = "base"
+    connection_time = 40.0
+
+Every combination is ``fixed | case | grid point``; a key given twice across the sections is an
+error, as is any unknown key (top level or parameter). Every combination is validated against the
+command's ``Params`` before anything runs, and errors name the section and key
+(``grid.robots``). The run order is cases × grid (file order) × seeds.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import itertools
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from marsbullet.core.errors import InputError
+from marsbullet.sweep.spec import RunSpec, Task, make_task, resolve_command
+
+TOP_LEVEL = ("name", "description", "command", "seeds", "timeout", "fixed", "grid", "cases")
+
+
+@dataclass(frozen=True)
+class Sweep:
+    """A parsed, validated sweep file."""
+
+    name: str
+    description: str
+    command: str
+    module: str
+    seeds: tuple[int, ...]
+    combos: tuple[dict[str, Any], ...]
+    swept: tuple[str, ...]  # parameter names that take more than one value
+    timeout: float | None
+    text: str
+    path: str
+    tasks: tuple[Task, ...]
+
+    @property
+    def sha256(self) -> str:
+        return hashlib.sha256(self.text.encode("utf-8")).hexdigest()
+
+
+def _seeds(value: Any) -> tuple[int, ...]:
+    def ok(n: Any) -> bool:
+        return isinstance(n, int) and not isinstance(n, bool) and n >= 0
+
+    if ok(value) and value > 0:
+        return tuple(range(value))
+    if isinstance(value, list) and value and all(ok(n) for n in value):
+        if len(set(value)) != len(value):
+            raise InputError("seeds", "seeds repeat: every run must appear once")
+        return tuple(value)
+    if isinstance(value, dict):
+        unknown = set(value) - {"start", "count"}
+        if unknown:
+            raise InputError(f"seeds.{sorted(unknown)[0]}", "unknown key (expected start, count)")
+        start, count = value.get("start", 0), value.get("count")
+        if not ok(start):
+            raise InputError("seeds.start", "must be a non-negative integer")
+        if not ok(count) or count == 0:
+            raise InputError("seeds.count", "must be a positive integer")
+        return tuple(range(start, start + count))
+    raise InputError(
+        "seeds", "expected a positive count, a list of non-negative integers, or {start, count}"
+    )
+
+
+def _table(doc: dict[str, Any], name: str) -> dict[str, Any]:
+    value = doc.get(name, {})
+    if not isinstance(value, dict):
+        raise InputError(name, "expected a table of parameters")
+    return value
+
+
+def parse_sweep(text: str, path: str = "<sweep>") -> Sweep:
+    """Parse and validate sweep-file ``text`` (InputError naming the offending key)."""
+    try:
+        doc = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError(path, f"not valid TOML: {exc}") from None
+    for key in doc:
+        if key not in TOP_LEVEL:
+            raise InputError(key, f"unknown key in sweep file (known: {', '.join(TOP_LEVEL)})")
+    if "command" not in doc:
+        raise InputError("command", "missing: name the run command to sweep")
+    command = doc["command"]
+    module_path, module = resolve_command(command)
+
+    name = doc.get("name", Path(path).stem)
+    description = doc.get("description", "")
+    for key, value in (("name", name), ("description", description)):
+        if not isinstance(value, str):
+            raise InputError(key, "expected a string")
+    seeds = _seeds(doc.get("seeds", 1))
+    timeout = doc.get("timeout")
+    if timeout is not None and (
+        isinstance(timeout, bool) or not isinstance(timeout, (int, float)) or timeout <= 0
+    ):
+        raise InputError("timeout", "expected a positive number of seconds")
+
+    fixed = _table(doc, "fixed")
+    grid = _table(doc, "grid")
+    for key, values in grid.items():
+        if not isinstance(values, list) or not values:
+            raise InputError(f"grid.{key}", "expected a non-empty list of values")
+    cases = doc.get("cases", [{}])
+    if not isinstance(cases, list) or not cases or not all(isinstance(c, dict) for c in cases):
+        raise InputError("cases", "expected an array of tables ([[cases]])")
+
+    combos: list[dict[str, Any]] = []
+    origin: list[dict[str, str]] = []
+    for i, case in enumerate(cases):
+        for key in case:
+            if key in fixed:
+                raise InputError(f"cases[{i}].{key}", "also given in [fixed]")
+            if key in grid:
+                raise InputError(f"cases[{i}].{key}", "also given in [grid]")
+        for key in grid:
+            if key in fixed:
+                raise InputError(f"grid.{key}", "also given in [fixed]")
+        for point in itertools.product(*grid.values()):
+            combo = {**fixed, **case, **dict(zip(grid, point, strict=True))}
+            combos.append(combo)
+            origin.append(
+                {
+                    **{k: f"fixed.{k}" for k in fixed},
+                    **{k: f"cases[{i}].{k}" for k in case},
+                    **{k: f"grid.{k}" for k in grid},
+                }
+            )
+
+    tasks: list[Task] = []
+    seen: dict[str, int] = {}
+    for combo, where in zip(combos, origin, strict=True):
+        for seed in seeds:
+            try:
+                task = make_task(RunSpec(command, combo, seed), module_path, module)
+            except InputError as exc:
+                top = exc.field.split(".")[0]
+                field = where.get(top, exc.field)
+                suffix = exc.field[len(top) :]
+                raise InputError(field + suffix, f"{exc.message} (command {command!r})") from None
+            if task.key in seen:
+                raise InputError(
+                    "grid" if grid else "cases",
+                    f"the same run appears twice (params {combo}, seed {seed})",
+                )
+            seen[task.key] = len(tasks)
+            tasks.append(task)
+
+    swept = tuple(
+        k
+        for k in dict.fromkeys(k for c in combos for k in c)
+        if len({_hashable(c.get(k)) for c in combos}) > 1
+    )
+    return Sweep(
+        name=name,
+        description=description,
+        command=command,
+        module=module_path,
+        seeds=seeds,
+        combos=tuple(combos),
+        swept=swept,
+        timeout=float(timeout) if timeout is not None else None,
+        text=text,
+        path=path,
+        tasks=tuple(tasks),
+    )
+
+
+def _hashable(value: Any) -> Any:
+    return repr(value)
+
+
+def load_sweep(path: str | Path) -> Sweep:
+    """Read and validate the sweep file at ``path``."""
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise InputError(str(path), "sweep file not found") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InputError(str(path), f"cannot read sweep file: {exc}") from None
+    return parse_sweep(text, str(path))
