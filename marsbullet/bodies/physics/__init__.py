@@ -1,0 +1,60 @@
+"""The physics body: PyBullet heightfield world, differential-drive rovers, sensors, radios.
+
+Public API (see docs/physics.md)::
+
+    world = PhysicsWorld(terrain, PhysicsConfig(), seed)
+    rover = world.add_rover(cell_xy)
+    rover.follow(world.cells_to_world(path_cells))
+    world.step()                      # one control period
+    rover.status, rover.pose          # driving | arrived | stuck | tipped | idle
+    world.cells_in_view(rover, radius_cells, line_of_sight=True)
+    world.link_up(a, b, SHORT_RANGE)
+    world.close()                     # or use the world as a context manager
+
+Importing this package imports PyBullet; the grid body never does.
+"""
+
+from marsbullet.bodies.physics.config import MARS_GRAVITY, PhysicsConfig
+from marsbullet.bodies.physics.control import (
+    ARRIVED,
+    DRIVING,
+    IDLE,
+    STATUSES,
+    STUCK,
+    TIPPED,
+    DriveLimits,
+    FollowerGains,
+)
+from marsbullet.bodies.physics.frames import Pose
+from marsbullet.bodies.physics.radio import LONG_RANGE, SHORT_RANGE, RadioSpec, Transfer
+from marsbullet.bodies.physics.rover import Rover, Station
+from marsbullet.bodies.physics.sensors import FieldMill, MillSpec, OdometryNoise, Reading
+from marsbullet.bodies.physics.urdf import RoverModel, read_rover_urdf
+from marsbullet.bodies.physics.world import PhysicsWorld
+
+__all__ = [
+    "ARRIVED",
+    "DRIVING",
+    "IDLE",
+    "LONG_RANGE",
+    "MARS_GRAVITY",
+    "SHORT_RANGE",
+    "STATUSES",
+    "STUCK",
+    "TIPPED",
+    "DriveLimits",
+    "FieldMill",
+    "FollowerGains",
+    "MillSpec",
+    "OdometryNoise",
+    "PhysicsConfig",
+    "PhysicsWorld",
+    "Pose",
+    "RadioSpec",
+    "Reading",
+    "Rover",
+    "RoverModel",
+    "Station",
+    "Transfer",
+    "read_rover_urdf",
+]

@@ -1,0 +1,70 @@
+"""Physics settings, checked at construction (dm_control style).
+
+Defaults (measured on this machine, docs/physics.md): dt 1/60 s with 10 solver iterations keeps
+the closed-form driving tests inside their tolerances and runs 5 rovers at well over 40x real
+time; a control period of 3 physics steps (20 Hz) matches the field mill's sample rate.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from marsbullet.core.errors import InputError
+
+MARS_GRAVITY = 3.711  # [m/s^2] ESA fact sheet
+PHYSICS_DT = 1.0 / 60.0  # [s]
+SOLVER_ITERATIONS = 10
+CONTROL_PERIOD = 3.0 / 60.0  # [s] 20 Hz
+# A body may move at most this share of the wheel radius per physics substep before contacts
+# risk tunnelling (REFERENCE.md: bound speed*dt/substeps at config time).
+TUNNEL_FRACTION = 0.25
+
+
+@dataclass(frozen=True)
+class PhysicsConfig:
+    physics_dt: float = PHYSICS_DT  # [s]
+    control_period: float = CONTROL_PERIOD  # [s], a whole multiple of physics_dt
+    solver_iterations: int = SOLVER_ITERATIONS
+    substeps: int = 1  # PyBullet numSubSteps per physics step
+    gravity: float = MARS_GRAVITY  # [m/s^2]
+    terrain_friction: float = 1.0  # multiplies the wheels' 0.7 (Bullet multiplies frictions)
+    gui: bool = False
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.physics_dt) and 0 < self.physics_dt <= 0.1):
+            raise InputError("physics_dt", f"must be in (0, 0.1] s, got {self.physics_dt}")
+        if not (math.isfinite(self.control_period) and self.control_period > 0):
+            raise InputError("control_period", f"must be positive, got {self.control_period}")
+        n = self.control_period / self.physics_dt
+        if n < 1 - 1e-9 or abs(n - round(n)) > 1e-6 * max(1.0, n):
+            raise InputError(
+                "control_period",
+                f"{self.control_period:g} s is not a whole multiple of the physics step "
+                f"{self.physics_dt:g} s",
+            )
+        if not (isinstance(self.solver_iterations, int) and 1 <= self.solver_iterations <= 1000):
+            raise InputError("solver_iterations", "must be an integer in 1..1000")
+        if not (isinstance(self.substeps, int) and 1 <= self.substeps <= 100):
+            raise InputError("substeps", "must be an integer in 1..100")
+        if not (math.isfinite(self.gravity) and self.gravity > 0):
+            raise InputError("gravity", "must be a positive number of m/s^2")
+
+    @property
+    def steps_per_control(self) -> int:
+        return round(self.control_period / self.physics_dt)
+
+    def max_safe_speed(self, wheel_radius: float) -> float:
+        """Fastest speed [m/s] that moves < TUNNEL_FRACTION * wheel radius per substep."""
+        return TUNNEL_FRACTION * wheel_radius * self.substeps / self.physics_dt
+
+    def check_speed(self, speed: float, wheel_radius: float, field: str = "max_speed") -> None:
+        if not (math.isfinite(speed) and speed > 0):
+            raise InputError(field, f"must be a positive speed in m/s, got {speed}")
+        limit = self.max_safe_speed(wheel_radius)
+        if speed > limit:
+            raise InputError(
+                field,
+                f"{speed:g} m/s would tunnel through the ground at physics_dt "
+                f"{self.physics_dt:g} s (limit {limit:.2f} m/s: lower the speed or the step)",
+            )

@@ -1,0 +1,203 @@
+"""One rover in a :class:`~marsbullet.bodies.physics.world.PhysicsWorld`.
+
+The rover owns its controller, watchdogs and sensors; the world calls
+:meth:`Rover.before_step` (controller -> wheel motors) and :meth:`Rover.after_step` (read the
+pose once, update status, odometry and field mill) around the physics steps. Joints are found
+by name (:mod:`marsbullet.bodies.physics.urdf`), never by hard-coded index.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+
+from marsbullet.bodies.physics.control import (
+    ARRIVED,
+    DRIVING,
+    IDLE,
+    STUCK,
+    TIPPED,
+    DiffDrive,
+    DriveLimits,
+    FollowerGains,
+    PurePursuit,
+    Watchdog,
+)
+from marsbullet.bodies.physics.frames import Pose, rotate, tilt_of, yaw_of
+from marsbullet.bodies.physics.sensors import FieldMill, Odometry
+from marsbullet.bodies.physics.urdf import RoverModel
+
+FALL_DEPTH = 0.5  # [m] below the terrain surface = fell through it (tunnelling)
+
+
+class Rover:
+    def __init__(
+        self,
+        world,
+        index: int,
+        body: int,
+        model: RoverModel,
+        limits: DriveLimits,
+        gains: FollowerGains,
+        mill: FieldMill | None,
+        odometry: Odometry,
+        antenna_extension: float,
+        name: str,
+    ) -> None:
+        c = world.client
+        self.world, self.index, self.body, self.model, self.name = world, index, body, model, name
+        self.limits, self.gains = limits, gains
+        joints = {c.getJointInfo(body, j)[1].decode(): j for j in range(c.getNumJoints(body))}
+        self._wheels = [joints[n] for n in model.left + model.right]
+        self._n_left = len(model.left)
+        self._forces = [model.max_wheel_torque] * len(self._wheels)
+        # getBasePositionAndOrientation reports the base's centre of mass; keep the offset
+        # to recover the URDF base-link frame (the axle centre).
+        self._com = tuple(c.getDynamicsInfo(body, -1)[3])
+        self._get_pose = c.getBasePositionAndOrientation  # bound once (hot path)
+        self._set_motors = c.setJointMotorControlArray
+        self._velocity_control = world.pb.VELOCITY_CONTROL
+        self.drive = DiffDrive(model.wheel_radius, model.track, model.max_wheel_speed, limits)
+        self.follower = PurePursuit(gains, limits.max_speed)
+        self.watchdog = Watchdog(gains)
+        self.mill = mill
+        self.odometry = odometry
+        self.antenna_extension = antenna_extension
+        self.status = IDLE
+        self.fault = ""
+        self.distance = 0.0  # [m] driven over ground (xy)
+        self._manual: tuple[float, float] | None = None
+        self._last_wheels: tuple[float, float] | None = None
+        self.pose = self._read_pose()
+        self.odometry.reset(self.pose)
+
+    # ------------------------------------------------------------------ commands
+    def follow(self, waypoints: Sequence[Sequence[float]]) -> None:
+        """Drive through world-metre waypoints (x, y); status becomes ``driving``."""
+        if self.status == TIPPED:
+            return
+        pts = [tuple(map(float, p[:2])) for p in waypoints]
+        self._manual = None
+        if not pts:
+            self.stop()
+            return
+        self.follower.set_path(self.pose.xy, pts)
+        self.watchdog.reset(self.world.time, self.follower.remaining(self.pose))
+        self.status = DRIVING
+
+    def command(self, v: float, omega: float) -> None:
+        """Direct (v [m/s], omega [rad/s]) command, still through the rate limits."""
+        if self.status != TIPPED:
+            self._manual = (float(v), float(omega))
+            self.status = DRIVING
+
+    def stop(self) -> None:
+        self._manual = None
+        if self.status != TIPPED:
+            self.status = IDLE
+
+    # ------------------------------------------------------------------ stepping
+    def before_step(self, dt: float) -> None:
+        if self.status == DRIVING and self._manual is not None:
+            v, w = self._manual
+        elif self.status == DRIVING:
+            v, w, arrived = self.follower.command(self.pose)
+            if arrived:
+                self.status = ARRIVED
+        else:
+            v = w = 0.0
+        left, right = self.drive.wheel_speeds(v, w, dt)
+        if (left, right) != self._last_wheels:
+            n = self._n_left
+            targets = [left] * n + [right] * (len(self._wheels) - n)
+            self._set_motors(
+                self.body,
+                self._wheels,
+                self._velocity_control,
+                targetVelocities=targets,
+                forces=self._forces,
+            )
+            self._last_wheels = (left, right)
+
+    def after_step(self, t: float) -> None:
+        last = self.pose
+        self.pose = pose = self._read_pose()
+        self.distance += math.hypot(pose.x - last.x, pose.y - last.y)
+        self.odometry.update(pose)
+        if self.status != TIPPED:
+            self._check_faults(t, pose)
+        if self.status == DRIVING and self._manual is None:
+            if self.watchdog.stuck(t, self.follower.remaining(pose)):
+                self.status, self.fault = STUCK, "no progress"
+        if self.mill is not None and self.mill.due(t):
+            x, y, z = self.mill_position()
+            self.mill.sample(t, x, y, z - float(self.world.ground_height((x, y))))
+
+    def _check_faults(self, t: float, pose: Pose) -> None:
+        ground = float(self.world.ground_height(pose.xy))
+        if pose.z < ground - FALL_DEPTH:
+            self.status, self.fault = TIPPED, "fell through the terrain"
+        elif not self.world.frame_contains(pose.xy):
+            self.status, self.fault = STUCK, "left the map"
+        elif self.watchdog.tipped(t, pose.tilt):
+            self.status, self.fault = TIPPED, f"tilt {math.degrees(pose.tilt):.0f} deg"
+
+    # ------------------------------------------------------------------ geometry
+    def _read_pose(self) -> Pose:
+        com, q = self._get_pose(self.body)
+        ox, oy, oz = rotate(q, self._com)
+        self._q = q
+        return Pose(com[0] - ox, com[1] - oy, com[2] - oz, yaw_of(q), tilt_of(q))
+
+    def _frame_point(self, offset: tuple[float, float, float]) -> tuple[float, float, float]:
+        dx, dy, dz = rotate(self._q, offset)
+        p = self.pose
+        return (p.x + dx, p.y + dy, p.z + dz)
+
+    def mill_position(self) -> tuple[float, float, float]:
+        """World position [m] of the field mill frame."""
+        return self._frame_point(self.model.mill_offset)
+
+    def antenna_position(self) -> tuple[float, float, float]:
+        """World position [m] of the antenna tip (plus any telescopic extension)."""
+        x, y, z = self.model.antenna_offset
+        return self._frame_point((x, y, z + self.antenna_extension))
+
+    @property
+    def cell(self) -> tuple[int, int]:
+        cx, cy = self.world.frame.world_to_cell(self.pose.xy)
+        return (int(cx), int(cy))
+
+    @property
+    def estimated_pose(self) -> Pose:
+        """Pose from odometry (equals :attr:`pose` without odometry noise)."""
+        return self.odometry.estimate
+
+    def record(self) -> dict:
+        """JSON-able state summary."""
+        return {
+            "name": self.name,
+            "status": self.status,
+            "fault": self.fault,
+            "pose": {k: round(v, 6) for k, v in self.pose.as_dict().items()},
+            "cell": list(self.cell),
+            "distance": round(self.distance, 6),
+            "mill_samples": 0 if self.mill is None else len(self.mill.readings),
+        }
+
+
+class Station:
+    """A fixed base station with an antenna (radio endpoint)."""
+
+    def __init__(self, body: int, antenna: tuple[float, float, float], name: str) -> None:
+        self.body, self.name = body, name
+        self._antenna = antenna
+
+    def antenna_position(self) -> tuple[float, float, float]:
+        return self._antenna
+
+
+def antenna_array(nodes: Sequence) -> np.ndarray:
+    return np.array([n.antenna_position() for n in nodes], dtype=np.float64).reshape(-1, 3)

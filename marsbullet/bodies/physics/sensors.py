@@ -1,0 +1,145 @@
+"""On-board sensors: field mill on the mast, pose with optional odometry noise.
+
+The field mill samples any :class:`marsbullet.fields.base.Field` at the mast's real 3-D
+position (z above the local ground, as the protocol asks) and the simulation time. The
+instrument model (REFERENCE.md; Boltek EFM-100, Campbell CS110):
+
+    E_mount = gain * E(x, y, z_agl, t)          mount enhancement, 2-3x
+    E_lag  += (E_mount - E_lag) * (1 - exp(-dt / lag))   0.1 s first-order response
+    reading = clip(E_lag + offset + N(0, noise), -saturation, +saturation)
+
+with a per-instrument offset drawn once in +-offset_max, and one sample every 1/rate seconds
+(checked after each control step, so the effective rate is at most 1/control_period).
+Cell sensing (which cells a rover sees) lives on the world, which owns the terrain.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from marsbullet.bodies.physics.frames import Pose, wrap_angle
+from marsbullet.core.errors import InputError
+
+MILL_NOISE = 7.5  # [V/m] 1-sigma, REFERENCE.md 5-10 V/m
+MILL_OFFSET = 30.0  # [V/m] offset drawn uniformly in +-this, REFERENCE.md
+MILL_SATURATION = 20_000.0  # [V/m] +-20 kV/m range, REFERENCE.md (= breakdown at Mars pressure)
+MILL_RATE = 20.0  # [Hz]
+MILL_LAG = 0.1  # [s]
+MILL_GAIN = 2.5  # [-] mount enhancement, REFERENCE.md 2-3x
+
+
+@dataclass(frozen=True)
+class MillSpec:
+    noise: float = MILL_NOISE
+    offset_max: float = MILL_OFFSET
+    saturation: float = MILL_SATURATION
+    rate: float = MILL_RATE
+    lag: float = MILL_LAG
+    gain: float = MILL_GAIN
+
+    def __post_init__(self) -> None:
+        for name in ("noise", "offset_max", "lag"):
+            if not getattr(self, name) >= 0:
+                raise InputError(f"mill.{name}", "must be >= 0")
+        for name in ("saturation", "rate", "gain"):
+            if not getattr(self, name) > 0:
+                raise InputError(f"mill.{name}", "must be > 0")
+
+
+@dataclass(frozen=True)
+class Reading:
+    t: float  # [s] sim time
+    x: float  # [m] mast position, world
+    y: float
+    z: float  # [m] above local ground
+    value: float  # [V/m] instrument output
+    true_value: float  # [V/m] field at the mast before the instrument (for evaluation only)
+
+
+class FieldMill:
+    """A field mill bound to one rover's mast and a Field; keeps its readings."""
+
+    def __init__(self, field, spec: MillSpec, rng: np.random.Generator) -> None:
+        self.field = field
+        self.spec = spec
+        self.rng = rng
+        self.offset = float(rng.uniform(-spec.offset_max, spec.offset_max))
+        self.readings: list[Reading] = []
+        self._state: float | None = None
+        self._t_last = 0.0
+        self._next = 0.0
+
+    def due(self, t: float) -> bool:
+        return t + 1e-9 >= self._next
+
+    def sample(self, t: float, x: float, y: float, z_agl: float) -> Reading:
+        s = self.spec
+        e = float(np.asarray(self.field.value(np.array([x, y, z_agl]), t)))
+        mounted = s.gain * e
+        if self._state is None or s.lag == 0:
+            self._state = mounted
+        else:
+            a = 1.0 - math.exp(-(t - self._t_last) / s.lag)
+            self._state += (mounted - self._state) * a
+        self._t_last = t
+        noisy = self._state + self.offset + (s.noise * float(self.rng.standard_normal()))
+        value = min(s.saturation, max(-s.saturation, noisy))
+        reading = Reading(t, x, y, z_agl, value, e)
+        self.readings.append(reading)
+        self._next += 1.0 / s.rate
+        if self._next <= t:  # control period longer than the sample period: no backlog
+            self._next = t + 1.0 / s.rate
+        return reading
+
+
+@dataclass(frozen=True)
+class OdometryNoise:
+    """Wheel-odometry error growth (a standard motion-noise model, Thrun et al.)."""
+
+    per_metre: float = 0.02  # [m of error / m driven], 1 sigma
+    per_radian: float = 0.02  # [rad of error / rad turned], 1 sigma
+    heading_per_metre: float = 0.005  # [rad / m driven], 1 sigma
+
+
+class Odometry:
+    """Dead-reckoned pose: true body-frame increments corrupted by proportional noise."""
+
+    def __init__(self, noise: OdometryNoise | None, rng: np.random.Generator) -> None:
+        self.noise = noise
+        self.rng = rng
+        self.estimate: Pose | None = None
+        self._last: Pose | None = None
+
+    def reset(self, pose: Pose) -> None:
+        self.estimate = self._last = pose
+
+    def update(self, true_pose: Pose) -> Pose:
+        if self._last is None:
+            self.reset(true_pose)
+        last = self._last
+        self._last = true_pose
+        if self.noise is None:
+            self.estimate = true_pose
+            return true_pose
+        dx, dy = true_pose.x - last.x, true_pose.y - last.y
+        c, s = math.cos(last.yaw), math.sin(last.yaw)
+        fwd, side = c * dx + s * dy, -s * dx + c * dy  # increment in the old body frame
+        dyaw = wrap_angle(true_pose.yaw - last.yaw)
+        dist = math.hypot(fwd, side)
+        n = self.noise
+        e1, e2, e3 = self.rng.standard_normal(3)
+        fwd += n.per_metre * dist * e1
+        dyaw += n.per_radian * abs(dyaw) * e2 + n.heading_per_metre * dist * e3
+        est = self.estimate
+        c, s = math.cos(est.yaw), math.sin(est.yaw)
+        self.estimate = Pose(
+            est.x + c * fwd - s * side,
+            est.y + s * fwd + c * side,
+            true_pose.z,
+            wrap_angle(est.yaw + dyaw),
+            true_pose.tilt,
+        )
+        return self.estimate

@@ -1,0 +1,338 @@
+"""The physics body's world: one PyBullet client, one heightfield, rovers, stations, radios.
+
+    with PhysicsWorld(terrain, PhysicsConfig(), seed=3, field=devil) as world:
+        rover = world.add_rover((50, 50))
+        rover.follow(world.cells_to_world([(52, 50), (55, 53)]))
+        while rover.status == "driving":
+            world.step()              # one control period
+
+A world owns its own client (DIRECT unless ``gui=True``; never the global client), is built
+fresh per run and released by :meth:`close` (or the context manager), so nothing - shapes,
+URDF caches, memory - leaks into the next run in the same process (REFERENCE.md).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+import os
+import sys
+from collections.abc import Iterator, Sequence
+from pathlib import Path
+
+import numpy as np
+import pybullet
+from pybullet_utils.bullet_client import BulletClient
+
+from marsbullet.bodies.physics.config import PhysicsConfig
+from marsbullet.bodies.physics.control import DriveLimits, FollowerGains
+from marsbullet.bodies.physics.frames import rotate, yaw_quat
+from marsbullet.bodies.physics.radio import (
+    BODY_GROUP,
+    TERRAIN_GROUP,
+    RadioSpec,
+    Transfer,
+    rays_clear,
+)
+from marsbullet.bodies.physics.rover import Rover, Station, antenna_array
+from marsbullet.bodies.physics.sensors import FieldMill, MillSpec, Odometry, OdometryNoise
+from marsbullet.bodies.physics.urdf import read_rover_urdf
+from marsbullet.core.assets import asset_path
+from marsbullet.core.errors import InputError
+from marsbullet.core.seeding import Streams
+from marsbullet.terrain.heightfield import Heightfield, HeightfieldConfig, build_heightfield
+from marsbullet.terrain.maps import IMPASSABLE, TerrainMap
+
+SPAWN_CLEARANCE = 0.03  # [m] wheels start this far above the ground hit by the spawn ray
+SIGHT_TARGET_HEIGHT = 0.1  # [m] a cell counts as seen if this point above its centre is visible
+
+
+@contextlib.contextmanager
+def _stdout_to_stderr() -> Iterator[None]:
+    """PyBullet's C code prints to fd 1 (e.g. "argv[0]="), which would corrupt --json output."""
+    try:
+        fd = sys.stdout.fileno()
+    except (AttributeError, OSError, ValueError):
+        yield
+        return
+    sys.stdout.flush()
+    saved = os.dup(fd)
+    try:
+        os.dup2(sys.stderr.fileno(), fd)
+        yield
+    finally:
+        os.dup2(saved, fd)
+        os.close(saved)
+
+
+def default_urdf() -> Path:
+    return asset_path("urdf", "rover.urdf")
+
+
+class PhysicsWorld:
+    """A fresh PyBullet world over ``terrain``. See the module docstring."""
+
+    def __init__(
+        self,
+        terrain: TerrainMap,
+        config: PhysicsConfig | None = None,
+        seed: int = 0,
+        heightfield: HeightfieldConfig | Heightfield | None = None,
+        field=None,
+    ) -> None:
+        self.config = cfg = config or PhysicsConfig()
+        self.terrain = terrain
+        self.streams = Streams(seed)
+        self.field = field
+        hf = heightfield
+        self.heightfield = hf if isinstance(hf, Heightfield) else build_heightfield(terrain, hf)
+        self.frame = self.heightfield.frame
+        self.time = 0.0  # [s] simulation time
+        self.steps = 0  # control steps taken
+        self.rovers: list[Rover] = []
+        self.stations: list[Station] = []
+        self.transfers: list[Transfer] = []
+        self._radio_rng = self.streams.rng("radio")
+        self.pb = pybullet
+        with _stdout_to_stderr():
+            self.client = BulletClient(pybullet.GUI if cfg.gui else pybullet.DIRECT)
+        c = self.client
+        c.resetSimulation()
+        c.setGravity(0.0, 0.0, -cfg.gravity)
+        c.setPhysicsEngineParameter(
+            fixedTimeStep=cfg.physics_dt,
+            numSolverIterations=cfg.solver_iterations,
+            numSubSteps=cfg.substeps if cfg.substeps > 1 else 0,
+            deterministicOverlappingPairs=1,
+            enableFileCaching=0,  # a rewritten URDF at the same path must not load stale
+        )
+        self._n_steps = cfg.steps_per_control
+        self._step_physics = c.stepSimulation  # bound once: BulletClient wraps per attribute
+        self.terrain_body = self._make_terrain()
+
+    # ------------------------------------------------------------------ terrain
+    def _make_terrain(self) -> int:
+        c, hf = self.client, self.heightfield
+        shape = c.createCollisionShape(
+            pybullet.GEOM_HEIGHTFIELD,
+            meshScale=[hf.spacing, hf.spacing, 1.0],
+            heightfieldData=hf.pybullet_data(),
+            numHeightfieldRows=hf.rows,
+            numHeightfieldColumns=hf.columns,
+        )
+        body = c.createMultiBody(0, shape, basePosition=hf.body_position())
+        c.changeDynamics(body, -1, lateralFriction=self.config.terrain_friction)
+        c.setCollisionFilterGroupMask(body, -1, TERRAIN_GROUP, -1)
+        return body
+
+    def ground_height(self, xy) -> np.ndarray:
+        """Terrain height [m] under world points (..., 2) from the height samples."""
+        return self.heightfield.height_at(xy)
+
+    def raycast_ground(self, xy: Sequence[float]) -> float:
+        """Terrain height [m] under (x, y) as PyBullet sees it (straight-down ray)."""
+        top = float(self.heightfield.heights.max()) + 10.0
+        bottom = float(self.heightfield.heights.min()) - 10.0
+        hit = self.client.rayTestBatch(
+            [[xy[0], xy[1], top]], [[xy[0], xy[1], bottom]], collisionFilterMask=TERRAIN_GROUP
+        )[0]
+        if hit[0] < 0:
+            raise InputError("start", f"no ground under ({xy[0]:.2f}, {xy[1]:.2f}) m")
+        return float(hit[3][2])
+
+    def frame_contains(self, xy: Sequence[float]) -> bool:
+        w, h = self.frame.extent
+        return 0.0 <= xy[0] < w and 0.0 <= xy[1] < h
+
+    def cells_to_world(self, cells) -> list[tuple[float, float]]:
+        """Cell (x, y) pairs -> world centres, as a waypoint list for :meth:`Rover.follow`."""
+        return [tuple(map(float, p)) for p in self.frame.cell_to_world(np.asarray(cells))]
+
+    def check_cell(self, cell: Sequence[int], field: str = "start") -> tuple[int, int]:
+        x, y = (int(cell[0]), int(cell[1]))
+        if not bool(self.frame.contains((x, y))):
+            w, h = self.frame.width, self.frame.height
+            raise InputError(field, f"cell ({x}, {y}) is outside the {w}x{h} map")
+        if self.terrain.hazard[y, x] >= IMPASSABLE:
+            raise InputError(field, f"cell ({x}, {y}) is impassable (hazard 5)")
+        return x, y
+
+    # ------------------------------------------------------------------ bodies
+    def add_rover(
+        self,
+        cell: Sequence[int],
+        urdf: str | Path | None = None,
+        yaw: float = 0.0,
+        limits: DriveLimits | None = None,
+        gains: FollowerGains | None = None,
+        mill: MillSpec | None = None,
+        odometry_noise: OdometryNoise | None = None,
+        antenna_extension: float = 0.0,
+        name: str | None = None,
+    ) -> Rover:
+        """Spawn a rover at the centre of ``cell`` (x, y), dropped onto the ground by raycast."""
+        model = read_rover_urdf(urdf or default_urdf())
+        limits = limits or DriveLimits()
+        self.config.check_speed(limits.max_speed, model.wheel_radius)
+        x, y = self.check_cell(cell)
+        wx, wy = (float(v) for v in self.frame.cell_to_world((x, y)))
+        # Lowest wheel bottom sits 1 wheel radius below the axle (base frame): clear it.
+        z = self.raycast_ground((wx, wy)) + model.wheel_radius + SPAWN_CLEARANCE
+        with _stdout_to_stderr():
+            body = self.client.loadURDF(str(model.path), [wx, wy, z], yaw_quat(yaw))
+        if body < 0:
+            raise InputError("urdf", f"PyBullet could not load {model.path}")
+        c = self.client
+        for link in range(-1, c.getNumJoints(body)):
+            c.setCollisionFilterGroupMask(body, link, BODY_GROUP, -1)
+        # The base frame is the COM in PyBullet: re-place so the URDF base frame is at z.
+        com = c.getDynamicsInfo(body, -1)[3]
+        off = rotate(yaw_quat(yaw), com)
+        c.resetBasePositionAndOrientation(
+            body, [wx + off[0], wy + off[1], z + off[2]], yaw_quat(yaw)
+        )
+        i = len(self.rovers)
+        field = self.field
+        mill_obj = None
+        if field is not None:
+            mill_obj = FieldMill(field, mill or MillSpec(), self.streams.rng("mill", i))
+        rover = Rover(
+            self,
+            i,
+            body,
+            model,
+            limits,
+            gains or FollowerGains(),
+            mill_obj,
+            Odometry(odometry_noise, self.streams.rng("odometry", i)),
+            antenna_extension,
+            name or f"rover{i}",
+        )
+        self.rovers.append(rover)
+        return rover
+
+    def add_station(self, cell: Sequence[int], name: str = "base") -> Station:
+        """A fixed base station on the ground at the centre of ``cell``."""
+        x, y = self.check_cell(cell, field="base")
+        wx, wy = (float(v) for v in self.frame.cell_to_world((x, y)))
+        z = self.raycast_ground((wx, wy))
+        path = asset_path("urdf", "base_station.urdf")
+        with _stdout_to_stderr():
+            body = self.client.loadURDF(str(path), [wx, wy, z], useFixedBase=True)
+        c = self.client
+        antenna = None
+        for j in range(c.getNumJoints(body)):
+            c.setCollisionFilterGroupMask(body, j, BODY_GROUP, -1)
+            if c.getJointInfo(body, j)[12].decode() == "antenna":
+                antenna = tuple(c.getLinkState(body, j)[4])
+        c.setCollisionFilterGroupMask(body, -1, BODY_GROUP, -1)
+        if antenna is None:
+            raise InputError("base", f"{path.name} has no antenna link")
+        station = Station(body, antenna, name)
+        self.stations.append(station)
+        return station
+
+    # ------------------------------------------------------------------ stepping
+    def step(self) -> None:
+        """Advance one control period: controllers -> physics steps -> sensors and radios."""
+        dt = self.config.control_period
+        for rover in self.rovers:
+            rover.before_step(dt)
+        for _ in range(self._n_steps):
+            self._step_physics()
+        self.steps += 1
+        self.time = self.steps * dt  # no float drift over long runs
+        for rover in self.rovers:
+            rover.after_step(self.time)
+        self._advance_transfers(dt)
+
+    def run(self, seconds: float, until=None) -> None:
+        """Step for ``seconds`` of sim time, or until ``until(world)`` is true."""
+        n = math.ceil(seconds / self.config.control_period - 1e-9)
+        for _ in range(n):
+            self.step()
+            if until is not None and until(self):
+                return
+
+    def settle(self, seconds: float = 1.0) -> None:
+        """Let freshly spawned bodies come to rest (wheels held) before a run starts."""
+        self.run(seconds)
+
+    # ------------------------------------------------------------------ sensing
+    def cells_in_view(
+        self, rover: Rover, radius_cells: float, line_of_sight: bool = False
+    ) -> np.ndarray:
+        """(N, 2) int cells (x, y) whose centres lie within the radius of the rover's real
+        position; with ``line_of_sight`` only those whose centre (0.1 m above ground) is
+        visible from the field-mill mast top over the terrain."""
+        s = self.frame.cell_size
+        px, py = rover.pose.x, rover.pose.y
+        r = radius_cells * s
+        lo = np.floor((np.array([px, py]) - r) / s).astype(int)
+        hi = np.floor((np.array([px, py]) + r) / s).astype(int)
+        lo = np.maximum(lo, 0)
+        hi = np.minimum(hi, [self.frame.width - 1, self.frame.height - 1])
+        xs, ys = np.meshgrid(np.arange(lo[0], hi[0] + 1), np.arange(lo[1], hi[1] + 1))
+        cells = np.stack([xs.ravel(), ys.ravel()], axis=1)
+        centres = self.frame.cell_to_world(cells)
+        keep = np.hypot(centres[:, 0] - px, centres[:, 1] - py) <= r + 1e-9
+        cells, centres = cells[keep], centres[keep]
+        if not line_of_sight or len(cells) == 0:
+            return cells
+        eye = np.array(rover.mill_position())
+        targets = np.column_stack([centres, self.ground_height(centres) + SIGHT_TARGET_HEIGHT])
+        return cells[rays_clear(self.client, np.broadcast_to(eye, targets.shape), targets)]
+
+    # ------------------------------------------------------------------ radios
+    def link_up(self, a, b, radio: RadioSpec) -> bool:
+        """Can ``a`` and ``b`` (rovers or stations) talk on ``radio`` right now?"""
+        return bool(self.links([(a, b)], radio)[0])
+
+    def links(self, pairs: Sequence[tuple], radio: RadioSpec) -> np.ndarray:
+        """(N,) bool link state for many pairs in one batched raycast."""
+        if not pairs:
+            return np.zeros(0, dtype=bool)
+        pa = antenna_array([p[0] for p in pairs])
+        pb = antenna_array([p[1] for p in pairs])
+        up = np.linalg.norm(pa - pb, axis=1) <= radio.range
+        if up.any():
+            idx = np.flatnonzero(up)
+            up[idx] = rays_clear(self.client, pa[idx], pb[idx])
+        if radio.dropout > 0:
+            up &= self._radio_rng.random(len(up)) >= radio.dropout
+        return up
+
+    def exchange(self, a, b, radio: RadioSpec, nbytes: float) -> Transfer:
+        """Start sending ``nbytes`` between ``a`` and ``b``; it advances with each step while
+        the link is up (check ``transfer.done`` / ``t_done``)."""
+        transfer = Transfer(a, b, radio, nbytes, self.time)
+        self.transfers.append(transfer)
+        return transfer
+
+    def _advance_transfers(self, dt: float) -> None:
+        active = [t for t in self.transfers if not t.done]
+        if not active:
+            self.transfers = []
+            return
+        for tr in active:
+            tr.advance(self.time, dt, self.link_up(tr.a, tr.b, tr.radio))
+        self.transfers = [t for t in self.transfers if not t.done]
+
+    # ------------------------------------------------------------------ lifetime
+    def close(self) -> None:
+        client = getattr(self, "client", None)
+        if client is not None:
+            with contextlib.suppress(Exception):
+                client.resetSimulation()
+            with contextlib.suppress(Exception):
+                client.disconnect()
+            self.client = None
+
+    def __enter__(self) -> PhysicsWorld:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def __del__(self) -> None:
+        self.close()

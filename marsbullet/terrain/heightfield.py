@@ -1,0 +1,211 @@
+"""Heights in metres from a hazard map, and the one cell <-> world conversion.
+
+The physics body drives on the same terrain the grid body plans on: the map's smooth
+``elevation`` noise becomes the large-scale relief, and each cell's hazard level becomes a
+physical surface the rover either can or cannot cross (documented choice, the paper leaves it
+open; wheel radius 0.10 m from REFERENCE.md):
+
+===== =========================================== ===========================================
+level surface                                     why
+===== =========================================== ===========================================
+1     smooth relief only                          easy ground
+2     +- 1.5 cm bumps at vertex spacing           gravel: a few % slower
+3     +- 3 cm bumps                               rough: slower, more heading corrections
+4     +- 5 cm bumps                               very rough, half the wheel radius: slow
+5     boulder block 0.8 m (+ up to 0.2 m) high,   taller than the chassis and 8x the wheel
+      walls >= 50 deg at 0.5 m vertex spacing     radius: a step no wheel climbs, beyond the
+                                                  45 deg tip-over slope and higher than the
+                                                  0.5 m antenna, so it also blocks radio
+===== =========================================== ===========================================
+
+The bump texture is seeded noise from the map's own seed (``meta["seed"]``), so one map always
+gives one heightfield. Relief defaults to 1.5 x the cell size, which keeps the steepest
+elevation slope of the shipped noise (0.12 per cell) near 10 deg at any cell size, inside the
+20 deg nominal slope limit.
+
+Frames (DESIGN.md "Units and frames"). World x runs along grid x (array column), world y
+along grid y (array row); the map's lower-left corner is the world origin, so cell (x, y)
+covers ``[x*s, (x+1)*s) x [y*s, (y+1)*s)`` and its centre is ``((x+0.5)*s, (y+0.5)*s)``.
+Height vertices sit at sub-cell centres ``((i+0.5)*d, (j+0.5)*d)`` with ``d = s/k``, so every
+vertex lies inside exactly one cell and obstacle walls straddle cell borders symmetrically.
+PyBullet puts ``numHeightfieldRows`` along x and reads the flat array as ``i + j*numRows``
+(= C order of a ``[j, i]`` = ``[y, x]`` array), and recentres the shape on (min+max)/2 in z;
+:meth:`Heightfield.body_position` undoes both.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.ndimage import map_coordinates
+
+from marsbullet.core.errors import InputError
+from marsbullet.core.seeding import Streams
+from marsbullet.terrain.maps import IMPASSABLE, TerrainMap
+from marsbullet.terrain.noise import fractal_noise
+
+# Bump amplitude [m] per hazard level 1..4 (index 0 unused).
+ROUGHNESS = (0.0, 0.0, 0.015, 0.03, 0.05)
+BLOCK_HEIGHT = 0.8  # [m] level-5 boulder block above the local relief
+BLOCK_JITTER = 0.2  # [m] extra, seeded, height variation on top of a block
+VERTEX_SPACING = 0.5  # [m] target spacing of height samples (REFERENCE: 0.2 m halves the rate)
+RELIEF_PER_CELL = 1.5  # [m of relief per m of cell size] -> steepest noise slope ~10 deg
+EXPLORATION_CELL = 2.0  # [m] physics cell of the exploration map (see docs/physics.md)
+ANOMALY_CELL = 1.0  # [m] the paper's anomaly arena
+
+
+@dataclass(frozen=True)
+class HeightfieldConfig:
+    """How a hazard map becomes metres. ``relief=None`` means ``RELIEF_PER_CELL * cell_size``."""
+
+    cell_size: float = ANOMALY_CELL  # [m]
+    vertex_spacing: float = VERTEX_SPACING  # [m], rounded so a cell holds a whole number
+    relief: float | None = None  # [m] height range of the elevation field
+    block_height: float = BLOCK_HEIGHT  # [m]
+    block_jitter: float = BLOCK_JITTER  # [m]
+    roughness: tuple[float, ...] = ROUGHNESS  # [m] per level, index 0 unused
+
+    def __post_init__(self) -> None:
+        if not (np.isfinite(self.cell_size) and self.cell_size > 0):
+            raise InputError(
+                "cell_size", f"must be a positive number of metres, got {self.cell_size}"
+            )
+        if not (np.isfinite(self.vertex_spacing) and 0 < self.vertex_spacing <= self.cell_size):
+            raise InputError(
+                "vertex_spacing", f"must be in (0, cell_size], got {self.vertex_spacing}"
+            )
+        if self.block_height <= 0 or self.block_jitter < 0:
+            raise InputError("block_height", "level-5 blocks need a positive height")
+        if len(self.roughness) != 5 or min(self.roughness) < 0:
+            raise InputError("roughness", "give 5 non-negative amplitudes (index 0 unused)")
+        # A level-5 wall must be steeper than the 45 deg tip-over slope (REFERENCE.md) or the
+        # rover could drive up it and the hazard level would mean nothing.
+        wall = np.degrees(np.arctan(self.block_height / self.spacing))
+        if wall < 45.0:
+            raise InputError(
+                "vertex_spacing", f"level-5 walls would be {wall:.0f} deg (< 45): use finer spacing"
+            )
+
+    @property
+    def subcells(self) -> int:
+        """Height samples per cell along each axis."""
+        return max(1, round(self.cell_size / self.vertex_spacing))
+
+    @property
+    def spacing(self) -> float:
+        """Actual vertex spacing [m]."""
+        return self.cell_size / self.subcells
+
+    @property
+    def relief_m(self) -> float:
+        return RELIEF_PER_CELL * self.cell_size if self.relief is None else float(self.relief)
+
+    @classmethod
+    def exploration(cls) -> HeightfieldConfig:
+        return cls(cell_size=EXPLORATION_CELL)
+
+
+@dataclass(frozen=True)
+class GridFrame:
+    """The one cell <-> world conversion (z comes from :class:`Heightfield`)."""
+
+    width: int  # cells along x
+    height: int  # cells along y
+    cell_size: float  # [m]
+
+    @property
+    def extent(self) -> tuple[float, float]:
+        return (self.width * self.cell_size, self.height * self.cell_size)
+
+    def cell_to_world(self, cells: np.ndarray | tuple) -> np.ndarray:
+        """Cell (x, y) index pairs (..., 2) -> world (X, Y) of the cell centres in metres."""
+        return (np.asarray(cells, dtype=np.float64) + 0.5) * self.cell_size
+
+    def world_to_cell(self, xy: np.ndarray | tuple) -> np.ndarray:
+        """World (X, Y) (..., 2) -> integer cell (x, y); points off the map give off-map cells."""
+        return np.floor(np.asarray(xy, dtype=np.float64) / self.cell_size).astype(np.int64)
+
+    def contains(self, cells: np.ndarray | tuple) -> np.ndarray:
+        c = np.asarray(cells)
+        return (
+            (c[..., 0] >= 0)
+            & (c[..., 0] < self.width)
+            & (c[..., 1] >= 0)
+            & (c[..., 1] < self.height)
+        )
+
+
+@dataclass(frozen=True)
+class Heightfield:
+    """Heights [m] at sub-cell vertices: ``heights[j, i]`` at world ((i+.5)d, (j+.5)d).
+
+    Attributes:
+        heights: (H*k, W*k) float64 metres, row = y index, column = x index.
+        frame: the cell <-> world conversion.
+        spacing: vertex spacing d [m].
+    """
+
+    heights: np.ndarray
+    frame: GridFrame
+    spacing: float
+
+    @property
+    def rows(self) -> int:
+        """PyBullet ``numHeightfieldRows``: vertex count along x."""
+        return self.heights.shape[1]
+
+    @property
+    def columns(self) -> int:
+        """PyBullet ``numHeightfieldColumns``: vertex count along y."""
+        return self.heights.shape[0]
+
+    def pybullet_data(self) -> list[float]:
+        """The flat list PyBullet reads as ``i + j*numRows``."""
+        return self.heights.ravel(order="C").tolist()
+
+    def body_position(self) -> tuple[float, float, float]:
+        """Where to put the heightfield body so vertex (i, j) lands at its world position."""
+        x0 = 0.5 * self.spacing + 0.5 * (self.rows - 1) * self.spacing
+        y0 = 0.5 * self.spacing + 0.5 * (self.columns - 1) * self.spacing
+        return (x0, y0, 0.5 * (float(self.heights.min()) + float(self.heights.max())))
+
+    def height_at(self, xy: np.ndarray | tuple) -> np.ndarray:
+        """Bilinear terrain height [m] under world points (..., 2); clamped at the edges."""
+        p = np.asarray(xy, dtype=np.float64) / self.spacing - 0.5
+        coords = np.stack([p[..., 1].ravel(), p[..., 0].ravel()])
+        z = map_coordinates(self.heights, coords, order=1, mode="nearest")
+        return z.reshape(p.shape[:-1])
+
+
+def build_heightfield(terrain: TerrainMap, config: HeightfieldConfig | None = None) -> Heightfield:
+    """Heights in metres for ``terrain`` (deterministic for a given map and config)."""
+    cfg = config or HeightfieldConfig()
+    h_cells, w_cells = terrain.shape
+    k, d = cfg.subcells, cfg.spacing
+    # Vertex centres in cell-index units, for sampling cell-centred fields.
+    u = (np.arange(w_cells * k) + 0.5) / k - 0.5
+    v = (np.arange(h_cells * k) + 0.5) / k - 0.5
+    vv, uu = np.meshgrid(v, u, indexing="ij")
+    elevation = map_coordinates(
+        np.asarray(terrain.elevation, np.float64), [vv, uu], order=1, mode="nearest"
+    )
+    # Each vertex lies strictly inside cell (i // k, j // k).
+    hazard = np.repeat(np.repeat(terrain.hazard, k, axis=0), k, axis=1)
+    seed = int(terrain.meta.get("seed", 0)) if isinstance(terrain.meta, dict) else 0
+    texture = 2.0 * fractal_noise(Streams(seed).rng("heightfield"), *hazard.shape, beta=1.0) - 1.0
+    amplitude = np.asarray(cfg.roughness, np.float64)[np.minimum(hazard, IMPASSABLE - 1)]
+    heights = cfg.relief_m * elevation + amplitude * texture
+    block = hazard >= IMPASSABLE
+    heights[block] += cfg.block_height + cfg.block_jitter * np.abs(texture[block])
+    return Heightfield(heights, GridFrame(w_cells, h_cells, cfg.cell_size), d)
+
+
+__all__ = [
+    "ANOMALY_CELL",
+    "EXPLORATION_CELL",
+    "GridFrame",
+    "Heightfield",
+    "HeightfieldConfig",
+    "build_heightfield",
+]
