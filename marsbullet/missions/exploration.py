@@ -19,6 +19,12 @@ from marsbullet.core.seeding import Streams
 from marsbullet.terrain.maps import IMPASSABLE, TerrainMap, generate_rugged, load_map
 
 
+# The paper compares a minimum and a maximum connectionTime without giving values. These two
+# bracket the calibrated Table I setting (docs/exploration.md): at 400 the base station's moves per
+# cell seen match Table I within 0.07 for 1-5 robots.
+CONNECTION_TIMES = {"min": 100.0, "max": 400.0}
+
+
 class Params(StrictModel):
     """Inputs of one exploration run (seed excluded). Cells and ticks; see docs/exploration.md."""
 
@@ -26,8 +32,8 @@ class Params(StrictModel):
     size: tuple[int, int] = (100, 100)  # W, H for map="random"
     strategy: Literal["base", "rendezvous", "none"] = "rendezvous"
     robots: int = Field(3, ge=1, le=10)
-    connection_time: float = Field(100.0, ge=0)
-    sensing_radius: float = Field(2.0, gt=0, le=20)
+    connection_time: float = Field(400.0, ge=0)  # data units; see CONNECTION_TIMES
+    sensing_radius: float = Field(3.0, gt=0, le=20)  # cells, Euclidean; calibrated
     frontier: Literal["uniform", "nearest"] = "nearest"
     replan: Literal["on_known", "trip"] = "on_known"
     short_range: float = Field(2.0, ge=0)  # cells; 2 cells = 200 m at the paper's 100 m cells

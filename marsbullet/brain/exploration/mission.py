@@ -45,7 +45,7 @@ class ExplorationConfig:
     """Brain settings (cells and ticks). Defaults are the documented reproduction settings."""
 
     strategy: Strategy = "rendezvous"
-    connection_time: float = 100.0
+    connection_time: float = 400.0
     frontier: FrontierPolicy = "nearest"
     # Re-plan when the target frontier cell becomes known before arrival (the literal reading),
     # or finish the planned trip first ("trip").

@@ -1,0 +1,1 @@
+"""Tables and figures drawn from run records (never imported by the simulation itself)."""

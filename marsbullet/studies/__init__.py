@@ -1,0 +1,1 @@
+"""Study definitions: which runs reproduce which table or figure of the paper."""
