@@ -23,7 +23,7 @@ from concurrent.futures.process import BrokenProcessPool
 from typing import Any
 
 from marsbullet.core.errors import InputError
-from marsbullet.sweep.execute import HARD_GRACE_S, Outcome, execute_task
+from marsbullet.sweep.execute import Outcome, execute_task, hard_grace
 from marsbullet.sweep.spec import Task
 
 BACKENDS = ("local", "dask")
@@ -106,14 +106,14 @@ def run_local(
                 if not broken and timeout is not None:
                     # Backstop for a worker whose watchdog thread cannot run (C code holding
                     # the GIL): end the pool; the bookkeeping below sorts out who was stuck.
-                    limit = timeout + 2 * HARD_GRACE_S
+                    limit = timeout + 2 * hard_grace(timeout)
                     if any(time.monotonic() - t0 > limit for _, t0 in inflight.values()):
                         _kill_workers(pool)
             if broken:
                 alone = len(inflight) == 1
                 for task, t0 in inflight.values():
                     elapsed = time.monotonic() - t0
-                    if timeout is not None and elapsed >= timeout + HARD_GRACE_S:
+                    if timeout is not None and elapsed >= timeout + hard_grace(timeout):
                         msg = f"run stuck past its timeout of {timeout:g} s; worker process ended"
                         yield task, _failure(task, "timeout", msg, elapsed)
                     elif alone:

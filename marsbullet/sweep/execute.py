@@ -12,8 +12,8 @@ Deadlines. A run past its timeout is interrupted with :class:`RunTimeout`:
 * in other threads (Dask runs tasks in a thread pool) by an asynchronous exception, which lands at
   the next Python bytecode.
 
-A run stuck in C code for ``HARD_GRACE_S`` more seconds is beyond both, so the worker process exits
-(status ``EXIT_HARD_TIMEOUT``): the local backend sees its pool break and records the run as a
+A run stuck in C code for :func:`hard_grace` more seconds is beyond both, so the worker process
+exits (status ``EXIT_HARD_TIMEOUT``): the local backend sees its pool break and records the run as a
 timeout; a Dask nanny restarts the worker.
 """
 
@@ -37,9 +37,14 @@ from marsbullet.sweep.spec import Task
 
 T = TypeVar("T")
 
-#: Seconds a run may stay stuck past its timeout (e.g. inside a C call) before its process exits.
-HARD_GRACE_S = 10.0
 EXIT_HARD_TIMEOUT = 75
+
+
+def hard_grace(timeout: float) -> float:
+    """Seconds a run may stay stuck past its timeout (e.g. in a C call) before its process exits:
+    a quarter of the timeout, between 1 and 10 s."""
+    return min(10.0, max(1.0, 0.25 * timeout))
+
 
 STATUSES = ("ok", "error", "timeout", "crashed")
 
@@ -134,14 +139,14 @@ def _with_async_exc(fn: Callable[[], T], timeout: float) -> T:
 def call_with_deadline(fn: Callable[[], T], timeout: float | None, hard_exit: bool = True) -> T:
     """``fn()``, interrupted with RunTimeout after ``timeout`` seconds (None: no limit).
 
-    With ``hard_exit`` the process exits if the run is still stuck ``HARD_GRACE_S`` later
+    With ``hard_exit`` the process exits if the run is still stuck ``hard_grace`` seconds later
     (only for worker processes: never in the sweep's own process).
     """
     if timeout is None:
         return fn()
     if timeout <= 0:
         raise ValueError("timeout must be positive")
-    hard = threading.Timer(timeout + HARD_GRACE_S, os._exit, (EXIT_HARD_TIMEOUT,))
+    hard = threading.Timer(timeout + hard_grace(timeout), os._exit, (EXIT_HARD_TIMEOUT,))
     hard.daemon = True
     if hard_exit:
         hard.start()

@@ -96,7 +96,37 @@ def run_sweep(
     root = Path(out)
     _check_out(root)
     store = ResultStore(root)
+    lock = store.lock()
+    try:
+        return _run_locked(
+            sweep,
+            store,
+            backend,
+            workers,
+            scheduler,
+            timeout,
+            retry_failed,
+            progress,
+            max_tasks_per_child,
+        )
+    finally:
+        lock.close()
+
+
+def _run_locked(
+    sweep: Sweep,
+    store: ResultStore,
+    backend: str,
+    workers: int,
+    scheduler: str | None,
+    timeout: float | None,
+    retry_failed: bool,
+    progress: bool,
+    max_tasks_per_child: int,
+) -> SweepResult:
+    root = store.root
     store.create()
+    store.clean_temporaries()
     t0 = time.perf_counter()
 
     todo: list[Task] = []

@@ -95,7 +95,10 @@ def make_task(spec: RunSpec, module_path: str, module: ModuleType) -> Task:
     """Validate ``spec`` (InputError naming the field) and freeze it into a Task."""
     if not isinstance(spec.seed, int) or isinstance(spec.seed, bool) or spec.seed < 0:
         raise InputError("seed", f"must be a non-negative integer, got {spec.seed!r}")
-    params = validate(module.Params, dict(spec.params)).model_dump(mode="json")
+    model = validate(module.Params, dict(spec.params))
+    params = model.model_dump(mode="json")
+    if validate(module.Params, params) != model:  # workers rebuild Params from this dict
+        raise InputError("params", f"{module_path}.Params does not survive a JSON round trip")
     return Task(
         key=run_key(spec.command, params, spec.seed),
         command=spec.command,

@@ -35,6 +35,7 @@ from typing import Any
 import pyarrow as pa
 import pyarrow.parquet as pq
 
+from marsbullet.core.errors import InputError
 from marsbullet.sweep.execute import Outcome
 from marsbullet.sweep.spec import Task, canonical_json
 
@@ -183,6 +184,30 @@ class ResultStore:
 
     def create(self) -> None:
         self.runs_dir.mkdir(parents=True, exist_ok=True)
+
+    def lock(self) -> Any:
+        """Hold an exclusive lock on the store (released on exit, even after ``kill -9``).
+
+        Returns the open lock file; keep it referenced for as long as the sweep runs.
+        """
+        import fcntl
+
+        self.root.mkdir(parents=True, exist_ok=True)
+        fh = open(self.root / ".lock", "a+")  # held open for the whole sweep
+        try:
+            fcntl.flock(fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            fh.close()
+            raise InputError("--out", f"another sweep is writing into {self.root}") from None
+        return fh
+
+    def clean_temporaries(self) -> int:
+        """Remove temporary files a killed writer left behind (never a committed file)."""
+        removed = 0
+        for tmp in self.root.glob("**/.*.tmp-*"):
+            tmp.unlink(missing_ok=True)
+            removed += 1
+        return removed
 
     # writing
     def write(self, task: Task, outcome: Outcome) -> None:
