@@ -135,7 +135,11 @@ def unique_data_figure(records: list[dict[str, Any]], map_name: str, path: Path)
                 mean = _padded_mean([r["mean_unique_data"] for r in recs])
                 t = np.arange(mean.size) * every
                 done = float(np.median([r["steps"] for r in recs]))
-                ax.plot(t, mean, label=f"{n} robots (median end {done:.0f})")
+                # Single runs saw-tooth with every transfer; a ~200-step moving average shows
+                # the trend the paper's figures show (raw series is in the CSV).
+                win = max(1, min(mean.size, 200 // every))
+                smooth = np.convolve(mean, np.ones(win) / win, mode="same")
+                ax.plot(t, smooth, label=f"{n} robots (median end {done:.0f})")
                 csv_rows.extend(
                     {
                         "map": map_name,
