@@ -5,18 +5,19 @@ The physics body drives on the same terrain the grid body plans on: the map's sm
 physical surface the rover either can or cannot cross (documented choice, the paper leaves it
 open; wheel radius 0.10 m from REFERENCE.md):
 
-===== =========================================== ===========================================
-level surface                                     why
-===== =========================================== ===========================================
-1     smooth relief only                          easy ground
-2     +- 1.5 cm bumps at vertex spacing           gravel: a few % slower
-3     +- 3 cm bumps                               rough: slower, more heading corrections
-4     +- 5 cm bumps                               very rough, half the wheel radius: slow
-5     boulder block 0.8 m (+ up to 0.2 m) high,   taller than the chassis and 8x the wheel
-      walls >= 50 deg at 0.5 m vertex spacing     radius: a step no wheel climbs, beyond the
-                                                  45 deg tip-over slope and higher than the
-                                                  0.5 m antenna, so it also blocks radio
-===== =========================================== ===========================================
+===== ============================================ ==========================================
+level surface                                      measured (docs/physics.md)
+===== ============================================ ==========================================
+1     smooth relief only                           easy ground
+2     bumps, 2 cm standard deviation               gravel
+3     bumps, 4 cm s.d. (peaks ~12 cm)              rough: more heading corrections
+4     bumps, 6 cm s.d. (peaks ~18 cm, above the    very rough: the rover can high-centre on
+      0.10 m chassis clearance)                    a rock and get stuck (~1 crossing in 8)
+5     boulder block 0.8 m (+ up to 0.2 m) high,    taller than the chassis and 8x the wheel
+      walls >= 50 deg at 0.5 m vertex spacing      radius: a step no wheel climbs, steeper
+                                                   than the 45 deg tip-over slope and higher
+                                                   than the 0.5 m antenna (blocks radio too)
+===== ============================================ ==========================================
 
 The bump texture is seeded noise from the map's own seed (``meta["seed"]``), so one map always
 gives one heightfield. Relief defaults to 1.5 x the cell size, which keeps the steepest
@@ -45,8 +46,9 @@ from marsbullet.core.seeding import Streams
 from marsbullet.terrain.maps import IMPASSABLE, TerrainMap
 from marsbullet.terrain.noise import fractal_noise
 
-# Bump amplitude [m] per hazard level 1..4 (index 0 unused).
-ROUGHNESS = (0.0, 0.0, 0.015, 0.03, 0.05)
+# Bump height standard deviation [m] per hazard level 1..4 (index 0 unused).
+ROUGHNESS = (0.0, 0.0, 0.02, 0.04, 0.06)
+TEXTURE_BETA = 1.5  # spectral slope of the bump texture: rocks a few vertices across
 BLOCK_HEIGHT = 0.8  # [m] level-5 boulder block above the local relief
 BLOCK_JITTER = 0.2  # [m] extra, seeded, height variation on top of a block
 VERTEX_SPACING = 0.5  # [m] target spacing of height samples (REFERENCE: 0.2 m halves the rate)
@@ -193,11 +195,12 @@ def build_heightfield(terrain: TerrainMap, config: HeightfieldConfig | None = No
     # Each vertex lies strictly inside cell (i // k, j // k).
     hazard = np.repeat(np.repeat(terrain.hazard, k, axis=0), k, axis=1)
     seed = int(terrain.meta.get("seed", 0)) if isinstance(terrain.meta, dict) else 0
-    texture = 2.0 * fractal_noise(Streams(seed).rng("heightfield"), *hazard.shape, beta=1.0) - 1.0
+    texture = fractal_noise(Streams(seed).rng("heightfield"), *hazard.shape, beta=TEXTURE_BETA)
+    texture = np.clip((texture - texture.mean()) / max(texture.std(), 1e-12), -3.0, 3.0)
     amplitude = np.asarray(cfg.roughness, np.float64)[np.minimum(hazard, IMPASSABLE - 1)]
     heights = cfg.relief_m * elevation + amplitude * texture
     block = hazard >= IMPASSABLE
-    heights[block] += cfg.block_height + cfg.block_jitter * np.abs(texture[block])
+    heights[block] += cfg.block_height + cfg.block_jitter * np.abs(texture[block]) / 3.0
     return Heightfield(heights, GridFrame(w_cells, h_cells, cfg.cell_size), d)
 
 

@@ -69,7 +69,7 @@ class Rover:
         self.fault = ""
         self.distance = 0.0  # [m] driven over ground (xy)
         self._manual: tuple[float, float] | None = None
-        self._last_wheels: tuple[float, float] | None = None
+        self._last_wheels: tuple[float, float] | str | None = None
         self.pose = self._read_pose()
         self.odometry.reset(self.pose)
 
@@ -109,6 +109,9 @@ class Rover:
         else:
             v = w = 0.0
         left, right = self.drive.wheel_speeds(v, w, dt)
+        if left == right == 0.0 and self.status != DRIVING:
+            self._brake()
+            return
         if (left, right) != self._last_wheels:
             n = self._n_left
             targets = [left] * n + [right] * (len(self._wheels) - n)
@@ -120,6 +123,21 @@ class Rover:
                 forces=self._forces,
             )
             self._last_wheels = (left, right)
+
+    def _brake(self) -> None:
+        """Parking brake: hold the wheels' current angles (a zero-velocity servo creeps)."""
+        if self._last_wheels == "brake":
+            return
+        c = self.world.client
+        angles = [s[0] for s in c.getJointStates(self.body, self._wheels)]
+        self._set_motors(
+            self.body,
+            self._wheels,
+            self.world.pb.POSITION_CONTROL,
+            targetPositions=angles,
+            forces=self._forces,
+        )
+        self._last_wheels = "brake"
 
     def after_step(self, t: float) -> None:
         last = self.pose

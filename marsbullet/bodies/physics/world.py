@@ -14,6 +14,7 @@ URDF caches, memory - leaks into the next run in the same process (REFERENCE.md)
 from __future__ import annotations
 
 import contextlib
+import ctypes
 import math
 import os
 import sys
@@ -43,6 +44,7 @@ from marsbullet.core.seeding import Streams
 from marsbullet.terrain.heightfield import Heightfield, HeightfieldConfig, build_heightfield
 from marsbullet.terrain.maps import IMPASSABLE, TerrainMap
 
+_LIBC = ctypes.CDLL(None)
 SPAWN_CLEARANCE = 0.03  # [m] wheels start this far above the ground hit by the spawn ray
 SIGHT_TARGET_HEIGHT = 0.1  # [m] a cell counts as seen if this point above its centre is visible
 
@@ -50,17 +52,15 @@ SIGHT_TARGET_HEIGHT = 0.1  # [m] a cell counts as seen if this point above its c
 @contextlib.contextmanager
 def _stdout_to_stderr() -> Iterator[None]:
     """PyBullet's C code prints to fd 1 (e.g. "argv[0]="), which would corrupt --json output."""
-    try:
-        fd = sys.stdout.fileno()
-    except (AttributeError, OSError, ValueError):
-        yield
-        return
-    sys.stdout.flush()
+    fd = 1  # the C-level stdout, whatever Python's sys.stdout has been replaced with
+    with contextlib.suppress(Exception):
+        sys.stdout.flush()
     saved = os.dup(fd)
     try:
-        os.dup2(sys.stderr.fileno(), fd)
+        os.dup2(2, fd)
         yield
     finally:
+        _LIBC.fflush(None)  # C stdio buffers what PyBullet printed: flush it to stderr
         os.dup2(saved, fd)
         os.close(saved)
 
@@ -324,7 +324,7 @@ class PhysicsWorld:
         if client is not None:
             with contextlib.suppress(Exception):
                 client.resetSimulation()
-            with contextlib.suppress(Exception):
+            with contextlib.suppress(Exception), _stdout_to_stderr():
                 client.disconnect()
             self.client = None
 
