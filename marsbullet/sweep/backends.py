@@ -129,14 +129,34 @@ def run_local(
             pool.shutdown(wait=clean, cancel_futures=True)
 
 
+def _probe(address: str) -> None:
+    """Fail fast, in one line, when nothing listens at a TCP scheduler address."""
+    import socket
+
+    from distributed.comm import get_address_host_port, parse_address
+
+    try:
+        scheme, _ = parse_address(address)
+        if scheme not in ("tcp", "tls"):
+            return  # inproc://, ucx://: let the Client judge
+        host, port = get_address_host_port(address)
+    except (ValueError, TypeError) as exc:
+        raise InputError("--scheduler", f"not a scheduler address {address!r}: {exc}") from None
+    try:
+        socket.create_connection((host, port), timeout=5).close()
+    except OSError as exc:
+        raise InputError("--scheduler", f"cannot reach Dask scheduler {address}: {exc}") from None
+
+
 def _dask_client(workers: int, scheduler: str | None):
     """A Client on ``scheduler``, or on a LocalCluster of ``workers`` processes (loopback)."""
     import dask
     from distributed import Client, LocalCluster
 
     if scheduler:
+        _probe(scheduler)
         try:
-            return Client(scheduler, timeout="20s"), None
+            return Client(scheduler, timeout="30s"), None
         except (OSError, TimeoutError, ValueError) as exc:
             raise InputError(
                 "--scheduler", f"cannot reach Dask scheduler {scheduler}: {exc}"
@@ -163,10 +183,17 @@ def run_dask(
     timeout: float | None = None,
     scheduler: str | None = None,
 ) -> Iterator[tuple[Task, Outcome]]:
-    """Run tasks on a Dask cluster (an existing scheduler, or a LocalCluster started here)."""
+    """Run tasks on a Dask cluster (an existing scheduler, or a LocalCluster started here).
+
+    Connects at once (a bad address fails here, before anything is logged); runs lazily.
+    """
+    client, cluster = _dask_client(workers, scheduler)
+    return _dask_stream(client, cluster, tasks, timeout)
+
+
+def _dask_stream(client, cluster, tasks: Sequence[Task], timeout: float | None):
     from distributed import as_completed
 
-    client, cluster = _dask_client(workers, scheduler)
     try:
         by_key = {f"marsbullet-run-{t.key}": t for t in tasks}
         # One task per run, named by its store key; a run is retried only if its worker dies.
@@ -175,13 +202,12 @@ def run_dask(
         )
         for fut in as_completed(futures):
             task = by_key[fut.key]
-            t0 = time.monotonic()
             try:
                 outcome = fut.result()
             except Exception as exc:  # KilledWorker, a lost scheduler, ...
                 name = type(exc).__name__
                 status = "crashed" if name == "KilledWorker" else "error"
-                outcome = _failure(task, status, f"{name}: {exc}", time.monotonic() - t0)
+                outcome = _failure(task, status, f"{name}: {exc}", 0.0)
             fut.release()
             yield task, outcome
     finally:

@@ -140,6 +140,8 @@ def _run_locked(
             redone["failed" if state.state == "finished" else state.state] += 1
     result = SweepResult(root, len(sweep.tasks), len(sweep.tasks) - len(todo), dict(redone))
 
+    # Connect to the backend before logging anything: a bad scheduler fails cleanly here.
+    stream = _backend(backend, todo, workers, timeout, scheduler, max_tasks_per_child)
     digest = store.save_sweep_file(sweep.text)
     store.append_manifest(
         {
@@ -181,9 +183,7 @@ def _run_locked(
         dynamic_ncols=True,
     )
     try:
-        for task, outcome in _backend(
-            backend, todo, workers, timeout, scheduler, max_tasks_per_child
-        ):
+        for task, outcome in stream:
             store.write(task, outcome)
             result.statuses[outcome.status] += 1
             bar.update()

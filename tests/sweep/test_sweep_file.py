@@ -2,6 +2,7 @@ import pytest
 from sweep_helpers import fake_command_fixture  # noqa: F401
 
 from marsbullet.core.errors import InputError
+from marsbullet.missions import exploration
 from marsbullet.sweep import load_sweep, parse_sweep, run_key
 
 EXPLORE = """
@@ -25,15 +26,18 @@ def test_grid_times_seeds_and_swept_names():
     assert len({t.key for t in sweep.tasks}) == len(sweep.tasks)
     first = sweep.tasks[0]
     # Canonical params carry every default, so the key does not depend on spelling.
-    assert first.params["connection_time"] == 100.0 and first.params["size"] == [16, 16]
+    default = exploration.Params().connection_time
+    assert first.params["connection_time"] == default and first.params["size"] == [16, 16]
     assert first.module == "marsbullet.missions.exploration"
 
 
 def test_key_ignores_spelling_of_defaults_but_not_values_or_seed():
     a = parse_sweep(EXPLORE).tasks[0]
-    b = parse_sweep(EXPLORE.replace('map = "random"', 'map = "random"\nconnection_time = 100'))
+    default = exploration.Params().connection_time
+    spelt = f'map = "random"\nconnection_time = {int(default)}'
+    b = parse_sweep(EXPLORE.replace('map = "random"', spelt))
     assert b.tasks[0].key == a.key
-    c = parse_sweep(EXPLORE.replace('map = "random"', 'map = "random"\nconnection_time = 99'))
+    c = parse_sweep(EXPLORE.replace('map = "random"', f"{spelt}1"))
     assert c.tasks[0].key != a.key
     assert run_key("explore", a.params, 1) != run_key("explore", a.params, 0)
     assert run_key("explore", a.params, 0) == a.key
@@ -99,3 +103,9 @@ def test_shipped_sweep_files_are_valid():
     sizes = {f.stem: len(load_sweep(f).tasks) for f in files}
     assert sizes["exploration"] == 2 * 2 * 5 * 2 * 20
     assert sizes["anomaly"] == 2 * 2 * 20
+    # The paper sweep is the study `marsbullet reproduce` runs: the very same run keys.
+    from marsbullet.studies.exploration import study_specs
+    from marsbullet.sweep.spec import make_tasks
+
+    paper = load_sweep(REPO / "experiments" / "sweeps" / "exploration.toml")
+    assert {t.key for t in paper.tasks} == {t.key for t in make_tasks(study_specs())}

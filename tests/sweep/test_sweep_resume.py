@@ -1,0 +1,80 @@
+"""``kill -9`` a sweep mid-way, resume it: every run exactly once, results as if never killed."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import fake_commands
+from sweep_helpers import fake_command_fixture, records, write  # noqa: F401
+
+from marsbullet.sweep import ResultStore, load_sweep
+
+SWEEP = """
+name = "resume"
+command = "fake"
+seeds = 24
+[fixed]
+sleep_s = 0.15
+[grid]
+x = [0.0, 1.0]
+"""
+
+
+def _cli(*args: str) -> list[str]:
+    return [sys.executable, "-m", "marsbullet.cli.main", "sweep", *args]
+
+
+def test_kill_9_mid_sweep_then_resume_runs_everything_exactly_once(tmp_path, fake_command):
+    path = write(tmp_path, SWEEP)
+    sweep = load_sweep(path)
+    out = tmp_path / "out"
+    store = ResultStore(out)
+    args = (str(path), "--out", str(out), "--workers", "2", "--no-progress")
+    proc = subprocess.Popen(_cli(*args), start_new_session=True, stderr=subprocess.PIPE)
+    try:
+        deadline = time.monotonic() + 60
+        while len(store.keys()) < 8:
+            assert proc.poll() is None, proc.stderr.read().decode()
+            assert time.monotonic() < deadline, "sweep made no progress"
+            time.sleep(0.02)
+        os.kill(proc.pid, signal.SIGKILL)
+        proc.wait()
+    finally:
+        try:  # the orphaned workers of that session, if any are still alive
+            os.killpg(proc.pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+        proc.stderr.close()
+    time.sleep(0.3)  # an orphan must never write: only the parent does
+    before = {c["key"]: c for c in store.commits()}
+    assert 8 <= len(before) < len(sweep.tasks)
+    assert len(store.manifest()) == 1  # a start line, no end line
+
+    done = subprocess.run(_cli(*args), capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert f"{len(before)} already done" in done.stderr
+
+    after = {c["key"]: c for c in store.commits()}
+    assert sorted(after) == sorted(t.key for t in sweep.tasks)  # all there, nothing extra
+    assert len(list(out.glob("runs/*/*.json"))) == len(sweep.tasks)
+    assert not list(out.glob("**/.*.tmp-*"))
+    for key, commit in before.items():  # finished runs were not run again
+        assert after[key]["finished_at"] == commit["finished_at"]
+        assert after[key]["worker"] == commit["worker"]
+    for task in sweep.tasks:  # and every record is what an unkilled run gives
+        expected = fake_commands.run(fake_commands.Params(**task.params), task.seed)
+        assert after[task.key]["status"] == "ok"
+        assert after[task.key]["record"] == json.loads(json.dumps(expected))
+    starts = [e for e in store.manifest() if e["event"] == "start"]
+    ends = [e for e in store.manifest() if e["event"] == "end"]
+    assert len(starts) == 2 and len(ends) == 1
+    assert starts[1]["todo"] == len(sweep.tasks) - len(before)
+    assert ends[0]["statuses"] == {"ok": len(sweep.tasks) - len(before)}
+    assert starts[0]["versions"]["pybullet"] and starts[0]["versions"]["numpy"]
+    assert (out / starts[0]["sweep"]["copy"]).read_text() == SWEEP
+    assert len(records(out)) == len(sweep.tasks)
