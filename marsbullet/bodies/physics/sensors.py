@@ -5,7 +5,7 @@ position (z above the local ground, as the protocol asks) and the simulation tim
 instrument model (REFERENCE.md; Boltek EFM-100, Campbell CS110):
 
     E_mount = gain * E(x, y, z_agl, t)          mount enhancement, 2-3x
-    E_lag  += (E_mount - E_lag) * (1 - exp(-dt / lag))   0.1 s first-order response
+    E_lag  += (E_mount_prev - E_lag) * (1 - exp(-dt / lag))  0.1 s first-order response
     reading = clip(E_lag + offset + N(0, noise), -saturation, +saturation)
 
 with a per-instrument offset drawn once in +-offset_max, and one sample every 1/rate seconds
@@ -69,6 +69,7 @@ class FieldMill:
         self.offset = float(rng.uniform(-spec.offset_max, spec.offset_max))
         self.readings: list[Reading] = []
         self._state: float | None = None
+        self._input = 0.0
         self._t_last = 0.0
         self._next = 0.0
 
@@ -81,9 +82,10 @@ class FieldMill:
         mounted = s.gain * e
         if self._state is None or s.lag == 0:
             self._state = mounted
-        else:
+        else:  # exact first-order response to the input held since the last sample
             a = 1.0 - math.exp(-(t - self._t_last) / s.lag)
-            self._state += (mounted - self._state) * a
+            self._state += (self._input - self._state) * a
+        self._input = mounted
         self._t_last = t
         noisy = self._state + self.offset + (s.noise * float(self.rng.standard_normal()))
         value = min(s.saturation, max(-s.saturation, noisy))
