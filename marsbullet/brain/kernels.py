@@ -20,22 +20,21 @@ _DY = np.array([0, 0, 1, -1, 1, 1, -1, -1], dtype=np.int64)
 
 
 @njit(cache=True)
-def bfs(ok, targets, width, height, start, stop_at_targets):
+def bfs(ok, targets, width, height, start, stop_at_targets, gen, g, parent, dist, queue, hits):
     """BFS from ``start`` over ``ok`` cells; ``targets`` are entered but never expanded.
 
-    Returns (parent, dist, hits): parent[-1 = start or unvisited], dist (-1 = unvisited) and
-    the target cells at the fewest moves (all ties) when ``stop_at_targets``."""
-    n = width * height
-    parent = np.full(n, -1, dtype=np.int64)
-    dist = np.full(n, -1, dtype=np.int64)
-    queue = np.empty(n, dtype=np.int64)
-    hits = np.empty(n, dtype=np.int64)
+    Work buffers are the caller's and are never cleared: a cell counts as visited in this search
+    iff ``gen[cell] == g`` (a fresh ``g`` per search), so a search costs what it visits, not the
+    map size. Fills parent (-1 at the start) and dist for visited cells; returns the number of
+    target cells written to ``hits`` — those at the fewest moves (all ties) when
+    ``stop_at_targets``, else every target reached."""
     nhits = 0
     head = 0
-    tail = 0
-    queue[tail] = start
-    tail += 1
+    tail = 1
+    queue[0] = start
+    gen[start] = g
     dist[start] = 0
+    parent[start] = -1
     best = -1
     while head < tail:
         i = queue[head]
@@ -51,12 +50,13 @@ def bfs(ok, targets, width, height, start, stop_at_targets):
             if nx < 0 or nx >= width or ny < 0 or ny >= height:
                 continue
             j = ny * width + nx
-            if dist[j] >= 0:
+            if gen[j] == g:
                 continue
             if not (ok[j] or targets[j]):
                 continue
             if k >= 4 and not (ok[y * width + nx] and ok[ny * width + x]):
                 continue
+            gen[j] = g
             dist[j] = d + 1
             parent[j] = i
             if targets[j]:
@@ -67,7 +67,7 @@ def bfs(ok, targets, width, height, start, stop_at_targets):
                 continue  # targets are entered, not expanded
             queue[tail] = j
             tail += 1
-    return parent, dist, hits[:nhits]
+    return nhits
 
 
 @njit(cache=True)

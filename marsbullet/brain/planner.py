@@ -21,10 +21,36 @@ class Planner:
         finite = step_cost[np.isfinite(step_cost)]
         self.unit = bool(finite.size == 0 or np.all(finite == 1.0))
         self.graph = GridGraph(np.isfinite(step_cost).reshape(shape), step_cost)
-        self._none = np.zeros(self.width * self.height, dtype=bool)
+        n = self.width * self.height
+        self._none = np.zeros(n, dtype=bool)
+        # BFS work buffers, reused across searches (see kernels.bfs: generation stamps).
+        self._gen = np.zeros(n, dtype=np.int64)
+        self._g = 0
+        self._parent = np.empty(n, dtype=np.int64)
+        self._dist = np.empty(n, dtype=np.int64)
+        self._queue = np.empty(n, dtype=np.int64)
+        self._hits = np.empty(n, dtype=np.int64)
 
-    def _bfs(self, start: int, safe: np.ndarray, targets: np.ndarray):
-        return kernels.bfs(safe, targets, self.width, self.height, start, True)
+    def _bfs(self, start: int, safe: np.ndarray, targets: np.ndarray, stop: bool = True) -> int:
+        """Run one BFS into the work buffers; returns the number of hits."""
+        self._g += 1
+        return kernels.bfs(
+            safe,
+            targets,
+            self.width,
+            self.height,
+            start,
+            stop,
+            self._gen,
+            self._g,
+            self._parent,
+            self._dist,
+            self._queue,
+            self._hits,
+        )
+
+    def _visited(self, cell: int) -> bool:
+        return bool(self._gen[cell] == self._g)
 
     def route(self, start: int, goal: int, safe: np.ndarray) -> list[int] | None:
         """Cheapest route over ``safe`` cells, or None."""
@@ -42,29 +68,28 @@ class Planner:
             return self.graph.astar(start, goal, safe, goal_open=True)
         targets = self._none.copy()
         targets[goal] = True
-        parent, dist, _ = self._bfs(start, safe, targets)
-        return kernels.backtrack(parent, goal).tolist() if dist[goal] >= 0 else None
+        self._bfs(start, safe, targets)
+        return kernels.backtrack(self._parent, goal).tolist() if self._visited(goal) else None
 
     def nearest(
         self, start: int, safe: np.ndarray, targets: np.ndarray, rng: np.random.Generator
     ) -> list[int] | None:
         """Route to a random one of the nearest ``targets`` (which may lie off ``safe``)."""
         if self.unit:
-            parent, _, hits = self._bfs(start, safe, targets)
-            ties = hits.tolist()
+            ties = self._hits[: self._bfs(start, safe, targets)].tolist()
         else:
             ties, parent_map = self.graph.nearest(start, safe, targets)
         if not ties:
             return None
         goal = ties[int(rng.integers(len(ties)))] if len(ties) > 1 else ties[0]
         if self.unit:
-            return kernels.backtrack(parent, goal).tolist()
+            return kernels.backtrack(self._parent, goal).tolist()
         return path_to(parent_map, goal)
 
     def reachable(self, start: int, safe: np.ndarray) -> np.ndarray:
         """Flat mask of cells reachable from ``start``."""
-        _, dist, _ = kernels.bfs(safe, self._none, self.width, self.height, start, False)
-        return dist >= 0
+        self._bfs(start, safe, self._none, stop=False)
+        return self._gen == self._g
 
     def frontier(self, known: np.ndarray, safe: np.ndarray) -> np.ndarray:
         """Unknown cells bordering known safe cells."""

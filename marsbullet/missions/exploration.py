@@ -14,10 +14,10 @@ from pydantic import Field, model_validator
 
 from marsbullet.bodies.grid.exploration import GridExplorationBody
 from marsbullet.brain.exploration.mission import ExplorationBrain, ExplorationConfig
+from marsbullet.brain.planner import Planner
 from marsbullet.core.config import StrictModel
 from marsbullet.core.seeding import Streams
 from marsbullet.terrain.maps import IMPASSABLE, TerrainMap, generate_rugged, load_map
-
 
 # The paper compares a minimum and a maximum connectionTime without giving values. These two
 # bracket the calibrated Table I setting (docs/exploration.md): at 400 the base station's moves per
@@ -81,20 +81,20 @@ def run(params: Params, seed: int) -> dict[str, Any]:
     )
     cell_values = 1 + streams.rng("data_gain").integers(0, 4, size=h * w)  # 1 + randint(0, 3)
     rngs = [streams.rng("frontier", k) for k in range(params.robots)]
-    brain = ExplorationBrain(passable, costs, params.robots, start, config, cell_values, rngs)
-    accessible = brain.planner.reachable(start, passable.reshape(-1))
-    n_accessible = int(accessible.sum())
+    accessible = Planner(passable.shape, costs).reachable(start, passable.reshape(-1))
+    brain = ExplorationBrain(
+        passable, costs, params.robots, start, config, cell_values, rngs, accessible
+    )
     body = GridExplorationBody(
         (h, w), params.robots, start, params.sensing_radius, params.short_range, params.long_range
     )
 
     for k in range(params.robots):  # everyone looks around at the landing site
         brain.sense(k, body.sensed(k))
-    seen_accessible = int((brain.team_seen & accessible).sum())
     unique_series: list[float] = []
     base_series: list[int] = []
     steps = 0
-    while seen_accessible < n_accessible and steps < params.max_steps:
+    while not brain.done and steps < params.max_steps:
         if steps % params.record_every == 0:
             unique_series.append(float(brain.ledger.unique_per_robot().mean()))
             base_series.append(brain.ledger.held_by(None))
@@ -106,8 +106,7 @@ def run(params: Params, seed: int) -> dict[str, Any]:
                 body.move(k, cell)
                 brain.entered(k, cell, body.sensed(k))
         brain.communicate(steps, body)
-        seen_accessible = int((brain.team_seen & accessible).sum())
-    unique_series.append(float(brain.ledger.unique_per_robot().mean()))
+        unique_series.append(float(brain.ledger.unique_per_robot().mean()))
     base_series.append(brain.ledger.held_by(None))
 
     robots = brain.robots
@@ -121,11 +120,11 @@ def run(params: Params, seed: int) -> dict[str, Any]:
     return {
         "inputs": {**params.model_dump(mode="json"), "seed": seed},
         "map_name": terrain.name,
-        "completed": seen_accessible >= n_accessible,
+        "completed": brain.done,
         "steps": steps,
         "moves": moves,
         "cells_seen": cells_seen,
-        "accessible_cells": n_accessible,
+        "accessible_cells": brain.accessible_total,
         "movement_per_cell": per_robot if params.metric == "per_robot" else total,
         "moves_per_cell_total": total,
         "moves_per_cell_per_robot": per_robot,

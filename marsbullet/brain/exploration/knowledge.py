@@ -70,7 +70,10 @@ class DataLedger:
 
     def unique_per_robot(self) -> np.ndarray:
         """(n_robots,) data held by that robot alone (not by another robot or the base)."""
-        out = np.zeros(self.n_robots, dtype=np.int64)
-        for k in range(self.n_robots):
-            out[k] = self.values[self.holders == self.bit(k)].sum()
-        return out
+        h = self.holders
+        # exactly one bit set, and it is a robot's bit (not the base's)
+        alone = (h != 0) & ((h & (h - np.uint16(1))) == 0) & (h < self.base_bit)
+        robot = np.log2(h[alone]).astype(np.int64)
+        return np.bincount(robot, weights=self.values[alone], minlength=self.n_robots).astype(
+            np.int64
+        )

@@ -104,6 +104,7 @@ class ExplorationBrain:
         config: ExplorationConfig,
         cell_values: np.ndarray,
         rngs: list[np.random.Generator],
+        accessible: np.ndarray | None = None,
     ) -> None:
         self.shape = passable.shape
         self.passable = passable.reshape(-1)
@@ -116,6 +117,15 @@ class ExplorationBrain:
         self.ledger = DataLedger(cell_values, n_robots)
         self.team_seen = np.zeros(n, dtype=bool)
         self.counters = Counters()
+        # Cells that count for completion (reachable from the start); default: every cell.
+        self.accessible = np.ones(n, dtype=bool) if accessible is None else accessible.reshape(-1)
+        self.accessible_total = int(self.accessible.sum())
+        self.accessible_seen = 0
+
+    @property
+    def done(self) -> bool:
+        """Every accessible cell has been seen by some robot."""
+        return self.accessible_seen >= self.accessible_total
 
     # ------------------------------------------------------------------ body interface
 
@@ -157,7 +167,9 @@ class ExplorationBrain:
         r = self.robots[k]
         new = r.knowledge.learn(sensed, self.passable)
         if new.size:
-            self.team_seen[new] = True
+            first = new[~self.team_seen[new]]
+            self.accessible_seen += int(self.accessible[first].sum())
+            self.team_seen[first] = True
             gained = self.ledger.record(k, new)
             if r.mode is Mode.EXPLORE:  # travelling to a transfer is not exploring
                 r.new_data += gained
