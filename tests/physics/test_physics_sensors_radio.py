@@ -46,7 +46,7 @@ def test_mill_reads_gain_times_field_at_the_mast():
         readings = rover.mill.readings
         assert len(readings) == pytest.approx(40, abs=1)  # 20 Hz for 2 s
         r = readings[-1]
-        x, y, z = rover.mill_position()
+        x, y, _ = rover.mill_position()
         assert (r.x, r.y) == pytest.approx((x, y)) and x == pytest.approx(10.25, abs=0.01)
         assert r.z == pytest.approx(0.80, abs=0.005)  # mast height above the ground
         assert r.value == pytest.approx(2.0 * (100 + 10 * x - 50 * 0.80), rel=1e-3)
@@ -160,3 +160,17 @@ def test_exchange_stalls_behind_a_ridge():
         transfer = world.exchange(a, b, SHORT_RANGE, nbytes=1000)
         world.run(1.0)
         assert transfer.sent == 0 and transfer.time_down == pytest.approx(1.0)
+
+
+def test_mill_with_a_dust_devil_field_model():
+    """The shipped paper-mode devil: the closer rover reads the stronger field."""
+    from marsbullet.fields import DustDevil, make_field
+
+    field = make_field("paper", [DustDevil(x=15.0, y=10.0, strength=25_000.0)])
+    ideal = MillSpec(noise=0.0, offset_max=0.0, lag=0.0, gain=1.0)
+    with PhysicsWorld(FLAT, field=field) as world:
+        near, far = world.add_rover((12, 10), mill=ideal), world.add_rover((3, 10), mill=ideal)
+        world.run(0.5)
+        n, f = near.mill.readings[-1], far.mill.readings[-1]
+        assert abs(n.value) > abs(f.value) > 0
+        assert n.value == pytest.approx(float(field.value(np.array([n.x, n.y, n.z]), n.t)))

@@ -28,7 +28,7 @@ from marsbullet.bodies.physics.control import (
 from marsbullet.bodies.physics.frames import Pose
 from marsbullet.bodies.physics.radio import LONG_RANGE, SHORT_RANGE, RadioSpec, Transfer
 from marsbullet.bodies.physics.rover import Rover, Station
-from marsbullet.bodies.physics.sensors import FieldMill, MillSpec, OdometryNoise, Reading
+from marsbullet.bodies.physics.sensors import MillSensor, MillSpec, OdometryNoise, Reading
 from marsbullet.bodies.physics.urdf import RoverModel, read_rover_urdf
 from marsbullet.bodies.physics.world import PhysicsWorld
 
@@ -43,8 +43,8 @@ __all__ = [
     "STUCK",
     "TIPPED",
     "DriveLimits",
-    "FieldMill",
     "FollowerGains",
+    "MillSensor",
     "MillSpec",
     "OdometryNoise",
     "PhysicsConfig",

@@ -26,7 +26,7 @@ from marsbullet.bodies.physics.control import (
     Watchdog,
 )
 from marsbullet.bodies.physics.frames import Pose, rotate, tilt_of, yaw_of
-from marsbullet.bodies.physics.sensors import FieldMill, Odometry
+from marsbullet.bodies.physics.sensors import MillSensor, Odometry
 from marsbullet.bodies.physics.urdf import RoverModel
 
 FALL_DEPTH = 0.5  # [m] below the terrain surface = fell through it (tunnelling)
@@ -41,7 +41,7 @@ class Rover:
         model: RoverModel,
         limits: DriveLimits,
         gains: FollowerGains,
-        mill: FieldMill | None,
+        mill: MillSensor | None,
         odometry: Odometry,
         antenna_extension: float,
         name: str,

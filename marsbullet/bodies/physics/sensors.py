@@ -2,15 +2,16 @@
 
 The field mill samples any :class:`marsbullet.fields.base.Field` at the mast's real 3-D
 position (z above the local ground, as the protocol asks) and the simulation time. The
-instrument model (REFERENCE.md; Boltek EFM-100, Campbell CS110):
+instrument's gain, offset, noise and saturation are the shared measurement model
+:class:`marsbullet.fields.mill.FieldMill` (both bodies read fields through it); the physics
+body adds what only a moving, time-stepped sensor has (REFERENCE.md; Boltek EFM-100, CS110):
 
-    E_mount = gain * E(x, y, z_agl, t)          mount enhancement, 2-3x
-    E_lag  += (E_mount_prev - E_lag) * (1 - exp(-dt / lag))  0.1 s first-order response
-    reading = clip(E_lag + offset + N(0, noise), -saturation, +saturation)
-
-with a per-instrument offset drawn once in +-offset_max, and one sample every 1/rate seconds
-(checked after each control step, so the effective rate is at most 1/control_period).
-Cell sensing (which cells a rover sees) lives on the world, which owns the terrain.
+* a sample rate (20 Hz), checked after each control step, so the effective rate is at most
+  1/control_period;
+* a 0.1 s first-order response (lag) of the rotor to the ambient field, applied to the field
+  before the instrument model (gain is linear, so this equals lagging the mounted field):
+  ``E_lag += (E_prev - E_lag) * (1 - exp(-dt / lag))``;
+* a per-instrument offset drawn once, uniformly in +-offset_max.
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ import numpy as np
 
 from marsbullet.bodies.physics.frames import Pose, wrap_angle
 from marsbullet.core.errors import InputError
+from marsbullet.fields.mill import FieldMill as Instrument
 
 MILL_NOISE = 7.5  # [V/m] 1-sigma, REFERENCE.md 5-10 V/m
 MILL_OFFSET = 30.0  # [V/m] offset drawn uniformly in +-this, REFERENCE.md
@@ -59,19 +61,26 @@ class Reading:
     true_value: float  # [V/m] field at the mast before the instrument (for evaluation only)
 
 
-class FieldMill:
+class MillSensor:
     """A field mill bound to one rover's mast and a Field; keeps its readings."""
 
     def __init__(self, field, spec: MillSpec, rng: np.random.Generator) -> None:
         self.field = field
         self.spec = spec
         self.rng = rng
-        self.offset = float(rng.uniform(-spec.offset_max, spec.offset_max))
+        offset = float(rng.uniform(-spec.offset_max, spec.offset_max))
+        self.instrument = Instrument(
+            sigma=spec.noise, offset=offset, gain=spec.gain, range=spec.saturation
+        )
         self.readings: list[Reading] = []
         self._state: float | None = None
         self._input = 0.0
         self._t_last = 0.0
         self._next = 0.0
+
+    @property
+    def offset(self) -> float:
+        return self.instrument.offset
 
     def due(self, t: float) -> bool:
         return t + 1e-9 >= self._next
@@ -79,16 +88,14 @@ class FieldMill:
     def sample(self, t: float, x: float, y: float, z_agl: float) -> Reading:
         s = self.spec
         e = float(np.asarray(self.field.value(np.array([x, y, z_agl]), t)))
-        mounted = s.gain * e
         if self._state is None or s.lag == 0:
-            self._state = mounted
+            self._state = e
         else:  # exact first-order response to the input held since the last sample
             a = 1.0 - math.exp(-(t - self._t_last) / s.lag)
             self._state += (self._input - self._state) * a
-        self._input = mounted
+        self._input = e
         self._t_last = t
-        noisy = self._state + self.offset + (s.noise * float(self.rng.standard_normal()))
-        value = min(s.saturation, max(-s.saturation, noisy))
+        value = float(self.instrument.measure(self._state, self.rng))
         reading = Reading(t, x, y, z_agl, value, e)
         self.readings.append(reading)
         self._next += 1.0 / s.rate

@@ -36,7 +36,7 @@ from marsbullet.bodies.physics.radio import (
     rays_clear,
 )
 from marsbullet.bodies.physics.rover import Rover, Station, antenna_array
-from marsbullet.bodies.physics.sensors import FieldMill, MillSpec, Odometry, OdometryNoise
+from marsbullet.bodies.physics.sensors import MillSensor, MillSpec, Odometry, OdometryNoise
 from marsbullet.bodies.physics.urdf import read_rover_urdf
 from marsbullet.core.assets import asset_path
 from marsbullet.core.errors import InputError
@@ -195,7 +195,7 @@ class PhysicsWorld:
         field = self.field
         mill_obj = None
         if field is not None:
-            mill_obj = FieldMill(field, mill or MillSpec(), self.streams.rng("mill", i))
+            mill_obj = MillSensor(field, mill or MillSpec(), self.streams.rng("mill", i))
         rover = Rover(
             self,
             i,
