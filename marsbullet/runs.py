@@ -22,6 +22,7 @@ from marsbullet.core.errors import InputError
 REGISTRY: dict[str, str] = {
     "explore": "marsbullet.missions.exploration",
     "anomaly": "marsbullet.missions.anomaly",
+    "drive": "marsbullet.missions.drive",
 }
 
 

@@ -11,7 +11,8 @@ Public API (see docs/physics.md)::
     world.link_up(a, b, SHORT_RANGE)
     world.close()                     # or use the world as a context manager
 
-Importing this package imports PyBullet; the grid body never does.
+``PhysicsWorld`` is imported lazily: importing this package (e.g. for input checks) does not
+import PyBullet; creating a world does.
 """
 
 from marsbullet.bodies.physics.config import MARS_GRAVITY, PhysicsConfig
@@ -30,7 +31,6 @@ from marsbullet.bodies.physics.radio import LONG_RANGE, SHORT_RANGE, RadioSpec, 
 from marsbullet.bodies.physics.rover import Rover, Station
 from marsbullet.bodies.physics.sensors import MillSensor, MillSpec, OdometryNoise, Reading
 from marsbullet.bodies.physics.urdf import RoverModel, read_rover_urdf
-from marsbullet.bodies.physics.world import PhysicsWorld
 
 __all__ = [
     "ARRIVED",
@@ -58,3 +58,11 @@ __all__ = [
     "Transfer",
     "read_rover_urdf",
 ]
+
+
+def __getattr__(name: str):
+    if name == "PhysicsWorld":
+        from marsbullet.bodies.physics.world import PhysicsWorld
+
+        return PhysicsWorld
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -25,6 +25,7 @@ import numpy as np
 import pybullet
 from pybullet_utils.bullet_client import BulletClient
 
+from marsbullet.bodies.physics.checks import check_spawn, default_urdf
 from marsbullet.bodies.physics.config import PhysicsConfig
 from marsbullet.bodies.physics.control import DriveLimits, FollowerGains
 from marsbullet.bodies.physics.frames import rotate, yaw_quat
@@ -42,7 +43,7 @@ from marsbullet.core.assets import asset_path
 from marsbullet.core.errors import InputError
 from marsbullet.core.seeding import Streams
 from marsbullet.terrain.heightfield import Heightfield, HeightfieldConfig, build_heightfield
-from marsbullet.terrain.maps import IMPASSABLE, TerrainMap
+from marsbullet.terrain.maps import TerrainMap
 
 _LIBC = ctypes.CDLL(None)
 SPAWN_CLEARANCE = 0.03  # [m] wheels start this far above the ground hit by the spawn ray
@@ -63,10 +64,6 @@ def _stdout_to_stderr() -> Iterator[None]:
         _LIBC.fflush(None)  # C stdio buffers what PyBullet printed: flush it to stderr
         os.dup2(saved, fd)
         os.close(saved)
-
-
-def default_urdf() -> Path:
-    return asset_path("urdf", "rover.urdf")
 
 
 class PhysicsWorld:
@@ -149,13 +146,7 @@ class PhysicsWorld:
         return [tuple(map(float, p)) for p in self.frame.cell_to_world(np.asarray(cells))]
 
     def check_cell(self, cell: Sequence[int], field: str = "start") -> tuple[int, int]:
-        x, y = (int(cell[0]), int(cell[1]))
-        if not bool(self.frame.contains((x, y))):
-            w, h = self.frame.width, self.frame.height
-            raise InputError(field, f"cell ({x}, {y}) is outside the {w}x{h} map")
-        if self.terrain.hazard[y, x] >= IMPASSABLE:
-            raise InputError(field, f"cell ({x}, {y}) is impassable (hazard 5)")
-        return x, y
+        return check_spawn(self.terrain, cell, field)
 
     # ------------------------------------------------------------------ bodies
     def add_rover(

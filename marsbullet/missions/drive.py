@@ -1,0 +1,141 @@
+"""Run command "drive": spawn rovers on a map in the physics body and drive waypoint paths.
+
+A physics smoke run and a building block for sweeps of physics jobs: every rover starts at its
+cell, settles, then follows the same waypoint list (cells, converted to world metres at cell
+centres) until it arrives, gets stuck or tips over, or the time runs out. The record holds the
+final pose, status, time and distance per rover; wall-clock figures sit under ``timing`` only.
+
+Every input is checked before PyBullet is touched (PyBullet's own load errors only say
+"Cannot load URDF file").
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+from pydantic import Field as PField
+
+from marsbullet.core.config import StrictModel
+from marsbullet.core.errors import InputError
+
+
+class Devil(StrictModel):
+    """An optional dust devil for the field mills (paper-mode field, world metres)."""
+
+    x: float
+    y: float
+    strength: float = PField(25_000.0, gt=0)  # [V m] paper mode: E = S / r^2
+
+
+class Params(StrictModel):
+    map: str = "flat"  # rugged | flat | PATH
+    urdf: str | None = None  # default: the shipped rover.urdf
+    starts: list[tuple[int, int]] = PField(default_factory=lambda: [(50, 50)], min_length=1)
+    waypoints: list[tuple[float, float]] = PField(default_factory=list)  # cells
+    cell_size: float = PField(1.0, gt=0)  # [m]
+    physics_dt: float = PField(1.0 / 60.0, gt=0)  # [s]
+    control_period: float = PField(3.0 / 60.0, gt=0)  # [s]
+    solver_iterations: int = PField(10, ge=1, le=1000)
+    max_speed: float = PField(0.2, gt=0)  # [m/s]
+    timeout: float = PField(600.0, gt=0)  # [s] of simulated time after settling
+    settle: float = PField(1.0, ge=0)  # [s]
+    devil: Devil | None = None
+    gui: bool = False
+
+
+def _prepare(params: Params):
+    """Everything that can fail on user input, before a PyBullet client exists."""
+    from marsbullet.bodies.physics.checks import check_spawn, default_urdf
+    from marsbullet.bodies.physics.config import PhysicsConfig
+    from marsbullet.bodies.physics.urdf import read_rover_urdf
+    from marsbullet.terrain.heightfield import GridFrame, HeightfieldConfig
+    from marsbullet.terrain.maps import load_map
+
+    terrain = load_map(params.map)
+    model = read_rover_urdf(params.urdf or default_urdf())
+    config = PhysicsConfig(
+        physics_dt=params.physics_dt,
+        control_period=params.control_period,
+        solver_iterations=params.solver_iterations,
+        gui=params.gui,
+    )
+    config.check_speed(params.max_speed, model.wheel_radius)
+    hf = HeightfieldConfig(cell_size=params.cell_size)
+    for cell in params.starts:
+        check_spawn(terrain, cell, "starts")
+    if len(set(params.starts)) != len(params.starts):
+        raise InputError("starts", "two rovers cannot start in the same cell")
+    h, w = terrain.shape
+    for x, y in params.waypoints:
+        if not (0 <= x < w and 0 <= y < h):
+            raise InputError("waypoints", f"({x:g}, {y:g}) is outside the {w}x{h} map")
+    GridFrame(w, h, params.cell_size)
+    return terrain, model, config, hf
+
+
+def run(params: Params, seed: int) -> dict[str, Any]:
+    terrain, model, config, hf = _prepare(params)
+    from marsbullet.bodies.physics.control import DRIVING, DriveLimits
+    from marsbullet.bodies.physics.world import PhysicsWorld
+
+    field = None
+    if params.devil is not None:
+        from marsbullet.fields import DustDevil, make_field
+
+        d = params.devil
+        field = make_field("paper", [DustDevil(x=d.x, y=d.y, strength=d.strength)])
+    wall0, cpu0 = time.perf_counter(), time.process_time()
+    limits = DriveLimits(max_speed=params.max_speed)
+    with PhysicsWorld(terrain, config, seed=seed, heightfield=hf, field=field) as world:
+        rovers = [world.add_rover(c, urdf=model.path, limits=limits) for c in params.starts]
+        world.settle(params.settle)
+        t0 = world.time
+        # waypoints are cells (may be fractional): centre of cell (x, y) is ((x+.5)s, (y+.5)s)
+        path = [tuple(map(float, p)) for p in world.frame.cell_to_world(params.waypoints)]
+        finished: dict[int, float] = {}
+        for rover in rovers:
+            rover.follow(path)
+
+        def done(w) -> bool:
+            for i, r in enumerate(rovers):
+                if i not in finished and r.status != DRIVING:
+                    finished[i] = w.time - t0
+            return len(finished) == len(rovers)
+
+        if not done(world):
+            world.run(params.timeout, until=done)
+        sim_time = world.time - t0
+        records = []
+        for i, r in enumerate(rovers):
+            rec = r.record()
+            rec["time"] = round(finished.get(i, sim_time), 6)
+            rec["arrived"] = r.status == "arrived"
+            rec["stuck"] = r.status == "stuck"
+            rec["tipped"] = r.status == "tipped"
+            rec["timed_out"] = r.status == DRIVING
+            if r.mill is not None and r.mill.readings:
+                last = r.mill.readings[-1]
+                rec["mill_last"] = round(last.value, 6)
+                rec["mill_max"] = round(max(x.value for x in r.mill.readings), 6)
+            records.append(rec)
+    wall, cpu = time.perf_counter() - wall0, time.process_time() - cpu0
+    total = sim_time + params.settle
+    return {
+        "command": "drive",
+        "map": terrain.name,
+        "map_shape": list(terrain.shape),
+        "cell_size": params.cell_size,
+        "urdf": model.path.name,
+        "seed": seed,
+        "physics_dt": config.physics_dt,
+        "control_period": config.control_period,
+        "waypoints": [list(p) for p in params.waypoints],
+        "sim_time": round(sim_time, 6),
+        "rovers": records,
+        "timing": {
+            "wall_s": round(wall, 3),
+            "cpu_s": round(cpu, 3),
+            "realtime_factor": round(total / cpu, 1) if cpu > 0 else None,
+        },
+    }
