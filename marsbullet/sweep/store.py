@@ -359,6 +359,14 @@ class ResultStore:
         return self.root / "summary.parquet"
 
 
+def plain(value: Any) -> Any:
+    """Plain Python lists from what Arrow hands back (nested lists come as arrays of arrays)."""
+    if isinstance(value, (list, tuple)) or hasattr(value, "tolist"):
+        value = value.tolist() if hasattr(value, "tolist") else value
+        return [plain(v) for v in value] if isinstance(value, (list, tuple)) else value
+    return value
+
+
 def load_runs(root: str | os.PathLike[str], columns: list[str] | None = None):
     """All finished runs of a store as one pandas DataFrame, list-valued series included.
 
@@ -386,10 +394,11 @@ def load_runs(root: str | os.PathLike[str], columns: list[str] | None = None):
     )
     frame = merged.to_pandas()
     for name in json_columns & set(frame.columns):
-        frame[name] = [
-            json.loads(v) if isinstance(v, str) else v
-            for v in frame[name]  # type: ignore[arg-type]
-        ]
+        frame[name] = [json.loads(v) if isinstance(v, str) else v for v in frame[name]]
+    for name in frame.columns:
+        if name.startswith(PARAM_PREFIX) and frame[name].dtype == object:
+            # List-valued parameters as canonical JSON text, as in the summary: groupable.
+            frame[name] = [v if is_scalar(v) else canonical_json(plain(v)) for v in frame[name]]
     return frame
 
 

@@ -43,6 +43,7 @@ def run(params: Params, seed: int) -> dict:
     rng = Streams(seed).rng("fake")
     series = np.cumsum(rng.normal(params.x, 1.0, params.n))
     return {
+        "inputs": {"x": params.x, "n": params.n, "seed": seed},  # an echo, as real commands do
         "mean": float(series.mean()),
         "final": float(series[-1]),
         "steps": params.n,

@@ -1,0 +1,41 @@
+"""``marsbullet report DIR``: tables (CSV, Markdown) and figures (PNG) of any sweep's results."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    p = subparsers.add_parser(
+        "report",
+        help="aggregate a sweep's results store into tables and figures",
+        description="Mean/std/median per parameter combination of every scalar metric "
+        "(CSV and Markdown), metric-vs-parameter figures and time-series medians with IQR "
+        "bands (PNG). See docs/sweeps.md.",
+    )
+    p.add_argument("dir", help="results directory written by `marsbullet sweep`")
+    p.add_argument("--out", default=None, help="where to write the report (default DIR/report)")
+    p.add_argument("--x", default=None, help="swept parameter on the x axis of metric figures")
+    p.add_argument("--hue", default=None, help="swept parameter drawn as separate lines")
+    p.add_argument(
+        "--pad",
+        choices=("last", "nan"),
+        default="last",
+        help="series of runs that ended early: hold the last value (default) or leave gaps",
+    )
+    p.add_argument("--no-figures", action="store_true", help="tables only")
+    p.set_defaults(handler=_handle)
+
+
+def _handle(args: argparse.Namespace) -> int:
+    from marsbullet.report.sweep import build_report
+
+    report = build_report(
+        args.dir, args.out, x=args.x, hue=args.hue, pad=args.pad, figures=not args.no_figures
+    )
+    sys.stderr.write(
+        f"{report.out}: {report.runs} runs of {', '.join(report.commands)}; "
+        f"{len(report.files)} files (index.md)\n"
+    )
+    return 0

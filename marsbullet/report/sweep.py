@@ -1,0 +1,391 @@
+"""Aggregate any sweep's results store into tables and figures (``marsbullet report DIR``).
+
+Nothing here knows a particular run command: every numeric scalar of the run records is a metric,
+every ``param.*`` column that takes more than one value is a swept parameter, and every numeric
+list of the records is a time series.
+
+* Tables, per command: for each combination of the swept parameters and each metric, the number
+  of finished runs and the mean, std (ddof=1), median and quartiles (CSV, long format), plus a
+  Markdown page with one table per metric and a run-status table.
+* Figures (PNG, matplotlib Agg): each metric against a swept parameter (mean ± std), and each
+  series as the median over runs with an interquartile band, one line per value of the ``hue``
+  parameter and one panel per combination of the remaining swept parameters.
+
+Only runs with status ``ok`` contribute to metrics and series; failures are counted. Record fields
+that merely echo a parameter or the seed (e.g. an ``inputs`` block) are not metrics. Series of
+different lengths (runs that finished early) are padded with their last value by default — a
+finished run keeps its final state — or with NaN (``pad="nan"``) so that only runs still going
+contribute.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import re
+import warnings
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from marsbullet.core.errors import InputError
+from marsbullet.sweep.spec import canonical_json
+from marsbullet.sweep.store import PARAM_PREFIX, ResultStore, load_runs, load_summary, plain
+
+#: Identity and bookkeeping columns that are never metrics (``elapsed_s`` is: run time matters).
+NOT_METRICS = ("key", "command", "seed", "status", "error", "worker", "cpu_s")
+MAX_PANELS = 30
+PADS = ("last", "nan")
+
+
+@dataclass
+class Report:
+    out: Path
+    files: list[Path] = field(default_factory=list)
+    runs: int = 0
+    commands: list[str] = field(default_factory=list)
+
+
+def _label(name: str) -> str:
+    return name[len(PARAM_PREFIX) :] if name.startswith(PARAM_PREFIX) else name
+
+
+def _slug(text: str) -> str:
+    return re.sub(r"[^A-Za-z0-9_.-]+", "_", text).strip("_") or "x"
+
+
+def _fmt(value: Any) -> str:
+    if isinstance(value, float):
+        if math.isnan(value):
+            return ""
+        return f"{value:.4g}"
+    return str(value)
+
+
+def markdown_table(frame: pd.DataFrame) -> str:
+    """A GitHub-flavoured Markdown table of ``frame`` (no index)."""
+    cols = [str(c) for c in frame.columns]
+    lines = ["| " + " | ".join(cols) + " |", "|" + "|".join("---" for _ in cols) + "|"]
+    for row in frame.itertuples(index=False):
+        lines.append("| " + " | ".join(_fmt(v) for v in row) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def swept_parameters(frame: pd.DataFrame) -> tuple[list[str], dict[str, Any]]:
+    """Parameter columns that vary (in column order) and the constant ones with their value."""
+    swept, fixed = [], {}
+    for col in frame.columns:
+        if col.startswith(PARAM_PREFIX):
+            values = frame[col].dropna().unique()
+            if len(values) > 1:
+                swept.append(col)
+            elif len(values) == 1:
+                fixed[col] = values[0]
+    return swept, fixed
+
+
+def metric_columns(frame: pd.DataFrame) -> list[str]:
+    """Numeric scalar columns of the records that are not a copy of a parameter or the seed."""
+    ok = frame[frame["status"] == "ok"]
+    inputs = [c for c in frame.columns if c.startswith(PARAM_PREFIX)] + ["seed"]
+    metrics = []
+    for col in frame.columns:
+        if col in NOT_METRICS or col.startswith(PARAM_PREFIX) or ok[col].isna().all():
+            continue
+        values = ok[col].dropna()
+        if values.map(lambda v: isinstance(v, bool)).all():
+            pass  # booleans are metrics too (mean = fraction true)
+        elif not pd.api.types.is_numeric_dtype(values):
+            continue
+        if any(_same(ok[col], ok[c]) for c in inputs):
+            continue
+        metrics.append(col)
+    return metrics
+
+
+def _same(a: pd.Series, b: pd.Series) -> bool:
+    """Equal value for value, whatever the dtypes (an int parameter vs a float echo)."""
+    try:
+        return bool(np.array_equal(a.to_numpy(dtype=float), b.to_numpy(dtype=float)))
+    except (TypeError, ValueError):
+        return a.astype(str).tolist() == b.astype(str).tolist()
+
+
+def _numeric(series: pd.Series) -> pd.Series:
+    return pd.to_numeric(series.map(lambda v: float(v) if isinstance(v, bool) else v))
+
+
+def aggregate(frame: pd.DataFrame, by: list[str], metrics: list[str]) -> pd.DataFrame:
+    """Long table: ``by`` columns, metric, n, mean, std, median, q25, q75 (ok runs only)."""
+    ok = frame[frame["status"] == "ok"]
+    rows = []
+    groups = ok.groupby(by, sort=True, dropna=False) if by else [((), ok)]
+    for values, group in groups:
+        values = values if isinstance(values, tuple) else (values,)
+        for metric in metrics:
+            x = _numeric(group[metric]).dropna().to_numpy(dtype=float)
+            row = dict(zip([_label(b) for b in by], values, strict=True))
+            row.update(
+                metric=metric,
+                n=len(x),
+                mean=float(np.mean(x)) if len(x) else math.nan,
+                std=float(np.std(x, ddof=1)) if len(x) > 1 else math.nan,
+                median=float(np.median(x)) if len(x) else math.nan,
+                q25=float(np.percentile(x, 25)) if len(x) else math.nan,
+                q75=float(np.percentile(x, 75)) if len(x) else math.nan,
+            )
+            rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def status_table(frame: pd.DataFrame, by: list[str]) -> pd.DataFrame:
+    counts = frame.groupby([*by, "status"], dropna=False).size().unstack("status", fill_value=0)
+    counts = counts.reset_index()
+    counts.columns = [_label(str(c)) for c in counts.columns]
+    return counts
+
+
+def _choose_x(frame: pd.DataFrame, swept: list[str], x: str | None) -> str | None:
+    if x is not None:
+        return x
+    numeric = [s for s in swept if pd.api.types.is_numeric_dtype(frame[s])]
+    pool = numeric or swept
+    return max(pool, key=lambda s: frame[s].nunique()) if pool else None
+
+
+def _resolve(name: str | None, swept: list[str], flag: str) -> str | None:
+    if name is None:
+        return None
+    col = name if name.startswith(PARAM_PREFIX) else PARAM_PREFIX + name
+    if col not in swept:
+        names = ", ".join(_label(s) for s in swept) or "none"
+        raise InputError(flag, f"{name!r} is not a swept parameter (swept: {names})")
+    return col
+
+
+def _panels(frame: pd.DataFrame, params: list[str]) -> list[tuple[dict[str, Any], pd.DataFrame]]:
+    if not params:
+        return [({}, frame)]
+    out = []
+    for values, group in frame.groupby(params, sort=True):
+        values = values if isinstance(values, tuple) else (values,)
+        out.append((dict(zip(params, values, strict=True)), group))
+    return out[:MAX_PANELS]
+
+
+def _title(values: dict[str, Any]) -> str:
+    return ", ".join(f"{_label(k)}={_fmt(v)}" for k, v in values.items())
+
+
+def _grid(n: int):
+    import matplotlib.pyplot as plt
+
+    cols = min(n, 4)
+    rows = math.ceil(n / cols)
+    fig, axes = plt.subplots(
+        rows, cols, figsize=(4.2 * cols, 3.2 * rows), squeeze=False, sharey=True
+    )
+    for ax in axes.flat[n:]:
+        ax.set_visible(False)
+    return fig, list(axes.flat)
+
+
+def plot_metric(
+    frame: pd.DataFrame, metric: str, x: str, hue: str | None, panels: list[str], path: Path
+) -> Path:
+    """Mean ± std of ``metric`` against ``x``; a line per ``hue`` value, a panel per the rest."""
+    import matplotlib.pyplot as plt
+
+    ok = frame[frame["status"] == "ok"].copy()
+    ok[metric] = _numeric(ok[metric])
+    groups = _panels(ok, panels)
+    fig, axes = _grid(len(groups))
+    categorical = not pd.api.types.is_numeric_dtype(ok[x])
+    ticks = sorted(ok[x].unique(), key=str) if categorical else None
+    for ax, (values, group) in zip(axes, groups, strict=False):
+        for hv, sub in group.groupby(hue, sort=True) if hue else [(None, group)]:
+            stats = sub.groupby(x)[metric].agg(["mean", "std"]).reset_index()
+            xs = [ticks.index(v) for v in stats[x]] if categorical else stats[x]
+            label = f"{_label(hue)}={_fmt(hv)}" if hue else None
+            ax.errorbar(xs, stats["mean"], yerr=stats["std"], marker="o", capsize=3, label=label)
+        if categorical:
+            ax.set_xticks(range(len(ticks)), [str(t) for t in ticks])
+        ax.set_title(_title(values), fontsize=9)
+        ax.set_xlabel(_label(x))
+        ax.grid(alpha=0.3)
+    axes[0].set_ylabel(f"{metric} (mean ± std)")
+    if hue:
+        axes[0].legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def series_matrix(values: list[Any], pad: str) -> np.ndarray:
+    """Runs × steps matrix of 1-D series, padded to the longest (see module docstring)."""
+    arrays = [np.asarray(v, dtype=float) for v in values]
+    n = max((len(a) for a in arrays), default=0)
+    out = np.full((len(arrays), n), np.nan)
+    for i, a in enumerate(arrays):
+        out[i, : len(a)] = a
+        if pad == "last" and len(a):
+            out[i, len(a) :] = a[-1]
+    return out
+
+
+def _as_text(value: Any) -> str:
+    return canonical_json(plain(value))
+
+
+def series_columns(runs: pd.DataFrame) -> list[str]:
+    """Columns holding a 1-D numeric list in every finished run that has them (echoes of a
+    list-valued parameter, e.g. ``inputs.size``, excepted)."""
+    params = {
+        c: [v if isinstance(v, str) else _as_text(v) for v in runs[c]]
+        for c in runs.columns
+        if c.startswith(PARAM_PREFIX)
+    }
+    out = []
+    for col in runs.columns:
+        if col.startswith(PARAM_PREFIX):
+            continue
+        cells = [v for v in runs[col] if isinstance(v, (list, np.ndarray))]
+        if not cells:
+            continue
+        text = [_as_text(v) if isinstance(v, (list, np.ndarray)) else None for v in runs[col]]
+        if any(text == values for values in params.values()):
+            continue
+        try:
+            ok = all(np.asarray(v, dtype=float).ndim == 1 for v in cells)
+        except (TypeError, ValueError):
+            ok = False
+        if ok:
+            out.append(col)
+    return out
+
+
+def plot_series(
+    runs: pd.DataFrame, column: str, hue: str | None, panels: list[str], pad: str, path: Path
+) -> Path:
+    """Median over runs of a series with its interquartile band."""
+    import matplotlib.pyplot as plt
+
+    groups = _panels(runs, panels)
+    fig, axes = _grid(len(groups))
+    for ax, (values, group) in zip(axes, groups, strict=False):
+        for hv, sub in group.groupby(hue, sort=True) if hue else [(None, group)]:
+            cells = [v for v in sub[column] if isinstance(v, (list, np.ndarray))]
+            if not cells:
+                continue
+            m = series_matrix(cells, pad)
+            with warnings.catch_warnings():  # all-NaN columns (pad="nan") are fine: gaps
+                warnings.simplefilter("ignore", RuntimeWarning)
+                q25, med, q75 = np.nanpercentile(m, [25, 50, 75], axis=0)
+            t = np.arange(m.shape[1])
+            label = f"{_label(hue)}={_fmt(hv)} (n={len(cells)})" if hue else f"n={len(cells)}"
+            (line,) = ax.plot(t, med, label=label)
+            ax.fill_between(t, q25, q75, alpha=0.25, color=line.get_color(), linewidth=0)
+        ax.set_title(_title(values), fontsize=9)
+        ax.set_xlabel("sample")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7)
+    axes[0].set_ylabel(f"{column} (median, IQR)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def _write(path: Path, text: str, report: Report) -> None:
+    path.write_text(text, encoding="utf-8")
+    report.files.append(path)
+
+
+def build_report(
+    root: str | os.PathLike[str],
+    out: str | os.PathLike[str] | None = None,
+    x: str | None = None,
+    hue: str | None = None,
+    pad: str = "last",
+    figures: bool = True,
+) -> Report:
+    """Write tables and figures for the store at ``root`` into ``out`` (default ``root/report``)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    root = Path(root)
+    if not root.is_dir():
+        raise InputError(str(root), "results directory not found")
+    if not (root / "runs").is_dir():
+        raise InputError(str(root), "not a marsbullet results store (no runs/ folder)")
+    if pad not in PADS:
+        raise InputError("--pad", f"expected one of {', '.join(PADS)}")
+    summary = load_summary(root)
+    if summary.empty:
+        raise InputError(str(root), "the store holds no finished runs")
+    report = Report(Path(out) if out else root / "report", runs=len(summary))
+    report.out.mkdir(parents=True, exist_ok=True)
+    damaged = len(ResultStore(root).keys()) - len(summary)
+
+    index = [f"# Sweep report: {root}\n", f"{len(summary)} runs"]
+    if damaged:
+        index[-1] += f" ({damaged} damaged run files skipped: re-run the sweep to recompute them)"
+    index[-1] += ".\n"
+    series_runs = load_runs(root) if figures else None
+    for command, frame in summary.groupby("command", sort=True):
+        frame = frame.dropna(axis=1, how="all").reset_index(drop=True)
+        report.commands.append(command)
+        swept, fixed = swept_parameters(frame)
+        metrics = metric_columns(frame)
+        table = aggregate(frame, swept, metrics)
+        name = _slug(command)
+        csv_path = report.out / f"{name}_metrics.csv"
+        table.to_csv(csv_path, index=False)
+        report.files.append(csv_path)
+        status = status_table(frame, swept)
+        status.to_csv(report.out / f"{name}_status.csv", index=False)
+        report.files.append(report.out / f"{name}_status.csv")
+
+        md = [f"# `{command}`: {len(frame)} runs\n"]
+        md.append("Swept: " + (", ".join(f"`{_label(s)}`" for s in swept) or "nothing") + "\n")
+        if fixed:
+            md.append(
+                "Fixed: " + ", ".join(f"`{_label(k)}`={_fmt(v)}" for k, v in fixed.items()) + "\n"
+            )
+        md.append("## Run status\n\n" + markdown_table(status))
+        by = [_label(s) for s in swept]
+        for metric in metrics:
+            part = table[table["metric"] == metric][[*by, "n", "mean", "std", "median"]]
+            md.append(f"## {metric}\n\n" + markdown_table(part))
+
+        if figures:
+            hue_col = _resolve(hue, swept, "--hue")
+            x_col = _resolve(x, swept, "--x") or _choose_x(frame, swept, None)
+            figs: list[Path] = []
+            if x_col is not None:
+                rest = [s for s in swept if s != x_col]
+                h = hue_col if hue_col not in (None, x_col) else (rest[-1] if rest else None)
+                panels = [s for s in rest if s != h]
+                for metric in metrics:
+                    path = report.out / f"{name}_{_slug(metric)}_vs_{_slug(_label(x_col))}.png"
+                    figs.append(plot_metric(frame, metric, x_col, h, panels, path))
+            assert series_runs is not None
+            runs = series_runs[
+                (series_runs["command"] == command) & (series_runs["status"] == "ok")
+            ]
+            h = hue_col or (swept[-1] if swept else None)
+            panels = [s for s in swept if s != h]
+            for column in series_columns(runs):
+                path = report.out / f"{name}_{_slug(column)}_series.png"
+                figs.append(plot_series(runs, column, h, panels, pad, path))
+            report.files.extend(figs)
+            if figs:
+                md.append("## Figures\n\n" + "".join(f"![{f.stem}]({f.name})\n\n" for f in figs))
+        _write(report.out / f"{name}.md", "\n".join(md), report)
+        index.append(f"- [`{command}`]({name}.md): {len(frame)} runs, {len(metrics)} metrics")
+    _write(report.out / "index.md", "\n".join(index) + "\n", report)
+    return report
