@@ -165,13 +165,15 @@ def test_paper_trends_on_a_reduced_sweep():
     """Rendezvous explores with fewer moves per cell, finishes sooner and keeps less unique
     data at risk than the base station; more robots lower moves per cell seen (Table I)."""
 
+    records = {
+        (s, n): [run(Params(map="rugged", strategy=s, robots=n), seed) for seed in range(2)]
+        for s in ("base", "rendezvous")
+        for n in (1, 2, 4)
+    }
+
     def mean(strategy, robots, key):
-        vals = []
-        for seed in range(2):
-            rec = run(Params(map="rugged", strategy=strategy, robots=robots), seed)
-            v = rec[key]
-            vals.append(np.mean(v) if isinstance(v, list) else v)
-        return float(np.mean(vals))
+        vals = [r[key] for r in records[(strategy, robots)]]
+        return float(np.mean([np.mean(v) if isinstance(v, list) else v for v in vals]))
 
     for n in (2, 4):
         assert mean("rendezvous", n, "movement_per_cell") < mean("base", n, "movement_per_cell")
