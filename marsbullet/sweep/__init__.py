@@ -4,25 +4,41 @@
 * :func:`load_sweep` / :func:`run_sweep` — a sweep file (parameters × seeds for any run command)
   run on local processes or a Dask cluster into a :class:`ResultStore`, resumable after a kill.
 * :func:`load_summary` / :func:`load_runs` — the results as pandas DataFrames.
+
+Names are imported lazily: a worker process that only needs :mod:`marsbullet.sweep.execute`
+must not pay for pyarrow, pandas and tqdm at every (re)spawn.
 """
 
-from marsbullet.sweep.parallel import map_runs
-from marsbullet.sweep.runner import SweepResult, run_sweep
-from marsbullet.sweep.spec import RunSpec, Task, run_key
-from marsbullet.sweep.store import ResultStore, load_runs, load_summary
-from marsbullet.sweep.sweepfile import Sweep, load_sweep, parse_sweep
+from __future__ import annotations
 
-__all__ = [
-    "ResultStore",
-    "RunSpec",
-    "Sweep",
-    "SweepResult",
-    "Task",
-    "load_runs",
-    "load_summary",
-    "load_sweep",
-    "map_runs",
-    "parse_sweep",
-    "run_key",
-    "run_sweep",
-]
+import importlib
+from typing import Any
+
+_EXPORTS = {
+    "map_runs": "parallel",
+    "SweepResult": "runner",
+    "run_sweep": "runner",
+    "RunSpec": "spec",
+    "Task": "spec",
+    "run_key": "spec",
+    "ResultStore": "store",
+    "load_runs": "store",
+    "load_summary": "store",
+    "Sweep": "sweepfile",
+    "load_sweep": "sweepfile",
+    "parse_sweep": "sweepfile",
+}
+
+__all__ = sorted(_EXPORTS)
+
+
+def __getattr__(name: str) -> Any:
+    if name not in _EXPORTS:
+        raise AttributeError(f"module 'marsbullet.sweep' has no attribute {name!r}")
+    value = getattr(importlib.import_module(f"marsbullet.sweep.{_EXPORTS[name]}"), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return __all__

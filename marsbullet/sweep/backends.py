@@ -78,20 +78,26 @@ def run_local(
         )
         inflight: dict[Future, tuple[Task, float]] = {}
         clean = False
+        solo = False  # a suspect is running: it runs alone
+
+        def fill(pool: ProcessPoolExecutor, inflight: dict, solo: bool) -> bool:
+            while len(inflight) < workers and (pending or suspects) and not solo:
+                if suspects:
+                    if inflight:
+                        break
+                    task = suspects.popleft()
+                    solo = True
+                else:
+                    task = pending.popleft()
+                inflight[pool.submit(fn, task, timeout)] = (task, time.monotonic())
+            return solo
+
         try:
-            broken = solo = False
-            while (pending or suspects or inflight) and not broken:
-                # A suspect runs alone: nothing else is submitted while one is in flight.
-                while len(inflight) < workers and (pending or suspects) and not solo:
-                    if suspects:
-                        if inflight:
-                            break
-                        task = suspects.popleft()
-                        solo = True
-                    else:
-                        task = pending.popleft()
-                    inflight[pool.submit(fn, task, timeout)] = (task, time.monotonic())
+            broken = False
+            solo = fill(pool, inflight, solo)
+            while inflight and not broken:
                 done, _ = wait(inflight, timeout=_POLL_S, return_when=FIRST_COMPLETED)
+                finished = []
                 for fut in done:
                     try:
                         result = fut.result()
@@ -100,9 +106,19 @@ def run_local(
                             raise
                         broken = True
                         continue
-                    task, _ = inflight.pop(fut)
+                    except Exception as exc:
+                        if not capture:
+                            raise
+                        task, t0 = inflight[fut]
+                        msg = f"{type(exc).__name__}: {exc}"
+                        result = _failure(task, "error", msg, time.monotonic() - t0)
+                    finished.append((inflight.pop(fut)[0], result))
                     solo = solo and bool(inflight)
-                    yield task, result
+                if not broken:
+                    solo = fill(
+                        pool, inflight, solo
+                    )  # hand idle workers their next run before the caller writes results
+                yield from finished
                 if not broken and timeout is not None:
                     # Backstop for a worker whose watchdog thread cannot run (C code holding
                     # the GIL): end the pool; the bookkeeping below sorts out who was stuck.

@@ -49,8 +49,11 @@ JSON_COLUMNS_META = b"marsbullet.json_columns"
 # -- files -------------------------------------------------------------------------------------
 
 
-def atomic_write(path: Path, data: bytes) -> None:
-    """Write ``data`` to ``path`` so that readers see the old file or the whole new one."""
+def atomic_write(path: Path, data: bytes, sync_dir: bool = True) -> None:
+    """Write ``data`` to ``path`` so that readers see the old file or the whole new one.
+
+    ``sync_dir`` also makes the rename itself durable (needed once per commit, not per file).
+    """
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
     with open(tmp, "wb") as fh:
@@ -58,7 +61,8 @@ def atomic_write(path: Path, data: bytes) -> None:
         fh.flush()
         os.fsync(fh.fileno())
     os.replace(tmp, path)
-    _fsync_dir(path.parent)
+    if sync_dir:
+        _fsync_dir(path.parent)
 
 
 def _fsync_dir(folder: Path) -> None:
@@ -215,7 +219,9 @@ class ResultStore:
         if outcome.key != task.key:
             raise ValueError(f"outcome {outcome.key} does not belong to task {task.key}")
         data = table_bytes(row_table(run_row(task, outcome)))
-        atomic_write(self.parquet_path(task.key), data)
+        # The directory is synced once, after the commit file: if a power cut kept the commit's
+        # rename but lost the Parquet one, the checksum check sees it and the run is redone.
+        atomic_write(self.parquet_path(task.key), data, sync_dir=False)
         commit = {
             "format": FORMAT,
             "key": task.key,

@@ -1,0 +1,141 @@
+"""Benchmark: the sweep runner against the same runs one after another in one process.
+
+Measures, as medians over ``--repeats`` repetitions,
+
+* **speed-up on 2 workers**: the paper's exploration sweep (``experiments/sweeps/exploration.toml``,
+  restricted to ``--seeds`` seeds per configuration; 40 configurations) run sequentially in this
+  process (``Params`` + ``run`` called directly, nothing stored) vs ``run_sweep(workers=2)``
+  into a fresh store (spawn, pickling, Parquet + JSON commit with fsync, manifest, summary);
+  target >= 1.8x;
+* **runner overhead per run**: ``run_sweep`` of ``--noop`` runs of a command that does nothing,
+  on 1 worker process, divided by the number of runs (everything the runner adds to a run:
+  validation, key, dispatch, result transfer, atomic Parquet + JSON writes with fsync, the
+  worker's start), without worker recycling and with the default recycling every 20 runs.
+
+Usage::
+
+    python benchmarks/bench_sweep.py --seeds 1 --repeats 3
+
+The machine is shared (2 cores): the load average is printed next to the figures.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import importlib
+import json
+import os
+import statistics
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from marsbullet.core.config import StrictModel
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+class Params(StrictModel):
+    """The no-op command used to time the runner itself."""
+
+    i: int = 0
+
+
+def run(params: Params, seed: int) -> dict:
+    return {"i": params.i, "seed": seed}
+
+
+def _subset(seeds: int):
+    from marsbullet.sweep import load_sweep
+
+    sweep = load_sweep(REPO / "experiments" / "sweeps" / "exploration.toml")
+    tasks = tuple(t for t in sweep.tasks if t.seed < seeds)
+    return dataclasses.replace(sweep, tasks=tasks, seeds=tuple(range(seeds)))
+
+
+def sequential(sweep) -> float:
+    t0 = time.perf_counter()
+    for task in sweep.tasks:
+        module = importlib.import_module(task.module)
+        module.run(module.Params(**task.params), task.seed)
+    return time.perf_counter() - t0
+
+
+def through_runner(sweep, workers: int, max_tasks_per_child: int = 20) -> float:
+    from marsbullet.sweep import run_sweep
+
+    with tempfile.TemporaryDirectory() as tmp:
+        t0 = time.perf_counter()
+        res = run_sweep(
+            sweep,
+            Path(tmp) / "out",
+            workers=workers,
+            progress=False,
+            max_tasks_per_child=max_tasks_per_child,
+        )
+        wall = time.perf_counter() - t0
+    assert res.statuses.get("ok") == len(sweep.tasks), res.statuses
+    return wall
+
+
+def noop_sweep(n: int):
+    from marsbullet.sweep import parse_sweep
+
+    os.environ["MARSBULLET_RUN_COMMANDS"] = "noop=bench_sweep"
+    return parse_sweep(f'name = "noop"\ncommand = "noop"\nseeds = {n}\n')
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--seeds", type=int, default=1, help="seeds per configuration (paper: 20)")
+    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--noop", type=int, default=200, help="no-op runs for the overhead figure")
+    ap.add_argument("--json", action="store_true", help="print the figures as one JSON object")
+    args = ap.parse_args()
+    sys.path.insert(0, str(Path(__file__).resolve().parent))  # spawned workers import bench_sweep
+
+    sweep = _subset(args.seeds)
+    n = len(sweep.tasks)
+    seq, par = [], []
+    for r in range(args.repeats):
+        seq.append(sequential(sweep))
+        par.append(through_runner(sweep, 2))
+        print(
+            f"repeat {r + 1}: sequential {seq[-1]:.1f} s, runner 2 workers {par[-1]:.1f} s "
+            f"(x{seq[-1] / par[-1]:.2f}), load {os.getloadavg()[0]:.2f}",
+            file=sys.stderr,
+        )
+    noop = noop_sweep(args.noop)
+    # Per run, without worker recycling; then with the default recycling (every 20 runs),
+    # whose cost is one worker start (interpreter + imports) per 20 runs.
+    over = [through_runner(noop, 1, 10**6) / args.noop for _ in range(args.repeats)]
+    recycled = [through_runner(noop, 1, 20) / args.noop for _ in range(args.repeats)]
+    figures = {
+        "runs": n,
+        "seeds_per_config": args.seeds,
+        "sequential_s": statistics.median(seq),
+        "runner_2_workers_s": statistics.median(par),
+        "speedup_2_workers": statistics.median(s / p for s, p in zip(seq, par, strict=True)),
+        "overhead_per_run_ms": 1e3 * statistics.median(over),
+        "overhead_per_run_recycled_ms": 1e3 * statistics.median(recycled),
+        "repeats": args.repeats,
+        "loadavg_1min": os.getloadavg()[0],
+    }
+    if args.json:
+        print(json.dumps(figures))
+    else:
+        print(
+            f"exploration sweep subset: {n} runs ({args.seeds} seed(s) x 40 configurations)\n"
+            f"  sequential, one process : {figures['sequential_s']:.1f} s (median)\n"
+            f"  runner, 2 workers       : {figures['runner_2_workers_s']:.1f} s (median)\n"
+            f"  speed-up                : x{figures['speedup_2_workers']:.2f} (target >= 1.8)\n"
+            f"runner overhead per run   : {figures['overhead_per_run_ms']:.1f} ms "
+            f"(median of {args.repeats} x {args.noop} no-op runs on 1 worker, no recycling)\n"
+            f"  with recycling every 20 : {figures['overhead_per_run_recycled_ms']:.1f} ms"
+        )
+
+
+if __name__ == "__main__":
+    main()
