@@ -15,6 +15,8 @@ its worker while running alone is recorded as ``crashed``.
 from __future__ import annotations
 
 import multiprocessing as mp
+import os
+import threading
 import time
 from collections import deque
 from collections.abc import Callable, Iterator, Sequence
@@ -28,8 +30,9 @@ from marsbullet.sweep.spec import Task
 
 BACKENDS = ("local", "dask")
 
-#: Seconds between checks for a worker wedged so hard that even its own watchdog cannot run.
+#: Seconds between checks for a wedged worker, and a worker's checks that its parent lives.
 _POLL_S = 1.0
+EXIT_ORPHANED = 76
 
 
 def _failure(task: Task, status: str, message: str, elapsed: float) -> Outcome:
@@ -42,6 +45,21 @@ def run_inline(
     """Run tasks one after another in this process (debugging; ``--workers 0``)."""
     for task in tasks:
         yield task, execute_task(task, timeout, hard_exit=False)
+
+
+def _watch_parent(parent: int) -> None:
+    """Worker initializer: exit when the sweep's process is gone.
+
+    A worker holds both ends of the executor's queues, so it never sees EOF when the parent is
+    killed (``kill -9``); without this it would sleep forever as an orphan.
+    """
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(_POLL_S)
+        os._exit(EXIT_ORPHANED)
+
+    threading.Thread(target=watch, name="marsbullet-parent-watch", daemon=True).start()
 
 
 def _kill_workers(pool: ProcessPoolExecutor) -> None:
@@ -74,7 +92,11 @@ def run_local(
     suspects: deque[Task] = deque()  # shared a pool that broke: re-run alone
     while pending or suspects:
         pool = ProcessPoolExecutor(
-            max_workers=workers, mp_context=ctx, max_tasks_per_child=max_tasks_per_child
+            max_workers=workers,
+            mp_context=ctx,
+            max_tasks_per_child=max_tasks_per_child,
+            initializer=_watch_parent,
+            initargs=(os.getpid(),),
         )
         inflight: dict[Future, tuple[Task, float]] = {}
         clean = False

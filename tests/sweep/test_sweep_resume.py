@@ -25,6 +25,14 @@ x = [0.0, 1.0]
 """
 
 
+def _alive(group: int) -> bool:
+    try:
+        os.killpg(group, 0)
+    except ProcessLookupError:
+        return False
+    return True
+
+
 def _cli(*args: str) -> list[str]:
     return [sys.executable, "-m", "marsbullet.cli.main", "sweep", *args]
 
@@ -44,6 +52,11 @@ def test_kill_9_mid_sweep_then_resume_runs_everything_exactly_once(tmp_path, fak
             time.sleep(0.02)
         os.kill(proc.pid, signal.SIGKILL)
         proc.wait()
+        # Orphaned workers notice their parent is gone and exit on their own.
+        deadline = time.monotonic() + 15
+        while _alive(proc.pid):
+            assert time.monotonic() < deadline, "orphaned workers outlived the sweep"
+            time.sleep(0.1)
     finally:
         try:  # the orphaned workers of that session, if any are still alive
             os.killpg(proc.pid, signal.SIGKILL)
