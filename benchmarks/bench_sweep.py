@@ -55,16 +55,18 @@ def _subset(seeds: int):
     return dataclasses.replace(sweep, tasks=tasks, seeds=tuple(range(seeds)))
 
 
-def sequential(sweep) -> float:
-    t0 = time.perf_counter()
+def sequential(sweep) -> tuple[float, float]:
+    """Wall and CPU seconds of the runs one after another in this process."""
+    t0, c0 = time.perf_counter(), time.process_time()
     for task in sweep.tasks:
         module = importlib.import_module(task.module)
         module.run(module.Params(**task.params), task.seed)
-    return time.perf_counter() - t0
+    return time.perf_counter() - t0, time.process_time() - c0
 
 
-def through_runner(sweep, workers: int, max_tasks_per_child: int = 20) -> float:
-    from marsbullet.sweep import run_sweep
+def through_runner(sweep, workers: int, max_tasks_per_child: int = 20) -> tuple[float, float]:
+    """Wall seconds of ``run_sweep`` and the CPU seconds its runs got (sum over workers)."""
+    from marsbullet.sweep import load_summary, run_sweep
 
     with tempfile.TemporaryDirectory() as tmp:
         t0 = time.perf_counter()
@@ -76,8 +78,9 @@ def through_runner(sweep, workers: int, max_tasks_per_child: int = 20) -> float:
             max_tasks_per_child=max_tasks_per_child,
         )
         wall = time.perf_counter() - t0
+        cpu = float(load_summary(Path(tmp) / "out")["cpu_s"].sum())
     assert res.statuses.get("ok") == len(sweep.tasks), res.statuses
-    return wall
+    return wall, cpu
 
 
 def noop_sweep(n: int):
@@ -98,26 +101,34 @@ def main() -> None:
 
     sweep = _subset(args.seeds)
     n = len(sweep.tasks)
-    seq, par = [], []
+    seq, par, cores = [], [], []
     for r in range(args.repeats):
-        seq.append(sequential(sweep))
-        par.append(through_runner(sweep, 2))
+        wall, _ = sequential(sweep)
+        seq.append(wall)
+        wall, cpu = through_runner(sweep, 2)
+        par.append(wall)
+        # CPU the runs got per second of wall time: 2.0 on two idle cores. Linux shares CPU
+        # between sessions (autogroups), so on a busy shared machine a sweep gets less than two
+        # cores however many processes it starts; then no runner can reach 2x.
+        cores.append(cpu / wall)
         print(
             f"repeat {r + 1}: sequential {seq[-1]:.1f} s, runner 2 workers {par[-1]:.1f} s "
-            f"(x{seq[-1] / par[-1]:.2f}), load {os.getloadavg()[0]:.2f}",
+            f"(x{seq[-1] / par[-1]:.2f}; runs got {cores[-1]:.2f} cores), "
+            f"load {os.getloadavg()[0]:.2f}",
             file=sys.stderr,
         )
     noop = noop_sweep(args.noop)
     # Per run, without worker recycling; then with the default recycling (every 20 runs),
     # whose cost is one worker start (interpreter + imports) per 20 runs.
-    over = [through_runner(noop, 1, 10**6) / args.noop for _ in range(args.repeats)]
-    recycled = [through_runner(noop, 1, 20) / args.noop for _ in range(args.repeats)]
+    over = [through_runner(noop, 1, 10**6)[0] / args.noop for _ in range(args.repeats)]
+    recycled = [through_runner(noop, 1, 20)[0] / args.noop for _ in range(args.repeats)]
     figures = {
         "runs": n,
         "seeds_per_config": args.seeds,
         "sequential_s": statistics.median(seq),
         "runner_2_workers_s": statistics.median(par),
         "speedup_2_workers": statistics.median(s / p for s, p in zip(seq, par, strict=True)),
+        "cores_obtained": statistics.median(cores),
         "overhead_per_run_ms": 1e3 * statistics.median(over),
         "overhead_per_run_recycled_ms": 1e3 * statistics.median(recycled),
         "repeats": args.repeats,
@@ -131,6 +142,7 @@ def main() -> None:
             f"  sequential, one process : {figures['sequential_s']:.1f} s (median)\n"
             f"  runner, 2 workers       : {figures['runner_2_workers_s']:.1f} s (median)\n"
             f"  speed-up                : x{figures['speedup_2_workers']:.2f} (target >= 1.8)\n"
+            f"  CPU the runs obtained   : {figures['cores_obtained']:.2f} cores (2.0 = idle box)\n"
             f"runner overhead per run   : {figures['overhead_per_run_ms']:.1f} ms "
             f"(median of {args.repeats} x {args.noop} no-op runs on 1 worker, no recycling)\n"
             f"  with recycling every 20 : {figures['overhead_per_run_recycled_ms']:.1f} ms"

@@ -185,3 +185,12 @@ def test_out_must_be_a_store(tmp_path, fake_command):
     assert info.value.field == "--out"
     with pytest.raises(InputError):
         run_sweep(sweep, tmp_path / "x", backend="slurm", progress=False)
+
+
+def test_local_workers_are_recycled(tmp_path, fake_command):
+    sweep = load_sweep(write(tmp_path, 'command = "fake"\nseeds = 6'))
+    run_sweep(sweep, tmp_path / "out", workers=1, max_tasks_per_child=2, progress=False)
+    summary = load_summary(tmp_path / "out")
+    assert (summary["status"] == "ok").all()
+    # One worker process at a time, a fresh one every two runs: memory cannot creep.
+    assert summary.groupby("worker").size().tolist() == [2, 2, 2]
