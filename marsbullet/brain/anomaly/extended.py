@@ -17,7 +17,8 @@ Conventions (the paper leaves these open; see docs/anomaly.md):
   the prediction is the mean of all endpoints.
 * Strength: S_i = |E_i| r_i^2 from the ``n_recent`` most recent readings (r_i to the predicted
   source, r_i > 0), combined with a ``trim`` trimmed mean (scipy.stats.trim_mean, 20 % cut from
-  each end).
+  each end); readings nearer than ``strength_min_distance`` (5 m) to the predicted source are
+  skipped (the paper's "low magnitude" filter; see :func:`estimate_strength`).
 """
 
 from __future__ import annotations
@@ -26,6 +27,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
+import sklearn
 from scipy.stats import trim_mean
 from sklearn.cluster import DBSCAN
 
@@ -91,7 +93,13 @@ def cluster_endpoints(ends: np.ndarray, eps: float, min_samples: int) -> np.ndar
     """Algorithm 4: DBSCAN labels of the line endpoints (-1 = noise)."""
     if len(ends) == 0:
         return np.zeros(0, dtype=int)
-    return DBSCAN(eps=eps, min_samples=min_samples).fit(ends).labels_
+    # kd_tree explicitly: "auto" picks brute force for tiny inputs, whose threaded pairwise
+    # reduction costs ~30 ms per call here (vs ~1 ms).
+    # Our endpoints are finite float arrays and the parameters are checked by the caller, so
+    # sklearn's per-call validation (about a third of the cost at this size) is skipped.
+    with sklearn.config_context(assume_finite=True, skip_parameter_validation=True):
+        db = DBSCAN(eps=eps, min_samples=min_samples, algorithm="kd_tree").fit(ends)
+    return db.labels_
 
 
 def choose_cluster(
@@ -123,15 +131,28 @@ def estimate_strength(
     source: np.ndarray,
     n_recent: int = 20,
     trim: float = 0.2,
+    min_distance: float = 0.0,
 ) -> float | None:
-    """Algorithm 5: trimmed mean of |E_i| r_i^2 over the ``n_recent`` most recent readings."""
+    """Algorithm 5: trimmed mean of |E_i| r_i^2 over the ``n_recent`` most recent readings.
+
+    Readings closer than ``min_distance`` to the predicted source are filtered out *before* the
+    most recent ones are taken (the paper's "low magnitude" filter: a far reading is less
+    sensitive to an error in the predicted position, and a reading inside a capped core carries
+    no 1/r^2 information); if no reading is that far, every reading with r > 0 is eligible.
+    ``min_distance=0`` is Algorithm 5 literally (r > 0).
+    """
     if len(values) == 0:
         return None
-    recent = np.argsort(-steps, kind="stable")[:n_recent]
-    r = np.hypot(*(positions[recent] - source).T)
-    ok = r > 0
+    r_all = np.hypot(*(positions - source).T)
+    ok = r_all > max(min_distance, 0.0)
+    if not ok.any():
+        ok = r_all > 0
     if not ok.any():
         return None
+    idx = np.flatnonzero(ok)
+    recent = idx[np.argsort(-steps[idx], kind="stable")[:n_recent]]
+    r = r_all[recent]
+    ok = np.ones(len(recent), bool)
     return float(trim_mean(np.abs(values[recent][ok]) * r[ok] ** 2, trim))
 
 
@@ -141,10 +162,11 @@ class ExtendedGradients:
 
     scaling_factor: float = 5.0
     top_n: int = 5
-    eps: float = 3.0
+    eps: float = 1.0
     min_samples: int = 2
     n_recent: int = 20
     trim: float = 0.2
+    strength_min_distance: float = 5.0
     cluster_choice: str = "strongest"
     magnitude: str = "field"
 
@@ -170,7 +192,9 @@ class ExtendedGradients:
         pos = np.concatenate([lg.positions for lg in logs])
         val = np.concatenate([lg.values for lg in logs])
         stp = np.concatenate([lg.steps for lg in logs])
-        strength = estimate_strength(pos, val, stp, centre, self.n_recent, self.trim)
+        strength = estimate_strength(
+            pos, val, stp, centre, self.n_recent, self.trim, self.strength_min_distance
+        )
         return Prediction(
             float(centre[0]),
             float(centre[1]),

@@ -134,14 +134,16 @@ class GradientMap:
         acc[2] += mag_all[-1]
         acc[3] += 1
         self._cache = None
-        for k, (sx, sy, _, n) in self._anchors.items():
-            anchor = np.array([sx / n, sy / n])
-            if np.hypot(*(anchor - (x, y))) > self.radius:
-                continue
-            near = np.hypot(*(xy_all - anchor).T) <= self.radius
+        keys = list(self._anchors)
+        acc = np.array([self._anchors[k] for k in keys])
+        anchors = acc[:, :2] / acc[:, 3:4]
+        near_new = np.hypot(anchors[:, 0] - x, anchors[:, 1] - y) <= self.radius
+        for idx in np.flatnonzero(near_new):
+            anchor = anchors[idx]
+            near = np.hypot(xy_all[:, 0] - anchor[0], xy_all[:, 1] - anchor[1]) <= self.radius
             g = plane_gradient(xy_all[near], mag_all[near], anchor)
             if g is not None:
-                self._grads[k] = (g, float(np.linalg.norm(g)))
+                self._grads[keys[idx]] = (g, float(np.linalg.norm(g)))
 
     def gradient_at(self, x: float, y: float) -> np.ndarray | None:
         """The estimate for the cell containing (x, y), if any."""

@@ -1,0 +1,298 @@
+"""Run command "anomaly": dust-devil location and strength estimation on the grid body.
+
+The paper's Section III-B: robots start at fixed equidistant points on a flat map, follow the
+field gradient (20 % random moves, ±45° deviation) and predict the devil's position and strength
+every step with ``extended_gradients`` (or a second estimator). Beyond the paper: the physical
+(image-charge) field, moving devils with lifetimes, several devils, field-mill errors.
+
+Step k (0-based) is: every robot moves one cell, reads the field at its new cell centre at time
+t = (k + 1)·step_seconds, then every robot predicts (each robot also reads its start cell at
+t = 0). Errors of step k are measured against the devils active at that time; with several
+devils a robot's prediction is scored against the *nearest* active devil (distance, and
+strength error vs that devil's strength).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, Literal
+
+import numpy as np
+from pydantic import Field as PField
+
+from marsbullet.bodies.grid.anomaly import GridAnomalyBody
+from marsbullet.brain.anomaly import GradientMap, GradientPolicy, Knowledge, make_estimator
+from marsbullet.core.config import StrictModel
+from marsbullet.core.errors import InputError
+from marsbullet.core.seeding import Streams
+from marsbullet.fields import MARS_BREAKDOWN_V_PER_M, DustDevil, FieldMill, make_field
+
+#: Default strength per field mode: paper S in V·m (= V/m·m^2; 25 kV/m at 1 m, 5 kV/m at
+#: 2.2 m — Earth-like peak fields, Farrell 2004); physical E0 = peak ground field in V/m.
+DEFAULT_STRENGTH = {"paper": 25_000.0, "physical": 5_000.0}
+STRENGTH_UNITS = {"paper": "V*m", "physical": "V/m"}
+
+
+class DevilSpec(StrictModel):
+    """An explicitly placed dust devil (world metres; strength defaults to the run's)."""
+
+    x: float
+    y: float
+    strength: float | None = None
+    vx: float = 0.0
+    vy: float = 0.0
+    height: float | None = PField(None, gt=0)
+    t_start: float = PField(0.0, ge=0)
+    lifetime: float | None = PField(None, gt=0)
+
+
+class Params(StrictModel):
+    """Inputs of one anomaly run (seed excluded). Lengths in m, times in s, fields in V/m."""
+
+    robots: int = PField(2, ge=1, le=50)
+    share: bool = True
+    estimator: Literal["extended_gradients", "nls", "nls_moving"] = "extended_gradients"
+    field: Literal["paper", "physical"] = "paper"
+    # map and time
+    width: int = PField(100, ge=8, le=2000)
+    height: int = PField(100, ge=8, le=2000)
+    cell_size: float = PField(1.0, gt=0)
+    steps: int = PField(100, ge=1, le=100_000)
+    step_seconds: float = PField(5.0, gt=0)  # one cell per step: 1 m / 5 s = 0.2 m/s rover
+    start_radius: float = PField(0.3, gt=0, le=0.5)  # start circle radius / min(width, height)
+    # dust devils
+    strength: float | None = None  # default DEFAULT_STRENGTH[field], units STRENGTH_UNITS
+    charge_height: float = PField(75.0, gt=0)  # physical mode H [m]
+    cap: float = PField(MARS_BREAKDOWN_V_PER_M, gt=0)  # paper core cap / physical breakdown
+    devils: int = PField(1, ge=0, le=100)  # randomly placed devils (ignored if devil_list)
+    devil_list: list[DevilSpec] | None = None
+    devil_margin: float = PField(10.0, ge=0)  # random devils stay this far from the edges [m]
+    moving: float = PField(0.0, ge=0)  # random devils' speed [m/s], uniform random heading
+    lifetime: float | None = PField(None, gt=0)  # random devils' lifetime [s] (None: forever)
+    # field mill (per robot: offset drawn uniformly in ±mill_offset)
+    mill_sigma: float = PField(0.0, ge=0)
+    mill_offset: float = PField(0.0, ge=0)
+    mill_gain: float = PField(1.0, gt=0)
+    mill_range: float | None = PField(None, gt=0)
+    # policy
+    p_random: float = PField(0.2, ge=0, le=1)
+    deviation_deg: float = PField(45.0, ge=0, le=180)
+    # gradient estimate
+    grad_radius: float = PField(2.5, gt=0)
+    # extended_gradients
+    scaling_factor: float = PField(5.0, gt=0)
+    top_n: int = PField(5, ge=0)
+    eps: float = PField(1.0, gt=0)
+    min_samples: int = PField(2, ge=1)
+    cluster_choice: Literal["strongest", "largest"] = "strongest"
+    magnitude: Literal["field", "gradient"] = "field"
+    n_recent: int = PField(20, ge=1)
+    trim: float = PField(0.2, ge=0, lt=0.5)
+    strength_min_distance: float = PField(5.0, ge=0)
+    # nls
+    nls_model: Literal["auto", "inverse_square", "image_charge"] = "auto"
+    # output
+    record_tracks: bool = True
+
+
+def start_cells(n: int, width: int, height: int, radius_frac: float) -> list[tuple[int, int]]:
+    """Fixed, equidistant start cells: n points evenly spaced on a circle about the centre.
+
+    Radius ``radius_frac · min(width, height)``; the first robot sits straight above the centre
+    (angle 90°), the rest follow counter-clockwise at 360°/n.
+    """
+    r = radius_frac * min(width, height)
+    cells = []
+    for k in range(n):
+        a = math.pi / 2 + 2 * math.pi * k / n
+        x = min(width - 1, max(0, math.floor(width / 2 + r * math.cos(a))))
+        y = min(height - 1, max(0, math.floor(height / 2 + r * math.sin(a))))
+        cells.append((x, y))
+    return cells
+
+
+def _devils(p: Params, streams: Streams) -> list[DustDevil]:
+    strength = DEFAULT_STRENGTH[p.field] if p.strength is None else p.strength
+    w, h = p.width * p.cell_size, p.height * p.cell_size
+    if p.devil_list is not None:
+        out = []
+        for k, d in enumerate(p.devil_list):
+            for name, v, hi in (("x", d.x, w), ("y", d.y, h)):
+                if not 0.0 <= v <= hi:
+                    raise InputError(
+                        f"devil_list.{k}.{name}",
+                        f"dust devil at {v} m is outside the map [0, {hi}]",
+                    )
+            out.append(
+                DustDevil(
+                    d.x,
+                    d.y,
+                    strength if d.strength is None else d.strength,
+                    vx=d.vx,
+                    vy=d.vy,
+                    height=p.charge_height if d.height is None else d.height,
+                    t_start=d.t_start,
+                    lifetime=math.inf if d.lifetime is None else d.lifetime,
+                )
+            )
+        return out
+    if 2 * p.devil_margin >= min(w, h):
+        raise InputError("devil_margin", f"{p.devil_margin} m leaves no room on the map")
+    rng = streams.rng("devils")
+    out = []
+    for _ in range(p.devils):
+        x, y = rng.uniform(p.devil_margin, w - p.devil_margin, 2)
+        heading = rng.uniform(0, 2 * math.pi)
+        out.append(
+            DustDevil(
+                float(x),
+                float(y),
+                strength,
+                vx=p.moving * math.cos(heading),
+                vy=p.moving * math.sin(heading),
+                height=p.charge_height,
+                lifetime=math.inf if p.lifetime is None else p.lifetime,
+            )
+        )
+    return out
+
+
+def _estimator(p: Params):
+    if p.estimator == "extended_gradients":
+        return make_estimator(
+            "extended_gradients",
+            scaling_factor=p.scaling_factor,
+            top_n=p.top_n,
+            eps=p.eps,
+            min_samples=p.min_samples,
+            n_recent=p.n_recent,
+            trim=p.trim,
+            strength_min_distance=p.strength_min_distance,
+            cluster_choice=p.cluster_choice,
+            magnitude=p.magnitude,
+        )
+    model = p.nls_model
+    if model == "auto":
+        model = "inverse_square" if p.field == "paper" else "image_charge"
+    # Readings at the cap (field core or breakdown) or the mill's range carry no shape: censor.
+    sat = p.cap * p.mill_gain + p.mill_offset
+    if p.mill_range is not None:
+        sat = min(sat, p.mill_range)
+    return make_estimator(
+        p.estimator, model=model, saturation=0.999 * sat, sigma=max(p.mill_sigma, 1e-3 * sat)
+    )
+
+
+def _round(v: float | None, nd: int = 6) -> float | None:
+    return None if v is None or not math.isfinite(v) else round(float(v), nd)
+
+
+def run(params: Params, seed: int) -> dict[str, Any]:
+    p = params
+    streams = Streams(seed)
+    devils = _devils(p, streams)
+    field = make_field(p.field, devils, cap=p.cap)
+    starts = start_cells(p.robots, p.width, p.height, p.start_radius)
+    mills = []
+    for i in range(p.robots):
+        off = float(streams.rng("mill", i).uniform(-p.mill_offset, p.mill_offset))
+        mills.append(FieldMill(p.mill_sigma, off, p.mill_gain, p.mill_range))
+    body = GridAnomalyBody(
+        p.width,
+        p.height,
+        starts,
+        field,
+        mills,
+        [streams.rng("sensor", i) for i in range(p.robots)],
+        cell_size=p.cell_size,
+    )
+    policy = GradientPolicy(p.p_random, p.deviation_deg)
+    policy_rngs = [streams.rng("policy", i) for i in range(p.robots)]
+    estimator = _estimator(p)
+    comparable = estimator.strength_model == (
+        "inverse_square" if p.field == "paper" else "image_charge"
+    )
+    brains = [
+        Knowledge(grads=GradientMap(cell_size=p.cell_size, radius=p.grad_radius))
+        for _ in range(p.robots)
+    ]
+    for i, k in enumerate(brains):
+        x, y, v = body.read(i, 0.0)
+        k.observe(x, y, 0.0, v, -1)
+
+    dist_err, str_err, rel_err, team_dist = [], [], [], []
+    tracks = [[list(c)] for c in body.cells]
+    preds_out: list[list[Any]] = [[] for _ in range(p.robots)]
+    for step in range(p.steps):
+        t = (step + 1) * p.step_seconds
+        for i, k in enumerate(brains):
+            x, y = body.centre(body.cells[i])
+            grad = k.grads.gradient_at(x, y)
+            body.move(i, policy.choose(grad, body.allowed_moves(i), policy_rngs[i]))
+        for i, k in enumerate(brains):
+            x, y, v = body.read(i, t)
+            k.observe(x, y, t, v, step)
+            tracks[i].append(list(body.cells[i]))
+        active = field.active_devils(t)
+        dpos = np.array([d.position(t) for d in active]).reshape(-1, 2)
+        dstr = np.array([d.strength for d in active])
+        d_list, s_list, r_list, located = [], [], [], []
+        for i, k in enumerate(brains):
+            others = [o for j, o in enumerate(brains) if j != i]
+            pred = estimator.predict(k, others, p.share)
+            preds_out[i].append(
+                None
+                if not pred.located
+                else [_round(pred.x), _round(pred.y), _round(pred.strength)]
+            )
+            if not pred.located:
+                continue
+            located.append((pred.x, pred.y))
+            if len(active) == 0:
+                continue
+            dd = np.hypot(dpos[:, 0] - pred.x, dpos[:, 1] - pred.y)
+            j = int(np.argmin(dd))
+            d_list.append(float(dd[j]))
+            if comparable and pred.strength is not None:
+                s_list.append(abs(pred.strength - dstr[j]))
+                r_list.append(abs(pred.strength - dstr[j]) / abs(dstr[j]))
+        dist_err.append(_round(float(np.mean(d_list))) if d_list else None)
+        str_err.append(_round(float(np.mean(s_list))) if s_list else None)
+        rel_err.append(_round(float(np.mean(r_list))) if r_list else None)
+        if located and len(active):
+            tx, ty = np.mean(located, axis=0)
+            dd = np.hypot(dpos[:, 0] - tx, dpos[:, 1] - ty)
+            team_dist.append(_round(float(dd.min())))
+        else:
+            team_dist.append(None)
+    record: dict[str, Any] = {
+        "command": "anomaly",
+        "seed": seed,
+        "params": p.model_dump(mode="json"),
+        "strength_units": STRENGTH_UNITS[p.field],
+        "strength_comparable": comparable,
+        "devils": [
+            {
+                "x": _round(d.x),
+                "y": _round(d.y),
+                "strength": d.strength,
+                "vx": _round(d.vx),
+                "vy": _round(d.vy),
+                "height": d.height,
+                "t_start": d.t_start,
+                "lifetime": _round(d.lifetime),
+            }
+            for d in devils
+        ],
+        "starts": [list(c) for c in starts],
+        "distance_error": dist_err,
+        "strength_error": str_err,
+        "relative_strength_error": rel_err,
+        "team_distance_error": team_dist,
+        "final_distance_error": dist_err[-1],
+        "final_strength_error": str_err[-1],
+    }
+    if p.record_tracks:
+        record["tracks"] = tracks
+        record["predictions"] = preds_out
+    return record
