@@ -38,7 +38,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--waypoints", default="", metavar="X,Y;X,Y", help="cells to drive through")
     p.add_argument("--cell-size", type=float, default=None, help="metres per cell (default 1)")
     p.add_argument("--physics-dt", type=float, default=None, help="s (default 1/60)")
-    p.add_argument("--control-period", type=float, default=None, help="s (default 0.05)")
+    p.add_argument(
+        "--control-period", type=float, default=None, help="s, a multiple of --physics-dt (0.1)"
+    )
     p.add_argument("--solver-iterations", type=int, default=None, help="default 10")
     p.add_argument("--max-speed", type=float, default=None, help="m/s (default 0.2)")
     p.add_argument("--timeout", type=float, default=None, help="s of sim time (default 600)")

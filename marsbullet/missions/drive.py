@@ -35,7 +35,7 @@ class Params(StrictModel):
     waypoints: list[tuple[float, float]] = PField(default_factory=list)  # cells
     cell_size: float = PField(1.0, gt=0)  # [m]
     physics_dt: float = PField(1.0 / 60.0, gt=0)  # [s]
-    control_period: float = PField(3.0 / 60.0, gt=0)  # [s]
+    control_period: float = PField(6.0 / 60.0, gt=0)  # [s]
     solver_iterations: int = PField(10, ge=1, le=1000)
     max_speed: float = PField(0.2, gt=0)  # [m/s]
     timeout: float = PField(600.0, gt=0)  # [s] of simulated time after settling

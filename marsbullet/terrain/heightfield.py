@@ -37,6 +37,7 @@ PyBullet puts ``numHeightfieldRows`` along x and reads the flat array as ``i + j
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 from scipy.ndimage import map_coordinates
@@ -152,12 +153,12 @@ class Heightfield:
     frame: GridFrame
     spacing: float
 
-    @property
+    @cached_property
     def rows(self) -> int:
         """PyBullet ``numHeightfieldRows``: vertex count along x."""
         return self.heights.shape[1]
 
-    @property
+    @cached_property
     def columns(self) -> int:
         """PyBullet ``numHeightfieldColumns``: vertex count along y."""
         return self.heights.shape[0]
@@ -171,6 +172,23 @@ class Heightfield:
         x0 = 0.5 * self.spacing + 0.5 * (self.rows - 1) * self.spacing
         y0 = 0.5 * self.spacing + 0.5 * (self.columns - 1) * self.spacing
         return (x0, y0, 0.5 * (float(self.heights.min()) + float(self.heights.max())))
+
+    @cached_property
+    def _rows_list(self) -> list[list[float]]:
+        return self.heights.tolist()
+
+    def height_xy(self, x: float, y: float) -> float:
+        """:meth:`height_at` for one point, in plain Python (hot path: no numpy call)."""
+        u = min(max(x / self.spacing - 0.5, 0.0), self.rows - 1.0)
+        v = min(max(y / self.spacing - 0.5, 0.0), self.columns - 1.0)
+        i, j = min(int(u), self.rows - 2), min(int(v), self.columns - 2)
+        if i < 0 or j < 0:  # a single row or column of vertices
+            return float(self.heights[max(j, 0), max(i, 0)])
+        fu, fv = u - i, v - j
+        h = self._rows_list
+        lo = h[j][i] + fu * (h[j][i + 1] - h[j][i])
+        hi = h[j + 1][i] + fu * (h[j + 1][i + 1] - h[j + 1][i])
+        return lo + fv * (hi - lo)
 
     def height_at(self, xy: np.ndarray | tuple) -> np.ndarray:
         """Bilinear terrain height [m] under world points (..., 2); clamped at the edges."""

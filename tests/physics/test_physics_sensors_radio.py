@@ -73,12 +73,23 @@ def test_mill_noise_offset_lag_and_saturation():
         assert max(r.value for r in rover.mill.readings) == 20_000.0
 
 
-def test_mill_rate_limited_by_control_period():
-    cfg = PhysicsConfig(control_period=0.1)
+@pytest.mark.parametrize("period", [0.1, 0.25])
+def test_mill_keeps_20_hz_between_control_steps(period):
+    """The world pauses physics where a sample is due, so 20 Hz holds at a 10 Hz or 4 Hz
+    controller, and mid-period samples see where the mast really is at that instant."""
+    cfg = PhysicsConfig(physics_dt=0.05 / 3, control_period=period)
+    ideal = MillSpec(noise=0.0, offset_max=0.0, lag=0.0, gain=1.0)
     with PhysicsWorld(FLAT, cfg, field=LinearField()) as world:
-        rover = world.add_rover((10, 10))
-        world.run(2.0)
-        assert len(rover.mill.readings) == pytest.approx(20, abs=1)
+        rover = world.add_rover((3, 10), mill=ideal)
+        rover.command(0.2, 0.0)
+        world.run(3.0)
+        ts = np.array([r.t for r in rover.mill.readings])
+        xs = np.array([r.x for r in rover.mill.readings])
+        assert np.allclose(np.diff(ts), 0.05)
+        assert len(ts) == pytest.approx(3.0 / 0.05, abs=1)
+        moving = xs[ts > 1.0]
+        step = np.diff(moving)  # the 0.7 m mast sways a little as the wheels pull
+        assert np.all(step > 0.5 * 0.2 * 0.05) and step.mean() == pytest.approx(0.01, rel=0.05)
 
 
 def test_odometry_noise_off_is_truth_on_is_bounded_drift():

@@ -2,7 +2,9 @@
 
 Defaults (measured on this machine, docs/physics.md): dt 1/60 s with 10 solver iterations keeps
 the closed-form driving tests inside their tolerances and runs 5 rovers at well over 40x real
-time; a control period of 3 physics steps (20 Hz) matches the field mill's sample rate.
+time; a control period of 6 physics steps (10 Hz) keeps the Python side of a step (control,
+watchdogs, odometry) inside the 15 % overhead budget, and the world still samples the 20 Hz
+field mill between control steps.
 """
 
 from __future__ import annotations
@@ -15,7 +17,7 @@ from marsbullet.core.errors import InputError
 MARS_GRAVITY = 3.711  # [m/s^2] ESA fact sheet
 PHYSICS_DT = 1.0 / 60.0  # [s]
 SOLVER_ITERATIONS = 10
-CONTROL_PERIOD = 3.0 / 60.0  # [s] 20 Hz
+CONTROL_PERIOD = 6.0 / 60.0  # [s] 10 Hz (MER-class rovers steer at ~8 Hz); mills keep 20 Hz
 # A body may move at most this share of the wheel radius per physics substep before contacts
 # risk tunnelling (REFERENCE.md: bound speed*dt/substeps at config time).
 TUNNEL_FRACTION = 0.25

@@ -106,11 +106,13 @@ class PurePursuit:
         self.path: list[tuple[float, float]] = []
         self._cum: list[float] = []
         self.seg = 0
+        self.last_remaining = math.inf  # [m] path left at the last command()
 
     def set_path(self, start: tuple[float, float], waypoints: Sequence[Sequence[float]]) -> None:
         pts = [(float(start[0]), float(start[1]))]
         pts += [(float(p[0]), float(p[1])) for p in waypoints]
         self.path, self.seg = pts, 0
+        self.last_remaining = math.inf
         self._cum = [0.0]
         for (ax, ay), (bx, by) in itertools.pairwise(pts):
             self._cum.append(self._cum[-1] + math.hypot(bx - ax, by - ay))
@@ -156,8 +158,11 @@ class PurePursuit:
         dist_goal = math.hypot(gx - pose.x, gy - pose.y)
         self.seg, f = self._project(pose.x, pose.y)
         if dist_goal <= self.g.arrival_tolerance and self.seg == len(self.path) - 2:
+            self.last_remaining = dist_goal
             return 0.0, 0.0, True
         s = self._cum[self.seg] + f * (self._cum[self.seg + 1] - self._cum[self.seg])
+        px, py = self._point_at(s)
+        self.last_remaining = self._cum[-1] - s + math.hypot(px - pose.x, py - pose.y)
         lx, ly = self._point_at(s + self.g.lookahead)
         if self._cum[-1] - s < self.g.lookahead:
             lx, ly = gx, gy

@@ -8,7 +8,7 @@ The cell <-> world conversion lives in :mod:`marsbullet.terrain.heightfield` (on
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from typing import NamedTuple
 
 Vec3 = tuple[float, float, float]
 Quat = tuple[float, float, float, float]
@@ -51,9 +51,10 @@ def yaw_quat(yaw: float) -> Quat:
     return (0.0, 0.0, math.sin(0.5 * yaw), math.cos(0.5 * yaw))
 
 
-@dataclass(frozen=True)
-class Pose:
-    """A rover pose: base-link origin (axle centre) in world metres, heading and tilt [rad]."""
+class Pose(NamedTuple):
+    """A rover pose: base-link origin (axle centre) in world metres, heading and tilt [rad].
+
+    A NamedTuple rather than a frozen dataclass: one is built per rover per control step."""
 
     x: float
     y: float
@@ -66,4 +67,4 @@ class Pose:
         return (self.x, self.y)
 
     def as_dict(self) -> dict[str, float]:
-        return {"x": self.x, "y": self.y, "z": self.z, "yaw": self.yaw, "tilt": self.tilt}
+        return self._asdict()

@@ -147,14 +147,12 @@ class Rover:
         if self.status != TIPPED:
             self._check_faults(t, pose)
         if self.status == DRIVING and self._manual is None:
-            if self.watchdog.stuck(t, self.follower.remaining(pose)):
+            # progress as of the controller's last look (one control period old: cheap)
+            if self.watchdog.stuck(t, self.follower.last_remaining):
                 self.status, self.fault = STUCK, "no progress"
-        if self.mill is not None and self.mill.due(t):
-            x, y, z = self.mill_position()
-            self.mill.sample(t, x, y, z - float(self.world.ground_height((x, y))))
 
     def _check_faults(self, t: float, pose: Pose) -> None:
-        ground = float(self.world.ground_height(pose.xy))
+        ground = self.world.heightfield.height_xy(pose.x, pose.y)
         if pose.z < ground - FALL_DEPTH:
             self.status, self.fault = TIPPED, "fell through the terrain"
         elif not self.world.frame_contains(pose.xy):
@@ -174,9 +172,15 @@ class Rover:
         p = self.pose
         return (p.x + dx, p.y + dy, p.z + dz)
 
-    def mill_position(self) -> tuple[float, float, float]:
-        """World position [m] of the field mill frame."""
-        return self._frame_point(self.model.mill_offset)
+    def mill_position(self, fresh: bool = False) -> tuple[float, float, float]:
+        """World position [m] of the field mill frame (``fresh``: read PyBullet now, between
+        control steps, instead of using the pose of the last control step)."""
+        if not fresh:
+            return self._frame_point(self.model.mill_offset)
+        com, q = self._get_pose(self.body)
+        ox, oy, oz = rotate(q, self._com)
+        mx, my, mz = rotate(q, self.model.mill_offset)
+        return (com[0] - ox + mx, com[1] - oy + my, com[2] - oz + mz)
 
     def antenna_position(self) -> tuple[float, float, float]:
         """World position [m] of the antenna tip (plus any telescopic extension)."""

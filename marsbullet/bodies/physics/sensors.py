@@ -6,8 +6,9 @@ instrument's gain, offset, noise and saturation are the shared measurement model
 :class:`marsbullet.fields.mill.FieldMill` (both bodies read fields through it); the physics
 body adds what only a moving, time-stepped sensor has (REFERENCE.md; Boltek EFM-100, CS110):
 
-* a sample rate (20 Hz), checked after each control step, so the effective rate is at most
-  1/control_period;
+* a sample rate (20 Hz): the world pauses its physics steps where a sample falls due, so the
+  rate is kept exactly when 1/rate is a multiple of the physics step (else the sample is taken
+  at the first physics step after it is due);
 * a 0.1 s first-order response (lag) of the rotor to the ambient field, applied to the field
   before the instrument model (gain is linear, so this equals lagging the mounted field):
   ``E_lag += (E_prev - E_lag) * (1 - exp(-dt / lag))``;
@@ -18,6 +19,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -51,8 +53,7 @@ class MillSpec:
                 raise InputError(f"mill.{name}", "must be > 0")
 
 
-@dataclass(frozen=True)
-class Reading:
+class Reading(NamedTuple):
     t: float  # [s] sim time
     x: float  # [m] mast position, world
     y: float
@@ -62,46 +63,84 @@ class Reading:
 
 
 class MillSensor:
-    """A field mill bound to one rover's mast and a Field; keeps its readings."""
+    """A field mill bound to one rover's mast; keeps its lag state and readings.
 
-    def __init__(self, field, spec: MillSpec, rng: np.random.Generator) -> None:
-        self.field = field
+    The world samples all due mills together through a :class:`MillBank`."""
+
+    def __init__(self, spec: MillSpec, offset_rng: np.random.Generator) -> None:
         self.spec = spec
-        self.rng = rng
-        offset = float(rng.uniform(-spec.offset_max, spec.offset_max))
-        self.instrument = Instrument(
-            sigma=spec.noise, offset=offset, gain=spec.gain, range=spec.saturation
-        )
+        self.offset = float(offset_rng.uniform(-spec.offset_max, spec.offset_max))
         self.readings: list[Reading] = []
         self._state: float | None = None
         self._input = 0.0
         self._t_last = 0.0
         self._next = 0.0
 
-    @property
-    def offset(self) -> float:
-        return self.instrument.offset
-
     def due(self, t: float) -> bool:
         return t + 1e-9 >= self._next
 
-    def sample(self, t: float, x: float, y: float, z_agl: float) -> Reading:
-        s = self.spec
-        e = float(np.asarray(self.field.value(np.array([x, y, z_agl]), t)))
-        if self._state is None or s.lag == 0:
+    @property
+    def next_due(self) -> float:
+        return self._next
+
+    def respond(self, t: float, e: float) -> float:
+        """Advance the first-order lag to time ``t`` for field ``e``; return the lagged field."""
+        lag = self.spec.lag
+        if self._state is None or lag == 0:
             self._state = e
         else:  # exact first-order response to the input held since the last sample
-            a = 1.0 - math.exp(-(t - self._t_last) / s.lag)
+            a = 1.0 - math.exp(-(t - self._t_last) / lag)
             self._state += (self._input - self._state) * a
         self._input = e
         self._t_last = t
-        value = float(self.instrument.measure(self._state, self.rng))
-        reading = Reading(t, x, y, z_agl, value, e)
-        self.readings.append(reading)
-        self._next += 1.0 / s.rate
+        period = 1.0 / self.spec.rate
+        self._next += period
         if self._next <= t:  # control period longer than the sample period: no backlog
-            self._next = t + 1.0 / s.rate
-        return reading
+            self._next = t + period
+        return self._state
+
+
+class MillBank:
+    """All field mills of a world, sampled together (:meth:`sample`): one vectorised field
+    evaluation per sample instant and one shared-instrument call per group of mills with the
+    same spec, which keeps 20 Hz sensing inside a step's overhead budget (docs/physics.md)."""
+
+    def __init__(self, field, rng: np.random.Generator) -> None:
+        self.field = field
+        self.rng = rng
+        self._instruments: dict[tuple, Instrument] = {}
+
+    def _instrument(self, spec: MillSpec, mills: list[MillSensor]) -> Instrument:
+        key = (id(spec), *map(id, mills))
+        inst = self._instruments.get(key)
+        if inst is None:  # the shared model, with one offset per mill
+            offsets = np.array([m.offset for m in mills])
+            inst = Instrument(
+                sigma=spec.noise, offset=offsets, gain=spec.gain, range=spec.saturation
+            )
+            self._instruments[key] = inst
+        return inst
+
+    def sample(
+        self, t: float, mills: list[MillSensor], points: list[tuple[float, float, float]]
+    ) -> None:
+        """Sample ``mills`` at ``points`` (x, y, z above ground) and time ``t``."""
+        true = np.asarray(self.field.value(np.array(points), t), np.float64).reshape(-1).tolist()
+        lagged = [m.respond(t, e) for m, e in zip(mills, true, strict=True)]
+        spec0 = mills[0].spec
+        if all(m.spec is spec0 for m in mills):
+            groups = [(spec0, list(range(len(mills))))]
+        else:
+            by_spec: dict[int, list[int]] = {}
+            for k, m in enumerate(mills):
+                by_spec.setdefault(id(m.spec), []).append(k)
+            groups = [(mills[idx[0]].spec, idx) for idx in by_spec.values()]
+        for spec, idx in groups:
+            inst = self._instrument(spec, [mills[k] for k in idx])
+            values = inst.measure(np.array([lagged[k] for k in idx]), self.rng).tolist()
+            for k, v in zip(idx, values, strict=True):
+                x, y, z = points[k]
+                mills[k].readings.append(Reading(t, x, y, z, v, true[k]))
 
 
 @dataclass(frozen=True)

@@ -18,6 +18,7 @@ import ctypes
 import math
 import os
 import sys
+import time
 from collections.abc import Iterator, Sequence
 from pathlib import Path
 
@@ -37,7 +38,13 @@ from marsbullet.bodies.physics.radio import (
     rays_clear,
 )
 from marsbullet.bodies.physics.rover import Rover, Station, antenna_array
-from marsbullet.bodies.physics.sensors import MillSensor, MillSpec, Odometry, OdometryNoise
+from marsbullet.bodies.physics.sensors import (
+    MillBank,
+    MillSensor,
+    MillSpec,
+    Odometry,
+    OdometryNoise,
+)
 from marsbullet.bodies.physics.urdf import read_rover_urdf
 from marsbullet.core.assets import asset_path
 from marsbullet.core.errors import InputError
@@ -86,10 +93,13 @@ class PhysicsWorld:
         self.frame = self.heightfield.frame
         self.time = 0.0  # [s] simulation time
         self.steps = 0  # control steps taken
+        self.physics_cpu = 0.0  # [s] CPU spent inside stepSimulation (for overhead figures)
         self.rovers: list[Rover] = []
         self.stations: list[Station] = []
         self.transfers: list[Transfer] = []
         self._radio_rng = self.streams.rng("radio")
+        self._mills = MillBank(field, self.streams.rng("mill"))
+        self._mill_next: float | None = None  # [s] earliest time a field mill is due
         self.pb = pybullet
         with _stdout_to_stderr():
             self.client = BulletClient(pybullet.GUI if cfg.gui else pybullet.DIRECT)
@@ -105,6 +115,7 @@ class PhysicsWorld:
         )
         self._n_steps = cfg.steps_per_control
         self._step_physics = c.stepSimulation  # bound once: BulletClient wraps per attribute
+        self._ray_batch = c.rayTestBatch
         self.terrain_body = self._make_terrain()
 
     # ------------------------------------------------------------------ terrain
@@ -183,10 +194,9 @@ class PhysicsWorld:
             body, [wx + off[0], wy + off[1], z + off[2]], yaw_quat(yaw)
         )
         i = len(self.rovers)
-        field = self.field
         mill_obj = None
-        if field is not None:
-            mill_obj = MillSensor(field, mill or MillSpec(), self.streams.rng("mill", i))
+        if self.field is not None:
+            mill_obj = MillSensor(mill or MillSpec(), self.streams.rng("mill-offset", i))
         rover = Rover(
             self,
             i,
@@ -200,6 +210,8 @@ class PhysicsWorld:
             name or f"rover{i}",
         )
         self.rovers.append(rover)
+        if mill_obj is not None:
+            self._mill_next = self.time  # sample the new mill at the next opportunity
         return rover
 
     def add_station(self, cell: Sequence[int], name: str = "base") -> Station:
@@ -229,13 +241,49 @@ class PhysicsWorld:
         dt = self.config.control_period
         for rover in self.rovers:
             rover.before_step(dt)
-        for _ in range(self._n_steps):
-            self._step_physics()
+        self._physics_steps()
         self.steps += 1
         self.time = self.steps * dt  # no float drift over long runs
         for rover in self.rovers:
             rover.after_step(self.time)
+        self._sample_mills(self.time)
         self._advance_transfers(dt)
+
+    def _physics_steps(self) -> None:
+        """The control period's physics steps, pausing where a field-mill sample falls due
+        (a 20 Hz mill samples twice per 10 Hz control period)."""
+        n, pdt = self._n_steps, self.config.physics_dt
+        t_start = self.steps * self.config.control_period
+        if self._mill_next is not None and self._mill_next <= t_start + 1e-9:
+            self._sample_mills(t_start, fresh=True)  # a mill added since the last step
+        done = 0
+        while done < n:
+            chunk = n - done
+            if self._mill_next is not None:
+                to_due = math.ceil((self._mill_next - t_start) / pdt - 1e-6) - done
+                if 0 < to_due < chunk:
+                    chunk = to_due
+            t0 = time.process_time()
+            for _ in range(chunk):
+                self._step_physics()
+            self.physics_cpu += time.process_time() - t0
+            done += chunk
+            if done < n:
+                self._sample_mills(t_start + done * pdt, fresh=True)
+
+    def _sample_mills(self, t: float, fresh: bool = False) -> None:
+        if self._mill_next is None or t + 1e-9 < self._mill_next:
+            return
+        due = [r for r in self.rovers if r.mill is not None and r.mill.due(t)]
+        if due:
+            height = self.heightfield.height_xy
+            points = []
+            for r in due:
+                x, y, z = r.mill_position(fresh=fresh)
+                points.append((x, y, z - height(x, y)))  # the Field protocol: z above ground
+            self._mills.sample(t, [r.mill for r in due], points)
+        nexts = [r.mill.next_due for r in self.rovers if r.mill is not None]
+        self._mill_next = min(nexts) if nexts else None
 
     def run(self, seconds: float, until=None) -> None:
         """Step for ``seconds`` of sim time, or until ``until(world)`` is true."""
@@ -276,8 +324,19 @@ class PhysicsWorld:
 
     # ------------------------------------------------------------------ radios
     def link_up(self, a, b, radio: RadioSpec) -> bool:
-        """Can ``a`` and ``b`` (rovers or stations) talk on ``radio`` right now?"""
-        return bool(self.links([(a, b)], radio)[0])
+        """Can ``a`` and ``b`` (rovers or stations) talk on ``radio`` right now?
+
+        Same rule as :meth:`links`, in plain Python for one pair (polled every step by
+        transfers, where numpy's per-call cost would dominate)."""
+        pa, pb = a.antenna_position(), b.antenna_position()
+        if math.dist(pa, pb) > radio.range:
+            return False
+        if self._ray(pa, pb)[0] >= 0:  # the terrain is in the way
+            return False
+        return not (radio.dropout > 0 and self._radio_rng.random() < radio.dropout)
+
+    def _ray(self, a, b):
+        return self._ray_batch([a], [b], collisionFilterMask=TERRAIN_GROUP)[0]
 
     def links(self, pairs: Sequence[tuple], radio: RadioSpec) -> np.ndarray:
         """(N,) bool link state for many pairs in one batched raycast."""
