@@ -105,8 +105,9 @@ def start_cells(n: int, width: int, height: int, radius_frac: float) -> list[tup
     cells = []
     for k in range(n):
         a = math.pi / 2 + 2 * math.pi * k / n
-        x = min(width - 1, max(0, math.floor(width / 2 + r * math.cos(a))))
-        y = min(height - 1, max(0, math.floor(height / 2 + r * math.sin(a))))
+        # Rounded before floor so cos(270°) = -1.8e-16 does not move a robot by a cell.
+        x = min(width - 1, max(0, math.floor(round(width / 2 + r * math.cos(a), 9))))
+        y = min(height - 1, max(0, math.floor(round(height / 2 + r * math.sin(a), 9))))
         cells.append((x, y))
     return cells
 
@@ -184,7 +185,7 @@ def _estimator(p: Params):
 
 
 def _round(v: float | None, nd: int = 6) -> float | None:
-    return None if v is None or not math.isfinite(v) else round(float(v), nd)
+    return None if v is None or not math.isfinite(v) else round(float(v), nd) + 0.0  # no -0.0
 
 
 def run(params: Params, seed: int) -> dict[str, Any]:
