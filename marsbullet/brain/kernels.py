@@ -149,3 +149,41 @@ def backtrack(parent, goal):
         path[k] = i
         i = parent[i]
     return path
+
+
+@njit(cache=True)
+def disk_cells(cell, width, height, dx, dy):
+    """Flat indices of the cells at offsets (dx, dy) from ``cell`` that lie on the map."""
+    x0 = cell % width
+    y0 = cell // width
+    out = np.empty(dx.size, dtype=np.int64)
+    n = 0
+    for k in range(dx.size):
+        x = x0 + dx[k]
+        y = y0 + dy[k]
+        if 0 <= x < width and 0 <= y < height:
+            out[n] = y * width + x
+            n += 1
+    return out[:n]
+
+
+@njit(cache=True)
+def observe(cells, passable, known, safe, holders, bit, values, team_seen, accessible):
+    """A robot sees ``cells``: learn their hazard, take their data, update the team's coverage.
+
+    Fused for speed (it runs at every cell a robot enters). Returns (data gained from cells new
+    to this robot, cells new to the team that count for completion)."""
+    gained = 0
+    new_accessible = 0
+    for c in cells:
+        if known[c]:
+            continue
+        known[c] = True
+        safe[c] = passable[c]
+        holders[c] |= bit
+        gained += values[c]
+        if not team_seen[c]:
+            team_seen[c] = True
+            if accessible[c]:
+                new_accessible += 1
+    return gained, new_accessible

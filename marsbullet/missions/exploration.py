@@ -14,6 +14,7 @@ from pydantic import Field, model_validator
 
 from marsbullet.bodies.grid.exploration import GridExplorationBody
 from marsbullet.brain.exploration.mission import ExplorationBrain, ExplorationConfig
+from marsbullet.brain.exploration.recorder import ExplorationRecorder
 from marsbullet.brain.planner import Planner
 from marsbullet.core.config import StrictModel
 from marsbullet.core.seeding import Streams
@@ -89,55 +90,13 @@ def run(params: Params, seed: int) -> dict[str, Any]:
         (h, w), params.robots, start, params.sensing_radius, params.short_range, params.long_range
     )
 
-    for k in range(params.robots):  # everyone looks around at the landing site
-        brain.sense(k, body.sensed(k))
-    unique_series: list[float] = []
-    base_series: list[int] = []
-    steps = 0
-    while not brain.done and steps < params.max_steps:
-        if steps % params.record_every == 0:
-            unique_series.append(float(brain.ledger.unique_per_robot().mean()))
-            base_series.append(brain.ledger.held_by(None))
-        steps += 1
-        for k in range(params.robots):
-            path = brain.path(k, body.cells[k])
-            if path:
-                cell = path[0]
-                body.move(k, cell)
-                brain.entered(k, cell, body.sensed(k))
-        brain.communicate(steps, body)
-        unique_series.append(float(brain.ledger.unique_per_robot().mean()))
-    base_series.append(brain.ledger.held_by(None))
-
-    robots = brain.robots
-    moves = sum(r.moves for r in robots)
-    cells_seen = int(brain.team_seen.sum())
-    known_per_robot = [int(r.knowledge.known.sum()) for r in robots]
-    per_robot = float(
-        np.mean([r.moves / max(1, kn) for r, kn in zip(robots, known_per_robot, strict=True)])
-    )
-    total = moves / max(1, cells_seen)
+    recorder = ExplorationRecorder(params.record_every)
+    steps = body.run(brain, params.max_steps, recorder)
+    record = recorder.record(brain, steps)
+    metric = "moves_per_cell_per_robot" if params.metric == "per_robot" else "moves_per_cell_total"
     return {
         "inputs": {**params.model_dump(mode="json"), "seed": seed},
         "map_name": terrain.name,
-        "completed": brain.done,
-        "steps": steps,
-        "moves": moves,
-        "cells_seen": cells_seen,
-        "accessible_cells": brain.accessible_total,
-        "movement_per_cell": per_robot if params.metric == "per_robot" else total,
-        "moves_per_cell_total": total,
-        "moves_per_cell_per_robot": per_robot,
-        "trips": sum(r.trips for r in robots),
-        "transfer_moves": sum(r.transfer_moves for r in robots),
-        "transfer_share": sum(r.transfer_moves for r in robots) / max(1, moves),
-        "exchanges": brain.counters.exchanges,
-        "requests": brain.counters.requests,
-        "declined_busy": brain.counters.declined_busy,
-        "declined_unreachable": brain.counters.declined_unreachable,
-        "aborted_meetings": brain.counters.aborted,
-        "record_every": params.record_every,
-        "mean_unique_data": unique_series,
-        "base_data": base_series,
-        "data_total": int(brain.ledger.values[brain.team_seen].sum()),
+        "movement_per_cell": record[metric],
+        **record,
     }

@@ -181,3 +181,12 @@ def test_paper_trends_on_a_reduced_sweep():
         assert mean("rendezvous", n, "mean_unique_data") < mean("base", n, "mean_unique_data")
     assert mean("base", 4, "movement_per_cell") < mean("base", 2, "movement_per_cell")
     assert mean("rendezvous", 4, "movement_per_cell") < mean("rendezvous", 1, "movement_per_cell")
+
+
+def test_time_series_are_sampled_every_record_every_ticks():
+    rec = run_with(map="random", size=(30, 30), strategy="base", robots=2, record_every=7)
+    n = len(rec["mean_unique_data"])
+    assert n == -(-rec["steps"] // 7) + 1  # ticks 0, 7, 14, ... before the end, plus the end
+    assert len(rec["base_data"]) == n
+    assert rec["base_data"][0] == 0 and rec["base_data"][-1] > 0  # transfers reached the base
+    assert rec["base_data"] == sorted(rec["base_data"])  # the base never loses data

@@ -11,7 +11,9 @@ import math
 
 import numpy as np
 
-from marsbullet.brain.exploration.mission import BASE
+from marsbullet.brain import kernels
+from marsbullet.brain.exploration.mission import BASE, ExplorationBrain
+from marsbullet.brain.exploration.recorder import ExplorationRecorder
 
 
 class GridExplorationBody:
@@ -34,7 +36,27 @@ class GridExplorationBody:
         r = math.floor(sensing_radius)
         dy, dx = np.mgrid[-r : r + 1, -r : r + 1]
         disk = dx**2 + dy**2 <= sensing_radius**2 + 1e-9
-        self._dx, self._dy = dx[disk], dy[disk]
+        self._dx, self._dy = dx[disk].astype(np.int64), dy[disk].astype(np.int64)
+
+    def run(self, brain: ExplorationBrain, max_steps: int, recorder: ExplorationRecorder) -> int:
+        """Tick until the brain is done (or ``max_steps``); returns the ticks taken.
+
+        A tick: every robot moves one cell along its brain's path and looks around, then the
+        brain runs its communication step (exchanges, thresholds, requests)."""
+        for k in range(len(self.cells)):  # everyone looks around at the landing site
+            brain.sense(k, self.sensed(k))
+        steps = 0
+        while not brain.done and steps < max_steps:
+            recorder.sample(steps, brain)
+            steps += 1
+            for k in range(len(self.cells)):
+                path = brain.path(k, self.cells[k])
+                if path:
+                    self.move(k, path[0])
+                    brain.entered(k, path[0], self.sensed(k))
+            brain.communicate(steps, self)
+        recorder.sample(steps, brain, force=True)
+        return steps
 
     def position(self, k: int) -> int:
         return BASE if k == BASE else self.cells[k]
@@ -53,11 +75,7 @@ class GridExplorationBody:
 
     def sensed(self, k: int) -> np.ndarray:
         """Flat indices of the cells within the sensing radius of robot k."""
-        c = self.cells[k]
-        xs = c % self.width + self._dx
-        ys = c // self.width + self._dy
-        ok = (xs >= 0) & (xs < self.width) & (ys >= 0) & (ys < self.height)
-        return ys[ok] * self.width + xs[ok]
+        return kernels.disk_cells(self.cells[k], self.width, self.height, self._dx, self._dy)
 
     def _dist(self, a: int, b: int) -> float:
         ca = self.base_cell if a == BASE else self.cells[a]

@@ -2,6 +2,9 @@
 
 * :class:`Knowledge` — one robot's map: which cells it has seen (itself or via exchanges) and the
   hazard it learnt there. Planning only ever uses known cells.
+
+Seeing cells updates both at once, in the compiled :func:`marsbullet.brain.kernels.observe`
+(it runs at every cell a robot enters).
 * :class:`DataLedger` — per-cell holders as a bitmask (bit k = robot k, the top bit = base
   station), so "unique data" (held by exactly one robot and not by the base) is exact at every
   tick, and an exchange is one vectorised OR.
@@ -19,13 +22,6 @@ class Knowledge:
         self.known = np.zeros(n_cells, dtype=bool)
         # passable AND known: the only cells a robot plans over (it travels on known safe cells)
         self.safe = np.zeros(n_cells, dtype=bool)
-
-    def learn(self, cells: np.ndarray, passable_truth: np.ndarray) -> np.ndarray:
-        """Mark ``cells`` seen; return the subset that was new to this robot."""
-        new = cells[~self.known[cells]]
-        self.known[new] = True
-        self.safe[new] = passable_truth[new]
-        return new
 
     def merge(self, other: Knowledge) -> None:
         """Take over everything ``other`` knows (map exchange)."""
@@ -51,11 +47,6 @@ class DataLedger:
 
     def bit(self, robot: int) -> np.uint16:
         return np.uint16(1 << robot)
-
-    def record(self, robot: int, cells: np.ndarray) -> int:
-        """Robot saw ``cells`` (new to it); returns the data it gained."""
-        self.holders[cells] |= self.bit(robot)
-        return int(self.values[cells].sum())
 
     def exchange(self, a: int, b: int | None) -> None:
         """Two-way transfer of everything between robots ``a`` and ``b`` (``None`` = the base)."""

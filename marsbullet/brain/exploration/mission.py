@@ -26,6 +26,7 @@ from typing import Literal, Protocol
 
 import numpy as np
 
+from marsbullet.brain import kernels
 from marsbullet.brain.exploration.frontier import FrontierPolicy, plan_to_frontier
 from marsbullet.brain.exploration.knowledge import DataLedger, Knowledge
 from marsbullet.brain.planner import Planner
@@ -165,14 +166,21 @@ class ExplorationBrain:
     def sense(self, k: int, sensed: np.ndarray) -> None:
         """Robot k sees ``sensed``: learn hazards, gain data for cells new to it."""
         r = self.robots[k]
-        new = r.knowledge.learn(sensed, self.passable)
-        if new.size:
-            first = new[~self.team_seen[new]]
-            self.accessible_seen += int(self.accessible[first].sum())
-            self.team_seen[first] = True
-            gained = self.ledger.record(k, new)
-            if r.mode is Mode.EXPLORE:  # travelling to a transfer is not exploring
-                r.new_data += gained
+        led = self.ledger
+        gained, new_accessible = kernels.observe(
+            sensed,
+            self.passable,
+            r.knowledge.known,
+            r.knowledge.safe,
+            led.holders,
+            led.bit(k),
+            led.values,
+            self.team_seen,
+            self.accessible,
+        )
+        self.accessible_seen += new_accessible
+        if r.mode is Mode.EXPLORE:  # travelling to a transfer is not exploring
+            r.new_data += gained
 
     def communicate(self, tick: int, links: LinkOracle) -> None:
         """Exchanges between partners in range, then threshold checks and requests."""
