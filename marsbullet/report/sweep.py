@@ -74,10 +74,36 @@ def markdown_table(frame: pd.DataFrame) -> str:
     return "\n".join(lines) + "\n"
 
 
-def swept_parameters(frame: pd.DataFrame) -> tuple[list[str], dict[str, Any]]:
-    """Parameter columns that vary (in column order) and the constant ones with their value."""
+def sweep_order(root: Path, command: str) -> list[str]:
+    """Parameter names in the order the latest sweep file of ``command`` in the store gives them
+    ([grid] first, then [[cases]], then [fixed]); empty if the copy cannot be read."""
+    import tomllib
+
+    for entry in reversed(ResultStore(root).manifest()):
+        sweep = entry.get("sweep", {})
+        if entry.get("event") != "start" or sweep.get("command") != command:
+            continue
+        try:
+            doc = tomllib.loads((root / sweep["copy"]).read_text(encoding="utf-8"))
+        except (OSError, KeyError, ValueError):
+            return []
+        names: list[str] = list(doc.get("grid", {}))
+        for case in doc.get("cases", []):
+            names += list(case)
+        names += list(doc.get("fixed", {}))
+        return [PARAM_PREFIX + n for n in dict.fromkeys(names)]
+    return []
+
+
+def swept_parameters(
+    frame: pd.DataFrame, order: list[str] | None = None
+) -> tuple[list[str], dict[str, Any]]:
+    """Parameter columns that vary and the constant ones with their value; swept ones follow
+    ``order`` (e.g. the sweep file's), the rest after them in column order."""
     swept, fixed = [], {}
-    for col in frame.columns:
+    rank = {name: i for i, name in enumerate(order or [])}
+    columns = sorted(frame.columns, key=lambda c: rank.get(c, len(rank)))
+    for col in columns:
         if col.startswith(PARAM_PREFIX):
             values = frame[col].dropna().unique()
             if len(values) > 1:
@@ -185,9 +211,7 @@ def _grid(n: int):
 
     cols = min(n, 4)
     rows = math.ceil(n / cols)
-    fig, axes = plt.subplots(
-        rows, cols, figsize=(4.2 * cols, 3.2 * rows), squeeze=False, sharey=True
-    )
+    fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 3.2 * rows), squeeze=False)
     for ax in axes.flat[n:]:
         ax.set_visible(False)
     return fig, list(axes.flat)
@@ -339,7 +363,7 @@ def build_report(
     for command, frame in summary.groupby("command", sort=True):
         frame = frame.dropna(axis=1, how="all").reset_index(drop=True)
         report.commands.append(command)
-        swept, fixed = swept_parameters(frame)
+        swept, fixed = swept_parameters(frame, sweep_order(root, command))
         metrics = metric_columns(frame)
         table = aggregate(frame, swept, metrics)
         name = _slug(command)
@@ -377,7 +401,11 @@ def build_report(
             runs = series_runs[
                 (series_runs["command"] == command) & (series_runs["status"] == "ok")
             ]
-            h = hue_col or (swept[-1] if swept else None)
+            # Series: by default a line per value of the parameter with most values (ties: the
+            # later one), e.g. robots for exploration, share for the anomaly study.
+            h = hue_col or (
+                max(reversed(swept), key=lambda s: frame[s].nunique()) if swept else None
+            )
             panels = [s for s in swept if s != h]
             for column in series_columns(runs):
                 path = report.out / f"{name}_{_slug(column)}_series.png"

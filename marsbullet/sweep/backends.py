@@ -90,7 +90,10 @@ def run_local(
     ctx = mp.get_context("spawn")
     pending: deque[Task] = deque(tasks)
     suspects: deque[Task] = deque()  # shared a pool that broke: re-run alone
+    idle_pools = 0  # pools that broke before any run came back: workers cannot start
     while pending or suspects:
+        if idle_pools >= 3:
+            raise RuntimeError("worker processes die before running anything (see stderr)")
         pool = ProcessPoolExecutor(
             max_workers=workers,
             mp_context=ctx,
@@ -103,20 +106,28 @@ def run_local(
         solo = False  # a suspect is running: it runs alone
 
         def fill(pool: ProcessPoolExecutor, inflight: dict, solo: bool) -> bool:
+            """Submit runs up to ``workers`` in flight; returns whether a suspect is running."""
             while len(inflight) < workers and (pending or suspects) and not solo:
-                if suspects:
-                    if inflight:
-                        break
-                    task = suspects.popleft()
-                    solo = True
-                else:
-                    task = pending.popleft()
-                inflight[pool.submit(fn, task, timeout)] = (task, time.monotonic())
+                source = suspects if suspects else pending
+                if source is suspects and inflight:
+                    break
+                task = source.popleft()
+                try:
+                    inflight[pool.submit(fn, task, timeout)] = (task, time.monotonic())
+                except BrokenProcessPool:
+                    source.appendleft(task)  # never submitted: it goes to the next pool
+                    raise
+                solo = source is suspects
             return solo
 
         try:
             broken = False
-            solo = fill(pool, inflight, solo)
+            try:
+                solo = fill(pool, inflight, solo)
+            except BrokenProcessPool:
+                if not capture:
+                    raise
+                broken = True
             while inflight and not broken:
                 done, _ = wait(inflight, timeout=_POLL_S, return_when=FIRST_COMPLETED)
                 finished = []
@@ -135,11 +146,15 @@ def run_local(
                         msg = f"{type(exc).__name__}: {exc}"
                         result = _failure(task, "error", msg, time.monotonic() - t0)
                     finished.append((inflight.pop(fut)[0], result))
+                    idle_pools = 0
                     solo = solo and bool(inflight)
-                if not broken:
-                    solo = fill(
-                        pool, inflight, solo
-                    )  # hand idle workers their next run before the caller writes results
+                if not broken:  # hand idle workers their next run before results are written
+                    try:
+                        solo = fill(pool, inflight, solo)
+                    except BrokenProcessPool:
+                        if not capture:
+                            raise
+                        broken = True
                 yield from finished
                 if not broken and timeout is not None:
                     # Backstop for a worker whose watchdog thread cannot run (C code holding
@@ -148,14 +163,17 @@ def run_local(
                     if any(time.monotonic() - t0 > limit for _, t0 in inflight.values()):
                         _kill_workers(pool)
             if broken:
+                idle_pools += 1
                 alone = len(inflight) == 1
                 for task, t0 in inflight.values():
                     elapsed = time.monotonic() - t0
                     if timeout is not None and elapsed >= timeout + hard_grace(timeout):
                         msg = f"run stuck past its timeout of {timeout:g} s; worker process ended"
+                        idle_pools = 0
                         yield task, _failure(task, "timeout", msg, elapsed)
                     elif alone:
                         msg = "worker process died during the run (crash in native code?)"
+                        idle_pools = 0
                         yield task, _failure(task, "crashed", msg, elapsed)
                     else:
                         suspects.append(task)
