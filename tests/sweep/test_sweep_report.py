@@ -53,7 +53,8 @@ def test_tables_hold_the_statistics_of_the_runs(store):
     raised = status[status["mode"] == "raise"]
     assert raised["error"].tolist() == [2, 2] and raised["ok"].tolist() == [3, 3]
     md = (report.out / "fake.md").read_text()
-    assert "## final" in md and "| mode | x | n | mean | std | median |" in md
+    # Parameters in the order of the sweep file: [grid] first, then [[cases]].
+    assert "## final" in md and "| x | mode | bad_seeds | n | mean | std | median |" in md
 
 
 def test_figures_are_written_and_are_images(store):
