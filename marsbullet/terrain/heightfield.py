@@ -190,6 +190,13 @@ class Heightfield:
         hi = h[j + 1][i] + fu * (h[j + 1][i + 1] - h[j + 1][i])
         return lo + fv * (hi - lo)
 
+    @cached_property
+    def cell_centre_heights(self) -> np.ndarray:
+        """(H, W) terrain height [m] at every cell centre."""
+        w, h = self.frame.width, self.frame.height
+        xx, yy = np.meshgrid(np.arange(w), np.arange(h))
+        return self.height_at(self.frame.cell_to_world(np.stack([xx, yy], axis=-1)))
+
     def height_at(self, xy: np.ndarray | tuple) -> np.ndarray:
         """Bilinear terrain height [m] under world points (..., 2); clamped at the edges."""
         p = np.asarray(xy, dtype=np.float64) / self.spacing - 0.5

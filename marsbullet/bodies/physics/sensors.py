@@ -111,7 +111,7 @@ class MillBank:
         self._instruments: dict[tuple, Instrument] = {}
 
     def _instrument(self, spec: MillSpec, mills: list[MillSensor]) -> Instrument:
-        key = (id(spec), *map(id, mills))
+        key = (spec, *map(id, mills))
         inst = self._instruments.get(key)
         if inst is None:  # the shared model, with one offset per mill
             offsets = np.array([m.offset for m in mills])
@@ -128,13 +128,13 @@ class MillBank:
         true = np.asarray(self.field.value(np.array(points), t), np.float64).reshape(-1).tolist()
         lagged = [m.respond(t, e) for m, e in zip(mills, true, strict=True)]
         spec0 = mills[0].spec
-        if all(m.spec is spec0 for m in mills):
+        if all(m.spec is spec0 or m.spec == spec0 for m in mills):
             groups = [(spec0, list(range(len(mills))))]
         else:
-            by_spec: dict[int, list[int]] = {}
+            by_spec: dict[MillSpec, list[int]] = {}
             for k, m in enumerate(mills):
-                by_spec.setdefault(id(m.spec), []).append(k)
-            groups = [(mills[idx[0]].spec, idx) for idx in by_spec.values()]
+                by_spec.setdefault(m.spec, []).append(k)
+            groups = list(by_spec.items())
         for spec, idx in groups:
             inst = self._instrument(spec, [mills[k] for k in idx])
             values = inst.measure(np.array([lagged[k] for k in idx]), self.rng).tolist()

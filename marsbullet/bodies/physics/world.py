@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import contextlib
 import ctypes
+import functools
 import math
 import os
 import sys
@@ -53,6 +54,7 @@ from marsbullet.terrain.heightfield import Heightfield, HeightfieldConfig, build
 from marsbullet.terrain.maps import TerrainMap
 
 _LIBC = ctypes.CDLL(None)
+DEFAULT_MILL = MillSpec()
 SPAWN_CLEARANCE = 0.03  # [m] wheels start this far above the ground hit by the spawn ray
 SIGHT_TARGET_HEIGHT = 0.1  # [m] a cell counts as seen if this point above its centre is visible
 
@@ -196,7 +198,7 @@ class PhysicsWorld:
         i = len(self.rovers)
         mill_obj = None
         if self.field is not None:
-            mill_obj = MillSensor(mill or MillSpec(), self.streams.rng("mill-offset", i))
+            mill_obj = MillSensor(mill or DEFAULT_MILL, self.streams.rng("mill-offset", i))
         rover = Rover(
             self,
             i,
@@ -304,23 +306,29 @@ class PhysicsWorld:
         """(N, 2) int cells (x, y) whose centres lie within the radius of the rover's real
         position; with ``line_of_sight`` only those whose centre (0.1 m above ground) is
         visible from the field-mill mast top over the terrain."""
-        s = self.frame.cell_size
+        f = self.frame
+        s = f.cell_size
         px, py = rover.pose.x, rover.pose.y
         r = radius_cells * s
-        lo = np.floor((np.array([px, py]) - r) / s).astype(int)
-        hi = np.floor((np.array([px, py]) + r) / s).astype(int)
-        lo = np.maximum(lo, 0)
-        hi = np.minimum(hi, [self.frame.width - 1, self.frame.height - 1])
-        xs, ys = np.meshgrid(np.arange(lo[0], hi[0] + 1), np.arange(lo[1], hi[1] + 1))
-        cells = np.stack([xs.ravel(), ys.ravel()], axis=1)
-        centres = self.frame.cell_to_world(cells)
-        keep = np.hypot(centres[:, 0] - px, centres[:, 1] - py) <= r + 1e-9
-        cells, centres = cells[keep], centres[keep]
+        cand = np.add(self._window(radius_cells), (int(px // s), int(py // s)))
+        cx, cy = cand[:, 0], cand[:, 1]
+        centre_x, centre_y = (cx + 0.5) * s, (cy + 0.5) * s
+        keep = (cx >= 0) & (cx < f.width) & (cy >= 0) & (cy < f.height)
+        keep &= (centre_x - px) ** 2 + (centre_y - py) ** 2 <= (r + 1e-9) ** 2
+        cells = cand[keep]
         if not line_of_sight or len(cells) == 0:
             return cells
-        eye = np.array(rover.mill_position())
-        targets = np.column_stack([centres, self.ground_height(centres) + SIGHT_TARGET_HEIGHT])
-        return cells[rays_clear(self.client, np.broadcast_to(eye, targets.shape), targets)]
+        z = self.heightfield.cell_centre_heights[cells[:, 1], cells[:, 0]] + SIGHT_TARGET_HEIGHT
+        targets = np.column_stack([centre_x[keep], centre_y[keep], z])
+        eye = np.broadcast_to(np.array(rover.mill_position()), targets.shape)
+        return cells[rays_clear(self.client, eye, targets)]
+
+    @functools.lru_cache(maxsize=16)  # noqa: B019 - a handful of radii per world
+    def _window(self, radius_cells: float) -> np.ndarray:
+        """Integer cell offsets of every cell that can lie within the radius."""
+        n = math.ceil(radius_cells) + 1
+        dx, dy = np.meshgrid(np.arange(-n, n + 1), np.arange(-n, n + 1))
+        return np.stack([dx.ravel(), dy.ravel()], axis=1)
 
     # ------------------------------------------------------------------ radios
     def link_up(self, a, b, radio: RadioSpec) -> bool:

@@ -1,0 +1,318 @@
+"""Physics-body benchmark: raw stepSimulation vs the full world step (not a timed test).
+
+    python benchmarks/bench_physics.py              # rover-count table (1, 2, 5, 10) + map sizes
+    python benchmarks/bench_physics.py --hazard-table   # traversability per hazard level
+    python benchmarks/bench_physics.py --settings       # dt / solver-iteration trade-off
+    python benchmarks/bench_physics.py --json           # everything as one JSON object
+
+Scene: the canonical 100x100 rugged map at 1 m cells, rovers spawned around the cleared
+landing site, each following a 4 m-radius loop (re-issued if it stops). "raw" steps only
+``stepSimulation`` with the wheels held at a constant speed; "full" is ``world.step()`` with
+pure-pursuit control, watchdogs, odometry noise and a 20 Hz field mill on a dust-devil field,
+plus what a supervisor would poll: line-of-sight cell sensing (radius 3) whenever a rover
+enters a new cell, both radios for every pair once per simulated second, and one
+bandwidth-limited exchange in progress (its link checked every control step). Times are CPU seconds (``process_time``), medians over ``--repeats`` runs, each run
+in a fresh world. Real-time factor = simulated seconds / CPU seconds.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import resource
+import statistics
+import sys
+import time
+
+from marsbullet.bodies.physics import (
+    DRIVING,
+    LONG_RANGE,
+    SHORT_RANGE,
+    OdometryNoise,
+    PhysicsConfig,
+    PhysicsWorld,
+)
+from marsbullet.bodies.physics.trials import hazard_trials
+from marsbullet.core.seeding import Streams
+from marsbullet.fields import DustDevil, make_field
+from marsbullet.terrain.heightfield import HeightfieldConfig
+from marsbullet.terrain.maps import generate_rugged, load_map
+
+
+def log(msg: str) -> None:
+    sys.stderr.write(msg + "\n")
+    sys.stderr.flush()
+
+
+def spawn_cells(terrain, n: int) -> list[tuple[int, int]]:
+    """n passable cells on a ring around the centre, >= 3 cells apart."""
+    h, w = terrain.shape
+    cx, cy = w // 2, h // 2
+    cells: list[tuple[int, int]] = [(cx, cy)]
+    radius = 5
+    while len(cells) < n:
+        for k in range(64):
+            a = 2 * math.pi * k / 64
+            c = (int(round(cx + radius * math.cos(a))), int(round(cy + radius * math.sin(a))))
+            if (
+                0 <= c[0] < w
+                and 0 <= c[1] < h
+                and terrain.hazard[c[1], c[0]] <= 2
+                and all(math.dist(c, o) >= 3 for o in cells)
+            ):
+                cells.append(c)
+                if len(cells) == n:
+                    break
+        radius += 3
+    return cells[:n]
+
+
+def loop(world, rover, radius: float = 4.0) -> list[tuple[float, float]]:
+    x, y = rover.pose.xy
+    w, h = world.frame.extent
+    pts = []
+    for k in range(1, 13):
+        a = 2 * math.pi * k / 12
+        pts.append(
+            (
+                min(max(x + radius * math.sin(a), 0.5), w - 0.5),
+                min(max(y + radius * (1 - math.cos(a)), 0.5), h - 0.5),
+            )
+        )
+    return pts
+
+
+def build(terrain, n: int, config: PhysicsConfig, hf: HeightfieldConfig | None, seed: int):
+    field = make_field("paper", [DustDevil(x=60.0, y=55.0, strength=25_000.0)])
+    world = PhysicsWorld(terrain, config, seed=seed, heightfield=hf, field=field)
+    rovers = [world.add_rover(c, odometry_noise=OdometryNoise()) for c in spawn_cells(terrain, n)]
+    world.settle(1.0)
+    return world, rovers
+
+
+def measure_raw(terrain, n, config, hf, sim_seconds, seed=0) -> float:
+    world, rovers = build(terrain, n, config, hf, seed)
+    with world:
+        c = world.client
+        for r in rovers:  # a gentle constant arc: same contact load as driving
+            c.setJointMotorControlArray(
+                r.body,
+                r._wheels,
+                c.VELOCITY_CONTROL,
+                targetVelocities=[2.0] * r._n_left + [1.6] * (len(r._wheels) - r._n_left),
+                forces=r._forces,
+            )
+        steps = round(sim_seconds / config.physics_dt)
+        step = c.stepSimulation
+        t0 = time.process_time()
+        for _ in range(steps):
+            step()
+        return time.process_time() - t0
+
+
+def measure_full(terrain, n, config, hf, sim_seconds, seed=0) -> tuple[float, dict]:
+    world, rovers = build(terrain, n, config, hf, seed)
+    with world:
+        world.physics_cpu = 0.0  # count only the measured window
+        for r in rovers:
+            r.follow(loop(world, r))
+        pairs = [(a, b) for i, a in enumerate(rovers) for b in rovers[i + 1 :]]
+        if len(rovers) >= 2:
+            world.exchange(rovers[0], rovers[1], SHORT_RANGE, nbytes=1e12)
+        per_second = round(1.0 / config.control_period)
+        n_steps = round(sim_seconds / config.control_period)
+        seen = links = 0
+        last_cell = [None] * len(rovers)
+        t0 = time.process_time()
+        for k in range(n_steps):
+            world.step()
+            for i, r in enumerate(rovers):
+                if r.cell != last_cell[i]:
+                    last_cell[i] = r.cell
+                    seen += len(world.cells_in_view(r, 3, line_of_sight=True))
+            if k % per_second == 0:
+                for r in rovers:
+                    if r.status != DRIVING:
+                        r.follow(loop(world, r))
+                if pairs:
+                    links += int(world.links(pairs, LONG_RANGE).sum())
+                    links += int(world.links(pairs, SHORT_RANGE).sum())
+        cpu = time.process_time() - t0
+        info = {
+            "physics_share": world.physics_cpu / cpu,
+            "statuses": sorted({r.status for r in rovers}),
+            "tilt_max_deg": round(max(math.degrees(r.pose.tilt) for r in rovers), 1),
+            "cells_seen": seen,
+            "links_up": links,
+            "mill_samples": sum(len(r.mill.readings) for r in rovers),
+        }
+        return cpu, info
+
+
+def rover_table(args, config, terrain, hf, label) -> list[dict]:
+    rows = []
+    for n in args.rovers:
+        raw = [measure_raw(terrain, n, config, hf, args.seconds) for _ in range(args.repeats)]
+        full_runs = [
+            measure_full(terrain, n, config, hf, args.seconds) for _ in range(args.repeats)
+        ]
+        full = [f[0] for f in full_runs]
+        r_raw, r_full = statistics.median(raw), statistics.median(full)
+        row = {
+            "map": label,
+            "rovers": n,
+            "raw_steps_per_s": round(args.seconds / config.physics_dt / r_raw),
+            "raw_rt": round(args.seconds / r_raw, 1),
+            "full_rt": round(args.seconds / r_full, 1),
+            "overhead_vs_raw_pct": round(100 * (r_full - r_raw) / r_raw, 1),
+            # CPU beyond stepSimulation within the same full run, over stepSimulation's share
+            "overhead_pct": round(
+                100
+                * statistics.median(
+                    (1 - f[1]["physics_share"]) / f[1]["physics_share"] for f in full_runs
+                ),
+                1,
+            ),
+            "cpu_per_rover_step_us": round(
+                1e6 * r_full / (args.seconds / config.physics_dt) / n, 1
+            ),
+            **full_runs[0][1],
+        }
+        rows.append(row)
+        log(
+            f"{label:>14} n={n:2d}: raw {row['raw_rt']:6.1f}x  full {row['full_rt']:6.1f}x  "
+            f"overhead {row['overhead_pct']:5.1f} % (vs raw scene {row['overhead_vs_raw_pct']:5.1f} %)"
+            f"  {row['statuses']}"
+        )
+    return rows
+
+
+def settings_table(args, terrain) -> list[dict]:
+    rows = []
+    for dt, iters in [
+        (1 / 240, 10),
+        (1 / 120, 10),
+        (1 / 60, 10),
+        (1 / 60, 20),
+        (1 / 60, 50),
+        (1 / 30, 10),
+    ]:
+        steps = max(1, round(0.05 / dt))
+        cfg = PhysicsConfig(physics_dt=dt, solver_iterations=iters, control_period=steps * dt)
+        full = statistics.median(
+            measure_full(terrain, 5, cfg, None, args.seconds)[0] for _ in range(args.repeats)
+        )
+        straight = straight_drive_error(cfg)
+        rows.append(
+            {
+                "dt": round(dt, 5),
+                "iterations": iters,
+                "full_rt_5": round(args.seconds / full, 1),
+                "straight_err_pct": straight,
+            }
+        )
+        log(
+            f"dt=1/{round(1 / dt)} it={iters}: 5 rovers {args.seconds / full:6.1f}x, straight-drive error {straight} %"
+        )
+    return rows
+
+
+def straight_drive_error(cfg: PhysicsConfig) -> float:
+    from marsbullet.terrain.maps import generate_flat
+
+    with PhysicsWorld(generate_flat(30, 20), cfg) as world:
+        r = world.add_rover((5, 10))
+        world.settle(1.0)
+        s = r.pose
+        r.command(0.2, 0.0)
+        world.run(10.0)
+        expected = 0.2 * 10 - 0.2**2 / (2 * r.limits.max_accel)
+        return round(100 * (math.dist(r.pose.xy, s.xy) - expected) / expected, 2)
+
+
+def leak_check(config: PhysicsConfig, worlds: int = 20) -> dict:
+    terrain = load_map("rugged")
+    rss = []
+    for _ in range(worlds):
+        world, _ = build(terrain, 5, config, None, 0)
+        world.run(1.0)
+        world.close()
+        rss.append(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024)
+    return {
+        "worlds": worlds,
+        "peak_rss_mb_after_1": round(rss[0], 1),
+        "peak_rss_mb_after_all": round(rss[-1], 1),
+    }
+
+
+def main(argv: list[str] | None = None) -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--rovers", type=int, nargs="+", default=[1, 2, 5, 10])
+    p.add_argument("--seconds", type=float, default=30.0, help="simulated seconds per run")
+    p.add_argument("--repeats", type=int, default=5)
+    p.add_argument("--hazard-table", action="store_true")
+    p.add_argument("--settings", action="store_true")
+    p.add_argument("--no-maps", action="store_true", help="skip the map-size table")
+    p.add_argument("--json", action="store_true")
+    args = p.parse_args(argv)
+    config = PhysicsConfig()
+    out: dict = {
+        "config": {
+            "physics_dt": config.physics_dt,
+            "solver_iterations": config.solver_iterations,
+            "control_period": config.control_period,
+        }
+    }
+    if args.hazard_table:
+        rows = []
+        for level in (1, 2, 3, 4, 5):
+            runs = [hazard_trials(level, lanes=8, band=12, seed=s) for s in (0, 1)]
+            ok = sum(r["success_rate"] * r["trials"] for r in runs) / sum(r["trials"] for r in runs)
+            speeds = [r["mean_speed"] for r in runs if r["mean_speed"] > 0]
+            row = {
+                "level": level,
+                "trials": sum(r["trials"] for r in runs),
+                "success_rate": round(ok, 3),
+                "mean_speed": round(statistics.mean(speeds), 4) if speeds else 0.0,
+            }
+            rows.append(row)
+            log(
+                f"hazard {level}: success {100 * ok:5.1f} % of {row['trials']}, speed {row['mean_speed']} m/s"
+            )
+        out["hazard_table"] = rows
+    elif args.settings:
+        out["settings"] = settings_table(args, load_map("rugged"))
+    else:
+        out["rovers"] = rover_table(args, config, load_map("rugged"), None, "rugged 100x100")
+        if not args.no_maps:
+            maps = []
+            for size in (50, 200):
+                t = generate_rugged(Streams(8), size, size)
+                maps += rover_table(
+                    argparse.Namespace(**{**vars(args), "rovers": [5]}),
+                    config,
+                    t,
+                    None,
+                    f"rugged {size}x{size}",
+                )
+            t = load_map("rugged")
+            maps += rover_table(
+                argparse.Namespace(**{**vars(args), "rovers": [5]}),
+                config,
+                t,
+                HeightfieldConfig.exploration(),
+                "explore 2 m cells",
+            )
+            out["maps"] = maps
+        out["memory"] = leak_check(config)
+        out["memory"]["peak_rss_mb"] = round(
+            resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, 1
+        )
+        log(f"memory: {out['memory']}")
+    if args.json:
+        sys.stdout.write(json.dumps(out) + "\n")
+
+
+if __name__ == "__main__":
+    main()
