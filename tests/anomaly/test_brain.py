@@ -208,14 +208,31 @@ def test_nls_recovers_source_from_noise_free_readings():
 def test_nls_moving_tracks_a_moving_source():
     devil = DustDevil(20.0, 30.0, 25_000.0, vx=0.5, vy=0.25)
     field = PaperField([devil])
-    k = Knowledge()
-    for n in range(30):
-        x, y = 35.5 + (n % 6), 50.5 + n // 6
-        k.observe(x, y, 2.0 * n, float(field.value(np.array([x, y, 0.0]), 2.0 * n)), n)
-    pred = make_estimator("nls_moving").predict(k)
+    a, b = Knowledge(), Knowledge()
+    for n in range(30):  # two robots on L-shaped tracks either side of the devil's path
+        t = 2.0 * n
+        for k, (x, y) in ((a, (60.5 - n, 60.5)), (b, (55.5, 10.5 + n))):
+            k.observe(x, y, t, float(field.value(np.array([x, y, 0.0]), t)), n)
+    pred = make_estimator("nls_moving", fit_offset=False).predict(a, [b], share=True)
     now = devil.position(58.0)
     assert math.hypot(pred.x - now[0], pred.y - now[1]) < 0.05
     np.testing.assert_allclose(pred.info["velocity"], [0.5, 0.25], atol=0.01)
+    # A static model cannot explain the same readings as well.
+    static = make_estimator("nls", fit_offset=False).predict(a, [b], share=True)
+    assert static.info["chi2"] > 100 * max(pred.info["chi2"], 1e-12)
+
+
+def test_nls_fits_per_mill_offsets():
+    field = PaperField([DustDevil(*SRC, 25_000.0)])
+    track = [(15.5 + i, 40.5 + 0.5 * i) for i in range(20)] + [(34.5, 40.5 + i) for i in range(6)]
+    k = Knowledge()
+    for n, (x, y) in enumerate(track):
+        k.observe(x, y, 0.0, float(field.value(np.array([x, y, 0.0]))) + 30.0, n)
+    pred = NonlinearLeastSquares(fit_offset=True).predict(k)
+    assert math.hypot(pred.x - SRC[0], pred.y - SRC[1]) < 1e-3
+    assert pred.info["offsets"][0] == pytest.approx(30.0, abs=1e-3)
+    naive = NonlinearLeastSquares(fit_offset=False).predict(k)
+    assert math.hypot(naive.x - SRC[0], naive.y - SRC[1]) > 0.1
 
 
 def test_make_estimator_names():

@@ -71,7 +71,7 @@ def test_nearest_devil_metric_and_explicit_devils():
     r = _run(
         0,
         robots=1,
-        steps=3,
+        steps=6,
         devil_list=[{"x": 50.5, "y": 85.5}, {"x": 10.0, "y": 10.0, "strength": 1e5}],
         estimator="nls",
     )
