@@ -10,7 +10,7 @@ Measures, as medians over ``--repeats`` repetitions,
 * **runner overhead per run**: ``run_sweep`` of ``--noop`` runs of a command that does nothing,
   on 1 worker process, divided by the number of runs (everything the runner adds to a run:
   validation, key, dispatch, result transfer, atomic Parquet + JSON writes with fsync, the
-  worker's start), without worker recycling and with the default recycling every 20 runs.
+  worker's start), without worker recycling and with the default recycling every 100 runs.
 
 Usage::
 
@@ -64,7 +64,7 @@ def sequential(sweep) -> tuple[float, float]:
     return time.perf_counter() - t0, time.process_time() - c0
 
 
-def through_runner(sweep, workers: int, max_tasks_per_child: int = 20) -> tuple[float, float]:
+def through_runner(sweep, workers: int, max_tasks_per_child: int = 100) -> tuple[float, float]:
     """Wall seconds of ``run_sweep`` and the CPU seconds its runs got (sum over workers)."""
     from marsbullet.sweep import load_summary, run_sweep
 
@@ -118,10 +118,10 @@ def main() -> None:
             file=sys.stderr,
         )
     noop = noop_sweep(args.noop)
-    # Per run, without worker recycling; then with the default recycling (every 20 runs),
-    # whose cost is one worker start (interpreter + imports) per 20 runs.
+    # Per run, without worker recycling; then with the default recycling (every 100 runs),
+    # whose cost is one worker start (interpreter + imports) per 100 runs.
     over = [through_runner(noop, 1, 10**6)[0] / args.noop for _ in range(args.repeats)]
-    recycled = [through_runner(noop, 1, 20)[0] / args.noop for _ in range(args.repeats)]
+    recycled = [through_runner(noop, 1, 100)[0] / args.noop for _ in range(args.repeats)]
     figures = {
         "runs": n,
         "seeds_per_config": args.seeds,
@@ -145,7 +145,7 @@ def main() -> None:
             f"  CPU the runs obtained   : {figures['cores_obtained']:.2f} cores (2.0 = idle box)\n"
             f"runner overhead per run   : {figures['overhead_per_run_ms']:.1f} ms "
             f"(median of {args.repeats} x {args.noop} no-op runs on 1 worker, no recycling)\n"
-            f"  with recycling every 20 : {figures['overhead_per_run_recycled_ms']:.1f} ms"
+            f"  with recycling every 100: {figures['overhead_per_run_recycled_ms']:.1f} ms"
         )
 
 

@@ -38,8 +38,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--max-tasks-per-child",
         type=int,
-        default=20,
-        help="recycle a local worker process after this many runs (default 20)",
+        default=100,
+        help="recycle a local worker process after this many runs (default 100)",
     )
     p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     p.set_defaults(handler=_handle)

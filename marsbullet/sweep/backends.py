@@ -76,7 +76,7 @@ def run_local(
     tasks: Sequence[Task],
     workers: int,
     timeout: float | None = None,
-    max_tasks_per_child: int = 20,
+    max_tasks_per_child: int = 100,
     fn: Callable[[Task, float | None], Any] = execute_task,
     capture: bool = True,
 ) -> Iterator[tuple[Task, Any]]:

@@ -73,7 +73,7 @@ def run_sweep(
     timeout: float | None = None,
     retry_failed: bool = False,
     progress: bool = True,
-    max_tasks_per_child: int = 20,
+    max_tasks_per_child: int = 100,
 ) -> SweepResult:
     """Run (or resume) ``sweep`` into the store at ``out``."""
     if backend not in BACKENDS:
