@@ -11,8 +11,12 @@ landing site, each following a 4 m-radius loop (re-issued if it stops). "raw" st
 pure-pursuit control, watchdogs, odometry noise and a 20 Hz field mill on a dust-devil field,
 plus what a supervisor would poll: line-of-sight cell sensing (radius 3) whenever a rover
 enters a new cell, both radios for every pair once per simulated second, and one
-bandwidth-limited exchange in progress (its link checked every control step). Times are CPU seconds (``process_time``), medians over ``--repeats`` runs, each run
-in a fresh world. Real-time factor = simulated seconds / CPU seconds.
+bandwidth-limited exchange in progress (its link checked every control step).
+
+Times are CPU seconds (``process_time``), medians over ``--repeats`` runs, each run in a fresh
+world; real-time factor = simulated seconds / CPU seconds. "overhead" is the CPU spent outside
+``stepSimulation`` within the same full run, over the CPU spent inside it
+(``world.physics_cpu``); "vs raw scene" compares the full run with the raw run instead.
 """
 
 from __future__ import annotations
@@ -54,7 +58,7 @@ def spawn_cells(terrain, n: int) -> list[tuple[int, int]]:
     while len(cells) < n:
         for k in range(64):
             a = 2 * math.pi * k / 64
-            c = (int(round(cx + radius * math.cos(a))), int(round(cy + radius * math.sin(a))))
+            c = (round(cx + radius * math.cos(a)), round(cy + radius * math.sin(a)))
             if (
                 0 <= c[0] < w
                 and 0 <= c[1] < h
@@ -182,7 +186,8 @@ def rover_table(args, config, terrain, hf, label) -> list[dict]:
         rows.append(row)
         log(
             f"{label:>14} n={n:2d}: raw {row['raw_rt']:6.1f}x  full {row['full_rt']:6.1f}x  "
-            f"overhead {row['overhead_pct']:5.1f} % (vs raw scene {row['overhead_vs_raw_pct']:5.1f} %)"
+            f"overhead {row['overhead_pct']:5.1f} % "
+            f"(vs raw scene {row['overhead_vs_raw_pct']:5.1f} %)"
             f"  {row['statuses']}"
         )
     return rows
@@ -198,7 +203,7 @@ def settings_table(args, terrain) -> list[dict]:
         (1 / 60, 50),
         (1 / 30, 10),
     ]:
-        steps = max(1, round(0.05 / dt))
+        steps = max(1, round(0.1 / dt))
         cfg = PhysicsConfig(physics_dt=dt, solver_iterations=iters, control_period=steps * dt)
         full = statistics.median(
             measure_full(terrain, 5, cfg, None, args.seconds)[0] for _ in range(args.repeats)
@@ -213,7 +218,8 @@ def settings_table(args, terrain) -> list[dict]:
             }
         )
         log(
-            f"dt=1/{round(1 / dt)} it={iters}: 5 rovers {args.seconds / full:6.1f}x, straight-drive error {straight} %"
+            f"dt=1/{round(1 / dt)} it={iters}: 5 rovers {args.seconds / full:6.1f}x, "
+            f"straight-drive error {straight} %"
         )
     return rows
 
@@ -275,10 +281,12 @@ def main(argv: list[str] | None = None) -> None:
                 "trials": sum(r["trials"] for r in runs),
                 "success_rate": round(ok, 3),
                 "mean_speed": round(statistics.mean(speeds), 4) if speeds else 0.0,
+                "peak_tilt_deg": round(statistics.mean(r["mean_peak_tilt_deg"] for r in runs), 1),
             }
             rows.append(row)
             log(
-                f"hazard {level}: success {100 * ok:5.1f} % of {row['trials']}, speed {row['mean_speed']} m/s"
+                f"hazard {level}: success {100 * ok:5.1f} % of {row['trials']}, "
+                f"speed {row['mean_speed']} m/s, peak tilt {row['peak_tilt_deg']} deg"
             )
         out["hazard_table"] = rows
     elif args.settings:

@@ -157,6 +157,8 @@ def test_hazard_levels_success_and_speed():
     assert results[5]["success_rate"] == 0.0
     assert max(results[5]["max_x_reached"]) < (6 + 0.0)  # stopped at the wall (x = 6 m)
     assert results[1]["mean_speed"] >= results[4]["mean_speed"] > 0.15
+    tilt = [results[lvl]["mean_peak_tilt_deg"] for lvl in (1, 2, 3, 4)]
+    assert tilt == sorted(tilt) and tilt[0] < 2 < tilt[1] and tilt[3] > 10  # rougher ride
 
 
 def test_same_seed_same_commands_bit_identical():

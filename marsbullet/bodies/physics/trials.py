@@ -55,9 +55,11 @@ def hazard_trials(
         length = float(rovers[0][1][0] - rovers[0][0].pose.x)
         limit = time_factor * length / limits.max_speed
         done_at: dict[int, float] = {}
+        tilt_max = [0.0] * len(rovers)
 
         def all_done(w: PhysicsWorld) -> bool:
             for i, (r, _) in enumerate(rovers):
+                tilt_max[i] = max(tilt_max[i], r.pose.tilt)
                 if i not in done_at and r.status != DRIVING:
                     done_at[i] = w.time - t0
             return len(done_at) == len(rovers)
@@ -71,6 +73,8 @@ def hazard_trials(
             "trials": lanes,
             "success_rate": float(np.mean(ok)),
             "mean_speed": float(length / np.mean(times)) if times else 0.0,  # [m/s]
+            # ride roughness: the largest chassis tilt on the way, averaged over lanes
+            "mean_peak_tilt_deg": float(np.degrees(np.mean(tilt_max))),
             "statuses": [r.status for r, _ in rovers],
             "max_x_reached": [round(r.pose.x, 3) for r, _ in rovers],
             "band_end_x": band_x,
