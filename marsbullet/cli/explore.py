@@ -44,6 +44,20 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--short-range", type=float, default=None, help="cells (default 2)")
     p.add_argument("--long-range", type=float, default=None, help="cells (default unlimited)")
     p.add_argument("--max-steps", type=int, default=None)
+    p.add_argument(
+        "--body",
+        default=None,
+        help="grid (default) | physics: the same brain driving PyBullet rovers",
+    )
+    p.add_argument(
+        "--cell-size", type=float, default=None, help="physics body: metres per cell (default 2)"
+    )
+    p.add_argument(
+        "--line-of-sight",
+        action="store_true",
+        default=None,
+        help="physics body: sense only cells in line of sight over the terrain",
+    )
     add_run_arguments(p)
     p.set_defaults(handler=handle)
 
@@ -64,6 +78,9 @@ def handle(args: argparse.Namespace) -> int:
         "short_range": args.short_range,
         "long_range": args.long_range,
         "max_steps": args.max_steps,
+        "body": args.body,
+        "cell_size": args.cell_size,
+        "line_of_sight": args.line_of_sight,
     }
     params = params_from_args(exploration.Params, values)
     if args.seed < 0:

@@ -41,6 +41,10 @@ class Params(StrictModel):
     long_range: float = Field(math.inf, gt=0)  # cells; the paper assumes requests always arrive
     hazard_costs: tuple[float, float, float, float] = (1.0, 1.0, 1.0, 1.0)  # A* cost, levels 1-4
     metric: Literal["per_robot", "total"] = "per_robot"
+    # The body that executes the brain: the paper's grid, or PyBullet rovers (same decisions).
+    body: Literal["grid", "physics"] = "grid"
+    cell_size: float = Field(2.0, gt=0, le=100)  # [m] physics cell (docs/physics.md)
+    line_of_sight: bool = False  # physics: sense only cells in line of sight over the terrain
     max_steps: int = Field(50_000, ge=1)
     record_every: int = Field(10, ge=1)
 
@@ -86,12 +90,20 @@ def run(params: Params, seed: int) -> dict[str, Any]:
     brain = ExplorationBrain(
         passable, costs, params.robots, start, config, cell_values, rngs, accessible
     )
-    body = GridExplorationBody(
-        (h, w), params.robots, start, params.sensing_radius, params.short_range, params.long_range
-    )
-
     recorder = ExplorationRecorder(params.record_every)
-    steps = body.run(brain, params.max_steps, recorder)
+    extra: dict[str, Any] = {}
+    if params.body == "grid":
+        body = GridExplorationBody(
+            (h, w),
+            params.robots,
+            start,
+            params.sensing_radius,
+            params.short_range,
+            params.long_range,
+        )
+        steps = body.run(brain, params.max_steps, recorder)
+    else:
+        steps, extra = _run_physics(params, terrain, brain, recorder, seed)
     record = recorder.record(brain, steps)
     metric = "moves_per_cell_per_robot" if params.metric == "per_robot" else "moves_per_cell_total"
     return {
@@ -99,4 +111,38 @@ def run(params: Params, seed: int) -> dict[str, Any]:
         "map_name": terrain.name,
         "movement_per_cell": record[metric],
         **record,
+        **extra,
     }
+
+
+def _run_physics(params, terrain, brain, recorder, seed) -> tuple[int, dict[str, Any]]:
+    """The same brain on PyBullet rovers (imports PyBullet only when asked for)."""
+    import time
+
+    from marsbullet.bodies.physics.exploration import PhysicsExplorationBody
+    from marsbullet.bodies.physics.world import PhysicsWorld
+    from marsbullet.terrain.heightfield import HeightfieldConfig
+
+    t0 = time.perf_counter()
+    with PhysicsWorld(
+        terrain, seed=seed, heightfield=HeightfieldConfig(cell_size=params.cell_size)
+    ) as world:
+        body = PhysicsExplorationBody(
+            world,
+            params.robots,
+            terrain.start_cell(),
+            params.sensing_radius,
+            params.short_range,
+            params.long_range,
+            params.line_of_sight,
+        )
+        steps = body.run(brain, params.max_steps, recorder)
+        extra = {
+            "sim_time": round(world.time, 3),
+            "tipped": sum(r.status == "tipped" for r in body.rovers),
+            "blocked_events": brain.counters.blocked,
+            "lost_unique_data": sum(r.lost_unique_data for r in brain.robots),
+            "distance_driven": round(sum(r.distance for r in body.rovers), 3),
+            "timing": {"wall_s": round(time.perf_counter() - t0, 3)},
+        }
+    return steps, extra

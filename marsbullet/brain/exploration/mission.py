@@ -39,6 +39,7 @@ class Mode(Enum):
     EXPLORE = "explore"
     TO_BASE = "to_base"
     TO_MEETING = "to_meeting"
+    LOST = "lost"  # tipped over or otherwise out of the mission (physics body)
 
 
 @dataclass(frozen=True)
@@ -82,6 +83,7 @@ class RobotState:
     meeting_cell: int = -1
     meeting_deadline: int = 0
     retry_at: int = 0
+    lost_unique_data: int = 0  # data only this robot held when it was lost
 
 
 @dataclass
@@ -91,6 +93,7 @@ class Counters:
     declined_busy: int = 0
     declined_unreachable: int = 0
     aborted: int = 0
+    blocked: int = 0
 
 
 class ExplorationBrain:
@@ -163,6 +166,36 @@ class ExplorationBrain:
             if blocked or (self.config.replan == "on_known" and r.knowledge.known[r.target]):
                 r.path.clear()
 
+    def blocked(self, k: int, position: int) -> None:
+        """Robot k could not drive into the next cell of its path (a body that can get stuck).
+
+        It learns that cell is not drivable and re-plans: a new exploration trip, or a new route
+        to the transfer it is driving to; with no route left the transfer is dropped and
+        retried later."""
+        r = self.robots[k]
+        self.counters.blocked += 1
+        if r.path:
+            cell = r.path[0]
+            if cell not in (self.start, r.meeting_cell):
+                r.knowledge.safe[cell] = False
+        r.path.clear()
+        goal = self.start if r.mode is Mode.TO_BASE else r.meeting_cell
+        if r.mode in (Mode.TO_BASE, Mode.TO_MEETING):
+            route = self.planner.route(position, goal, r.knowledge.safe)
+            if route is not None:
+                r.path.extend(route[1:])
+            elif r.mode is Mode.TO_BASE:
+                r.mode = Mode.EXPLORE
+                r.retry_at = 0
+
+    def lost(self, k: int) -> None:
+        """Robot k is out of the mission (e.g. tipped over): the data only it held is lost."""
+        r = self.robots[k]
+        r.lost_unique_data = int(self.ledger.unique_per_robot()[k])
+        r.mode = Mode.LOST
+        r.path.clear()
+        r.partner = None
+
     def sense(self, k: int, sensed: np.ndarray) -> None:
         """Robot k sees ``sensed``: learn hazards, gain data for cells new to it."""
         r = self.robots[k]
@@ -189,24 +222,27 @@ class ExplorationBrain:
                 self._exchange(r, None)
             elif r.mode is Mode.TO_MEETING and r.partner is not None:
                 p = self.robots[r.partner]
-                if links.short_link(r.rid, p.rid):
+                if p.mode is Mode.LOST:
+                    self._abort(r, p, tick)
+                elif links.short_link(r.rid, p.rid):
                     self._exchange(r, p)
                 elif tick > r.meeting_deadline:
                     self._abort(r, p, tick)
         for r in self.robots:
             if r.mode is not Mode.EXPLORE or r.new_data < self.config.connection_time:
                 continue
-            if self.config.strategy == "base":
-                self._go_to_base(r, links)
+            if self.config.strategy == "base" and tick >= r.retry_at:
+                self._go_to_base(r, links, tick)
             elif self.config.strategy == "rendezvous" and tick >= r.retry_at:
                 self._request_rendezvous(r, tick, links)
 
     # ------------------------------------------------------------------ strategies
 
-    def _go_to_base(self, r: RobotState, links: LinkOracle) -> None:
+    def _go_to_base(self, r: RobotState, links: LinkOracle, tick: int) -> None:
         here = links.position(r.rid)
         route = self.planner.route(here, self.start, r.knowledge.safe)
-        if route is None:  # cannot happen on a grid (it came from there); a physics slip might
+        if route is None:  # cannot happen on a grid (it came from there); a blocked cell might
+            r.retry_at = tick + self.config.retry_interval
             return
         r.mode = Mode.TO_BASE
         r.path = deque(route[1:])
@@ -290,6 +326,8 @@ class ExplorationBrain:
     def _abort(self, r: RobotState, p: RobotState, tick: int) -> None:
         self.counters.aborted += 1
         for robot in (r, p):
+            if robot.mode is Mode.LOST:
+                continue
             robot.mode = Mode.EXPLORE
             robot.partner = None
             robot.path.clear()
