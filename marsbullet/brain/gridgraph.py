@@ -47,7 +47,7 @@ class GridGraph:
 
     def neighbours(self, i: int, passable: np.ndarray | None = None) -> Iterable[tuple[int, float]]:
         """(j, length) for each legal move out of cell i over ``passable`` (default: own mask)."""
-        return self._moves(i, self.passable if passable is None else passable, -1)
+        return self._moves(i, self.passable if passable is None else passable)
 
     # ------------------------------------------------------------------ searches
 
@@ -88,6 +88,11 @@ class GridGraph:
             dx, dy = abs(i % w - gx), abs(i // w - gy)
             return min_cost * max(dx, dy)
 
+        enter = ok
+        if goal_open and not ok[goal]:
+            enter = ok.copy()
+            enter[goal] = True
+
         g = {start: 0.0}
         parent = {start: -1}
         heap = [(h(start), 0.0, start)]
@@ -99,7 +104,7 @@ class GridGraph:
             if i == goal:
                 return _unwind(parent, goal)
             closed.add(i)
-            for j, length in self._moves(i, ok, goal if goal_open else -1):
+            for j, length in self._moves(i, ok, enter):
                 gj = gi + length * cost[j]
                 if gj < g.get(j, math.inf):
                     g[j] = gj
@@ -107,8 +112,11 @@ class GridGraph:
                     heapq.heappush(heap, (gj + h(j), gj, j))
         return None
 
-    def _moves(self, i: int, ok: np.ndarray, extra: int) -> Iterable[tuple[int, float]]:
-        """Moves out of ``i`` over ``ok``; cell ``extra`` may be entered even if not ok."""
+    def _moves(
+        self, i: int, ok: np.ndarray, enter: np.ndarray | None = None
+    ) -> Iterable[tuple[int, float]]:
+        """Moves out of ``i`` into ``enter`` cells (default ``ok``); corners judged on ``ok``."""
+        enter = ok if enter is None else enter
         w, h = self.width, self.height
         x, y = i % w, i // w
         for dx, dy, length in MOVES:
@@ -116,7 +124,7 @@ class GridGraph:
             if not (0 <= nx < w and 0 <= ny < h):
                 continue
             j = ny * w + nx
-            if not (ok[j] or j == extra):
+            if not enter[j]:
                 continue
             if dx and dy and not (ok[y * w + nx] and ok[ny * w + x]):
                 continue
@@ -134,7 +142,7 @@ class GridGraph:
         done = set()
         found: list[int] = []
         best = math.inf
-        w, h = self.width, self.height
+        enter = passable | targets
         while heap:
             d, i = heapq.heappop(heap)
             if d > best + tie_tol:
@@ -148,41 +156,13 @@ class GridGraph:
                 continue
             if not passable[i] and i != start:
                 continue
-            x, y = i % w, i // w
-            for dx, dy, length in MOVES:
-                nx, ny = x + dx, y + dy
-                if not (0 <= nx < w and 0 <= ny < h):
-                    continue
-                j = ny * w + nx
-                if not (passable[j] or targets[j]):
-                    continue
-                if dx and dy and not (passable[y * w + nx] and passable[ny * w + x]):
-                    continue
+            for j, length in self._moves(i, passable, enter):
                 dj = d + length * cost[j]
                 if dj < dist.get(j, math.inf):
                     dist[j] = dj
                     parent[j] = i
                     heapq.heappush(heap, (dj, j))
         return found, parent
-
-    def distances(self, start: int, passable: np.ndarray | None = None) -> dict[int, float]:
-        """Path cost from ``start`` to every reachable cell (full Dijkstra)."""
-        ok = self.passable if passable is None else passable
-        cost = self.step_cost
-        dist = {start: 0.0}
-        heap = [(0.0, start)]
-        done = set()
-        while heap:
-            d, i = heapq.heappop(heap)
-            if i in done:
-                continue
-            done.add(i)
-            for j, length in self._moves(i, ok, -1):
-                dj = d + length * cost[j]
-                if dj < dist.get(j, math.inf):
-                    dist[j] = dj
-                    heapq.heappush(heap, (dj, j))
-        return dist
 
 
 def _unwind(parent: dict[int, int], goal: int) -> list[int]:

@@ -19,6 +19,21 @@ _DX = np.array([1, -1, 0, 0, 1, -1, 1, -1], dtype=np.int64)
 _DY = np.array([0, 0, 1, -1, 1, 1, -1, -1], dtype=np.int64)
 
 
+@njit(cache=True, inline="always")
+def _neighbour(i, k, ok, width, height):
+    """Cell reached from ``i`` by move ``k`` (0-3 straight, 4-7 diagonal), or -1 when it is off
+    the map or a diagonal would cut between two cells that are not ``ok``."""
+    x = i % width
+    y = i // width
+    nx = x + _DX[k]
+    ny = y + _DY[k]
+    if nx < 0 or nx >= width or ny < 0 or ny >= height:
+        return -1
+    if k >= 4 and not (ok[y * width + nx] and ok[ny * width + x]):
+        return -1
+    return ny * width + nx
+
+
 @njit(cache=True)
 def bfs(ok, targets, width, height, start, stop_at_targets, gen, g, parent, dist, queue, hits):
     """BFS from ``start`` over ``ok`` cells; ``targets`` are entered but never expanded.
@@ -42,19 +57,9 @@ def bfs(ok, targets, width, height, start, stop_at_targets, gen, g, parent, dist
         d = dist[i]
         if best >= 0 and d >= best:
             break
-        x = i % width
-        y = i // width
         for k in range(8):
-            nx = x + _DX[k]
-            ny = y + _DY[k]
-            if nx < 0 or nx >= width or ny < 0 or ny >= height:
-                continue
-            j = ny * width + nx
-            if gen[j] == g:
-                continue
-            if not (ok[j] or targets[j]):
-                continue
-            if k >= 4 and not (ok[y * width + nx] and ok[ny * width + x]):
+            j = _neighbour(i, k, ok, width, height)
+            if j < 0 or gen[j] == g or not (ok[j] or targets[j]):
                 continue
             gen[j] = g
             dist[j] = d + 1
@@ -93,17 +98,9 @@ def meeting_bfs(ok, offer_cost, width, height, start):
         d = dist[i]
         if d + 1 >= best:
             break
-        x = i % width
-        y = i // width
         for k in range(8):
-            nx = x + _DX[k]
-            ny = y + _DY[k]
-            if nx < 0 or nx >= width or ny < 0 or ny >= height:
-                continue
-            j = ny * width + nx
-            if dist[j] >= 0 or not ok[j]:
-                continue
-            if k >= 4 and not (ok[y * width + nx] and ok[ny * width + x]):
+            j = _neighbour(i, k, ok, width, height)
+            if j < 0 or dist[j] >= 0 or not ok[j]:
                 continue
             dist[j] = d + 1
             queue[tail] = j

@@ -121,3 +121,20 @@ def test_no_frontier_left_gives_none(policy):
     assert (
         plan_to_frontier(planner, 4, known, known.copy(), policy, np.random.default_rng(0)) is None
     )
+
+
+def test_weighted_engine_agrees_with_bfs_when_costs_are_uniform():
+    # costs of 2 everywhere: the heap-based engine must find the same nearest targets as BFS
+    rng = np.random.default_rng(5)
+    m = rng.random((15, 15)) > 0.25
+    flat = m.reshape(-1)
+    targets = np.zeros(m.size, dtype=bool)
+    targets[rng.choice(np.flatnonzero(~flat), 6, replace=False)] = True
+    start = int(np.flatnonzero(flat)[0])
+    unit, weighted = Planner(m.shape, np.ones(m.size)), Planner(m.shape, np.full(m.size, 2.0))
+    assert unit.unit and not weighted.unit
+    a = unit.nearest(start, flat, targets, np.random.default_rng(0))
+    b = weighted.nearest(start, flat, targets, np.random.default_rng(0))
+    assert (a is None) == (b is None)
+    if a is not None:
+        assert len(a) == len(b) and targets[a[-1]] and targets[b[-1]]
