@@ -47,6 +47,29 @@ def run(params: Params, seed: int) -> dict:
     return {"i": params.i, "seed": seed}
 
 
+def _busy_fraction(interval: float = 1.0) -> float:
+    """Fraction of all CPUs busy over ``interval`` seconds (from /proc/stat)."""
+
+    def sample() -> tuple[int, int]:
+        with open("/proc/stat") as fh:
+            values = [int(v) for v in fh.readline().split()[1:]]
+        return values[3] + values[4], sum(values)  # idle + iowait, total
+
+    idle0, total0 = sample()
+    time.sleep(interval)
+    idle1, total1 = sample()
+    return 1.0 - (idle1 - idle0) / max(1, total1 - total0)
+
+
+def wait_idle(limit_s: float) -> float:
+    """Wait (up to ``limit_s``) for a quiet machine: other users' load spoils a speed-up."""
+    deadline = time.monotonic() + limit_s
+    busy = _busy_fraction()
+    while busy > 0.1 and time.monotonic() < deadline:
+        busy = _busy_fraction()
+    return busy
+
+
 def _subset(seeds: int):
     from marsbullet.sweep import load_sweep
 
@@ -96,6 +119,13 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--noop", type=int, default=200, help="no-op runs for the overhead figure")
     ap.add_argument("--json", action="store_true", help="print the figures as one JSON object")
+    ap.add_argument(
+        "--wait-idle",
+        type=float,
+        default=0.0,
+        metavar="S",
+        help="before each timing wait up to S seconds for the CPUs to be >= 90%% idle",
+    )
     args = ap.parse_args()
     sys.path.insert(0, str(Path(__file__).resolve().parent))  # spawned workers import bench_sweep
 
@@ -103,8 +133,10 @@ def main() -> None:
     n = len(sweep.tasks)
     seq, par, cores = [], [], []
     for r in range(args.repeats):
+        busy = [wait_idle(args.wait_idle)] if args.wait_idle else []
         wall, _ = sequential(sweep)
         seq.append(wall)
+        busy += [wait_idle(args.wait_idle)] if args.wait_idle else []
         wall, cpu = through_runner(sweep, 2)
         par.append(wall)
         # CPU the runs got per second of wall time: 2.0 on two idle cores. Linux shares CPU
@@ -114,7 +146,8 @@ def main() -> None:
         print(
             f"repeat {r + 1}: sequential {seq[-1]:.1f} s, runner 2 workers {par[-1]:.1f} s "
             f"(x{seq[-1] / par[-1]:.2f}; runs got {cores[-1]:.2f} cores), "
-            f"load {os.getloadavg()[0]:.2f}",
+            f"load {os.getloadavg()[0]:.2f}"
+            + (f", CPUs busy before: {', '.join(f'{b:.0%}' for b in busy)}" if busy else ""),
             file=sys.stderr,
         )
     noop = noop_sweep(args.noop)
