@@ -3,6 +3,7 @@
     python benchmarks/bench_physics.py              # rover-count table (1, 2, 5, 10) + map sizes
     python benchmarks/bench_physics.py --hazard-table   # traversability per hazard level
     python benchmarks/bench_physics.py --settings       # dt / solver-iteration trade-off
+    python benchmarks/bench_physics.py --memory         # peak RSS per scene + leak check
     python benchmarks/bench_physics.py --json           # everything as one JSON object
 
 Scene: the canonical 100x100 rugged map at 1 m cells, rovers spawned around the cleared
@@ -237,19 +238,64 @@ def straight_drive_error(cfg: PhysicsConfig) -> float:
         return round(100 * (math.dist(r.pose.xy, s.xy) - expected) / expected, 2)
 
 
-def leak_check(config: PhysicsConfig, worlds: int = 20) -> dict:
+def _current_rss_mb() -> float:
+    with open("/proc/self/status") as status:
+        for line in status:
+            if line.startswith("VmRSS"):
+                return int(line.split()[1]) / 1024
+    return float("nan")
+
+
+def leak_check(config: PhysicsConfig, worlds: int = 40) -> dict:
+    """Build, run and close ``worlds`` 5-rover worlds in one process; current RSS must not
+    trend upwards (it oscillates with the allocator, it does not grow per world)."""
     terrain = load_map("rugged")
-    rss = []
-    for _ in range(worlds):
+    samples = {}
+    for k in range(1, worlds + 1):
         world, _ = build(terrain, 5, config, None, 0)
         world.run(1.0)
         world.close()
-        rss.append(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024)
-    return {
-        "worlds": worlds,
-        "peak_rss_mb_after_1": round(rss[0], 1),
-        "peak_rss_mb_after_all": round(rss[-1], 1),
-    }
+        if k in (1, 10, 20, 30, worlds):
+            samples[k] = round(_current_rss_mb(), 1)
+    return {"worlds": worlds, "current_rss_mb_after": samples}
+
+
+def _scene(name: str):
+    if name == "rugged100":
+        return load_map("rugged"), None
+    if name == "rugged200":
+        return generate_rugged(Streams(8), 200, 200), None
+    if name == "explore2m":
+        return load_map("rugged"), HeightfieldConfig.exploration()
+    raise SystemExit(f"unknown scene {name}")
+
+
+def memory_child(scene: str, n: int, renderer: bool) -> None:
+    """Run one scene for 10 s in this (fresh) process and print its peak RSS in MB."""
+    terrain, hf = _scene(scene)
+    config = PhysicsConfig(renderer=renderer)
+    measure_full(terrain, n, config, hf, 10.0)
+    print(round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, 1))
+
+
+def memory_table() -> list[dict]:
+    import subprocess
+
+    rows = []
+    for scene, n in (("rugged100", 10), ("rugged200", 5), ("explore2m", 5)):
+        for renderer in (True, False):
+            cmd = [sys.executable, __file__, "--memory-child", scene, str(n), str(int(renderer))]
+            out = subprocess.run(cmd, capture_output=True, text=True, check=True).stdout
+            rows.append(
+                {
+                    "scene": scene,
+                    "rovers": n,
+                    "renderer": renderer,
+                    "peak_rss_mb": float(out.split()[-1]),
+                }
+            )
+            log(f"memory {scene} n={n} renderer={renderer}: {rows[-1]['peak_rss_mb']} MB")
+    return rows
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -261,7 +307,13 @@ def main(argv: list[str] | None = None) -> None:
     p.add_argument("--settings", action="store_true")
     p.add_argument("--no-maps", action="store_true", help="skip the map-size table")
     p.add_argument("--json", action="store_true")
+    p.add_argument("--memory", action="store_true", help="peak RSS per scene (fresh processes)")
+    p.add_argument("--memory-child", nargs=3, help=argparse.SUPPRESS)
     args = p.parse_args(argv)
+    if args.memory_child:
+        scene, n, renderer = args.memory_child
+        memory_child(scene, int(n), bool(int(renderer)))
+        return
     config = PhysicsConfig()
     out: dict = {
         "config": {
@@ -289,6 +341,10 @@ def main(argv: list[str] | None = None) -> None:
                 f"speed {row['mean_speed']} m/s, peak tilt {row['peak_tilt_deg']} deg"
             )
         out["hazard_table"] = rows
+    elif args.memory:
+        out["memory"] = memory_table()
+        out["leak_check"] = leak_check(config)
+        log(f"leak check: {out['leak_check']}")
     elif args.settings:
         out["settings"] = settings_table(args, load_map("rugged"))
     else:
@@ -313,11 +369,9 @@ def main(argv: list[str] | None = None) -> None:
                 "explore 2 m cells",
             )
             out["maps"] = maps
-        out["memory"] = leak_check(config)
-        out["memory"]["peak_rss_mb"] = round(
+        out["peak_rss_mb_this_process"] = round(
             resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, 1
         )
-        log(f"memory: {out['memory']}")
     if args.json:
         sys.stdout.write(json.dumps(out) + "\n")
 

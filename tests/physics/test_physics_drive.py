@@ -236,3 +236,15 @@ def test_worlds_do_not_leak_between_runs():
         world.close()
         assert not client.isConnected()
     assert ids[0] == ids[1] == ids[2]
+
+
+def test_world_without_renderer_drives_the_same():
+    """Unloading TinyRenderer (saves memory) changes nothing physical."""
+    poses = []
+    for renderer in (True, False):
+        with PhysicsWorld(FLAT, PhysicsConfig(renderer=renderer)) as world:
+            rover = world.add_rover((5, 10))
+            rover.command(0.2, 0.1)
+            world.run(3.0)
+            poses.append(world.client.getBasePositionAndOrientation(rover.body))
+    assert poses[0] == poses[1]

@@ -32,6 +32,9 @@ class PhysicsConfig:
     gravity: float = MARS_GRAVITY  # [m/s^2]
     terrain_friction: float = 1.0  # multiplies the wheels' 0.7 (Bullet multiplies frictions)
     gui: bool = False
+    # PyBullet's TinyRenderer keeps a render mesh of the heightfield (~0.7 KB per height
+    # vertex, measured): turn it off for headless sweeps that never call getCameraImage.
+    renderer: bool = True
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.physics_dt) and 0 < self.physics_dt <= 0.1):

@@ -106,6 +106,9 @@ class PhysicsWorld:
         with _stdout_to_stderr():
             self.client = BulletClient(pybullet.GUI if cfg.gui else pybullet.DIRECT)
         c = self.client
+        if not cfg.renderer and not cfg.gui:
+            with _stdout_to_stderr():
+                c.unloadPlugin(c.loadPlugin("tinyRendererPlugin"))
         c.resetSimulation()
         c.setGravity(0.0, 0.0, -cfg.gravity)
         c.setPhysicsEngineParameter(
