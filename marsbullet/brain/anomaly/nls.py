@@ -16,9 +16,12 @@ field cap) are censored, not fitted. Residuals are weighted by an assumed readin
 ``sigma + rel_error·|E|`` [V/m].
 
 Starting points: the previous solution of the same robot (warm start); if its reduced
-chi-square exceeds ``accept_chi2``, also a moment estimate from the strongest gradient (for
-E = S/r^2, |∇E| = 2E/r, so the source is ~2E/|∇E| up the gradient) and its mirror image; the
-lowest cost wins. Keeps per-robot state: make one estimator per run.
+chi-square exceeds ``accept_chi2`` (at most every ``restart_every`` calls), also a moment
+estimate from the strongest gradient (for E = S/r^2, |∇E| = 2E/r, so the source is ~2E/|∇E| up
+the gradient), its mirror image, and a point next to the strongest reading of the two mills
+that saw the most; the lowest cost wins. Parameters are boxed (position within ``max_range``
+of the readings); a solution pinned at the box edge is reported as no prediction. Keeps
+per-robot state: make one estimator per run.
 """
 
 from __future__ import annotations
@@ -47,7 +50,9 @@ class NonlinearLeastSquares:
     max_range: float = 1_000.0
     accept_chi2: float = 4.0
     h_guess: float = 75.0
+    restart_every: int = 5
     _warm: dict[int, np.ndarray] = field(default_factory=dict, repr=False)
+    _since_restart: dict[int, int] = field(default_factory=dict, repr=False)
 
     strength_model: str = field(init=False)
 
@@ -114,20 +119,33 @@ class NonlinearLeastSquares:
         def resid(p):
             return (self._forward(p, xy, dt, mill) - y) * w
 
-        def solve(p0):
-            return least_squares(resid, p0, method="trf", x_scale="jac", max_nfev=200)
+        lo, hi = self._bounds(xy, len(holders))
 
+        def solve(p0):
+            p0 = np.clip(p0, lo + 1e-9, hi - 1e-9)
+            return least_squares(
+                resid, p0, bounds=(lo, hi), method="trf", x_scale="jac", max_nfev=200
+            )
+
+        key = id(own)
         best = None
-        warm = self._warm.get(id(own))
+        warm = self._warm.get(key)
         if warm is not None and len(warm) == n_par:
             best = solve(warm)
-        # Fresh starts only when the warm start does not explain the readings: keeps the
-        # per-step cost to one small solve once the fit has locked on.
-        if best is None or 2.0 * best.cost / len(y) > self.accept_chi2:
+        # Fresh starts only when the warm start does not explain the readings, and then at most
+        # every ``restart_every`` calls: a model that cannot fit (a moving or second devil for
+        # a static single-source model) would otherwise restart every step.
+        since = self._since_restart.get(key, self.restart_every)
+        if best is None or (
+            2.0 * best.cost / len(y) > self.accept_chi2 and since >= self.restart_every
+        ):
+            self._since_restart[key] = 0
             for p0 in self._moment_starts(holders, xy, y, mill, len(holders)):
                 sol = solve(p0)
                 if best is None or sol.cost < best.cost:
                     best = sol
+        else:
+            self._since_restart[key] = since + 1
         self._warm[id(own)] = best.x
         x0, y0, s = float(best.x[0]), float(best.x[1]), float(np.exp(best.x[2]))
         info: dict = {"cost": float(best.cost), "chi2": float(2.0 * best.cost / len(y))}
@@ -140,9 +158,25 @@ class NonlinearLeastSquares:
             k += 2
         if self.fit_offset:
             info["offsets"] = [float(o) * polarity for o in best.x[k:]]
-        if np.hypot(x0 - xy[:, 0].mean(), y0 - xy[:, 1].mean()) > self.max_range:
-            return Prediction(info={**info, "diverged": True})
+        if np.hypot(x0 - xy[:, 0].mean(), y0 - xy[:, 1].mean()) >= 0.999 * self.max_range:
+            return Prediction(info={**info, "diverged": True})  # pinned at the box edge
         return Prediction(x0, y0, polarity * s, info=info)
+
+    def _bounds(self, xy: np.ndarray, n_mills: int) -> tuple[np.ndarray, np.ndarray]:
+        """Box for the parameters: position within ``max_range`` of the readings, sane logs."""
+        cx, cy = xy.mean(axis=0)
+        lo = [cx - self.max_range, cy - self.max_range, -30.0]
+        hi = [cx + self.max_range, cy + self.max_range, 40.0]
+        if self.model == "image_charge":
+            lo.append(0.0)  # H in [1 m, ~1.1 km]
+            hi.append(7.0)
+        if self.motion:
+            lo += [-50.0, -50.0]  # m/s; Mars devils reach ~21 m/s
+            hi += [50.0, 50.0]
+        if self.fit_offset:
+            lo += [-np.inf] * n_mills
+            hi += [np.inf] * n_mills
+        return np.array(lo), np.array(hi)
 
     def _moment_starts(
         self,
@@ -166,12 +200,11 @@ class NonlinearLeastSquares:
         u = best_g / gn
         # Also next to each mill's strongest reading (a source is near where the field peaks).
         out = []
-        for j in range(n_mills):
-            mine = np.flatnonzero(mill == j)
-            if len(mine):
-                i = mine[np.argmax(y[mine])]
-                s0 = y[i] if self.model == "image_charge" else max(y[i], 1e-6) * 4.0
-                out.append(self._start(xy[i, 0] + 1.0, xy[i, 1] + 1.0, s0, n_mills))
+        peaks = [np.flatnonzero(mill == j) for j in range(n_mills)]
+        peaks = sorted((m[np.argmax(y[m])] for m in peaks if len(m)), key=lambda i: -y[i])
+        for i in peaks[:2]:  # the two mills that saw the strongest field
+            s0 = y[i] if self.model == "image_charge" else max(y[i], 1e-6) * 4.0
+            out.append(self._start(xy[i, 0] + 1.0, xy[i, 1] + 1.0, s0, n_mills))
         for sign in (1.0, -1.0):
             px, py = best_xy + sign * u * r
             s0 = best_e if self.model == "image_charge" else best_e * r * r
