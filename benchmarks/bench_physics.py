@@ -4,6 +4,7 @@
     python benchmarks/bench_physics.py --hazard-table   # traversability per hazard level
     python benchmarks/bench_physics.py --settings       # dt / solver-iteration trade-off
     python benchmarks/bench_physics.py --memory         # peak RSS per scene + leak check
+    python benchmarks/bench_physics.py --breakdown      # overhead per feature, 5 rovers
     python benchmarks/bench_physics.py --json           # everything as one JSON object
 
 Scene: the canonical 100x100 rugged map at 1 m cells, rovers spawned around the cleared
@@ -34,6 +35,7 @@ from marsbullet.bodies.physics import (
     DRIVING,
     LONG_RANGE,
     SHORT_RANGE,
+    MillSpec,
     OdometryNoise,
     PhysicsConfig,
     PhysicsWorld,
@@ -88,10 +90,18 @@ def loop(world, rover, radius: float = 4.0) -> list[tuple[float, float]]:
     return pts
 
 
-def build(terrain, n: int, config: PhysicsConfig, hf: HeightfieldConfig | None, seed: int):
-    field = make_field("paper", [DustDevil(x=60.0, y=55.0, strength=25_000.0)])
+FULL = {"mill_rate": 20.0, "odometry": True, "poll": True}
+
+
+def build(terrain, n, config, hf, seed, features=None):
+    f = FULL if features is None else features
+    field = None
+    if f["mill_rate"]:
+        field = make_field("paper", [DustDevil(x=60.0, y=55.0, strength=25_000.0)])
     world = PhysicsWorld(terrain, config, seed=seed, heightfield=hf, field=field)
-    rovers = [world.add_rover(c, odometry_noise=OdometryNoise()) for c in spawn_cells(terrain, n)]
+    noise = OdometryNoise() if f["odometry"] else None
+    mill = MillSpec(rate=f["mill_rate"]) if f["mill_rate"] else None
+    rovers = [world.add_rover(c, odometry_noise=noise, mill=mill) for c in spawn_cells(terrain, n)]
     world.settle(1.0)
     return world, rovers
 
@@ -116,14 +126,16 @@ def measure_raw(terrain, n, config, hf, sim_seconds, seed=0) -> float:
         return time.process_time() - t0
 
 
-def measure_full(terrain, n, config, hf, sim_seconds, seed=0) -> tuple[float, dict]:
-    world, rovers = build(terrain, n, config, hf, seed)
+def measure_full(terrain, n, config, hf, sim_seconds, seed=0, features=None):
+    features = FULL if features is None else features
+    poll = features["poll"]
+    world, rovers = build(terrain, n, config, hf, seed, features)
     with world:
         world.physics_cpu = 0.0  # count only the measured window
         for r in rovers:
             r.follow(loop(world, r))
         pairs = [(a, b) for i, a in enumerate(rovers) for b in rovers[i + 1 :]]
-        if len(rovers) >= 2:
+        if len(rovers) >= 2 and poll:
             world.exchange(rovers[0], rovers[1], SHORT_RANGE, nbytes=1e12)
         per_second = round(1.0 / config.control_period)
         n_steps = round(sim_seconds / config.control_period)
@@ -133,14 +145,14 @@ def measure_full(terrain, n, config, hf, sim_seconds, seed=0) -> tuple[float, di
         for k in range(n_steps):
             world.step()
             for i, r in enumerate(rovers):
-                if r.cell != last_cell[i]:
+                if poll and r.cell != last_cell[i]:
                     last_cell[i] = r.cell
                     seen += len(world.cells_in_view(r, 3, line_of_sight=True))
             if k % per_second == 0:
                 for r in rovers:
                     if r.status != DRIVING:
                         r.follow(loop(world, r))
-                if pairs:
+                if pairs and poll:
                     links += int(world.links(pairs, LONG_RANGE).sum())
                     links += int(world.links(pairs, SHORT_RANGE).sum())
         cpu = time.process_time() - t0
@@ -150,7 +162,7 @@ def measure_full(terrain, n, config, hf, sim_seconds, seed=0) -> tuple[float, di
             "tilt_max_deg": round(max(math.degrees(r.pose.tilt) for r in rovers), 1),
             "cells_seen": seen,
             "links_up": links,
-            "mill_samples": sum(len(r.mill.readings) for r in rovers),
+            "mill_samples": sum(len(r.mill.readings) for r in rovers if r.mill),
         }
         return cpu, info
 
@@ -191,6 +203,36 @@ def rover_table(args, config, terrain, hf, label) -> list[dict]:
             f"(vs raw scene {row['overhead_vs_raw_pct']:5.1f} %)"
             f"  {row['statuses']}"
         )
+    return rows
+
+
+def breakdown_table(args, terrain) -> list[dict]:
+    """Where the overhead beyond stepSimulation goes, 5 rovers, feature by feature."""
+    variants = [
+        ("control + watchdogs", {"mill_rate": 0.0, "odometry": False, "poll": False}),
+        ("+ odometry noise", {"mill_rate": 0.0, "odometry": True, "poll": False}),
+        ("+ 10 Hz mills", {"mill_rate": 10.0, "odometry": True, "poll": False}),
+        ("+ 20 Hz mills", {"mill_rate": 20.0, "odometry": True, "poll": False}),
+        ("+ sensing, radio polls, exchange (full)", FULL),
+    ]
+    config = PhysicsConfig()
+    results: dict[str, list[float]] = {name: [] for name, _ in variants}
+    rts: dict[str, list[float]] = {name: [] for name, _ in variants}
+    for _ in range(args.repeats):  # interleaved, so machine load hits all variants alike
+        for name, feats in variants:
+            cpu, info = measure_full(terrain, 5, config, None, args.seconds, features=feats)
+            share = info["physics_share"]
+            results[name].append(100 * (1 - share) / share)
+            rts[name].append(args.seconds / cpu)
+    rows = []
+    for name, _ in variants:
+        row = {
+            "variant": name,
+            "overhead_pct": round(statistics.median(results[name]), 1),
+            "full_rt": round(statistics.median(rts[name]), 1),
+        }
+        rows.append(row)
+        log(f"{name:>40}: overhead {row['overhead_pct']:5.1f} %, {row['full_rt']:5.1f}x")
     return rows
 
 
@@ -307,6 +349,7 @@ def main(argv: list[str] | None = None) -> None:
     p.add_argument("--settings", action="store_true")
     p.add_argument("--no-maps", action="store_true", help="skip the map-size table")
     p.add_argument("--json", action="store_true")
+    p.add_argument("--breakdown", action="store_true", help="overhead per feature, 5 rovers")
     p.add_argument("--memory", action="store_true", help="peak RSS per scene (fresh processes)")
     p.add_argument("--memory-child", nargs=3, help=argparse.SUPPRESS)
     args = p.parse_args(argv)
@@ -341,6 +384,8 @@ def main(argv: list[str] | None = None) -> None:
                 f"speed {row['mean_speed']} m/s, peak tilt {row['peak_tilt_deg']} deg"
             )
         out["hazard_table"] = rows
+    elif args.breakdown:
+        out["breakdown"] = breakdown_table(args, load_map("rugged"))
     elif args.memory:
         out["memory"] = memory_table()
         out["leak_check"] = leak_check(config)

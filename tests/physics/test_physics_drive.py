@@ -121,6 +121,7 @@ def test_follower_arrives_through_waypoints():
         world.run(120.0, until=lambda w: rover.status != "driving")
         assert rover.status == ARRIVED
         assert math.dist(rover.pose.xy, path[-1]) <= rover.gains.arrival_tolerance
+        assert rover.cell == tuple(world.frame.world_to_cell(rover.pose.xy)) == (4, 10)
         assert rover.distance == pytest.approx(5 + 5 + math.hypot(4, 2), rel=0.1)
 
 

@@ -56,6 +56,9 @@ class Rover:
         # getBasePositionAndOrientation reports the base's centre of mass; keep the offset
         # to recover the URDF base-link frame (the axle centre).
         self._com = tuple(c.getDynamicsInfo(body, -1)[3])
+        self._mill_from_com = tuple(
+            m - o for m, o in zip(model.mill_offset, self._com, strict=True)
+        )
         self._get_pose = c.getBasePositionAndOrientation  # bound once (hot path)
         self._set_motors = c.setJointMotorControlArray
         self._velocity_control = world.pb.VELOCITY_CONTROL
@@ -178,9 +181,8 @@ class Rover:
         if not fresh:
             return self._frame_point(self.model.mill_offset)
         com, q = self._get_pose(self.body)
-        ox, oy, oz = rotate(q, self._com)
-        mx, my, mz = rotate(q, self.model.mill_offset)
-        return (com[0] - ox + mx, com[1] - oy + my, com[2] - oz + mz)
+        dx, dy, dz = rotate(q, self._mill_from_com)
+        return (com[0] + dx, com[1] + dy, com[2] + dz)
 
     def antenna_position(self) -> tuple[float, float, float]:
         """World position [m] of the antenna tip (plus any telescopic extension)."""
@@ -189,8 +191,8 @@ class Rover:
 
     @property
     def cell(self) -> tuple[int, int]:
-        cx, cy = self.world.frame.world_to_cell(self.pose.xy)
-        return (int(cx), int(cy))
+        s = self.world.frame.cell_size  # = GridFrame.world_to_cell, without numpy (polled often)
+        return (int(self.pose.x // s), int(self.pose.y // s))
 
     @property
     def estimated_pose(self) -> Pose:
