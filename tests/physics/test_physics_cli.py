@@ -65,3 +65,15 @@ def test_bad_urdf_subprocess_one_line_no_pybullet_banner(tmp_path):
     )
     assert proc.returncode == 2 and proc.stdout == ""
     assert proc.stderr.count("\n") == 1 and "--urdf" in proc.stderr and "wheel" in proc.stderr
+
+
+def test_run_command_with_a_dust_devil_reads_the_field():
+    params = {
+        "starts": [[10, 10]],
+        "waypoints": [[14, 10]],
+        "devil": {"x": 16.0, "y": 10.5, "strength": 25000.0},
+    }
+    (rover,) = run_by_name("drive", params, 0)["rovers"]
+    assert rover["arrived"] and rover["mill_samples"] > 20 * 15  # 20 Hz over the drive
+    # gain 2.5 x 25000 / r^2 at r ~ 2.3 m from the devil when it stops, saturating at 20 kV/m
+    assert 5_000 < rover["mill_last"] <= 20_000.0

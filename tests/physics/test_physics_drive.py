@@ -58,12 +58,21 @@ def test_every_rover_urdf_loads_settles_upright_and_steps_quietly(urdf, capfd):
     assert "warning" not in text and "error" not in text and "argv" not in out.out
 
 
-def test_base_station_loads_fixed_with_antenna():
+def test_base_station_loads_fixed_with_antenna_and_talks(capfd):
+    from marsbullet.bodies.physics import LONG_RANGE
+
     with PhysicsWorld(FLAT) as world:
         base = world.add_station((15, 10))
+        rover = world.add_rover((5, 10))
         world.run(1.0)
         x, y, z = base.antenna_position()
         assert (x, y) == pytest.approx((15.8, 10.8)) and z == pytest.approx(1.0, abs=1e-3)
+        assert world.link_up(rover, base, LONG_RANGE) and world.link_up(base, rover, LONG_RANGE)
+        rover.follow([(14.0, 10.5)])  # drives up to the lander and stops in front of it
+        world.run(70.0, until=lambda w: rover.status != "driving")
+        assert rover.status == ARRIVED
+    out = capfd.readouterr()
+    assert "warning" not in (out.out + out.err).lower() and out.out == ""
 
 
 def test_straight_drive_covers_v_times_t():
