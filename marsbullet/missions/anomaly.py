@@ -15,13 +15,14 @@ strength error vs that devil's strength).
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from typing import Any, Literal
 
 import numpy as np
 from pydantic import Field as PField
 
 from marsbullet.bodies.grid.anomaly import GridAnomalyBody
-from marsbullet.brain.anomaly import GradientMap, GradientPolicy, Knowledge, make_estimator
+from marsbullet.brain.anomaly import AnomalyTeam, GradientPolicy, Prediction, make_estimator
 from marsbullet.core.config import StrictModel
 from marsbullet.core.errors import InputError
 from marsbullet.core.seeding import Streams
@@ -184,6 +185,57 @@ def _estimator(p: Params):
     )
 
 
+SCORE_KEYS = (
+    "distance_error",
+    "strength_error",
+    "relative_strength_error",
+    "team_distance_error",
+)
+
+
+def score_step(
+    predictions: Sequence[Prediction],
+    active: Sequence[DustDevil],
+    t: float,
+    comparable: bool,
+) -> dict[str, float | None]:
+    """One step's errors against the devils ``active`` at time ``t`` (ground truth).
+
+    Each located robot prediction is scored against the nearest active devil: distance [m] and,
+    when the estimator's strength is in the field's units (``comparable``), absolute and
+    relative strength error vs that devil. Values are means over robots (None when no robot
+    has a prediction or no devil is active); ``team_distance_error`` scores the team's mean
+    prediction. Shared by both bodies' missions.
+    """
+    out: dict[str, float | None] = dict.fromkeys(SCORE_KEYS)
+    if not active:
+        return out
+    dpos = np.array([d.position(t) for d in active]).reshape(-1, 2)
+    dstr = np.array([d.strength for d in active])
+    dist, serr, rerr = [], [], []
+    for pred in predictions:
+        if not pred.located:
+            continue
+        dd = np.hypot(dpos[:, 0] - pred.x, dpos[:, 1] - pred.y)
+        j = int(np.argmin(dd))
+        dist.append(float(dd[j]))
+        if comparable and pred.strength is not None:
+            serr.append(abs(pred.strength - dstr[j]))
+            rerr.append(abs(pred.strength - dstr[j]) / abs(dstr[j]))
+    for key, vals in (
+        ("distance_error", dist),
+        ("strength_error", serr),
+        ("relative_strength_error", rerr),
+    ):
+        out[key] = float(np.mean(vals)) if vals else None
+    team = AnomalyTeam.team_prediction(predictions)
+    if team is not None:
+        out["team_distance_error"] = float(
+            np.hypot(dpos[:, 0] - team[0], dpos[:, 1] - team[1]).min()
+        )
+    return out
+
+
 def _round(v: float | None, nd: int = 6) -> float | None:
     return None if v is None or not math.isfinite(v) else round(float(v), nd) + 0.0  # no -0.0
 
@@ -207,65 +259,45 @@ def run(params: Params, seed: int) -> dict[str, Any]:
         [streams.rng("sensor", i) for i in range(p.robots)],
         cell_size=p.cell_size,
     )
-    policy = GradientPolicy(p.p_random, p.deviation_deg)
     policy_rngs = [streams.rng("policy", i) for i in range(p.robots)]
     estimator = _estimator(p)
     comparable = estimator.strength_model == (
         "inverse_square" if p.field == "paper" else "image_charge"
     )
-    brains = [
-        Knowledge(grads=GradientMap(cell_size=p.cell_size, radius=p.grad_radius))
-        for _ in range(p.robots)
-    ]
-    for i, k in enumerate(brains):
+    team = AnomalyTeam(
+        p.robots,
+        GradientPolicy(p.p_random, p.deviation_deg),
+        estimator,
+        p.share,
+        cell_size=p.cell_size,
+        grad_radius=p.grad_radius,
+    )
+    for i in range(p.robots):
         x, y, v = body.read(i, 0.0)
-        k.observe(x, y, 0.0, v, -1)
+        team.observe(i, x, y, 0.0, v, -1)
 
-    dist_err, str_err, rel_err, team_dist = [], [], [], []
+    scores: dict[str, list[float | None]] = {k: [] for k in SCORE_KEYS}
     tracks = [[list(c)] for c in body.cells]
     preds_out: list[list[Any]] = [[] for _ in range(p.robots)]
     for step in range(p.steps):
         t = (step + 1) * p.step_seconds
-        for i, k in enumerate(brains):
+        for i in range(p.robots):
             x, y = body.centre(body.cells[i])
-            grad = k.grads.gradient_at(x, y)
-            body.move(i, policy.choose(grad, body.allowed_moves(i), policy_rngs[i]))
-        for i, k in enumerate(brains):
+            body.move(i, team.decide(i, x, y, body.allowed_moves(i), policy_rngs[i]))
+        for i in range(p.robots):
             x, y, v = body.read(i, t)
-            k.observe(x, y, t, v, step)
+            team.observe(i, x, y, t, v, step)
             tracks[i].append(list(body.cells[i]))
-        active = field.active_devils(t)
-        dpos = np.array([d.position(t) for d in active]).reshape(-1, 2)
-        dstr = np.array([d.strength for d in active])
-        d_list, s_list, r_list, located = [], [], [], []
-        for i, k in enumerate(brains):
-            others = [o for j, o in enumerate(brains) if j != i]
-            pred = estimator.predict(k, others, p.share)
+        predictions = team.predict()
+        for i, pred in enumerate(predictions):
             preds_out[i].append(
                 None
                 if not pred.located
                 else [_round(pred.x), _round(pred.y), _round(pred.strength)]
             )
-            if not pred.located:
-                continue
-            located.append((pred.x, pred.y))
-            if len(active) == 0:
-                continue
-            dd = np.hypot(dpos[:, 0] - pred.x, dpos[:, 1] - pred.y)
-            j = int(np.argmin(dd))
-            d_list.append(float(dd[j]))
-            if comparable and pred.strength is not None:
-                s_list.append(abs(pred.strength - dstr[j]))
-                r_list.append(abs(pred.strength - dstr[j]) / abs(dstr[j]))
-        dist_err.append(_round(float(np.mean(d_list))) if d_list else None)
-        str_err.append(_round(float(np.mean(s_list))) if s_list else None)
-        rel_err.append(_round(float(np.mean(r_list))) if r_list else None)
-        if located and len(active):
-            tx, ty = np.mean(located, axis=0)
-            dd = np.hypot(dpos[:, 0] - tx, dpos[:, 1] - ty)
-            team_dist.append(_round(float(dd.min())))
-        else:
-            team_dist.append(None)
+        for key, value in score_step(predictions, field.active_devils(t), t, comparable).items():
+            scores[key].append(_round(value))
+    dist_err, str_err = scores["distance_error"], scores["strength_error"]
     record: dict[str, Any] = {
         "command": "anomaly",
         "seed": seed,
@@ -288,8 +320,8 @@ def run(params: Params, seed: int) -> dict[str, Any]:
         "starts": [list(c) for c in starts],
         "distance_error": dist_err,
         "strength_error": str_err,
-        "relative_strength_error": rel_err,
-        "team_distance_error": team_dist,
+        "relative_strength_error": scores["relative_strength_error"],
+        "team_distance_error": scores["team_distance_error"],
         "final_distance_error": dist_err[-1],
         "final_strength_error": str_err[-1],
     }

@@ -240,3 +240,27 @@ def test_make_estimator_names():
     assert make_estimator("nls").name == "nls"
     with pytest.raises(ValueError):
         make_estimator("kalman")
+
+
+def test_team_runs_on_continuous_positions_like_a_physics_body():
+    # A body that lands near (not on) cell centres, as a driven rover would: the same brain
+    # still homes in on the devil and locates it.
+    from marsbullet.brain.anomaly import AnomalyTeam
+
+    field = PaperField([DustDevil(*SRC, 25_000.0)])
+    team = AnomalyTeam(2, GradientPolicy(), ExtendedGradients(), share=True)
+    rng = np.random.default_rng(5)
+    pos = [np.array([20.3, 20.8]), np.array([70.6, 30.1])]
+    for i in range(2):
+        team.observe(i, *pos[i], 0.0, float(field.value(np.array([*pos[i], 0.0]))), -1)
+    for step in range(90):
+        for i in range(2):
+            off = team.decide(i, *pos[i], list(NEIGHBOURS), rng)
+            pos[i] = pos[i] + np.array(off) + rng.normal(0, 0.15, 2)
+            team.observe(
+                i, *pos[i], float(step), float(field.value(np.array([*pos[i], 0.0]))), step
+            )
+    preds = team.predict()
+    assert all(p.located for p in preds)
+    tx, ty = AnomalyTeam.team_prediction(preds)
+    assert math.hypot(tx - SRC[0], ty - SRC[1]) < 3.0

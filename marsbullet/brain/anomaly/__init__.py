@@ -3,6 +3,7 @@
 Pieces take readings (position [m], value [V/m], time [s]) and return decisions or predictions;
 none of them knows which body produced the readings.
 
+* :class:`AnomalyTeam` — the per-step decide / observe / predict loop both bodies drive;
 * :class:`Knowledge` — one robot's :class:`ReadingLog` and :class:`GradientMap`;
 * :class:`GradientPolicy` — 20 % random move, else up the gradient with a ±45° deviation;
 * :class:`ExtendedGradients` — the paper's estimator (Algorithms 2–5);
@@ -32,6 +33,7 @@ from marsbullet.brain.anomaly.readings import (
     ReadingLog,
     plane_gradient,
 )
+from marsbullet.brain.anomaly.team import AnomalyTeam
 
 ESTIMATORS = ("extended_gradients", "nls", "nls_moving")
 
@@ -60,6 +62,7 @@ def make_estimator(name: str, **options: Any) -> Estimator:
 __all__ = [
     "ESTIMATORS",
     "NEIGHBOURS",
+    "AnomalyTeam",
     "Estimator",
     "ExtendedGradients",
     "GradientMap",
