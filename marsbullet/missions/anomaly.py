@@ -176,12 +176,17 @@ def _estimator(p: Params):
     model = p.nls_model
     if model == "auto":
         model = "inverse_square" if p.field == "paper" else "image_charge"
-    # Readings at the cap (field core or breakdown) or the mill's range carry no shape: censor.
-    sat = p.cap * p.mill_gain + p.mill_offset
+    # Readings at the cap (field core or breakdown) or the mill's range carry no shape: censor
+    # everything at or above the lowest value a mill inside the capped core can show
+    # (gain·cap − |offset| − 3 sigma), with 2 % margin for cells just outside the core.
+    sat = 0.98 * (p.cap * p.mill_gain - p.mill_offset - 3.0 * p.mill_sigma)
     if p.mill_range is not None:
-        sat = min(sat, p.mill_range)
+        sat = min(sat, 0.999 * p.mill_range)
     return make_estimator(
-        p.estimator, model=model, saturation=0.999 * sat, sigma=max(p.mill_sigma, 1e-3 * sat)
+        p.estimator,
+        model=model,
+        saturation=sat if sat > 0 else None,
+        sigma=max(p.mill_sigma, 1e-3 * max(sat, 0.0), 1e-3),
     )
 
 
