@@ -54,13 +54,18 @@ BLOCK_HEIGHT = 0.8  # [m] level-5 boulder block above the local relief
 BLOCK_JITTER = 0.2  # [m] extra, seeded, height variation on top of a block
 VERTEX_SPACING = 0.5  # [m] target spacing of height samples (REFERENCE: 0.2 m halves the rate)
 RELIEF_PER_CELL = 1.5  # [m of relief per m of cell size] -> steepest noise slope ~10 deg
+# ... on a 100-cell map. The elevation noise is normalised to [0, 1] over the whole map, so its
+# steepest slope per cell grows as the map shrinks; relief scales with the map's side so a
+# small test map is not steeper than the site it stands for.
+RELIEF_REFERENCE_CELLS = 100
 EXPLORATION_CELL = 2.0  # [m] physics cell of the exploration map (see docs/physics.md)
 ANOMALY_CELL = 1.0  # [m] the paper's anomaly arena
 
 
 @dataclass(frozen=True)
 class HeightfieldConfig:
-    """How a hazard map becomes metres. ``relief=None`` means ``RELIEF_PER_CELL * cell_size``."""
+    """How a hazard map becomes metres. ``relief=None``: ``RELIEF_PER_CELL * cell_size``, scaled
+    down on maps smaller than ``RELIEF_REFERENCE_CELLS`` a side (see :meth:`relief_for`)."""
 
     cell_size: float = ANOMALY_CELL  # [m]
     vertex_spacing: float = VERTEX_SPACING  # [m], rounded so a cell holds a whole number
@@ -100,9 +105,12 @@ class HeightfieldConfig:
         """Actual vertex spacing [m]."""
         return self.cell_size / self.subcells
 
-    @property
-    def relief_m(self) -> float:
-        return RELIEF_PER_CELL * self.cell_size if self.relief is None else float(self.relief)
+    def relief_for(self, shape: tuple[int, int]) -> float:
+        """Relief [m] of the elevation field on a map of ``shape`` (H, W) cells."""
+        if self.relief is not None:
+            return float(self.relief)
+        side = max(shape) / RELIEF_REFERENCE_CELLS
+        return RELIEF_PER_CELL * self.cell_size * min(1.0, side)
 
     @classmethod
     def exploration(cls) -> HeightfieldConfig:
@@ -223,7 +231,7 @@ def build_heightfield(terrain: TerrainMap, config: HeightfieldConfig | None = No
     texture = fractal_noise(Streams(seed).rng("heightfield"), *hazard.shape, beta=TEXTURE_BETA)
     texture = np.clip((texture - texture.mean()) / max(texture.std(), 1e-12), -3.0, 3.0)
     amplitude = np.asarray(cfg.roughness, np.float64)[np.minimum(hazard, IMPASSABLE - 1)]
-    heights = cfg.relief_m * elevation + amplitude * texture
+    heights = cfg.relief_for(terrain.shape) * elevation + amplitude * texture
     block = hazard >= IMPASSABLE
     heights[block] += cfg.block_height + cfg.block_jitter * np.abs(texture[block]) / 3.0
     return Heightfield(heights, GridFrame(w_cells, h_cells, cfg.cell_size), d)
