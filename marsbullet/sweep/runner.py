@@ -15,7 +15,6 @@ from collections import Counter
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
 
 from tqdm import tqdm
 
@@ -223,13 +222,3 @@ def _backend(
     if workers == 0:
         return run_inline(tasks, timeout)
     return run_local(tasks, workers, timeout, max_tasks_per_child)
-
-
-def sweep_summary(out: str | os.PathLike[str]) -> dict[str, Any]:
-    """Counts of run states in a store (for ``marsbullet report`` and tests)."""
-    store = ResultStore(out)
-    counts: Counter = Counter()
-    for key in store.keys():
-        state = store.state(key)
-        counts[state.status if state.state == "finished" else state.state] += 1
-    return dict(counts)
