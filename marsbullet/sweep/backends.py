@@ -241,10 +241,37 @@ def run_dask(
 ) -> Iterator[tuple[Task, Outcome]]:
     """Run tasks on a Dask cluster (an existing scheduler, or a LocalCluster started here).
 
-    Connects at once (a bad address fails here, before anything is logged); runs lazily.
+    Connects at once (a bad address fails here, before anything is logged); runs lazily. The
+    returned stream's ``worker_versions`` says what the workers run (for the manifest).
     """
     client, cluster = _dask_client(workers, scheduler)
-    return _dask_stream(client, cluster, tasks, timeout)
+    return DaskStream(client, cluster, tasks, timeout)
+
+
+def _worker_versions() -> dict[str, str]:
+    from marsbullet.sweep.store import versions
+
+    return versions()
+
+
+class DaskStream:
+    """Iterator of ``(task, outcome)`` from a Dask client, which it closes when done."""
+
+    def __init__(self, client, cluster, tasks: Sequence[Task], timeout: float | None) -> None:
+        self.worker_versions: list[dict[str, Any]] = []
+        try:
+            # The versions that compute the results are the workers', not the client's.
+            found: dict[str, dict[str, Any]] = {}
+            for vers in client.run(_worker_versions).values():
+                entry = found.setdefault(repr(sorted(vers.items())), {"workers": 0, **vers})
+                entry["workers"] += 1
+            self.worker_versions = list(found.values())
+        except Exception as exc:  # a worker without marsbullet: its runs will say so
+            self.worker_versions = [{"error": f"{type(exc).__name__}: {exc}"}]
+        self._stream = _dask_stream(client, cluster, tasks, timeout)
+
+    def __iter__(self) -> Iterator[tuple[Task, Outcome]]:
+        return self._stream
 
 
 def _dask_stream(client, cluster, tasks: Sequence[Task], timeout: float | None):

@@ -167,6 +167,7 @@ def _run_locked(
                 "max_tasks_per_child": max_tasks_per_child,
             },
             "todo": len(todo),
+            "worker_versions": getattr(stream, "worker_versions", None),
             "redone": dict(redone),
             "versions": versions(),
         }

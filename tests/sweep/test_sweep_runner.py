@@ -82,6 +82,9 @@ def test_one_worker_two_workers_and_dask_give_identical_results(tmp_path, dask_c
     for name in ("w2", "dask"):
         assert records(tmp_path / name) == base
         assert canonical(run_tables(tmp_path / name)) == table
+    # The manifest records what the Dask workers run, not only the client.
+    (found,) = ResultStore(tmp_path / "dask").manifest()[0]["worker_versions"]
+    assert found["workers"] == 2 and found["marsbullet"] not in ("", "not installed")
     workers = set(load_summary(tmp_path / "w2")["worker"])
     assert len(workers) >= 1 and all(":" in w for w in workers)
 
