@@ -60,3 +60,17 @@ def test_unreachable_scheduler_is_an_input_error(tmp_path, fake_command, capsys)
     status = main([*argv, "--scheduler", "tcp://127.0.0.1:9", "--no-progress"])
     assert status == 2
     assert "--scheduler: cannot reach Dask scheduler" in capsys.readouterr().err
+
+
+def test_smoke_sweep_end_to_end(tmp_path, capsys):
+    from sweep_helpers import REPO
+
+    out = tmp_path / "smoke"
+    smoke = str(REPO / "experiments" / "sweeps" / "smoke.toml")
+    assert main(["sweep", smoke, "--out", str(out), "--workers", "2", "--no-progress"]) == 0
+    assert "8 runs, 0 already done, 8 run now, 8 ok" in capsys.readouterr().err
+    assert main(["report", str(out)]) == 0
+    md = (out / "report" / "explore.md").read_text()
+    assert "Swept: `strategy`, `robots`" in md and "## movement_per_cell" in md
+    assert (out / "report" / "explore_movement_per_cell_vs_robots.png").stat().st_size > 10_000
+    assert (out / "report" / "explore_mean_unique_data_series.png").exists()
