@@ -11,6 +11,8 @@ Sections (each writes PNG + CSV into ``--out``):
   and the physical image-charge field with the same mill; 2 and 5 robots, shared.
 * ``moving`` — devils translating at 0–5 m/s (rovers 0.2 m/s: one 1 m cell per 5 s step);
   ``extended_gradients`` vs ``nls`` vs ``nls_moving`` (constant-velocity model); 5 robots shared.
+* ``moving_physical`` — the same on the physical field through a realistic mill (sigma 7 V/m,
+  offset ±30 V/m): noise-free paper readings let a matched model fit exactly at any range.
 * ``multi`` — 1, 2 and 3 devils at once, errors against the nearest devil; 5 robots.
 
 ``--runs`` sets runs per configuration (default 20; the moving section uses half of it, its NLS
@@ -19,6 +21,7 @@ runs being the slowest).
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 from typing import Any
 
@@ -34,7 +37,7 @@ from marsbullet.report.anomaly import (
     write_csv,
 )
 
-SECTIONS = ("regime", "estimators", "moving", "multi")
+SECTIONS = ("regime", "estimators", "moving", "moving_physical", "multi")
 COLOURS = {
     "extended_gradients": "tab:blue",
     "nls": "tab:green",
@@ -133,7 +136,8 @@ def _tail_error(records, last: int = 20) -> np.ndarray:
         return np.array([np.nanmedian(r) if np.isfinite(r).any() else np.nan for r in d])
 
 
-def moving(args, extra, out: Path) -> dict[str, Any]:
+def moving(args, extra, out: Path, tag: str = "moving", setting: dict | None = None) -> dict:
+    setting = setting or {}
     ests = ("extended_gradients", "nls", "nls_moving")
     cfg = {
         (v, est): {
@@ -142,25 +146,26 @@ def moving(args, extra, out: Path) -> dict[str, Any]:
             "estimator": est,
             "moving": v,
             "record_tracks": False,
+            **setting,
             **extra,
         }
         for v in SPEEDS
         for est in ests
     }
-    groups = run_groups(cfg, _seeds(args, 0.5), args.workers, desc="moving")
+    groups = run_groups(cfg, _seeds(args, 0.5), args.workers, desc=tag)
     figure_versus(
         SPEEDS,
         {est: ([_tail_error(groups[(v, est)]) for v in SPEEDS], COLOURS[est]) for est in ests},
-        out / "moving_vs_speed.png",
+        out / f"{tag}_vs_speed.png",
         "dust devil speed [m/s] (rovers: 0.2 m/s)",
         "distance error, median of last 20 steps [m]",
-        "moving devils, 5 robots shared: median and IQR over runs",
+        f"{tag}: 5 robots shared, median and IQR over runs (floor 1 mm)",
         logx=True,
         logy=True,
     )
     panels = [
         {
-            "title": f"devil at {v} m/s, 5 robots shared",
+            "title": f"{tag}: devil at {v} m/s, 5 robots shared",
             "key": "distance_error",
             "ylabel": "distance error [m]",
             "log": True,
@@ -168,7 +173,7 @@ def moving(args, extra, out: Path) -> dict[str, Any]:
         }
         for v in SPEEDS[1:]
     ]
-    figure_panels(panels, out / "moving_time.png", suptitle="moving devils: median and IQR")
+    figure_panels(panels, out / f"{tag}_time.png", suptitle=f"{tag}: median and IQR")
     rows = []
     for (v, est), records in groups.items():
         for r, tail in zip(records, _tail_error(records), strict=True):
@@ -180,16 +185,21 @@ def moving(args, extra, out: Path) -> dict[str, Any]:
                     "tail_distance_error": "" if not np.isfinite(tail) else f"{tail:.6g}",
                 }
             )
-    write_csv(rows, out / "moving.csv")
+    write_csv(rows, out / f"{tag}.csv")
     write_csv(
         band_rows({f"{v} m/s | {e}": g for (v, e), g in groups.items()}, ["distance_error"]),
-        out / "moving_bands.csv",
+        out / f"{tag}_bands.csv",
     )
     return {
         "tail_distance_median": {
             f"{v} m/s | {e}": _nanmedian(_tail_error(g)) for (v, e), g in groups.items()
         }
     }
+
+
+def moving_physical(args, extra, out: Path) -> dict[str, Any]:
+    """The moving study on the physical field read through a realistic mill."""
+    return moving(args, extra, out, "moving_physical", {"field": "physical", **MILL})
 
 
 def multi(args, extra, out: Path) -> dict[str, Any]:
@@ -245,7 +255,9 @@ def main(argv: list[str] | None = None) -> int:
     unknown = set(chosen) - set(SECTIONS)
     if unknown:
         parser.error(f"--only: unknown section(s) {sorted(unknown)}; known: {SECTIONS}")
-    summary = {}
+    # Sections run separately add to the same summary rather than replacing it.
+    existing = args.out / "summary.json"
+    summary = json.loads(existing.read_text()) if existing.exists() else {}
     for name in chosen:
         log(f"study section {name} ...")
         summary[name] = globals()[name](args, extra, args.out)

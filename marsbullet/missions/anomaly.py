@@ -234,11 +234,13 @@ def score_step(
     ):
         out[key] = float(np.mean(vals)) if vals else None
     team = AnomalyTeam.team_prediction(predictions)
-    if team is not None:
-        out["team_distance_error"] = float(
-            np.hypot(dpos[:, 0] - team[0], dpos[:, 1] - team[1]).min()
-        )
+    if team.located:
+        out["team_distance_error"] = float(np.hypot(dpos[:, 0] - team.x, dpos[:, 1] - team.y).min())
     return out
+
+
+def _triple(pred: Prediction) -> list[float | None] | None:
+    return None if not pred.located else [_round(pred.x), _round(pred.y), _round(pred.strength)]
 
 
 def _round(v: float | None, nd: int = 6) -> float | None:
@@ -284,6 +286,7 @@ def run(params: Params, seed: int) -> dict[str, Any]:
     scores: dict[str, list[float | None]] = {k: [] for k in SCORE_KEYS}
     tracks = [[list(c)] for c in body.cells]
     preds_out: list[list[Any]] = [[] for _ in range(p.robots)]
+    team_out: list[Any] = []
     for step in range(p.steps):
         t = (step + 1) * p.step_seconds
         for i in range(p.robots):
@@ -295,11 +298,8 @@ def run(params: Params, seed: int) -> dict[str, Any]:
             tracks[i].append(list(body.cells[i]))
         predictions = team.predict()
         for i, pred in enumerate(predictions):
-            preds_out[i].append(
-                None
-                if not pred.located
-                else [_round(pred.x), _round(pred.y), _round(pred.strength)]
-            )
+            preds_out[i].append(_triple(pred))
+        team_out.append(_triple(AnomalyTeam.team_prediction(predictions)))
         for key, value in score_step(predictions, field.active_devils(t), t, comparable).items():
             scores[key].append(_round(value))
     dist_err, str_err = scores["distance_error"], scores["strength_error"]
@@ -333,4 +333,5 @@ def run(params: Params, seed: int) -> dict[str, Any]:
     if p.record_tracks:
         record["tracks"] = tracks
         record["predictions"] = preds_out
+        record["team_predictions"] = team_out
     return record

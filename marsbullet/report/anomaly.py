@@ -81,10 +81,17 @@ def plot_bands(
     ylabel: str,
     title: str = "",
     log: bool = False,
+    floor: float = 1e-3,
 ) -> None:
-    """Median line and IQR band per group; ``groups`` maps label -> (records, colour)."""
+    """Median line and IQR band per group; ``groups`` maps label -> (records, colour).
+
+    On a log axis values below ``floor`` (e.g. an exact fit's 1e-9 m) are drawn at ``floor``.
+    """
     for label, (records, colour) in groups.items():
-        b = bands(series(records, key))
+        values = series(records, key)
+        if log:
+            values = np.where(np.isnan(values), np.nan, np.maximum(values, floor))
+        b = bands(values)
         steps = np.arange(len(b["median"]))
         ax.plot(steps, b["median"], color=colour, lw=1.6, label=label)
         ax.fill_between(steps, b["q25"], b["q75"], color=colour, alpha=0.2, lw=0)
@@ -245,14 +252,22 @@ def figure_versus(
     title: str = "",
     logx: bool = False,
     logy: bool = False,
+    floor: float = 1e-3,
 ) -> None:
     """Median with IQR error bars of a scalar per run, against a swept parameter ``x``.
 
-    ``curves`` maps label -> (one array of per-run values per x, colour).
+    ``curves`` maps label -> (one array of per-run values per x, colour). With ``logy`` values
+    below ``floor`` are drawn at ``floor``; an x with no finite value is left out.
     """
     fig, ax = plt.subplots(figsize=(6.4, 4.2))
     for label, (per_x, colour) in curves.items():
-        q = np.array([np.nanpercentile(v, [25, 50, 75]) for v in per_x])
+        q = np.full((len(per_x), 3), np.nan)
+        for i, v in enumerate(per_x):
+            v = np.asarray(v, float)
+            if logy:
+                v = np.where(np.isnan(v), np.nan, np.maximum(v, floor))
+            if np.isfinite(v).any():
+                q[i] = np.nanpercentile(v, [25, 50, 75])
         ax.errorbar(
             x,
             q[:, 1],

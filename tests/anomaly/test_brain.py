@@ -262,5 +262,7 @@ def test_team_runs_on_continuous_positions_like_a_physics_body():
             )
     preds = team.predict()
     assert all(p.located for p in preds)
-    tx, ty = AnomalyTeam.team_prediction(preds)
-    assert math.hypot(tx - SRC[0], ty - SRC[1]) < 3.0
+    team_pred = AnomalyTeam.team_prediction(preds)
+    assert math.hypot(team_pred.x - SRC[0], team_pred.y - SRC[1]) < 3.0
+    assert team_pred.strength == pytest.approx(np.mean([p.strength for p in preds]))
+    assert not AnomalyTeam.team_prediction([preds[0].__class__()]).located

@@ -32,6 +32,15 @@ def test_record_shape_and_inputs_echoed():
     assert r["final_strength_error"] == r["strength_error"][-1]
     assert r["params"]["robots"] == 2 and r["params"]["share"] is False and r["seed"] == 1
     assert len(r["tracks"]) == 2 and len(r["tracks"][0]) == 31
+    # The team prediction is the robots' mean prediction and is what team_distance_error scores.
+    k = 20
+    robots = np.array([r["predictions"][i][k] for i in range(2)], float)
+    np.testing.assert_allclose(r["team_predictions"][k], robots.mean(axis=0), atol=1e-5)
+    dv = r["devils"][0]
+    tp = r["team_predictions"][k]
+    assert r["team_distance_error"][k] == pytest.approx(
+        math.hypot(tp[0] - dv["x"], tp[1] - dv["y"]), abs=1e-4
+    )
     # One cell per step, 8-connected, on the map.
     steps = np.diff(np.array(r["tracks"][0]), axis=0)
     assert np.abs(steps).max() == 1 and (np.abs(steps).sum(axis=1) > 0).all()

@@ -57,10 +57,17 @@ class AnomalyTeam:
         return out
 
     @staticmethod
-    def team_prediction(predictions: Sequence[Prediction]) -> tuple[float, float] | None:
-        """The team's prediction: the mean position of the robots that have one."""
-        located = [(p.x, p.y) for p in predictions if p.located]
+    def team_prediction(predictions: Sequence[Prediction]) -> Prediction:
+        """The team's prediction: mean position (and mean strength) of the robots that have one.
+
+        Unlocated (``Prediction()``) when no robot has a prediction.
+        """
+        located = [p for p in predictions if p.located]
         if not located:
-            return None
-        mx, my = np.mean(located, axis=0)
-        return float(mx), float(my)
+            return Prediction()
+        strengths = [p.strength for p in located if p.strength is not None]
+        return Prediction(
+            float(np.mean([p.x for p in located])),
+            float(np.mean([p.y for p in located])),
+            float(np.mean(strengths)) if strengths else None,
+        )
