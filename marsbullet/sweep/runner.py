@@ -22,7 +22,7 @@ from marsbullet.core.errors import InputError
 from marsbullet.sweep.backends import BACKENDS, run_dask, run_inline, run_local
 from marsbullet.sweep.execute import Outcome
 from marsbullet.sweep.spec import Task
-from marsbullet.sweep.store import ResultStore, now, versions
+from marsbullet.sweep.store import ResultStore, from_commit, now, summary_row, versions
 from marsbullet.sweep.sweepfile import Sweep
 
 
@@ -130,9 +130,11 @@ def _run_locked(
 
     todo: list[Task] = []
     redone: Counter = Counter()
+    rows: dict[str, dict] = {}  # summary rows of verified runs: the summary needs no re-read
     for task in sweep.tasks:
         state = store.state(task.key)
         if state.state == "finished" and (state.status == "ok" or not retry_failed):
+            rows[task.key] = summary_row(*from_commit(state.commit))
             continue
         todo.append(task)
         if state.state != "missing":
@@ -185,6 +187,7 @@ def _run_locked(
     try:
         for task, outcome in stream:
             store.write(task, outcome)
+            rows[task.key] = summary_row(task, outcome)
             result.statuses[outcome.status] += 1
             bar.update()
             failed = result.ran - result.statuses["ok"]
@@ -193,7 +196,7 @@ def _run_locked(
     finally:
         bar.close()
     result.elapsed_s = time.perf_counter() - t0
-    store.write_summary()
+    store.write_summary(rows)
     store.append_manifest(
         {
             "event": "end",

@@ -27,7 +27,7 @@ import json
 import os
 import platform
 from collections.abc import Iterable, Iterator
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from importlib import metadata
 from pathlib import Path
 from typing import Any
@@ -137,6 +137,36 @@ def table_bytes(table: pa.Table) -> bytes:
     return sink.getvalue()
 
 
+def summary_row(task: Task, outcome: Outcome) -> dict[str, Any]:
+    """The summary-table row of a run: scalar columns, every parameter, the error's last line."""
+    row = {}
+    for name, value in run_row(task, outcome).items():
+        if is_scalar(value):
+            row[name] = value
+        elif name.startswith(PARAM_PREFIX):  # keep every parameter, to group by
+            row[name] = canonical_json(value)
+    if row["error"]:
+        row["error"] = row["error"].strip().splitlines()[-1]
+    return row
+
+
+def from_commit(commit: dict[str, Any]) -> tuple[Task, Outcome]:
+    """The task and outcome a commit record describes."""
+    task = Task(
+        commit["key"], commit["command"], commit["module"], commit["params"], commit["seed"]
+    )
+    outcome = Outcome(
+        commit["key"],
+        commit["status"],
+        commit["record"],
+        commit["error"],
+        commit["elapsed_s"],
+        commit["cpu_s"],
+        commit["worker"],
+    )
+    return task, outcome
+
+
 # -- versions and inputs -----------------------------------------------------------------------
 
 
@@ -160,12 +190,14 @@ def now() -> str:
 
 @dataclass(frozen=True)
 class RunState:
-    """``state``: finished | missing | partial (Parquet without commit) | corrupt."""
+    """``state``: finished | missing | partial (Parquet without commit) | corrupt.
+    ``commit`` is the verified commit record of a finished run."""
 
     key: str
     state: str
     status: str | None = None
     reason: str | None = None
+    commit: dict[str, Any] | None = field(default=None, repr=False, compare=False)
 
 
 class ResultStore:
@@ -272,7 +304,7 @@ class ResultStore:
             commit = self.read_commit(key)
         except (ValueError, FileNotFoundError) as exc:
             return RunState(key, "corrupt", reason=str(exc))
-        return RunState(key, "finished", status=commit["status"])
+        return RunState(key, "finished", status=commit["status"], commit=commit)
 
     def keys(self) -> list[str]:
         """Keys of every run with a commit file in the store (sorted)."""
@@ -325,36 +357,21 @@ class ResultStore:
 
     # tables
     def summary_rows(self, keys: Iterable[str] | None = None) -> list[dict[str, Any]]:
-        rows = []
-        for commit in self.commits(keys):
-            task = Task(
-                commit["key"], commit["command"], commit["module"], commit["params"], commit["seed"]
-            )
-            outcome = Outcome(
-                commit["key"],
-                commit["status"],
-                commit["record"],
-                commit["error"],
-                commit["elapsed_s"],
-                commit["cpu_s"],
-                commit["worker"],
-            )
-            row = {}
-            for name, value in run_row(task, outcome).items():
-                if is_scalar(value):
-                    row[name] = value
-                elif name.startswith(PARAM_PREFIX):  # keep every parameter, to group by
-                    row[name] = canonical_json(value)
-            if row["error"]:
-                row["error"] = row["error"].strip().splitlines()[-1]
-            rows.append(row)
-        return rows
+        """Summary rows of the verified runs among ``keys`` (default: the whole store)."""
+        return [summary_row(*from_commit(commit)) for commit in self.commits(keys)]
 
-    def write_summary(self, keys: Iterable[str] | None = None) -> Path:
-        """Rebuild ``summary.parquet`` and ``summary.csv`` from the committed runs."""
+    def write_summary(self, known: dict[str, dict[str, Any]] | None = None) -> Path:
+        """Rebuild ``summary.parquet`` and ``summary.csv`` from the committed runs.
+
+        ``known`` maps keys to rows the caller already has (verified this session); only the
+        other runs of the store are read back.
+        """
         import pandas as pd
 
-        frame = pd.DataFrame(self.summary_rows(keys))
+        known = known or {}
+        rows = list(known.values())
+        rows += self.summary_rows(k for k in self.keys() if k not in known)
+        frame = pd.DataFrame(rows)
         if frame.empty:
             frame = pd.DataFrame(columns=list(ID_COLUMNS))
         frame = frame.sort_values(["command", "key"], kind="stable").reset_index(drop=True)

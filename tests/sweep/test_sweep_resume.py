@@ -12,7 +12,7 @@ import time
 import fake_commands
 from sweep_helpers import fake_command_fixture, records, write  # noqa: F401
 
-from marsbullet.sweep import ResultStore, load_sweep
+from marsbullet.sweep import ResultStore, load_summary, load_sweep
 
 SWEEP = """
 name = "resume"
@@ -91,3 +91,10 @@ def test_kill_9_mid_sweep_then_resume_runs_everything_exactly_once(tmp_path, fak
     assert starts[0]["versions"]["pybullet"] and starts[0]["versions"]["numpy"]
     assert (out / starts[0]["sweep"]["copy"]).read_text() == SWEEP
     assert len(records(out)) == len(sweep.tasks)
+    # The summary table written at the end covers the runs of both sessions, like a re-read.
+    import pandas as pd
+
+    table = pd.read_parquet(out / "summary.parquet")
+    fresh = load_summary(out).sort_values(["command", "key"]).reset_index(drop=True)
+    assert len(table) == len(sweep.tasks) and (table["status"] == "ok").all()
+    assert table.equals(fresh[table.columns])
