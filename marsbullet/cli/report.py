@@ -15,9 +15,15 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "bands (PNG). See docs/sweeps.md.",
     )
     p.add_argument("dir", help="results directory written by `marsbullet sweep`")
-    p.add_argument("--out", default=None, help="where to write the report (default DIR/report)")
-    p.add_argument("--x", default=None, help="swept parameter on the x axis of metric figures")
-    p.add_argument("--hue", default=None, help="swept parameter drawn as separate lines")
+    p.add_argument(
+        "--out", default=None, metavar="DIR", help="where to write the report (default DIR/report)"
+    )
+    p.add_argument(
+        "--x", default=None, metavar="PARAM", help="swept parameter on the x axis of metric figures"
+    )
+    p.add_argument(
+        "--hue", default=None, metavar="PARAM", help="swept parameter drawn as separate lines"
+    )
     p.add_argument(
         "--pad",
         choices=("last", "nan"),

@@ -15,14 +15,22 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "runs are recorded and the sweep goes on. See docs/sweeps.md.",
     )
     p.add_argument("file", help="sweep file (TOML), e.g. experiments/sweeps/smoke.toml")
-    p.add_argument("--out", required=True, help="results directory (created or resumed)")
+    p.add_argument(
+        "--out", required=True, metavar="DIR", help="results directory (created or resumed)"
+    )
     p.add_argument(
         "--workers",
         type=int,
         default=None,
+        metavar="N",
         help="worker processes (default: CPUs available; 0 = run in this process, local only)",
     )
-    p.add_argument("--backend", choices=("local", "dask"), default="local")
+    p.add_argument(
+        "--backend",
+        choices=("local", "dask"),
+        default="local",
+        help="local spawned processes (default) or a Dask cluster",
+    )
     p.add_argument(
         "--scheduler",
         default=None,
@@ -30,7 +38,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="Dask scheduler, e.g. tcp://10.0.0.5:8786 (default: a LocalCluster of --workers)",
     )
     p.add_argument(
-        "--timeout", type=float, default=None, help="seconds per run (default: the sweep file's)"
+        "--timeout",
+        type=float,
+        default=None,
+        metavar="S",
+        help="seconds per run (default: the sweep file's)",
     )
     p.add_argument(
         "--retry-failed", action="store_true", help="re-run runs recorded as failed or timed out"
@@ -39,6 +51,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "--max-tasks-per-child",
         type=int,
         default=100,
+        metavar="K",
         help="recycle a local worker process after this many runs (default 100)",
     )
     p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
