@@ -5,35 +5,13 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from marsbullet.runs import get_command
-from marsbullet.sweep import RunSpec, map_runs
+from marsbullet.studies.anomaly import run_groups, write_json
 
-
-def run_groups(
-    configs: Mapping[Any, Mapping[str, Any]],
-    seeds: Sequence[int],
-    workers: int = 2,
-    desc: str = "anomaly",
-) -> dict[Any, list[dict[str, Any]]]:
-    """Run every config (key -> params) for every seed; returns key -> records (seed order).
-
-    The devil stream depends only on the seed, so seed k places the same devil(s) in every
-    configuration: comparisons between configurations are paired.
-    """
-    command = get_command("anomaly")
-    for params in configs.values():
-        command.params(dict(params))  # fail fast on a bad configuration, before any run
-    keys = list(configs)
-    specs = [RunSpec("anomaly", dict(configs[k]), s) for k in keys for s in seeds]
-    records = map_runs(specs, workers=workers, desc=desc)
-    out: dict[Any, list[dict[str, Any]]] = {k: [] for k in keys}
-    for spec_index, record in enumerate(records):
-        out[keys[spec_index // len(seeds)]].append(record)
-    return out
+__all__ = ["base_parser", "log", "overrides", "run_groups", "write_json"]
 
 
 def base_parser(description: str, default_out: str) -> argparse.ArgumentParser:
@@ -63,11 +41,6 @@ def overrides(pairs: Sequence[str]) -> dict[str, Any]:
         except json.JSONDecodeError:
             out[key] = value  # a bare string such as --set field=physical
     return out
-
-
-def write_json(obj: Any, path: Path) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps(obj, indent=1, sort_keys=True) + "\n")
 
 
 def log(msg: str) -> None:

@@ -1,0 +1,65 @@
+"""The reproduction commands and the Table I report."""
+
+import csv
+
+import numpy as np
+import pytest
+
+from marsbullet.cli.main import main
+from marsbullet.missions.exploration import Params, run
+from marsbullet.report import exploration as report
+
+
+@pytest.fixture(scope="module")
+def records():
+    out = []
+    for strategy in ("base", "rendezvous"):
+        for t in (100.0, 400.0):
+            for seed in (0, 1):
+                p = Params(map="rugged", strategy=strategy, robots=2, connection_time=t)
+                out.append(run(p, seed))
+    return out
+
+
+def test_summary_rows_are_the_statistics_of_the_runs(records):
+    rows = report.summary_rows(records)
+    assert len(rows) == 4
+    row = next(r for r in rows if r["strategy"] == "base" and r["connection_time"] == "max")
+    vals = [
+        r["movement_per_cell"]
+        for r in records
+        if r["inputs"]["strategy"] == "base" and r["inputs"]["connection_time"] == 400.0
+    ]
+    assert row["moves_per_cell_mean"] == pytest.approx(np.mean(vals), abs=1e-4)
+    assert row["moves_per_cell_std"] == pytest.approx(np.std(vals, ddof=1), abs=1e-4)
+    assert row["paper_mean"] == 0.40 and row["runs"] == 2
+
+
+def test_table_i_markdown_puts_ours_next_to_the_paper(records):
+    table = report.table_i_markdown(report.summary_rows(records))
+    assert "vs 0.40 (0.029)" in table and "vs 0.22 (0.008)" in table  # 2-agent paper values
+    assert "| gap (base) |" in table
+
+
+def test_unique_data_figure_writes_png_and_csv(records, tmp_path):
+    path = tmp_path / "fig.png"
+    report.unique_data_figure(records, "rugged", path)
+    assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    rows = list(csv.DictReader(path.with_suffix(".csv").open()))
+    assert {r["strategy"] for r in rows} == {"base", "rendezvous"}
+    assert {r["connection_time"] for r in rows} == {"min", "max"}
+
+
+def test_reproduce_anomaly_writes_the_figures(tmp_path, capsys):
+    assert (
+        main(["reproduce", "anomaly", "--seeds", "1", "--workers", "1", "--out", str(tmp_path)])
+        == 0
+    )
+    for name in ("figs4_5.png", "figs4_5.csv", "runs.csv", "fig3_single_run.png", "summary.json"):
+        assert (tmp_path / name).stat().st_size > 0
+
+
+@pytest.mark.parametrize("args", [["reproduce", "bogus"], ["reproduce", "--seeds", "0"]])
+def test_reproduce_bad_input_exits_2(args, capsys):
+    assert main(args) == 2
+    assert "error" in capsys.readouterr().err
