@@ -7,6 +7,8 @@ Measures, as medians over ``--repeats`` repetitions,
   process (``Params`` + ``run`` called directly, nothing stored) vs ``run_sweep(workers=2)``
   into a fresh store (spawn, pickling, Parquet + JSON commit with fsync, manifest, summary);
   target >= 1.8x;
+* **control**: the same runs split in two halves over two bare spawned processes (no runner, no
+  store) — the best speed-up a two-process split gets out of the machine;
 * **runner overhead per run**: ``run_sweep`` of ``--noop`` runs of a command that does nothing,
   on 1 worker process, divided by the number of runs (everything the runner adds to a run:
   validation, key, dispatch, result transfer, atomic Parquet + JSON writes with fsync, the
@@ -87,6 +89,28 @@ def sequential(sweep) -> tuple[float, float]:
     return time.perf_counter() - t0, time.process_time() - c0
 
 
+def _run_half(tasks) -> None:
+    for task in tasks:
+        module = importlib.import_module(task.module)
+        module.run(module.Params(**task.params), task.seed)
+
+
+def two_plain_processes(sweep) -> float:
+    """Control: the runs split in two halves (alternating) in two bare spawned processes, no
+    runner at all — the best a 2-process split gets out of this machine."""
+    import multiprocessing as mp
+
+    ctx = mp.get_context("spawn")
+    halves = [sweep.tasks[0::2], sweep.tasks[1::2]]
+    t0 = time.perf_counter()
+    procs = [ctx.Process(target=_run_half, args=(h,)) for h in halves]
+    for p in procs:
+        p.start()
+    for p in procs:
+        p.join()
+    return time.perf_counter() - t0
+
+
 def through_runner(sweep, workers: int, max_tasks_per_child: int = 100) -> tuple[float, float]:
     """Wall seconds of ``run_sweep`` and the CPU seconds its runs got (sum over workers)."""
     from marsbullet.sweep import load_summary, run_sweep
@@ -131,11 +155,13 @@ def main() -> None:
 
     sweep = _subset(args.seeds)
     n = len(sweep.tasks)
-    seq, par, cores = [], [], []
+    seq, par, cores, plain = [], [], [], []
     for r in range(args.repeats):
         busy = [wait_idle(args.wait_idle)] if args.wait_idle else []
         wall, _ = sequential(sweep)
         seq.append(wall)
+        busy += [wait_idle(args.wait_idle)] if args.wait_idle else []
+        plain.append(two_plain_processes(sweep))
         busy += [wait_idle(args.wait_idle)] if args.wait_idle else []
         wall, cpu = through_runner(sweep, 2)
         par.append(wall)
@@ -146,6 +172,7 @@ def main() -> None:
         print(
             f"repeat {r + 1}: sequential {seq[-1]:.1f} s, runner 2 workers {par[-1]:.1f} s "
             f"(x{seq[-1] / par[-1]:.2f}; runs got {cores[-1]:.2f} cores), "
+            f"two plain processes {plain[-1]:.1f} s (x{seq[-1] / plain[-1]:.2f}), "
             f"load {os.getloadavg()[0]:.2f}"
             + (f", CPUs busy before: {', '.join(f'{b:.0%}' for b in busy)}" if busy else ""),
             file=sys.stderr,
@@ -162,6 +189,10 @@ def main() -> None:
         "runner_2_workers_s": statistics.median(par),
         "speedup_2_workers": statistics.median(s / p for s, p in zip(seq, par, strict=True)),
         "cores_obtained": statistics.median(cores),
+        "two_plain_processes_s": statistics.median(plain),
+        "speedup_two_plain_processes": statistics.median(
+            s / p for s, p in zip(seq, plain, strict=True)
+        ),
         "overhead_per_run_ms": 1e3 * statistics.median(over),
         "overhead_per_run_recycled_ms": 1e3 * statistics.median(recycled),
         "repeats": args.repeats,
@@ -176,6 +207,8 @@ def main() -> None:
             f"  runner, 2 workers       : {figures['runner_2_workers_s']:.1f} s (median)\n"
             f"  speed-up                : x{figures['speedup_2_workers']:.2f} (target >= 1.8)\n"
             f"  CPU the runs obtained   : {figures['cores_obtained']:.2f} cores (2.0 = idle box)\n"
+            f"  control: 2 bare processes, no runner: x{figures['speedup_two_plain_processes']:.2f}"
+            f" ({figures['two_plain_processes_s']:.1f} s)\n"
             f"runner overhead per run   : {figures['overhead_per_run_ms']:.1f} ms "
             f"(median of {args.repeats} x {args.noop} no-op runs on 1 worker, no recycling)\n"
             f"  with recycling every 100: {figures['overhead_per_run_recycled_ms']:.1f} ms"

@@ -5,11 +5,12 @@ each one to the store as it arrives. None of them schedules anything itself: the
 a ``concurrent.futures.ProcessPoolExecutor`` (spawn context, workers recycled after
 ``max_tasks_per_child`` runs so memory cannot creep), the Dask backend a ``distributed.Client``.
 
-The local backend keeps at most ``workers`` tasks in flight, so a task's submission time is its
-start time; that is what lets it tell, when a worker process dies, which run was stuck past its
-timeout (it killed its own process, see :mod:`marsbullet.sweep.execute`) and which runs merely
-shared the pool. Innocent bystanders are re-run, alone, before anything else; a run that kills
-its worker while running alone is recorded as ``crashed``.
+The local backend keeps one run queued per worker besides the running ones, so a worker never
+waits for the parent between runs. When a worker process dies (a run stuck past its timeout
+ends its own process, see :mod:`marsbullet.sweep.execute`; or native code crashed) the runs that
+were in flight are re-run one at a time, before anything else: alone, a run's submission time is
+its start time, so a run that breaks the pool again is recorded exactly — ``timeout`` if it was
+past its deadline, else ``crashed`` — and the bystanders simply finish.
 """
 
 from __future__ import annotations
@@ -106,8 +107,8 @@ def run_local(
         solo = False  # a suspect is running: it runs alone
 
         def fill(pool: ProcessPoolExecutor, inflight: dict, solo: bool) -> bool:
-            """Submit runs up to ``workers`` in flight; returns whether a suspect is running."""
-            while len(inflight) < workers and (pending or suspects) and not solo:
+            """Submit runs up to two per worker; returns whether a suspect is running (alone)."""
+            while len(inflight) < 2 * workers and (pending or suspects) and not solo:
                 source = suspects if suspects else pending
                 if source is suspects and inflight:
                     break
@@ -159,7 +160,8 @@ def run_local(
                 if not broken and timeout is not None:
                     # Backstop for a worker whose watchdog thread cannot run (C code holding
                     # the GIL): end the pool; the bookkeeping below sorts out who was stuck.
-                    limit = timeout + 2 * hard_grace(timeout)
+                    # A queued run may wait for one run ahead of it, hence twice the deadline.
+                    limit = 2 * (timeout + 2 * hard_grace(timeout))
                     if any(time.monotonic() - t0 > limit for _, t0 in inflight.values()):
                         _kill_workers(pool)
             if broken:
@@ -167,16 +169,16 @@ def run_local(
                 alone = len(inflight) == 1
                 for task, t0 in inflight.values():
                     elapsed = time.monotonic() - t0
-                    if timeout is not None and elapsed >= timeout + hard_grace(timeout):
+                    if not alone:
+                        suspects.append(task)  # which one broke the pool? run each alone
+                    elif timeout is not None and elapsed >= timeout + hard_grace(timeout):
                         msg = f"run stuck past its timeout of {timeout:g} s; worker process ended"
                         idle_pools = 0
                         yield task, _failure(task, "timeout", msg, elapsed)
-                    elif alone:
+                    else:
                         msg = "worker process died during the run (crash in native code?)"
                         idle_pools = 0
                         yield task, _failure(task, "crashed", msg, elapsed)
-                    else:
-                        suspects.append(task)
                 inflight.clear()
             clean = True
         finally:
