@@ -190,3 +190,30 @@ def test_time_series_are_sampled_every_record_every_ticks():
     assert len(rec["base_data"]) == n
     assert rec["base_data"][0] == 0 and rec["base_data"][-1] > 0  # transfers reached the base
     assert rec["base_data"] == sorted(rec["base_data"])  # the base never loses data
+
+
+def test_a_mission_that_cannot_go_on_stops_as_stalled():
+    # one robot, lost at once (as a tipped rover is): no cell is ever entered again
+    passable = np.ones((9, 9), dtype=bool)
+    cfg = ExplorationConfig(strategy="base", stall_ticks=20)
+    brain = ExplorationBrain(
+        passable, np.ones(81), 1, 40, cfg, np.ones(81), [np.random.default_rng(0)]
+    )
+    brain.sense(0, np.array([40]))
+    brain.lost(0)
+
+    class Links:
+        def position(self, k):
+            return 40
+
+        def short_link(self, a, b):
+            return True
+
+        def long_link(self, a, b):
+            return True
+
+    for tick in range(1, 21):
+        brain.communicate(tick, Links())
+        assert not brain.stalled
+    brain.communicate(21, Links())
+    assert brain.stalled and not brain.done

@@ -46,7 +46,7 @@ class GridExplorationBody:
         for k in range(len(self.cells)):  # everyone looks around at the landing site
             brain.sense(k, self.sensed(k))
         steps = 0
-        while not brain.done and steps < max_steps:
+        while not (brain.done or brain.stalled) and steps < max_steps:
             recorder.sample(steps, brain)
             steps += 1
             for k in range(len(self.cells)):

@@ -128,7 +128,7 @@ class PhysicsExplorationBody:
             brain.sense(k, self.sensed(k))
         tick = 0
         period = 0
-        while not brain.done and tick < max_steps:
+        while not (brain.done or brain.stalled) and tick < max_steps:
             if period % self.periods_per_tick == 0:
                 recorder.sample(tick, brain)
             for k in range(n):

@@ -55,6 +55,9 @@ class ExplorationConfig:
     retry_interval: int = 10  # ticks before a declined requester asks again
     meeting_slack: float = 2.0  # abort a rendezvous after slack * planned travel + 20 ticks
     max_candidates: int = 32  # meeting-point candidates per request (small message)
+    # A run stops as stalled after this many ticks in which no robot entered a cell and no
+    # exchange happened (possible only where robots get stuck or lost: the physics body).
+    stall_ticks: int = 100
 
 
 class LinkOracle(Protocol):
@@ -125,11 +128,19 @@ class ExplorationBrain:
         self.accessible = np.ones(n, dtype=bool) if accessible is None else accessible.reshape(-1)
         self.accessible_total = int(self.accessible.sum())
         self.accessible_seen = 0
+        self._last_progress = 0  # tick of the last cell entered or exchange made
+        self._tick = 0
 
     @property
     def done(self) -> bool:
         """Every accessible cell has been seen by some robot."""
         return self.accessible_seen >= self.accessible_total
+
+    @property
+    def stalled(self) -> bool:
+        """No robot has entered a cell or exchanged data for ``stall_ticks`` ticks: the mission
+        cannot go on (every robot lost, or the cells left unreachable for the rovers)."""
+        return self._tick - self._last_progress > self.config.stall_ticks
 
     # ------------------------------------------------------------------ body interface
 
@@ -157,6 +168,7 @@ class ExplorationBrain:
         if r.path and r.path[0] == cell:
             r.path.popleft()
         r.moves += 1
+        self._last_progress = self._tick
         if r.mode is not Mode.EXPLORE:
             r.transfer_moves += 1
         self.sense(k, sensed)
@@ -217,6 +229,7 @@ class ExplorationBrain:
 
     def communicate(self, tick: int, links: LinkOracle) -> None:
         """Exchanges between partners in range, then threshold checks and requests."""
+        self._tick = tick
         for r in self.robots:
             if r.mode is Mode.TO_BASE and links.short_link(r.rid, BASE):
                 self._exchange(r, None)
@@ -310,6 +323,7 @@ class ExplorationBrain:
 
     def _exchange(self, r: RobotState, p: RobotState | None) -> None:
         self.counters.exchanges += 1
+        self._last_progress = self._tick
         if p is None:
             self.ledger.exchange(r.rid, None)
             r.knowledge.merge(self.base)

@@ -33,6 +33,7 @@ class ExplorationRecorder:
         c = brain.counters
         return {
             "completed": brain.done,
+            "stalled": brain.stalled and not brain.done,
             "steps": steps,
             "moves": moves,
             "cells_seen": cells_seen,
