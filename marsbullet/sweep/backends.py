@@ -121,14 +121,17 @@ def run_local(
                 solo = source is suspects
             return solo
 
-        try:
-            broken = False
+        def refill(pool, inflight, solo: bool) -> tuple[bool, bool]:
+            """fill() that reports a broken pool as (solo, True) when failures are captured."""
             try:
-                solo = fill(pool, inflight, solo)
+                return fill(pool, inflight, solo), False
             except BrokenProcessPool:
                 if not capture:
                     raise
-                broken = True
+                return solo, True
+
+        try:
+            solo, broken = refill(pool, inflight, solo)
             while inflight and not broken:
                 done, _ = wait(inflight, timeout=_POLL_S, return_when=FIRST_COMPLETED)
                 finished = []
@@ -150,12 +153,7 @@ def run_local(
                     idle_pools = 0
                     solo = solo and bool(inflight)
                 if not broken:  # hand idle workers their next run before results are written
-                    try:
-                        solo = fill(pool, inflight, solo)
-                    except BrokenProcessPool:
-                        if not capture:
-                            raise
-                        broken = True
+                    solo, broken = refill(pool, inflight, solo)
                 yield from finished
                 if not broken and timeout is not None:
                     # Backstop for a worker whose watchdog thread cannot run (C code holding
