@@ -54,11 +54,28 @@ def handle(args: argparse.Namespace) -> int:
 
 
 def _exploration(out: Path, seeds: int, workers: int) -> int:
+    """Runs go through the resumable sweep store in ``out/store``: an interrupted reproduce
+    picks up where it stopped, and finished runs are never lost."""
     from marsbullet.report import exploration as report
-    from marsbullet.studies.exploration import study_specs
-    from marsbullet.sweep import map_runs
+    from marsbullet.studies.exploration import study_sweep_text
+    from marsbullet.sweep import ResultStore, parse_sweep, run_sweep
 
-    records = map_runs(study_specs(seeds=seeds), workers=workers, desc="exploration study")
+    sweep = parse_sweep(study_sweep_text(seeds), "marsbullet reproduce exploration")
+    result = run_sweep(sweep, out / "store", workers=workers)
+    sys.stderr.write(result.line() + "\n")
+    commits = {c["key"]: c for c in ResultStore(out / "store").commits(t.key for t in sweep.tasks)}
+    records = [
+        commits[t.key]["record"]
+        for t in sweep.tasks
+        if t.key in commits and commits[t.key]["status"] == "ok"
+    ]
+    if len(records) < len(sweep.tasks):
+        sys.stderr.write(
+            f"warning: {len(sweep.tasks) - len(records)} runs failed or are missing; the tables "
+            f"use the {len(records)} that finished (marsbullet report {out / 'store'})\n"
+        )
+    if not records:
+        raise InputError("study", "no run finished")
     with (out / "runs.jsonl").open("w") as fh:
         for rec in records:
             fh.write(json.dumps(rec, sort_keys=True) + "\n")
@@ -70,5 +87,7 @@ def _exploration(out: Path, seeds: int, workers: int) -> int:
     report.unique_data_figure(records, "flat", out / "fig6_unique_data_flat.png")
     report.unique_data_figure(records, "rugged", out / "fig7_unique_data_rugged.png")
     sys.stdout.write(table)
-    sys.stdout.write(f"\nwrote {out}/: table_i.{{md,csv,png}}, fig6/fig7 PNG + CSV, runs.jsonl\n")
+    sys.stdout.write(
+        f"\nwrote {out}/: table_i.{{md,csv,png}}, fig6/fig7 PNG + CSV, runs.jsonl, store/\n"
+    )
     return 0

@@ -58,6 +58,23 @@ def study_specs(
     return specs
 
 
+def study_sweep_text(seeds: int = SEEDS) -> str:
+    """The study as sweep-file text (TOML) for the resumable sweep runner; the same runs, with
+    the same keys, as :func:`study_specs` and ``experiments/sweeps/exploration.toml``."""
+    times = ", ".join(repr(t) for t in CONNECTION_TIMES.values())
+    return (
+        'name = "exploration"\n'
+        'description = "Paper Table I / Figs 6-7 (marsbullet reproduce)"\n'
+        'command = "explore"\n'
+        f"seeds = {seeds}\n\n"
+        "[grid]\n"
+        f"map = {list(MAPS)!r}\n".replace("'", '"')
+        + f"strategy = {list(STRATEGIES)!r}\n".replace("'", '"')
+        + f"robots = {list(ROBOTS)!r}\n"
+        + f"connection_time = [{times}]\n"
+    )
+
+
 def connection_label(t: float) -> str:
     for label, value in CONNECTION_TIMES.items():
         if value == t:

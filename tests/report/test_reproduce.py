@@ -63,3 +63,25 @@ def test_reproduce_anomaly_writes_the_figures(tmp_path, capsys):
 def test_reproduce_bad_input_exits_2(args, capsys):
     assert main(args) == 2
     assert "error" in capsys.readouterr().err
+
+
+def test_reproduce_exploration_resumes_from_its_store(tmp_path, capsys):
+    args = ["reproduce", "--seeds", "1", "--workers", "2", "--out", str(tmp_path)]
+    assert main(args) == 0
+    first = capsys.readouterr()
+    assert "40 runs, 0 already done, 40 run now, 40 ok" in first.err
+    assert "| rendezvous |" in first.out
+    table = (tmp_path / "table_i.md").read_text()
+    assert main(args) == 0  # nothing left to run: same tables from the store
+    second = capsys.readouterr()
+    assert "40 already done, 0 run now" in second.err
+    assert (tmp_path / "table_i.md").read_text() == table
+
+
+def test_reproduce_sweep_text_has_the_study_runs():
+    from marsbullet.studies.exploration import study_specs, study_sweep_text
+    from marsbullet.sweep import parse_sweep
+    from marsbullet.sweep.spec import make_tasks
+
+    sweep = parse_sweep(study_sweep_text(3))
+    assert {t.key for t in sweep.tasks} == {t.key for t in make_tasks(study_specs(seeds=3))}
