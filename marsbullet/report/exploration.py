@@ -210,6 +210,7 @@ def table_i_figure(
             marker="x",
             label=f"{s} (paper)",
         )
+    ax.set_xticks(sorted({r["robots"] for r in rows}))
     ax.set_xlabel("robots")
     ax.set_ylabel("moves per cell seen")
     ax.set_title(f"Table I — {map_name}, connectionTime {connection}")
