@@ -119,6 +119,7 @@ def _run_physics(params, terrain, brain, recorder, seed) -> tuple[int, dict[str,
     """The same brain on PyBullet rovers (imports PyBullet only when asked for)."""
     import time
 
+    from marsbullet.bodies.physics.control import TIPPED
     from marsbullet.bodies.physics.exploration import PhysicsExplorationBody
     from marsbullet.bodies.physics.world import PhysicsWorld
     from marsbullet.terrain.heightfield import HeightfieldConfig
@@ -139,7 +140,7 @@ def _run_physics(params, terrain, brain, recorder, seed) -> tuple[int, dict[str,
         steps = body.run(brain, params.max_steps, recorder)
         extra = {
             "sim_time": round(world.time, 3),
-            "tipped": sum(r.status == "tipped" for r in body.rovers),
+            "tipped": sum(r.status == TIPPED for r in body.rovers),
             "blocked_events": brain.counters.blocked,
             "lost_unique_data": sum(r.lost_unique_data for r in brain.robots),
             "distance_driven": round(sum(r.distance for r in body.rovers), 3),

@@ -217,3 +217,16 @@ def test_a_mission_that_cannot_go_on_stops_as_stalled():
         assert not brain.stalled
     brain.communicate(21, Links())
     assert brain.stalled and not brain.done
+
+
+def test_entering_a_later_path_cell_drops_the_skipped_ones():
+    # a rover cutting a corner (physics body) may cross into path[1] without touching path[0]
+    passable = np.ones((1, 9), dtype=bool)
+    brain = ExplorationBrain(
+        passable, np.ones(9), 1, 0, ExplorationConfig(), np.ones(9), [np.random.default_rng(0)]
+    )
+    brain.robots[0].path.extend([1, 2, 3, 4])
+    brain.entered(0, 2, np.array([2]))
+    assert list(brain.robots[0].path) == [3, 4]
+    brain.entered(0, 7, np.array([7]))  # off the plan: the plan is kept
+    assert list(brain.robots[0].path) == [3, 4] and brain.robots[0].moves == 2

@@ -19,6 +19,7 @@ meaning across bodies.
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
@@ -109,7 +110,7 @@ class PhysicsExplorationBody:
         if brain.robots[k].mode is Mode.LOST:
             return
         path = brain.path(k, self.cells[k])
-        ahead = tuple(list(path)[:LOOKAHEAD_CELLS])
+        ahead = tuple(itertools.islice(path, LOOKAHEAD_CELLS))
         if ahead == self._sent[k] and self.rovers[k].status not in (ARRIVED, IDLE):
             return
         self._sent[k] = ahead
@@ -145,10 +146,6 @@ class PhysicsExplorationBody:
                 cell = self._cell(k)
                 if cell != self.cells[k]:
                     self.cells[k] = cell
-                    # a rover cutting a corner may skip a planned cell: drop it from the plan
-                    if cell in r.path:
-                        while r.path and r.path[0] != cell:
-                            r.path.popleft()
                     brain.entered(k, cell, self.sensed(k))
                 elif rover.status == STUCK:
                     brain.blocked(k, cell)

@@ -165,8 +165,10 @@ class ExplorationBrain:
     def entered(self, k: int, cell: int, sensed: np.ndarray) -> None:
         """Robot k moved into ``cell`` and sees ``sensed`` (flat indices) from there."""
         r = self.robots[k]
-        if r.path and r.path[0] == cell:
-            r.path.popleft()
+        if cell in r.path:
+            # normally path[0]; a body that cuts corners (physics) may skip planned cells
+            while r.path.popleft() != cell:
+                pass
         r.moves += 1
         self._last_progress = self._tick
         if r.mode is not Mode.EXPLORE:
