@@ -7,9 +7,10 @@ every step with ``extended_gradients`` (or a second estimator). Beyond the paper
 
 Step k (0-based) is: every robot moves one cell, reads the field at its new cell centre at time
 t = (k + 1)·step_seconds, then every robot predicts (each robot also reads its start cell at
-t = 0). Errors of step k are measured against the devils active at that time; with several
-devils a robot's prediction is scored against the *nearest* active devil (distance, and
-strength error vs that devil's strength).
+t = 0); the call order is :class:`marsbullet.episode.anomaly.AnomalyEpisode`. Errors of step k
+are measured against the devils active at that time; with several devils a robot's prediction
+is scored against the *nearest* active devil (distance, and strength error vs that devil's
+strength).
 """
 
 from __future__ import annotations
@@ -18,15 +19,25 @@ import math
 from collections.abc import Sequence
 from typing import Any, Literal
 
-import numpy as np
 from pydantic import Field as PField
 
 from marsbullet.bodies.grid.anomaly import GridAnomalyBody
-from marsbullet.brain.anomaly import AnomalyTeam, GradientPolicy, Prediction, make_estimator
+from marsbullet.brain.anomaly import AnomalyTeam, GradientPolicy, make_estimator
 from marsbullet.core.config import StrictModel
 from marsbullet.core.errors import InputError
 from marsbullet.core.seeding import Streams
+from marsbullet.episode import Hook, run_episode
+from marsbullet.episode.anomaly import (
+    SCORE_KEYS,
+    AnomalyEpisode,
+    AnomalyRecorder,
+    round_value,
+    score_step,
+)
+from marsbullet.episode.hooks import EventLog
 from marsbullet.fields import MARS_BREAKDOWN_V_PER_M, DustDevil, FieldMill, make_field
+
+__all__ = ["SCORE_KEYS", "Params", "run", "score_step", "start_cells"]
 
 #: Default strength per field mode: paper S in V·m (= V/m·m^2; 25 kV/m at 1 m, 5 kV/m at
 #: 2.2 m — Earth-like peak fields, Farrell 2004); physical E0 = peak ground field in V/m.
@@ -190,64 +201,20 @@ def _estimator(p: Params):
     )
 
 
-SCORE_KEYS = (
-    "distance_error",
-    "strength_error",
-    "relative_strength_error",
-    "team_distance_error",
-)
+def _devil_json(d: DustDevil) -> dict[str, Any]:
+    return {
+        "x": round_value(d.x),
+        "y": round_value(d.y),
+        "strength": d.strength,
+        "vx": round_value(d.vx),
+        "vy": round_value(d.vy),
+        "height": d.height,
+        "t_start": d.t_start,
+        "lifetime": round_value(d.lifetime),
+    }
 
 
-def score_step(
-    predictions: Sequence[Prediction],
-    active: Sequence[DustDevil],
-    t: float,
-    comparable: bool,
-) -> dict[str, float | None]:
-    """One step's errors against the devils ``active`` at time ``t`` (ground truth).
-
-    Each located robot prediction is scored against the nearest active devil: distance [m] and,
-    when the estimator's strength is in the field's units (``comparable``), absolute and
-    relative strength error vs that devil. Values are means over robots (None when no robot
-    has a prediction or no devil is active); ``team_distance_error`` scores the team's mean
-    prediction. Shared by both bodies' missions.
-    """
-    out: dict[str, float | None] = dict.fromkeys(SCORE_KEYS)
-    if not active:
-        return out
-    dpos = np.array([d.position(t) for d in active]).reshape(-1, 2)
-    dstr = np.array([d.strength for d in active])
-    dist, serr, rerr = [], [], []
-    for pred in predictions:
-        if not pred.located:
-            continue
-        dd = np.hypot(dpos[:, 0] - pred.x, dpos[:, 1] - pred.y)
-        j = int(np.argmin(dd))
-        dist.append(float(dd[j]))
-        if comparable and pred.strength is not None:
-            serr.append(abs(pred.strength - dstr[j]))
-            rerr.append(abs(pred.strength - dstr[j]) / abs(dstr[j]))
-    for key, vals in (
-        ("distance_error", dist),
-        ("strength_error", serr),
-        ("relative_strength_error", rerr),
-    ):
-        out[key] = float(np.mean(vals)) if vals else None
-    team = AnomalyTeam.team_prediction(predictions)
-    if team.located:
-        out["team_distance_error"] = float(np.hypot(dpos[:, 0] - team.x, dpos[:, 1] - team.y).min())
-    return out
-
-
-def _triple(pred: Prediction) -> list[float | None] | None:
-    return None if not pred.located else [_round(pred.x), _round(pred.y), _round(pred.strength)]
-
-
-def _round(v: float | None, nd: int = 6) -> float | None:
-    return None if v is None or not math.isfinite(v) else round(float(v), nd) + 0.0  # no -0.0
-
-
-def run(params: Params, seed: int) -> dict[str, Any]:
+def run(params: Params, seed: int, hooks: Sequence[Hook] = ()) -> dict[str, Any]:
     p = params
     streams = Streams(seed)
     devils = _devils(p, streams)
@@ -265,6 +232,7 @@ def run(params: Params, seed: int) -> dict[str, Any]:
         mills,
         [streams.rng("sensor", i) for i in range(p.robots)],
         cell_size=p.cell_size,
+        step_seconds=p.step_seconds,
     )
     policy_rngs = [streams.rng("policy", i) for i in range(p.robots)]
     estimator = _estimator(p)
@@ -279,59 +247,23 @@ def run(params: Params, seed: int) -> dict[str, Any]:
         cell_size=p.cell_size,
         grad_radius=p.grad_radius,
     )
-    for i in range(p.robots):
-        x, y, v = body.read(i, 0.0)
-        team.observe(i, x, y, 0.0, v, -1)
-
-    scores: dict[str, list[float | None]] = {k: [] for k in SCORE_KEYS}
-    tracks = [[list(c)] for c in body.cells]
-    preds_out: list[list[Any]] = [[] for _ in range(p.robots)]
-    team_out: list[Any] = []
-    for step in range(p.steps):
-        t = (step + 1) * p.step_seconds
-        for i in range(p.robots):
-            x, y = body.centre(body.cells[i])
-            body.move(i, team.decide(i, x, y, body.allowed_moves(i), policy_rngs[i]))
-        for i in range(p.robots):
-            x, y, v = body.read(i, t)
-            team.observe(i, x, y, t, v, step)
-            tracks[i].append(list(body.cells[i]))
-        predictions = team.predict()
-        for i, pred in enumerate(predictions):
-            preds_out[i].append(_triple(pred))
-        team_out.append(_triple(AnomalyTeam.team_prediction(predictions)))
-        for key, value in score_step(predictions, field.active_devils(t), t, comparable).items():
-            scores[key].append(_round(value))
-    dist_err, str_err = scores["distance_error"], scores["strength_error"]
-    record: dict[str, Any] = {
+    episode = AnomalyEpisode(team, body, policy_rngs, p.steps)
+    recorder = AnomalyRecorder(field, comparable, tracks=p.record_tracks)
+    events = EventLog()
+    outcome = run_episode(episode, [recorder, events, *hooks], max_ticks=p.steps)
+    scores = recorder.record()
+    series = scores.pop("series")
+    return {
         "command": "anomaly",
         "seed": seed,
         "params": p.model_dump(mode="json"),
+        "termination": outcome.termination.value,
+        "steps": outcome.ticks,
         "strength_units": STRENGTH_UNITS[p.field],
         "strength_comparable": comparable,
-        "devils": [
-            {
-                "x": _round(d.x),
-                "y": _round(d.y),
-                "strength": d.strength,
-                "vx": _round(d.vx),
-                "vy": _round(d.vy),
-                "height": d.height,
-                "t_start": d.t_start,
-                "lifetime": _round(d.lifetime),
-            }
-            for d in devils
-        ],
+        "devils": [_devil_json(d) for d in devils],
         "starts": [list(c) for c in starts],
-        "distance_error": dist_err,
-        "strength_error": str_err,
-        "relative_strength_error": scores["relative_strength_error"],
-        "team_distance_error": scores["team_distance_error"],
-        "final_distance_error": dist_err[-1],
-        "final_strength_error": str_err[-1],
+        **scores,
+        "series": series,
+        "events": events.to_json(),
     }
-    if p.record_tracks:
-        record["tracks"] = tracks
-        record["predictions"] = preds_out
-        record["team_predictions"] = team_out
-    return record

@@ -11,13 +11,19 @@ Every input is checked before PyBullet is touched (PyBullet's own load errors on
 
 from __future__ import annotations
 
+import math
 import time
+from collections.abc import Sequence
 from typing import Any
 
 from pydantic import Field as PField
 
+from marsbullet.bodies.physics.control import DRIVING, STUCK, TIPPED
+from marsbullet.brain.events import Event, EventKind
 from marsbullet.core.config import StrictModel
 from marsbullet.core.errors import InputError
+from marsbullet.episode import Hook, Termination, run_episode
+from marsbullet.episode.hooks import EventLog
 
 
 class Devil(StrictModel):
@@ -74,9 +80,52 @@ def _prepare(params: Params):
     return terrain, model, config, hf
 
 
-def run(params: Params, seed: int) -> dict[str, Any]:
+class DriveEpisode:
+    """Rovers follow one waypoint path; a tick is one control period of the world.
+
+    The episode completes when every rover has stopped driving (arrived, stuck or tipped)."""
+
+    mission = "drive"
+
+    def __init__(self, world, rovers, path) -> None:
+        self.world, self.rovers, self.path = world, rovers, path
+        self.n_robots = len(rovers)
+        self.t0 = world.time
+        self.finished: dict[int, float] = {}  # rover -> time [s] it stopped driving
+        self._events: list[Event] = []
+
+    def start(self) -> None:
+        for rover in self.rovers:
+            rover.follow(self.path)
+        self._check(0)
+
+    def tick(self, tick: int) -> None:
+        self.world.step()
+        self._check(tick)
+
+    def _check(self, tick: int) -> None:
+        for i, rover in enumerate(self.rovers):
+            if i not in self.finished and rover.status != DRIVING:
+                self.finished[i] = self.world.time - self.t0
+                kind = {TIPPED: EventKind.LOST, STUCK: EventKind.BLOCKED}.get(rover.status)
+                if kind is not None:
+                    self._events.append(Event(tick, kind, i))
+
+    def drain_events(self) -> list[Event]:
+        events, self._events = self._events, []
+        return events
+
+    def termination(self) -> Termination | None:
+        return Termination.COMPLETED if len(self.finished) == self.n_robots else None
+
+    def pose(self, k: int) -> tuple[float, float, float, float]:
+        p = self.rovers[k].pose
+        return (p.x, p.y, p.z, p.yaw)
+
+
+def run(params: Params, seed: int, hooks: Sequence[Hook] = ()) -> dict[str, Any]:
     terrain, model, config, hf = _prepare(params)
-    from marsbullet.bodies.physics.control import DRIVING, DriveLimits
+    from marsbullet.bodies.physics.control import DriveLimits
     from marsbullet.bodies.physics.world import PhysicsWorld
 
     field = None
@@ -93,18 +142,14 @@ def run(params: Params, seed: int) -> dict[str, Any]:
         t0 = world.time
         # waypoints are cells (may be fractional): centre of cell (x, y) is ((x+.5)s, (y+.5)s)
         path = [tuple(map(float, p)) for p in world.frame.cell_to_world(params.waypoints)]
-        finished: dict[int, float] = {}
-        for rover in rovers:
-            rover.follow(path)
-
-        def done(w) -> bool:
-            for i, r in enumerate(rovers):
-                if i not in finished and r.status != DRIVING:
-                    finished[i] = w.time - t0
-            return len(finished) == len(rovers)
-
-        if not done(world):
-            world.run(params.timeout, until=done)
+        episode = DriveEpisode(world, rovers, path)
+        events = EventLog()
+        outcome = run_episode(
+            episode,
+            [events, *hooks],
+            max_ticks=math.ceil(params.timeout / config.control_period - 1e-9),
+        )
+        finished = episode.finished
         sim_time = world.time - t0
         records = []
         for i, r in enumerate(rovers):
@@ -123,16 +168,20 @@ def run(params: Params, seed: int) -> dict[str, Any]:
     total = sim_time + params.settle
     return {
         "command": "drive",
+        "seed": seed,
+        "params": params.model_dump(mode="json"),
         "map": terrain.name,
         "map_shape": list(terrain.shape),
         "cell_size": params.cell_size,
         "urdf": model.path.name,
-        "seed": seed,
         "physics_dt": config.physics_dt,
         "control_period": config.control_period,
         "waypoints": [list(p) for p in params.waypoints],
+        "termination": outcome.termination.value,
+        "steps": outcome.ticks,
         "sim_time": round(sim_time, 6),
         "rovers": records,
+        "events": events.to_json(),
         "timing": {
             "wall_s": round(wall, 3),
             "cpu_s": round(cpu, 3),

@@ -1,12 +1,14 @@
 """Run command ``explore``: communication-constrained exploration on the grid body.
 
-Wires terrain, the exploration brain and the grid body together, steps until every accessible
-cell has been seen (or ``max_steps``), and returns the run record (metrics and time series).
+Wires terrain, the exploration brain and a body (grid or physics) together, runs the one episode
+loop until every accessible cell has been seen (or ``max_steps``), and returns the run record
+(``command``, ``seed``, ``params``, metrics, ``series``, ``events``; wall clock under ``timing``).
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from typing import Any, Literal
 
 import numpy as np
@@ -14,10 +16,12 @@ from pydantic import Field, model_validator
 
 from marsbullet.bodies.grid.exploration import GridExplorationBody
 from marsbullet.brain.exploration.mission import ExplorationBrain, ExplorationConfig
-from marsbullet.brain.exploration.recorder import ExplorationRecorder
 from marsbullet.brain.planner import Planner
 from marsbullet.core.config import StrictModel
 from marsbullet.core.seeding import Streams
+from marsbullet.episode import Hook, run_episode
+from marsbullet.episode.exploration import ExplorationEpisode, ExplorationRecorder
+from marsbullet.episode.hooks import EventLog
 from marsbullet.terrain.maps import IMPASSABLE, TerrainMap, generate_rugged, load_map
 
 # The paper compares a minimum and a maximum connectionTime without giving values. These two
@@ -64,7 +68,7 @@ def build_terrain(params: Params, streams: Streams) -> TerrainMap:
     return load_map(params.map, "map")
 
 
-def run(params: Params, seed: int) -> dict[str, Any]:
+def run(params: Params, seed: int, hooks: Sequence[Hook] = ()) -> dict[str, Any]:
     streams = Streams(seed)
     terrain = build_terrain(params, streams)
     h, w = terrain.shape
@@ -90,8 +94,6 @@ def run(params: Params, seed: int) -> dict[str, Any]:
     brain = ExplorationBrain(
         passable, costs, params.robots, start, config, cell_values, rngs, accessible
     )
-    recorder = ExplorationRecorder(params.record_every)
-    extra: dict[str, Any] = {}
     if params.body == "grid":
         body = GridExplorationBody(
             (h, w),
@@ -99,23 +101,38 @@ def run(params: Params, seed: int) -> dict[str, Any]:
             start,
             params.sensing_radius,
             params.short_range,
-            params.long_range,
+            _finite_or_none(params.long_range),
         )
-        steps = body.run(brain, params.max_steps, recorder)
+        record = _run_episode(params, brain, body, hooks)
     else:
-        steps, extra = _run_physics(params, terrain, brain, recorder, seed)
-    record = recorder.record(brain, steps)
+        record = _run_physics(params, terrain, brain, hooks, seed)
     metric = "moves_per_cell_per_robot" if params.metric == "per_robot" else "moves_per_cell_total"
     return {
-        "inputs": {**params.model_dump(mode="json"), "seed": seed},
+        "command": "explore",
+        "seed": seed,
+        "params": params.model_dump(mode="json"),
         "map_name": terrain.name,
         "movement_per_cell": record[metric],
         **record,
-        **extra,
     }
 
 
-def _run_physics(params, terrain, brain, recorder, seed) -> tuple[int, dict[str, Any]]:
+def _finite_or_none(value: float | None) -> float | None:
+    return None if value is None or not math.isfinite(value) else value
+
+
+def _run_episode(params: Params, brain, body, hooks: Sequence[Hook]) -> dict[str, Any]:
+    """The one loop, with the recorder and the event log as hooks."""
+    episode = ExplorationEpisode(brain, body)
+    recorder = ExplorationRecorder(params.record_every)
+    events = EventLog()
+    run_episode(episode, [recorder, events, *hooks], max_ticks=params.max_steps)
+    record = recorder.record(episode)
+    record["events"] = events.to_json()
+    return record
+
+
+def _run_physics(params, terrain, brain, hooks, seed) -> dict[str, Any]:
     """The same brain on PyBullet rovers (imports PyBullet only when asked for)."""
     import time
 
@@ -134,16 +151,20 @@ def _run_physics(params, terrain, brain, recorder, seed) -> tuple[int, dict[str,
             terrain.start_cell(),
             params.sensing_radius,
             params.short_range,
-            params.long_range,
+            _finite_or_none(params.long_range),
             params.line_of_sight,
         )
-        steps = body.run(brain, params.max_steps, recorder)
-        extra = {
-            "sim_time": round(world.time, 3),
-            "tipped": sum(r.status == TIPPED for r in body.rovers),
-            "blocked_events": brain.counters.blocked,
-            "lost_unique_data": sum(r.lost_unique_data for r in brain.robots),
-            "distance_driven": round(sum(r.distance for r in body.rovers), 3),
-            "timing": {"wall_s": round(time.perf_counter() - t0, 3)},
-        }
-    return steps, extra
+        record = _run_episode(params, brain, body, hooks)
+        stats = brain.stats()
+        record.update(
+            {
+                "sim_time": round(world.time, 3),
+                "tipped": sum(r.status == TIPPED for r in body.rovers),
+                "blocked_events": stats["blocked_events"],
+                "yielded_events": stats["yielded_events"],
+                "lost_unique_data": brain.lost_unique_data(),
+                "distance_driven": round(sum(r.distance for r in body.rovers), 3),
+                "timing": {"wall_s": round(time.perf_counter() - t0, 3)},
+            }
+        )
+    return record

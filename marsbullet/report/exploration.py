@@ -18,7 +18,7 @@ from marsbullet.studies.exploration import (
 
 
 def _key(rec: dict[str, Any]) -> tuple[str, str, int, str]:
-    p = rec["inputs"]
+    p = rec["params"] if "params" in rec else rec["inputs"]  # "inputs": stores before 0.2
     return (p["map"], p["strategy"], p["robots"], connection_label(p["connection_time"]))
 
 

@@ -28,7 +28,7 @@ def test_summary_rows_are_the_statistics_of_the_runs(records):
     vals = [
         r["movement_per_cell"]
         for r in records
-        if r["inputs"]["strategy"] == "base" and r["inputs"]["connection_time"] == 400.0
+        if r["params"]["strategy"] == "base" and r["params"]["connection_time"] == 400.0
     ]
     assert row["moves_per_cell_mean"] == pytest.approx(np.mean(vals), abs=1e-4)
     assert row["moves_per_cell_std"] == pytest.approx(np.std(vals, ddof=1), abs=1e-4)

@@ -1,8 +1,9 @@
-"""Grid body for the anomaly mission: one cell per step, readings at cell centres.
+"""Grid body for the anomaly mission (implements ``AnomalyBody``): one cell per step.
 
 Thin by design: the policy and estimators live in :mod:`marsbullet.brain.anomaly`. This body
 holds robot cells, says which neighbour moves stay on the map, applies a move, and samples the
-field through each robot's :class:`FieldMill` at the cell centre (``sensor_height`` above ground).
+field through each robot's :class:`FieldMill` at the cell centre (``sensor_height`` above ground)
+once per step, at ``t = step * step_seconds`` (the start cell at t = 0).
 """
 
 from __future__ import annotations
@@ -11,6 +12,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from marsbullet.brain.anomaly.body import FieldReading
 from marsbullet.brain.anomaly.policy import NEIGHBOURS
 from marsbullet.fields.base import Field
 from marsbullet.fields.mill import FieldMill
@@ -27,8 +29,13 @@ class GridAnomalyBody:
         noise_rngs: Sequence[np.random.Generator],
         cell_size: float = 1.0,
         sensor_height: float = 0.0,
+        step_seconds: float = 1.0,
     ) -> None:
         self.width, self.height, self.cell_size = width, height, cell_size
+        self.n_robots = len(starts)
+        self.step_seconds = step_seconds
+        self.steps_done = 0
+        self._moves: list[tuple[int, int] | None] = [None] * len(starts)
         self.cells = [tuple(c) for c in starts]
         for c in self.cells:
             if not self.inside(c):
@@ -59,3 +66,34 @@ class GridAnomalyBody:
         x, y = self.centre(self.cells[robot])
         true = self.field.value(np.array([x, y, self.sensor_height]), t)
         return x, y, float(self.mills[robot].measure(true, self.noise_rngs[robot]))
+
+    # ------------------------------------------------------------------ AnomalyBody
+    def start(self) -> None:
+        self.steps_done = 0
+
+    def location(self, k: int) -> tuple[float, float]:
+        return self.centre(self.cells[k])
+
+    def cell(self, k: int) -> tuple[int, int]:
+        return self.cells[k]
+
+    def command(self, k: int, offset: tuple[int, int]) -> None:
+        self._moves[k] = offset
+
+    def advance(self) -> float:
+        for k, offset in enumerate(self._moves):
+            if offset is not None:
+                self.move(k, offset)
+                self._moves[k] = None
+        self.steps_done += 1
+        return self.steps_done * self.step_seconds
+
+    def readings(self, k: int) -> list[FieldReading]:
+        """One reading per step, at the cell centre and the end of the step."""
+        t = self.steps_done * self.step_seconds
+        x, y, v = self.read(k, t)
+        return [FieldReading(x, y, t, v)]
+
+    def pose(self, k: int) -> tuple[float, float, float, float]:
+        x, y = self.centre(self.cells[k])
+        return (x, y, self.sensor_height, 0.0)

@@ -1,23 +1,26 @@
-"""Grid body for the exploration mission.
+"""Grid body for the exploration mission (implements ``ExplorationBody``).
 
 A tick moves every robot one cell (8-connected) along the path its brain gives it; sensing is a
 Euclidean disk of ``sensing_radius`` cells around the robot; the short-range link is up within
-``short_range`` cells (Euclidean), the long-range link within ``long_range`` cells.
+``short_range`` cells (Euclidean), the long-range link within ``long_range`` cells (None:
+unlimited). The base station stands on the start cell.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import numpy as np
 
 from marsbullet.brain import kernels
-from marsbullet.brain.exploration.mission import BASE, ExplorationBrain
-from marsbullet.brain.exploration.recorder import ExplorationRecorder
+from marsbullet.brain.exploration.body import BASE, BodyReport, Report
 
 
 class GridExplorationBody:
     """Positions and the geometry of sensing and links on the grid."""
+
+    substeps_per_tick = 1
 
     def __init__(
         self,
@@ -26,43 +29,50 @@ class GridExplorationBody:
         start: int,
         sensing_radius: float,
         short_range: float,
-        long_range: float,
+        long_range: float | None,
     ) -> None:
         self.height, self.width = shape
+        self.n_robots = n_robots
         self.base_cell = start
         self.cells = [start] * n_robots
         self.short_range = short_range
-        self.long_range = long_range
+        self.long_range = math.inf if long_range is None else long_range
+        self._next: list[int | None] = [None] * n_robots
+        self._halted = [False] * n_robots
         r = math.floor(sensing_radius)
         dy, dx = np.mgrid[-r : r + 1, -r : r + 1]
         disk = dx**2 + dy**2 <= sensing_radius**2 + 1e-9
         self._dx, self._dy = dx[disk].astype(np.int64), dy[disk].astype(np.int64)
 
-    def run(self, brain: ExplorationBrain, max_steps: int, recorder: ExplorationRecorder) -> int:
-        """Tick until the brain is done (or ``max_steps``); returns the ticks taken.
+    # ------------------------------------------------------------------ ExplorationBody
+    def start(self) -> None:
+        """Robots stand on the start cell (the landing site) from the beginning."""
 
-        A tick: every robot moves one cell along its brain's path and looks around, then the
-        brain runs its communication step (exchanges, thresholds, requests)."""
-        for k in range(len(self.cells)):  # everyone looks around at the landing site
-            brain.sense(k, self.sensed(k))
-        steps = 0
-        while not (brain.done or brain.stalled) and steps < max_steps:
-            recorder.sample(steps, brain)
-            steps += 1
-            for k in range(len(self.cells)):
-                path = brain.path(k, self.cells[k])
-                if path:
-                    self.move(k, path[0])
-                    brain.entered(k, path[0], self.sensed(k))
-            brain.communicate(steps, self)
-        recorder.sample(steps, brain, force=True)
-        return steps
+    def command(self, k: int, path: Sequence[int]) -> None:
+        self._next[k] = path[0] if path else None
 
+    def advance(self) -> list[BodyReport]:
+        """Every commanded robot steps one cell."""
+        reports = []
+        for k, cell in enumerate(self._next):
+            if cell is not None:
+                self._next[k] = None
+                self.move(k, cell)
+                reports.append(BodyReport(Report.ENTERED, k, cell))
+        return reports
+
+    def halt(self, k: int) -> None:
+        self._halted[k] = True
+        self._next[k] = None
+
+    # ------------------------------------------------------------------ LinkOracle
     def position(self, k: int) -> int:
-        return BASE if k == BASE else self.cells[k]
+        return self.base_cell if k == BASE else self.cells[k]
 
     def move(self, k: int, cell: int) -> None:
         here = self.cells[k]
+        if self._halted[k]:
+            raise RuntimeError(f"robot {k} is halted and cannot move")
         if (
             max(
                 abs(cell % self.width - here % self.width),
@@ -78,8 +88,7 @@ class GridExplorationBody:
         return kernels.disk_cells(self.cells[k], self.width, self.height, self._dx, self._dy)
 
     def _dist(self, a: int, b: int) -> float:
-        ca = self.base_cell if a == BASE else self.cells[a]
-        cb = self.base_cell if b == BASE else self.cells[b]
+        ca, cb = self.position(a), self.position(b)
         return math.hypot(ca % self.width - cb % self.width, ca // self.width - cb // self.width)
 
     def short_link(self, a: int, b: int) -> bool:
@@ -87,3 +96,8 @@ class GridExplorationBody:
 
     def long_link(self, a: int, b: int) -> bool:
         return self._dist(a, b) <= self.long_range
+
+    def pose(self, k: int) -> tuple[float, float, float, float]:
+        """(x, y, z, yaw) of robot k in cell units (cell centre), for traces."""
+        c = self.cells[k]
+        return (c % self.width + 0.5, c // self.width + 0.5, 0.0, 0.0)

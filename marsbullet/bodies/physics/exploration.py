@@ -1,4 +1,4 @@
-"""Physics body for the exploration mission: the same brain, driven on PyBullet rovers.
+"""Physics body for the exploration mission (implements ``ExplorationBody``).
 
 The supervisor maps the brain's grid plans onto wheel control and reports back what the rovers
 physically did:
@@ -21,14 +21,14 @@ from __future__ import annotations
 
 import itertools
 import math
+from collections.abc import Sequence
 
 import numpy as np
 
 from marsbullet.bodies.physics.control import ARRIVED, IDLE, STUCK, TIPPED
 from marsbullet.bodies.physics.radio import RadioSpec
 from marsbullet.bodies.physics.world import PhysicsWorld
-from marsbullet.brain.exploration.mission import BASE, ExplorationBrain, Mode
-from marsbullet.brain.exploration.recorder import ExplorationRecorder
+from marsbullet.brain.exploration.body import BASE, BodyReport, Report
 
 LOOKAHEAD_CELLS = 3  # cell centres handed to the follower at once: smooth pure pursuit
 # Robots land on distinct cells of the cleared 5 x 5 landing site (a rover fills a cell).
@@ -51,7 +51,7 @@ class PhysicsExplorationBody:
         start_cell: tuple[int, int],
         sensing_radius: float,
         short_range_cells: float,
-        long_range_cells: float,
+        long_range_cells: float | None,
         line_of_sight: bool = False,
     ) -> None:
         if n_robots > len(SPAWN_OFFSETS):
@@ -66,13 +66,17 @@ class PhysicsExplorationBody:
         self.base = world.add_station(start_cell)
         self._pass_through_base()
         self.short = RadioSpec("short", range=max(short_range_cells, 0.5) * s, bandwidth=31_250)
-        long_m = long_range_cells * s if math.isfinite(long_range_cells) else 1e9
+        unlimited = long_range_cells is None or not math.isfinite(long_range_cells)
+        long_m = 1e9 if unlimited else long_range_cells * s
         self.long = RadioSpec("long", range=long_m, bandwidth=2_500)
         speed = self.rovers[0].limits.max_speed
         # control periods per brain tick: the time to cross one cell at cruise speed
-        self.periods_per_tick = max(1, round(s / speed / world.config.control_period))
+        self.substeps_per_tick = max(1, round(s / speed / world.config.control_period))
+        self.n_robots = n_robots
+        self.base_cell = start_cell[1] * self.width + start_cell[0]
         self.cells = [self._cell(k) for k in range(n_robots)]
         self._sent: list[tuple[int, ...] | None] = [None] * n_robots
+        self._halted = [False] * n_robots
 
     def _pass_through_base(self) -> None:
         """Rovers do not collide with the base station's mast: on the grid the base shares its
@@ -89,7 +93,7 @@ class PhysicsExplorationBody:
         return y * self.width + x
 
     def position(self, k: int) -> int:
-        return self.cells[k]
+        return self.base_cell if k == BASE else self.cells[k]
 
     def _node(self, k: int):
         return self.base if k == BASE else self.rovers[k]
@@ -104,55 +108,52 @@ class PhysicsExplorationBody:
         cells = self.world.cells_in_view(self.rovers[k], self.sensing_radius, self.line_of_sight)
         return (cells[:, 1] * self.width + cells[:, 0]).astype(np.int64)
 
-    # ------------------------------------------------------------------ supervisor
-    def _drive(self, brain: ExplorationBrain, k: int) -> None:
+    # ------------------------------------------------------------------ ExplorationBody
+    def start(self) -> None:
+        """Let the rovers settle on the ground, then read their cells."""
+        self.world.settle(1.0)
+        self.cells = [self._cell(k) for k in range(self.n_robots)]
+
+    def command(self, k: int, path: Sequence[int]) -> None:
         """Hand the rover the next cells of its brain path (only when the plan changed)."""
-        if brain.robots[k].mode is Mode.LOST:
+        if self._halted[k]:
             return
-        path = brain.path(k, self.cells[k])
         ahead = tuple(itertools.islice(path, LOOKAHEAD_CELLS))
-        if ahead == self._sent[k] and self.rovers[k].status not in (ARRIVED, IDLE):
+        rover = self.rovers[k]
+        if ahead == self._sent[k] and rover.status not in (ARRIVED, IDLE):
             return
         self._sent[k] = ahead
-        rover = self.rovers[k]
         if not ahead:
             rover.stop()
             return
         rover.follow(self.world.cells_to_world([(c % self.width, c // self.width) for c in ahead]))
 
-    def run(self, brain: ExplorationBrain, max_steps: int, recorder: ExplorationRecorder) -> int:
-        """Drive until the brain is done or ``max_steps`` brain ticks of sim time have passed."""
-        n = len(self.rovers)
-        self.world.settle(1.0)
-        self.cells = [self._cell(k) for k in range(n)]
-        for k in range(n):
-            brain.sense(k, self.sensed(k))
-        tick = 0
-        period = 0
-        while not (brain.done or brain.stalled) and tick < max_steps:
-            if period % self.periods_per_tick == 0:
-                recorder.sample(tick, brain)
-            for k in range(n):
-                self._drive(brain, k)
-            self.world.step()
-            period += 1
-            for k, rover in enumerate(self.rovers):
-                r = brain.robots[k]
-                if r.mode is Mode.LOST:
-                    continue
-                if rover.status == TIPPED:
-                    brain.lost(k)
-                    continue
-                cell = self._cell(k)
-                if cell != self.cells[k]:
-                    self.cells[k] = cell
-                    brain.entered(k, cell, self.sensed(k))
-                elif rover.status == STUCK:
-                    brain.blocked(k, cell)
-                    rover.stop()
-                    self._sent[k] = None  # re-issue whatever the brain plans next
-            if period % self.periods_per_tick == 0:
-                tick += 1
-                brain.communicate(tick, self)
-        recorder.sample(tick, brain, force=True)
-        return tick
+    def advance(self) -> list[BodyReport]:
+        """One control period of physics; report cell entries, stuck and tipped rovers."""
+        self.world.step()
+        reports = []
+        for k, rover in enumerate(self.rovers):
+            if self._halted[k]:
+                continue
+            if rover.status == TIPPED:
+                reports.append(BodyReport(Report.LOST, k, self.cells[k]))
+                continue
+            cell = self._cell(k)
+            if cell != self.cells[k]:
+                self.cells[k] = cell
+                reports.append(BodyReport(Report.ENTERED, k, cell))
+            elif rover.status == STUCK:
+                reports.append(BodyReport(Report.BLOCKED, k, cell))
+                rover.stop()
+                self._sent[k] = None  # re-issue whatever the brain plans next
+        return reports
+
+    def halt(self, k: int) -> None:
+        """The rover is out of the mission: wheels stop for good."""
+        self._halted[k] = True
+        self.rovers[k].stop()
+
+    def pose(self, k: int) -> tuple[float, float, float, float]:
+        """(x, y, z, yaw) of rover k in world metres, for traces."""
+        p = self.rovers[k].pose
+        return (p.x, p.y, p.z, p.yaw)

@@ -1,11 +1,11 @@
 """The exploration brain: per-robot state machines and the two transfer strategies.
 
-Written once over grid cells; a body moves the robots. Per control tick a body calls::
-
-    for k in robots: path = brain.path(k)          # the cells the robot should drive next
-    ... body moves robot k into path[0] ...        # a grid tick, or physical arrival
-    brain.entered(k, cell, body.sensed(k))          # knowledge, ledger, data gain, re-plans
-    brain.communicate(tick, body)                   # exchanges, thresholds, rendezvous protocol
+Written once over grid cells; a body moves the robots. The call order between brain and body
+is :class:`marsbullet.episode.exploration.ExplorationEpisode`; the body protocol is
+:class:`marsbullet.brain.exploration.body.ExplorationBody`. Nothing outside the brain reads its
+fields: bodies, missions and hooks use the query methods (:meth:`ExplorationBrain.is_lost`,
+:meth:`~ExplorationBrain.stats`, :meth:`~ExplorationBrain.robot_view`, ...) and the events the
+brain reports (:mod:`marsbullet.brain.events`).
 
 Strategies (``connection_time`` = threshold on new data since the last transfer):
 
@@ -22,17 +22,19 @@ import math
 from collections import deque
 from dataclasses import dataclass, field
 from enum import Enum
-from typing import Literal, Protocol
+from typing import Any, Literal
 
 import numpy as np
 
 from marsbullet.brain import kernels
+from marsbullet.brain.events import BASE, Event, EventKind
+from marsbullet.brain.exploration.body import LinkOracle
 from marsbullet.brain.exploration.frontier import FrontierPolicy, plan_to_frontier
 from marsbullet.brain.exploration.knowledge import DataLedger, Knowledge
 from marsbullet.brain.planner import Planner
 
 Strategy = Literal["base", "rendezvous", "none"]
-BASE = -1  # peer id of the base station in link queries
+__all__ = ["BASE", "ExplorationBrain", "ExplorationConfig", "LinkOracle", "Mode", "RobotView"]
 
 
 class Mode(Enum):
@@ -60,14 +62,15 @@ class ExplorationConfig:
     stall_ticks: int = 100
 
 
-class LinkOracle(Protocol):
-    """What a body tells the brain about communications and geometry."""
+@dataclass(frozen=True)
+class RobotView:
+    """A read-only snapshot of one robot's brain state, for hooks (traces, faults)."""
 
-    def short_link(self, a: int, b: int) -> bool: ...  # high-bandwidth link up (b may be BASE)
-
-    def long_link(self, a: int, b: int) -> bool: ...  # low-bandwidth link up
-
-    def position(self, k: int) -> int: ...  # cell the robot occupies
+    mode: str
+    target: int  # the cell the robot is heading for (-1: none)
+    known_cells: int
+    partner: int | None
+    new_data: int  # data gained since the last transfer
 
 
 @dataclass
@@ -97,6 +100,7 @@ class Counters:
     declined_unreachable: int = 0
     aborted: int = 0
     blocked: int = 0
+    yielded: int = 0
 
 
 class ExplorationBrain:
@@ -130,6 +134,58 @@ class ExplorationBrain:
         self.accessible_seen = 0
         self._last_progress = 0  # tick of the last cell entered or exchange made
         self._tick = 0
+        self.events: list[Event] = []  # drained by the episode loop every tick
+        self._now = 0  # the tick being run (event time stamps)
+
+    # ------------------------------------------------------------------ queries
+
+    @property
+    def n_robots(self) -> int:
+        return len(self.robots)
+
+    def is_lost(self, k: int) -> bool:
+        return self.robots[k].mode is Mode.LOST
+
+    def active_robots(self) -> list[int]:
+        """Robots still in the mission."""
+        return [r.rid for r in self.robots if r.mode is not Mode.LOST]
+
+    def mode(self, k: int) -> Mode:
+        return self.robots[k].mode
+
+    def robot_view(self, k: int) -> RobotView:
+        r = self.robots[k]
+        return RobotView(
+            r.mode.value, r.target, int(r.knowledge.known.sum()), r.partner, r.new_data
+        )
+
+    def stats(self) -> dict[str, Any]:
+        """Counters of the protocol so far (exchanges, requests, ..., blocked)."""
+        c = self.counters
+        return {
+            "exchanges": c.exchanges,
+            "requests": c.requests,
+            "declined_busy": c.declined_busy,
+            "declined_unreachable": c.declined_unreachable,
+            "aborted_meetings": c.aborted,
+            "blocked_events": c.blocked,
+            "yielded_events": c.yielded,
+        }
+
+    def lost_unique_data(self) -> int:
+        """Data units that were held only by robots when they were lost."""
+        return sum(r.lost_unique_data for r in self.robots)
+
+    def begin_tick(self, tick: int) -> None:
+        """Tick ``tick`` (1-based) starts: stamps the events the body's reports cause."""
+        self._now = tick
+
+    def drain_events(self) -> list[Event]:
+        events, self.events = self.events, []
+        return events
+
+    def _event(self, kind: EventKind, robot: int, partner=None, cell=None, value=None) -> None:
+        self.events.append(Event(self._now, kind, robot, partner, cell, value))
 
     @property
     def done(self) -> bool:
@@ -188,6 +244,7 @@ class ExplorationBrain:
         retried later."""
         r = self.robots[k]
         self.counters.blocked += 1
+        self._event(EventKind.BLOCKED, k, cell=int(r.path[0]) if r.path else int(position))
         if r.path:
             cell = r.path[0]
             if cell not in (self.start, r.meeting_cell):
@@ -202,10 +259,19 @@ class ExplorationBrain:
                 r.mode = Mode.EXPLORE
                 r.retry_at = 0
 
+    def yielded(self, k: int, cell: int) -> None:
+        """Robot k waited: another rover stood in ``cell``. Not a terrain fact: the cell stays
+        drivable in its knowledge and the plan stands (the body retries)."""
+        self.counters.yielded += 1
+        self._event(EventKind.YIELDED, k, cell=int(cell))
+
     def lost(self, k: int) -> None:
         """Robot k is out of the mission (e.g. tipped over): the data only it held is lost."""
         r = self.robots[k]
+        if r.mode is Mode.LOST:
+            return
         r.lost_unique_data = int(self.ledger.unique_per_robot()[k])
+        self._event(EventKind.LOST, k, value=r.lost_unique_data)
         r.mode = Mode.LOST
         r.path.clear()
         r.partner = None
@@ -231,7 +297,7 @@ class ExplorationBrain:
 
     def communicate(self, tick: int, links: LinkOracle) -> None:
         """Exchanges between partners in range, then threshold checks and requests."""
-        self._tick = tick
+        self._tick = self._now = tick
         for r in self.robots:
             if r.mode is Mode.TO_BASE and links.short_link(r.rid, BASE):
                 self._exchange(r, None)
@@ -271,6 +337,7 @@ class ExplorationBrain:
         the requester keeps exploring and asks again after ``retry_interval`` ticks.
         """
         self.counters.requests += 1
+        self._event(EventKind.REQUEST, r.rid)
         here = links.position(r.rid)
         peers = [p for p in self.robots if p.rid != r.rid and links.long_link(r.rid, p.rid)]
         peers.sort(key=lambda p: (self._euclid(here, links.position(p.rid)), p.rid))
@@ -290,6 +357,7 @@ class ExplorationBrain:
                 robot.meeting_cell = cell
                 robot.meeting_deadline = deadline
                 robot.path = deque(route[1:])
+            self._event(EventKind.MEETING_AGREED, r.rid, p.rid, cell)
             return
         r.retry_at = tick + self.config.retry_interval
 
@@ -326,6 +394,7 @@ class ExplorationBrain:
     def _exchange(self, r: RobotState, p: RobotState | None) -> None:
         self.counters.exchanges += 1
         self._last_progress = self._tick
+        self._event(EventKind.EXCHANGE, r.rid, BASE if p is None else p.rid)
         if p is None:
             self.ledger.exchange(r.rid, None)
             r.knowledge.merge(self.base)
@@ -341,6 +410,7 @@ class ExplorationBrain:
 
     def _abort(self, r: RobotState, p: RobotState, tick: int) -> None:
         self.counters.aborted += 1
+        self._event(EventKind.MEETING_ABORTED, r.rid, p.rid, r.meeting_cell)
         for robot in (r, p):
             if robot.mode is Mode.LOST:
                 continue
