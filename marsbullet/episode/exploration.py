@@ -8,7 +8,7 @@ Written once for every body implementing
                 every robot still in the mission gets its plan:  body.command(k, brain.path(k, ..))
                 the body acts:                                   body.advance() -> reports
                 each report goes to the brain:                   entered | blocked | yielded | lost
-            brain.communicate(tick, body)                        # exchanges, thresholds, requests
+            brain.communicate(tick, episode.links)               # exchanges, thresholds, requests
 """
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ from typing import Any
 
 from marsbullet.brain.events import Event
 from marsbullet.brain.exploration import recorder as metrics
-from marsbullet.brain.exploration.body import ExplorationBody, Report
+from marsbullet.brain.exploration.body import ExplorationBody, LinkOracle, Report
 from marsbullet.brain.exploration.mission import ExplorationBrain
 from marsbullet.episode.loop import Hook, Outcome, Termination
 
@@ -32,6 +32,9 @@ class ExplorationEpisode:
             raise ValueError(f"body has {body.n_robots} robots, brain {brain.n_robots}")
         self.brain = brain
         self.body = body
+        # What the brain's communicate() queries: the body, or a wrapper a hook installs at
+        # on_start (fault schedules: dropouts, base-station outages).
+        self.links: LinkOracle = body
 
     def start(self) -> None:
         self.body.start()
@@ -54,7 +57,7 @@ class ExplorationEpisode:
                 elif kind is Report.LOST:
                     brain.lost(k)
                     body.halt(k)
-        brain.communicate(tick, body)
+        brain.communicate(tick, self.links)
 
     def lose(self, k: int) -> None:
         """Take robot ``k`` out of the mission now (fault injection)."""

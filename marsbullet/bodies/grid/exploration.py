@@ -49,7 +49,7 @@ class GridExplorationBody:
         """Robots stand on the start cell (the landing site) from the beginning."""
 
     def command(self, k: int, path: Sequence[int]) -> None:
-        self._next[k] = path[0] if path else None
+        self._next[k] = path[0] if path and not self._halted[k] else None
 
     def advance(self) -> list[BodyReport]:
         """Every commanded robot steps one cell."""
