@@ -15,11 +15,12 @@ from __future__ import annotations
 
 from typing import Any
 
-from marsbullet.brain.events import Event
 from marsbullet.brain.exploration import recorder as metrics
 from marsbullet.brain.exploration.body import ExplorationBody, LinkOracle, Report
 from marsbullet.brain.exploration.mission import ExplorationBrain
 from marsbullet.episode.loop import Hook, Outcome, Termination
+
+ENTERED = Report.ENTERED
 
 
 class ExplorationEpisode:
@@ -35,6 +36,7 @@ class ExplorationEpisode:
         # What the brain's communicate() queries: the body, or a wrapper a hook installs at
         # on_start (fault schedules: dropouts, base-station outages).
         self.links: LinkOracle = body
+        self.drain_events = brain.drain_events  # the brain's own queue (bound: called every tick)
 
     def start(self) -> None:
         self.body.start()
@@ -43,12 +45,13 @@ class ExplorationEpisode:
 
     def tick(self, tick: int) -> None:
         brain, body = self.brain, self.body
+        command, plan, position = body.command, brain.path, body.position  # hot path: bound once
         brain.begin_tick(tick)
         for _ in range(body.substeps_per_tick):
             for k in brain.active_robots():
-                body.command(k, brain.path(k, body.position(k)))
+                command(k, plan(k, position(k)))
             for kind, k, cell in body.advance():
-                if kind is Report.ENTERED:
+                if kind is ENTERED:
                     brain.entered(k, cell, body.sensed(k))
                 elif kind is Report.BLOCKED:
                     brain.blocked(k, body.position(k))
@@ -64,9 +67,6 @@ class ExplorationEpisode:
         self.brain.lost(k)
         self.body.halt(k)
 
-    def drain_events(self) -> list[Event]:
-        return self.brain.drain_events()
-
     def termination(self) -> Termination | None:
         if self.brain.done:
             return Termination.COMPLETED
@@ -76,8 +76,9 @@ class ExplorationEpisode:
 
 
 class ExplorationRecorder(Hook):
-    """Samples unique data, the base's data and coverage every ``every`` ticks (and at the end);
-    the final metrics come from the brain (:mod:`marsbullet.brain.exploration.recorder`)."""
+    """Samples unique data, the base's data and coverage (accessible cells seen) every
+    ``every`` ticks and at the end; the final metrics come from the brain
+    (:mod:`marsbullet.brain.exploration.recorder`)."""
 
     def __init__(self, every: int = 10) -> None:
         self.every = every
@@ -115,6 +116,6 @@ class ExplorationRecorder(Hook):
         out["series"] = {
             "tick": self.ticks,
             "max_unique_data": self.max_unique,
-            "cells_seen": self.cells_seen,
+            "accessible_seen": self.cells_seen,
         }
         return out

@@ -87,9 +87,10 @@ def run_episode(episode: Episode, hooks: Iterable[Hook] = (), max_ticks: int = 1
     episode.start()
     for fn in on_start:
         fn(episode)
-    _dispatch(episode, on_event)
+    drain, step, decide = episode.drain_events, episode.tick, episode.termination
+    _dispatch(episode, drain(), on_event)
     tick = 0
-    termination = episode.termination()
+    termination = decide()
     while termination is None:
         if tick >= max_ticks:
             termination = Termination.MAX_TICKS
@@ -97,20 +98,20 @@ def run_episode(episode: Episode, hooks: Iterable[Hook] = (), max_ticks: int = 1
         for fn in before:
             fn(episode, tick)
         tick += 1
-        episode.tick(tick)
-        _dispatch(episode, on_event)
+        step(tick)
+        events = drain()
+        if events:
+            _dispatch(episode, events, on_event)
         for fn in after:
             fn(episode, tick)
-        termination = episode.termination()
+        termination = decide()
     outcome = Outcome(termination, tick)
     for fn in on_end:
         fn(episode, outcome)
     return outcome
 
 
-def _dispatch(episode: Episode, on_event: list) -> None:
-    events = episode.drain_events()
-    if events and on_event:
-        for event in events:
-            for fn in on_event:
-                fn(episode, event)
+def _dispatch(episode: Episode, events: list[Event], on_event: list) -> None:
+    for event in events:
+        for fn in on_event:
+            fn(episode, event)

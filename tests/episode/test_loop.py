@@ -89,7 +89,7 @@ def test_recorder_is_a_hook_and_matches_the_brain():
     assert out["steps"] == outcome.ticks and out["termination"] == "completed"
     assert out["completed"] and out["cells_seen"] == W * H
     assert rec.ticks[:2] == [0, 5] and rec.ticks[-1] == outcome.ticks
-    assert len(out["mean_unique_data"]) == len(rec.ticks) == len(out["series"]["cells_seen"])
+    assert len(out["mean_unique_data"]) == len(rec.ticks) == len(out["series"]["accessible_seen"])
 
 
 def test_blocked_and_lost_reports_become_events_and_a_lost_robot_is_halted():

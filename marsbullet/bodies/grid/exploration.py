@@ -16,6 +16,8 @@ import numpy as np
 from marsbullet.brain import kernels
 from marsbullet.brain.exploration.body import BASE, BodyReport, Report
 
+ENTERED = Report.ENTERED
+
 
 class GridExplorationBody:
     """Positions and the geometry of sensing and links on the grid."""
@@ -54,11 +56,12 @@ class GridExplorationBody:
     def advance(self) -> list[BodyReport]:
         """Every commanded robot steps one cell."""
         reports = []
-        for k, cell in enumerate(self._next):
+        nxt = self._next
+        for k, cell in enumerate(nxt):
             if cell is not None:
-                self._next[k] = None
+                nxt[k] = None
                 self.move(k, cell)
-                reports.append(BodyReport(Report.ENTERED, k, cell))
+                reports.append(BodyReport(ENTERED, k, cell))
         return reports
 
     def halt(self, k: int) -> None:

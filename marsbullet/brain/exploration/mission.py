@@ -136,6 +136,7 @@ class ExplorationBrain:
         self._tick = 0
         self.events: list[Event] = []  # drained by the episode loop every tick
         self._now = 0  # the tick being run (event time stamps)
+        self._active = list(range(n_robots))
 
     # ------------------------------------------------------------------ queries
 
@@ -147,8 +148,8 @@ class ExplorationBrain:
         return self.robots[k].mode is Mode.LOST
 
     def active_robots(self) -> list[int]:
-        """Robots still in the mission."""
-        return [r.rid for r in self.robots if r.mode is not Mode.LOST]
+        """Robots still in the mission (a list kept up to date by :meth:`lost`; do not edit)."""
+        return self._active
 
     def mode(self, k: int) -> Mode:
         return self.robots[k].mode
@@ -181,7 +182,9 @@ class ExplorationBrain:
         self._now = tick
 
     def drain_events(self) -> list[Event]:
-        events, self.events = self.events, []
+        events = self.events
+        if events:  # most ticks have none: keep the per-tick cost at one truth test
+            self.events = []
         return events
 
     def _event(self, kind: EventKind, robot: int, partner=None, cell=None, value=None) -> None:
@@ -221,9 +224,12 @@ class ExplorationBrain:
     def entered(self, k: int, cell: int, sensed: np.ndarray) -> None:
         """Robot k moved into ``cell`` and sees ``sensed`` (flat indices) from there."""
         r = self.robots[k]
-        if cell in r.path:
-            # normally path[0]; a body that cuts corners (physics) may skip planned cells
-            while r.path.popleft() != cell:
+        path = r.path
+        if path and path[0] == cell:  # the usual case: no scan of the whole path
+            path.popleft()
+        elif cell in path:
+            # a body that cuts corners (physics) may skip planned cells
+            while path.popleft() != cell:
                 pass
         r.moves += 1
         self._last_progress = self._tick
@@ -272,6 +278,7 @@ class ExplorationBrain:
             return
         r.lost_unique_data = int(self.ledger.unique_per_robot()[k])
         self._event(EventKind.LOST, k, value=r.lost_unique_data)
+        self._active = [i for i in self._active if i != k]
         r.mode = Mode.LOST
         r.path.clear()
         r.partner = None

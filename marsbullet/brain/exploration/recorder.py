@@ -15,13 +15,13 @@ from marsbullet.brain.exploration.mission import ExplorationBrain
 
 def sample(brain: ExplorationBrain) -> tuple[float, int, int, int]:
     """(mean unique data per robot, data held by the base, max unique data on one robot,
-    cells seen by the team) right now."""
+    accessible cells seen by the team) right now."""
     unique = brain.ledger.unique_per_robot()
     return (
         float(unique.mean()),
         brain.ledger.held_by(None),
         int(unique.max()),
-        int(brain.team_seen.sum()),
+        brain.accessible_seen,  # a running count: no pass over the map per sample
     )
 
 
