@@ -1,95 +1,34 @@
-"""``marsbullet anomaly``: one dust-devil characterisation run on the grid body."""
+"""``marsbullet anomaly``: one dust-devil characterisation run (flags from ``Params``)."""
 
 from __future__ import annotations
 
 import argparse
-from typing import Any
 
-from marsbullet.cli.common import add_run_arguments, emit
-from marsbullet.runs import get_command
+from marsbullet.cli.runcommand import Alias, RunCLI
 
 
-def register(subparsers: argparse._SubParsersAction) -> None:
-    p = subparsers.add_parser(
-        "anomaly",
-        help="locate a dust devil and estimate its strength (paper Section III-B)",
-        description="Robots follow the field gradient and predict the devil's position and "
-        "strength every step. Lengths in m, times in s, fields in V/m; see docs/anomaly.md.",
-    )
-    p.add_argument("--robots", type=int, default=2, help="number of robots (default 2)")
-    p.add_argument(
-        "--share",
-        action=argparse.BooleanOptionalAction,
-        default=True,
-        help="share gradients and readings between robots (default: share)",
-    )
-    p.add_argument(
-        "--estimator",
-        default="extended_gradients",
-        help="extended_gradients (paper) | nls | nls_moving (default extended_gradients)",
-    )
-    p.add_argument("--field", default="paper", help="paper (S/r^2) | physical (image charge)")
-    p.add_argument("--moving", type=float, default=0.0, metavar="SPEED", help="devil speed m/s")
-    p.add_argument("--devils", type=int, default=1, metavar="K", help="random devils (default 1)")
-    p.add_argument(
-        "--devil-at",
-        type=float,
-        nargs=2,
-        action="append",
-        metavar=("X", "Y"),
-        help="place a devil at X Y metres (repeatable; replaces --devils)",
-    )
-    p.add_argument("--strength", type=float, help="devil strength (paper: V*m; physical: V/m)")
-    p.add_argument("--scaling-factor", type=float, help="extended_gradients line factor (5)")
-    p.add_argument("--steps", type=int, help="step cap (default 100)")
-    p.add_argument("--step-seconds", type=float, help="duration of one step in s (default 5)")
-    p.add_argument("--lifetime", type=float, help="devil lifetime in s (default: forever)")
-    p.add_argument("--mill-sigma", type=float, help="field-mill noise sigma V/m (default 0)")
-    p.add_argument("--mill-offset", type=float, help="field-mill offset bound V/m (default 0)")
-    p.add_argument("--mill-gain", type=float, help="field-mill mount gain (default 1)")
-    add_run_arguments(p)
-    p.set_defaults(handler=_handle)
+def _devil_at(values: list[str]) -> dict[str, float]:
+    x, y = (float(v) for v in values)
+    return {"x": x, "y": y}
 
 
-def params_from_args(args: argparse.Namespace) -> dict[str, Any]:
-    data: dict[str, Any] = {
-        "robots": args.robots,
-        "share": args.share,
-        "estimator": args.estimator,
-        "field": args.field,
-        "moving": args.moving,
-        "devils": args.devils,
-    }
-    if args.devil_at:
-        data["devil_list"] = [{"x": x, "y": y} for x, y in args.devil_at]
-    optional = {
-        "strength": args.strength,
-        "scaling_factor": args.scaling_factor,
-        "steps": args.steps,
-        "step_seconds": args.step_seconds,
-        "lifetime": args.lifetime,
-        "mill_sigma": args.mill_sigma,
-        "mill_offset": args.mill_offset,
-        "mill_gain": args.mill_gain,
-    }
-    data.update({k: v for k, v in optional.items() if v is not None})
-    return data
+CLI = RunCLI(
+    "anomaly",
+    help="locate a dust devil and estimate its strength (paper Section III-B)",
+    description="Robots follow the field gradient and predict the devil's position and "
+    "strength every step. Lengths in m, times in s, fields in V/m; see docs/anomaly.md.",
+    aliases=(
+        Alias(
+            "--devil-at",
+            "devil_list",
+            help="place a devil at X Y metres (repeatable; short for --devil-list x=X,y=Y;...)",
+            metavar=("X", "Y"),
+            nargs=2,
+            item=_devil_at,
+        ),
+    ),
+)
 
 
-def _fmt(v: float | None, unit: str) -> str:
-    return "n/a" if v is None else f"{v:.3g} {unit}"
-
-
-def _handle(args: argparse.Namespace) -> int:
-    command = get_command("anomaly")
-    params = command.params(params_from_args(args))
-    record = command.module.run(params, args.seed)
-    summary = (
-        f"anomaly: {params.robots} robot(s), {'shared' if params.share else 'not shared'}, "
-        f"{params.estimator}, {params.field} field, {len(record['devils'])} devil(s), "
-        f"seed {args.seed}\n"
-        f"final distance error {_fmt(record['final_distance_error'], 'm')}, "
-        f"final strength error {_fmt(record['final_strength_error'], record['strength_units'])}"
-    )
-    emit(record, args.json, summary)
-    return 0
+def register(sub: argparse._SubParsersAction, full: bool = True) -> None:
+    CLI.register(sub, full)

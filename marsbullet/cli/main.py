@@ -15,6 +15,9 @@ from marsbullet import __version__
 from marsbullet.core.errors import InputError
 
 SUBCOMMANDS = ("explore", "anomaly", "reproduce", "sweep", "report", "drive")
+#: Run commands: their flags come from their ``Params``, so building them imports the command's
+#: module; only the subcommand being run (or asked for ``--help``) is built in full.
+RUN_SUBCOMMANDS = ("explore", "anomaly", "drive")
 
 
 class _Parser(argparse.ArgumentParser):
@@ -25,13 +28,22 @@ class _Parser(argparse.ArgumentParser):
         raise SystemExit(2)
 
 
-def build_parser() -> argparse.ArgumentParser:
+def _selected(argv: list[str] | None) -> str | None:
+    for arg in sys.argv[1:] if argv is None else argv:
+        if not arg.startswith("-"):
+            return arg
+    return None
+
+
+def build_parser(argv: list[str] | None = None, full: bool = False) -> argparse.ArgumentParser:
+    """The ``marsbullet`` parser; run commands get their flags if ``full`` or named in ``argv``."""
     parser = _Parser(
         prog="marsbullet",
         description="Multi-rover Mars exploration and dust-devil characterisation "
         "(grid and PyBullet bodies, one mission brain).",
     )
     parser.add_argument("--version", action="version", version=f"marsbullet {__version__}")
+    selected = _selected(argv)
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     for name in SUBCOMMANDS:
         try:
@@ -40,13 +52,20 @@ def build_parser() -> argparse.ArgumentParser:
             if exc.name != f"marsbullet.cli.{name}":
                 raise
             continue  # a command not built yet in this checkout
-        module.register(sub)
+        if name in RUN_SUBCOMMANDS:
+            module.register(sub, full or name == selected)
+        else:
+            module.register(sub)
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
+    parser = build_parser(argv)
+    try:
+        args = parser.parse_args(argv)
+    except InputError as exc:  # a flag's value of the wrong shape (raised while parsing)
+        sys.stderr.write(f"marsbullet {_selected(argv)}: error: {exc}\n")
+        return exc.exit_status
     if not getattr(args, "handler", None):
         parser.print_help(sys.stderr)
         return 2

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
 
@@ -50,42 +49,9 @@ def handle(args: argparse.Namespace) -> int:
         files = reproduce_figs(out, range(seeds), args.workers)
         sys.stdout.write(f"wrote {out}/: {', '.join(files)}\n")
         return 0
-    return _exploration(out, seeds, args.workers)
+    from marsbullet.studies.exploration import reproduce
 
-
-def _exploration(out: Path, seeds: int, workers: int) -> int:
-    """Runs go through the resumable sweep store in ``out/store``: an interrupted reproduce
-    picks up where it stopped, and finished runs are never lost."""
-    from marsbullet.report import exploration as report
-    from marsbullet.studies.exploration import study_sweep_text
-    from marsbullet.sweep import ResultStore, parse_sweep, run_sweep
-
-    sweep = parse_sweep(study_sweep_text(seeds), "marsbullet reproduce exploration")
-    result = run_sweep(sweep, out / "store", workers=workers)
-    sys.stderr.write(result.line() + "\n")
-    commits = {c["key"]: c for c in ResultStore(out / "store").commits(t.key for t in sweep.tasks)}
-    records = [
-        commits[t.key]["record"]
-        for t in sweep.tasks
-        if t.key in commits and commits[t.key]["status"] == "ok"
-    ]
-    if len(records) < len(sweep.tasks):
-        sys.stderr.write(
-            f"warning: {len(sweep.tasks) - len(records)} runs failed or are missing; the tables "
-            f"use the {len(records)} that finished (marsbullet report {out / 'store'})\n"
-        )
-    if not records:
-        raise InputError("study", "no run finished")
-    with (out / "runs.jsonl").open("w") as fh:
-        for rec in records:
-            fh.write(json.dumps(rec, sort_keys=True) + "\n")
-    rows = report.summary_rows(records)
-    report.write_csv(rows, out / "table_i.csv")
-    table = report.table_i_markdown(rows)
-    (out / "table_i.md").write_text(table)
-    report.table_i_figure(rows, out / "table_i.png")
-    report.unique_data_figure(records, "flat", out / "fig6_unique_data_flat.png")
-    report.unique_data_figure(records, "rugged", out / "fig7_unique_data_rugged.png")
+    table = reproduce(out, seeds, args.workers)
     sys.stdout.write(table)
     sys.stdout.write(
         f"\nwrote {out}/: table_i.{{md,csv,png}}, fig6/fig7 PNG + CSV, runs.jsonl, store/\n"

@@ -17,9 +17,10 @@ M = TypeVar("M", bound=BaseModel)
 
 
 class StrictModel(BaseModel):
-    """Base for every parameter set: unknown keys are rejected, values are not coerced loosely."""
+    """Base for every parameter set: unknown keys are rejected, values are not coerced loosely,
+    and numbers are finite (NaN and infinity are errors: "unlimited" is spelt None)."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
 
 def validate(model: type[M], data: dict[str, Any]) -> M:
@@ -32,4 +33,6 @@ def validate(model: type[M], data: dict[str, Any]) -> M:
         msg = err["msg"]
         if err["type"] == "extra_forbidden":
             msg = "unknown parameter"
+        elif err["type"] == "value_error":
+            msg = msg.removeprefix("Value error, ")
         raise InputError(field, msg) from None

@@ -26,7 +26,13 @@ from marsbullet.brain.anomaly import AnomalyTeam, GradientPolicy, Prediction, ma
 from marsbullet.core.config import StrictModel
 from marsbullet.core.errors import InputError
 from marsbullet.core.seeding import Streams
-from marsbullet.fields import MARS_BREAKDOWN_V_PER_M, DustDevil, FieldMill, make_field
+from marsbullet.fields import (
+    MARS_BREAKDOWN_V_PER_M,
+    DevilPlacement,
+    DustDevil,
+    FieldMill,
+    make_field,
+)
 
 #: Default strength per field mode: paper S in V·m (= V/m·m^2; 25 kV/m at 1 m, 5 kV/m at
 #: 2.2 m — Earth-like peak fields, Farrell 2004); physical E0 = peak ground field in V/m.
@@ -34,66 +40,105 @@ DEFAULT_STRENGTH = {"paper": 25_000.0, "physical": 5_000.0}
 STRENGTH_UNITS = {"paper": "V*m", "physical": "V/m"}
 
 
-class DevilSpec(StrictModel):
-    """An explicitly placed dust devil (world metres; strength defaults to the run's)."""
-
-    x: float
-    y: float
-    strength: float | None = None
-    vx: float = 0.0
-    vy: float = 0.0
-    height: float | None = PField(None, gt=0)
-    t_start: float = PField(0.0, ge=0)
-    lifetime: float | None = PField(None, gt=0)
-
-
 class Params(StrictModel):
     """Inputs of one anomaly run (seed excluded). Lengths in m, times in s, fields in V/m."""
 
-    robots: int = PField(2, ge=1, le=50)
-    share: bool = True
-    estimator: Literal["extended_gradients", "nls", "nls_moving"] = "extended_gradients"
-    field: Literal["paper", "physical"] = "paper"
+    robots: int = PField(2, ge=1, le=50, description="number of robots (1-50)")
+    share: bool = PField(True, description="share gradients and readings between robots")
+    estimator: Literal["extended_gradients", "nls", "nls_moving"] = PField(
+        "extended_gradients",
+        description="extended_gradients (the paper) | nls (least squares) | nls_moving "
+        "(least squares with a moving devil)",
+    )
+    field: Literal["paper", "physical"] = PField(
+        "paper", description="field model: paper (S/r^2, capped) | physical (image charge)"
+    )
     # map and time
-    width: int = PField(100, ge=8, le=2000)
-    height: int = PField(100, ge=8, le=2000)
-    cell_size: float = PField(1.0, gt=0)
-    steps: int = PField(100, ge=1, le=100_000)
-    step_seconds: float = PField(5.0, gt=0)  # one cell per step: 1 m / 5 s = 0.2 m/s rover
-    start_radius: float = PField(0.3, gt=0, le=0.5)  # start circle radius / min(width, height)
+    width: int = PField(100, ge=8, le=2000, description="map width in cells")
+    height: int = PField(100, ge=8, le=2000, description="map height in cells")
+    cell_size: float = PField(1.0, gt=0, description="metres per cell")
+    steps: int = PField(100, ge=1, le=100_000, description="number of steps")
+    step_seconds: float = PField(
+        5.0, gt=0, description="duration of one step in s (one cell per step: 0.2 m/s rover)"
+    )
+    start_radius: float = PField(
+        0.3, gt=0, le=0.5, description="radius of the robots' start circle / min(width, height)"
+    )
     # dust devils
-    strength: float | None = None  # default DEFAULT_STRENGTH[field], units STRENGTH_UNITS
-    charge_height: float = PField(75.0, gt=0)  # physical mode H [m]
-    cap: float = PField(MARS_BREAKDOWN_V_PER_M, gt=0)  # paper core cap / physical breakdown
-    devils: int = PField(1, ge=0, le=100)  # randomly placed devils (ignored if devil_list)
-    devil_list: list[DevilSpec] | None = None
-    devil_margin: float = PField(10.0, ge=0)  # random devils stay this far from the edges [m]
-    moving: float = PField(0.0, ge=0)  # random devils' speed [m/s], uniform random heading
-    lifetime: float | None = PField(None, gt=0)  # random devils' lifetime [s] (None: forever)
+    strength: float | None = PField(
+        None,
+        description="devil strength (paper field: V*m, default 25000; physical: peak ground "
+        "field V/m, default 5000); none: the field's default",
+    )
+    charge_height: float = PField(75.0, gt=0, description="physical field: charge height H [m]")
+    cap: float = PField(
+        MARS_BREAKDOWN_V_PER_M,
+        gt=0,
+        description="field cap [V/m]: the paper field's core, the physical field's breakdown",
+    )
+    devils: int = PField(
+        1, ge=0, le=100, description="randomly placed devils (ignored with --devil-list)"
+    )
+    devil_list: list[DevilPlacement] | None = PField(
+        None,
+        description='explicitly placed devils, e.g. "x=20,y=70;x=80,y=30,strength=9e3" '
+        "(keys: x, y, strength, vx, vy, height, t_start, lifetime); replaces --devils",
+    )
+    devil_margin: float = PField(
+        10.0, ge=0, description="random devils stay this far from the map edges [m]"
+    )
+    moving: float = PField(
+        0.0, ge=0, description="random devils' speed [m/s], uniform random heading"
+    )
+    lifetime: float | None = PField(
+        None, gt=0, description="random devils' lifetime [s]; none: forever"
+    )
     # field mill (per robot: offset drawn uniformly in ±mill_offset)
-    mill_sigma: float = PField(0.0, ge=0)
-    mill_offset: float = PField(0.0, ge=0)
-    mill_gain: float = PField(1.0, gt=0)
-    mill_range: float | None = PField(None, gt=0)
+    mill_sigma: float = PField(0.0, ge=0, description="field-mill noise sigma [V/m]")
+    mill_offset: float = PField(
+        0.0, ge=0, description="field-mill offset bound [V/m] (per robot, uniform in +-bound)"
+    )
+    mill_gain: float = PField(1.0, gt=0, description="field-mill mount gain")
+    mill_range: float | None = PField(
+        None, gt=0, description="field-mill full-scale range [V/m]; none: unlimited"
+    )
     # policy
-    p_random: float = PField(0.2, ge=0, le=1)
-    deviation_deg: float = PField(45.0, ge=0, le=180)
+    p_random: float = PField(0.2, ge=0, le=1, description="probability of a random move")
+    deviation_deg: float = PField(
+        45.0, ge=0, le=180, description="deviation of a random move from the gradient [deg]"
+    )
     # gradient estimate
-    grad_radius: float = PField(2.5, gt=0)
+    grad_radius: float = PField(
+        2.5, gt=0, description="radius of the readings a gradient is fitted to [cells]"
+    )
     # extended_gradients
-    scaling_factor: float = PField(5.0, gt=0)
-    top_n: int = PField(5, ge=0)
-    eps: float = PField(1.0, gt=0)
-    min_samples: int = PField(2, ge=1)
-    cluster_choice: Literal["strongest", "largest"] = "strongest"
-    magnitude: Literal["field", "gradient"] = "field"
-    n_recent: int = PField(20, ge=1)
-    trim: float = PField(0.2, ge=0, lt=0.5)
-    strength_min_distance: float = PField(5.0, ge=0)
+    scaling_factor: float = PField(
+        5.0, gt=0, description="extended_gradients: length factor of the gradient lines"
+    )
+    top_n: int = PField(5, ge=0, description="extended_gradients: strongest readings used")
+    eps: float = PField(1.0, gt=0, description="extended_gradients: DBSCAN eps [m]")
+    min_samples: int = PField(2, ge=1, description="extended_gradients: DBSCAN min_samples")
+    cluster_choice: Literal["strongest", "largest"] = PField(
+        "strongest", description="extended_gradients: which DBSCAN cluster is the devil"
+    )
+    magnitude: Literal["field", "gradient"] = PField(
+        "field", description="extended_gradients: rank readings by field or by gradient"
+    )
+    n_recent: int = PField(20, ge=1, description="extended_gradients: recent readings used")
+    trim: float = PField(
+        0.2, ge=0, lt=0.5, description="extended_gradients: trimmed fraction of strength estimates"
+    )
+    strength_min_distance: float = PField(
+        5.0, ge=0, description="extended_gradients: closest reading used for strength [m]"
+    )
     # nls
-    nls_model: Literal["auto", "inverse_square", "image_charge"] = "auto"
+    nls_model: Literal["auto", "inverse_square", "image_charge"] = PField(
+        "auto", description="nls: field model fitted (auto: the run's field)"
+    )
     # output
-    record_tracks: bool = True
+    record_tracks: bool = PField(
+        True, description="record tracks and per-step predictions in the run record"
+    )
 
 
 def start_cells(n: int, width: int, height: int, radius_frac: float) -> list[tuple[int, int]]:
@@ -117,7 +162,6 @@ def _devils(p: Params, streams: Streams) -> list[DustDevil]:
     strength = DEFAULT_STRENGTH[p.field] if p.strength is None else p.strength
     w, h = p.width * p.cell_size, p.height * p.cell_size
     if p.devil_list is not None:
-        out = []
         for k, d in enumerate(p.devil_list):
             for name, v, hi in (("x", d.x, w), ("y", d.y, h)):
                 if not 0.0 <= v <= hi:
@@ -125,19 +169,7 @@ def _devils(p: Params, streams: Streams) -> list[DustDevil]:
                         f"devil_list.{k}.{name}",
                         f"dust devil at {v} m is outside the map [0, {hi}]",
                     )
-            out.append(
-                DustDevil(
-                    d.x,
-                    d.y,
-                    strength if d.strength is None else d.strength,
-                    vx=d.vx,
-                    vy=d.vy,
-                    height=p.charge_height if d.height is None else d.height,
-                    t_start=d.t_start,
-                    lifetime=math.inf if d.lifetime is None else d.lifetime,
-                )
-            )
-        return out
+        return [d.to_devil(strength, p.charge_height) for d in p.devil_list]
     if 2 * p.devil_margin >= min(w, h):
         raise InputError("devil_margin", f"{p.devil_margin} m leaves no room on the map")
     rng = streams.rng("devils")
@@ -335,3 +367,20 @@ def run(params: Params, seed: int) -> dict[str, Any]:
         record["predictions"] = preds_out
         record["team_predictions"] = team_out
     return record
+
+
+def summary(record: dict[str, Any]) -> str:
+    """Two human lines about a run record (what ``marsbullet anomaly`` prints without --json)."""
+
+    def fmt(v: float | None, unit: str) -> str:
+        return "n/a" if v is None else f"{v:.3g} {unit}"
+
+    p = record["params"]
+    return (
+        f"anomaly: {p['robots']} robot(s), {'shared' if p['share'] else 'not shared'}, "
+        f"{p['estimator']}, {p['field']} field, {len(record['devils'])} devil(s), "
+        f"seed {record['seed']}\n"
+        f"final distance error {fmt(record['final_distance_error'], 'm')}, "
+        f"final strength error "
+        f"{fmt(record['final_strength_error'], record['strength_units'])}"
+    )

@@ -18,30 +18,41 @@ from pydantic import Field as PField
 
 from marsbullet.core.config import StrictModel
 from marsbullet.core.errors import InputError
+from marsbullet.fields.placement import DevilPlacement
 
-
-class Devil(StrictModel):
-    """An optional dust devil for the field mills (paper-mode field, world metres)."""
-
-    x: float
-    y: float
-    strength: float = PField(25_000.0, gt=0)  # [V m] paper mode: E = S / r^2
+#: What a placed devil leaves open: paper-field strength [V m] (E = S / r^2) and charge height.
+DEVIL_STRENGTH = 25_000.0
+DEVIL_HEIGHT = 75.0
 
 
 class Params(StrictModel):
-    map: str = "flat"  # rugged | flat | PATH
-    urdf: str | None = None  # default: the shipped rover.urdf
-    starts: list[tuple[int, int]] = PField(default_factory=lambda: [(50, 50)], min_length=1)
-    waypoints: list[tuple[float, float]] = PField(default_factory=list)  # cells
-    cell_size: float = PField(1.0, gt=0)  # [m]
-    physics_dt: float = PField(1.0 / 60.0, gt=0)  # [s]
-    control_period: float = PField(6.0 / 60.0, gt=0)  # [s]
-    solver_iterations: int = PField(10, ge=1, le=1000)
-    max_speed: float = PField(0.2, gt=0)  # [m/s]
-    timeout: float = PField(600.0, gt=0)  # [s] of simulated time after settling
-    settle: float = PField(1.0, ge=0)  # [s]
-    devil: Devil | None = None
-    gui: bool = False
+    """Inputs of one drive run (seed excluded). Positions in cells, lengths in m, times in s."""
+
+    map: str = PField("flat", description="rugged | flat | path to a .npz/.npy/.png hazard map")
+    urdf: str | None = PField(None, description="rover URDF; none: the shipped rover.urdf")
+    starts: list[tuple[int, int]] = PField(
+        default_factory=lambda: [(50, 50)],
+        min_length=1,
+        description="start cell of each rover, X,Y;X,Y",
+    )
+    waypoints: list[tuple[float, float]] = PField(
+        default_factory=list, description="cells every rover drives through, X,Y;X,Y"
+    )
+    cell_size: float = PField(1.0, gt=0, description="metres per cell")
+    physics_dt: float = PField(1.0 / 60.0, gt=0, description="physics time step [s]")
+    control_period: float = PField(
+        6.0 / 60.0, gt=0, description="control period [s], a multiple of --physics-dt"
+    )
+    solver_iterations: int = PField(10, ge=1, le=1000, description="PyBullet solver iterations")
+    max_speed: float = PField(0.2, gt=0, description="rover speed limit [m/s]")
+    timeout: float = PField(600.0, gt=0, description="simulated seconds after settling")
+    settle: float = PField(1.0, ge=0, description="simulated seconds to settle before driving")
+    devil: DevilPlacement | None = PField(
+        None,
+        description="a dust devil for the field mills (paper field, world metres), e.g. "
+        "x=16,y=10.5 (keys as anomaly --devil-list; strength default 25000 V*m)",
+    )
+    gui: bool = PField(False, description="open the PyBullet GUI")
 
 
 def _prepare(params: Params):
@@ -81,10 +92,9 @@ def run(params: Params, seed: int) -> dict[str, Any]:
 
     field = None
     if params.devil is not None:
-        from marsbullet.fields import DustDevil, make_field
+        from marsbullet.fields import make_field
 
-        d = params.devil
-        field = make_field("paper", [DustDevil(x=d.x, y=d.y, strength=d.strength)])
+        field = make_field("paper", [params.devil.to_devil(DEVIL_STRENGTH, DEVIL_HEIGHT)])
     wall0, cpu0 = time.perf_counter(), time.process_time()
     limits = DriveLimits(max_speed=params.max_speed)
     with PhysicsWorld(terrain, config, seed=seed, heightfield=hf, field=field) as world:
@@ -123,11 +133,12 @@ def run(params: Params, seed: int) -> dict[str, Any]:
     total = sim_time + params.settle
     return {
         "command": "drive",
+        "seed": seed,
+        "params": params.model_dump(mode="json"),
         "map": terrain.name,
         "map_shape": list(terrain.shape),
         "cell_size": params.cell_size,
         "urdf": model.path.name,
-        "seed": seed,
         "physics_dt": config.physics_dt,
         "control_period": config.control_period,
         "waypoints": [list(p) for p in params.waypoints],
@@ -139,3 +150,16 @@ def run(params: Params, seed: int) -> dict[str, Any]:
             "realtime_factor": round(total / cpu, 1) if cpu > 0 else None,
         },
     }
+
+
+def summary(record: dict[str, Any]) -> str:
+    """A line per rover and one for the run (what ``marsbullet drive`` prints without --json)."""
+    lines = [
+        f"{r['name']}: {r['status']}{' (' + r['fault'] + ')' if r['fault'] else ''} at "
+        f"({r['pose']['x']:.2f}, {r['pose']['y']:.2f}) m, cell {tuple(r['cell'])}, "
+        f"{r['distance']:.2f} m in {r['time']:.1f} s"
+        for r in record["rovers"]
+    ]
+    rtf = record["timing"]["realtime_factor"]
+    lines.append(f"{record['map']}: {record['sim_time']:.1f} s simulated at {rtf}x real time")
+    return "\n".join(lines)

@@ -10,7 +10,7 @@ import math
 from typing import Any, Literal
 
 import numpy as np
-from pydantic import Field, model_validator
+from pydantic import Field, field_validator
 
 from marsbullet.bodies.grid.exploration import GridExplorationBody
 from marsbullet.brain.exploration.mission import ExplorationBrain, ExplorationConfig
@@ -29,32 +29,87 @@ CONNECTION_TIMES = {"min": 100.0, "max": 400.0}
 class Params(StrictModel):
     """Inputs of one exploration run (seed excluded). Cells and ticks; see docs/exploration.md."""
 
-    map: str = "rugged"  # rugged | flat | random | path to .npz/.npy/.png
-    size: tuple[int, int] = (100, 100)  # W, H for map="random"
-    strategy: Literal["base", "rendezvous", "none"] = "rendezvous"
-    robots: int = Field(3, ge=1, le=10)
-    connection_time: float = Field(400.0, ge=0)  # data units; see CONNECTION_TIMES
-    sensing_radius: float = Field(3.0, gt=0, le=20)  # cells, Euclidean; calibrated
-    frontier: Literal["uniform", "nearest"] = "nearest"
-    replan: Literal["on_known", "trip"] = "on_known"
-    short_range: float = Field(2.0, ge=0)  # cells; 2 cells = 200 m at the paper's 100 m cells
-    long_range: float = Field(math.inf, gt=0)  # cells; the paper assumes requests always arrive
-    hazard_costs: tuple[float, float, float, float] = (1.0, 1.0, 1.0, 1.0)  # A* cost, levels 1-4
-    metric: Literal["per_robot", "total"] = "per_robot"
-    # The body that executes the brain: the paper's grid, or PyBullet rovers (same decisions).
-    body: Literal["grid", "physics"] = "grid"
-    cell_size: float = Field(2.0, gt=0, le=100)  # [m] physics cell (docs/physics.md)
-    line_of_sight: bool = False  # physics: sense only cells in line of sight over the terrain
-    max_steps: int = Field(50_000, ge=1)
-    record_every: int = Field(10, ge=1)
+    map: str = Field(
+        "rugged",
+        description="rugged | flat (the paper's canonical maps) | random (generated from the "
+        "seed, see --size) | path to a .npz/.npy/.png hazard map",
+    )
+    size: tuple[int, int] = Field(
+        (100, 100),
+        description="W x H cells of the generated map (only with --map random)",
+        json_schema_extra={"metavar": "WxH", "only_with": {"map": "random"}},
+    )
+    strategy: Literal["base", "rendezvous", "none"] = Field(
+        "rendezvous",
+        description="base: every transfer goes to the fixed base station; rendezvous: pairwise "
+        "intermittent rendezvous; none: no transfers",
+    )
+    robots: int = Field(3, ge=1, le=10, description="number of robots (1-10)")
+    connection_time: float = Field(
+        400.0,
+        ge=0,
+        description="new data (data units) a robot gathers before it seeks a transfer; the "
+        "paper's min/max are taken as 100/400",
+    )
+    sensing_radius: float = Field(
+        3.0, gt=0, le=20, description="sensing radius in cells (Euclidean; calibrated)"
+    )
+    frontier: Literal["uniform", "nearest"] = Field(
+        "nearest",
+        description="frontier choice: nearest, or uniform at random (the literal paper)",
+    )
+    replan: Literal["on_known", "trip"] = Field(
+        "on_known",
+        description="re-plan when the target becomes known (on_known) or once per trip",
+    )
+    short_range: float = Field(
+        2.0,
+        ge=0,
+        description="short-range radio link in cells (2 cells = 200 m at the paper's 100 m cells)",
+    )
+    long_range: float | None = Field(
+        None,
+        gt=0,
+        description="long-range link (transfer requests) in cells; none = unlimited, the "
+        "paper's assumption that requests always arrive",
+    )
+    hazard_costs: tuple[float, float, float, float] = Field(
+        (1.0, 1.0, 1.0, 1.0),
+        description="A* step cost of hazard levels 1-4 (all positive)",
+        json_schema_extra={"metavar": "C1,C2,C3,C4"},
+    )
+    metric: Literal["per_robot", "total"] = Field(
+        "per_robot",
+        description="movement_per_cell: moves per cell seen per robot (Table I) or in total "
+        "(moves / cells, literal)",
+    )
+    body: Literal["grid", "physics"] = Field(
+        "grid",
+        description="the body that executes the brain: the paper's grid, or PyBullet rovers "
+        "(same decisions)",
+    )
+    cell_size: float = Field(
+        2.0, gt=0, le=100, description="physics body: metres per cell (docs/physics.md)"
+    )
+    line_of_sight: bool = Field(
+        False, description="physics body: sense only cells in line of sight over the terrain"
+    )
+    max_steps: int = Field(50_000, ge=1, description="step cap")
+    record_every: int = Field(10, ge=1, description="sample the time series every N steps")
 
-    @model_validator(mode="after")
-    def _positive_costs(self) -> Params:
-        if min(self.hazard_costs) <= 0:
-            raise ValueError("hazard_costs must be positive")
-        if min(self.size) < 3:
+    @field_validator("hazard_costs")
+    @classmethod
+    def _positive_costs(cls, value: tuple[float, ...]) -> tuple[float, ...]:
+        if min(value) <= 0:
+            raise ValueError("hazard costs must be positive")
+        return value
+
+    @field_validator("size")
+    @classmethod
+    def _size(cls, value: tuple[int, int]) -> tuple[int, int]:
+        if min(value) < 3:
             raise ValueError("size must be at least 3x3")
-        return self
+        return value
 
 
 def build_terrain(params: Params, streams: Streams) -> TerrainMap:
@@ -91,6 +146,7 @@ def run(params: Params, seed: int) -> dict[str, Any]:
         passable, costs, params.robots, start, config, cell_values, rngs, accessible
     )
     recorder = ExplorationRecorder(params.record_every)
+    long_range = math.inf if params.long_range is None else params.long_range  # None: unlimited
     extra: dict[str, Any] = {}
     if params.body == "grid":
         body = GridExplorationBody(
@@ -99,15 +155,17 @@ def run(params: Params, seed: int) -> dict[str, Any]:
             start,
             params.sensing_radius,
             params.short_range,
-            params.long_range,
+            long_range,
         )
         steps = body.run(brain, params.max_steps, recorder)
     else:
-        steps, extra = _run_physics(params, terrain, brain, recorder, seed)
+        steps, extra = _run_physics(params, terrain, brain, recorder, seed, long_range)
     record = recorder.record(brain, steps)
     metric = "moves_per_cell_per_robot" if params.metric == "per_robot" else "moves_per_cell_total"
     return {
-        "inputs": {**params.model_dump(mode="json"), "seed": seed},
+        "command": "explore",
+        "seed": seed,
+        "params": params.model_dump(mode="json"),
         "map_name": terrain.name,
         "movement_per_cell": record[metric],
         **record,
@@ -115,7 +173,7 @@ def run(params: Params, seed: int) -> dict[str, Any]:
     }
 
 
-def _run_physics(params, terrain, brain, recorder, seed) -> tuple[int, dict[str, Any]]:
+def _run_physics(params, terrain, brain, recorder, seed, long_range) -> tuple[int, dict[str, Any]]:
     """The same brain on PyBullet rovers (imports PyBullet only when asked for)."""
     import time
 
@@ -134,7 +192,7 @@ def _run_physics(params, terrain, brain, recorder, seed) -> tuple[int, dict[str,
             terrain.start_cell(),
             params.sensing_radius,
             params.short_range,
-            params.long_range,
+            long_range,
             params.line_of_sight,
         )
         steps = body.run(brain, params.max_steps, recorder)
@@ -147,3 +205,17 @@ def _run_physics(params, terrain, brain, recorder, seed) -> tuple[int, dict[str,
             "timing": {"wall_s": round(time.perf_counter() - t0, 3)},
         }
     return steps, extra
+
+
+def summary(record: dict[str, Any]) -> str:
+    """One human line about a run record (what ``marsbullet explore`` prints without --json)."""
+    p = record["params"]
+    return (
+        f"{p['strategy']} x{p['robots']} on {record['map_name']}: "
+        f"{'completed' if record['completed'] else 'NOT completed'} in {record['steps']} steps, "
+        f"{record['moves']} moves, {record['cells_seen']} cells seen "
+        f"({record['accessible_cells']} accessible), "
+        f"moves per cell seen {record['movement_per_cell']:.3f}, "
+        f"{record['exchanges']} exchanges, {100 * record['transfer_share']:.0f}% of moves "
+        "travelling to transfers"
+    )

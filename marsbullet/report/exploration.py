@@ -1,40 +1,60 @@
-"""Table I and Figs 6-7 of the paper from exploration run records."""
+"""Table I and Figs 6-7 of the paper from exploration run records.
+
+What is drawn comes in as arguments: the records, the paper's values (``paper``: strategy ->
+robots -> (mean, std)), the names of the connectionTime settings (``labels``: value -> name) and
+which map and setting Table I shows. The study (:mod:`marsbullet.studies.exploration`) owns them.
+"""
 
 from __future__ import annotations
 
 import csv
 from collections import defaultdict
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from marsbullet.studies.exploration import (
-    PAPER_TABLE_I,
-    TABLE_I_CONNECTION,
-    TABLE_I_MAP,
-    connection_label,
-)
+#: Paper values: strategy -> robot count -> (mean, std) of moves per cell seen.
+PaperTable = Mapping[str, Mapping[int, tuple[float, float]]]
 
 
-def _key(rec: dict[str, Any]) -> tuple[str, str, int, str]:
-    p = rec["inputs"]
-    return (p["map"], p["strategy"], p["robots"], connection_label(p["connection_time"]))
+def record_params(rec: dict[str, Any]) -> dict[str, Any]:
+    """A record's parameters: ``params`` (records written before it: ``inputs``)."""
+    return rec["params"] if "params" in rec else rec["inputs"]
 
 
-def group(records: list[dict[str, Any]]) -> dict[tuple, list[dict[str, Any]]]:
+def connection_label(t: float, labels: Mapping[float, str] | None = None) -> str:
+    """The name of connectionTime ``t`` in ``labels`` (e.g. "max"), else the number."""
+    return (labels or {}).get(t, f"{t:g}")
+
+
+def _key(rec: dict[str, Any], labels: Mapping[float, str] | None) -> tuple[str, str, int, str]:
+    p = record_params(rec)
+    return (p["map"], p["strategy"], p["robots"], connection_label(p["connection_time"], labels))
+
+
+def group(
+    records: list[dict[str, Any]], labels: Mapping[float, str] | None = None
+) -> dict[tuple, list[dict[str, Any]]]:
+    """Records by (map, strategy, robots, connectionTime label)."""
     out: dict[tuple, list[dict[str, Any]]] = defaultdict(list)
     for rec in records:
-        out[_key(rec)].append(rec)
+        out[_key(rec, labels)].append(rec)
     return out
 
 
-def summary_rows(records: list[dict[str, Any]]) -> list[dict[str, Any]]:
-    """One row per configuration: mean/std of moves per cell seen, steps, unique data."""
+def summary_rows(
+    records: list[dict[str, Any]],
+    paper: PaperTable | None = None,
+    labels: Mapping[float, str] | None = None,
+) -> list[dict[str, Any]]:
+    """One row per configuration: mean/std of moves per cell seen, steps, unique data, and the
+    paper's mean/std where ``paper`` has the configuration."""
     rows = []
-    for (m, s, n, c), recs in sorted(group(records).items()):
+    for (m, s, n, c), recs in sorted(group(records, labels).items()):
         mpc = np.array([r["movement_per_cell"] for r in recs])
-        paper = PAPER_TABLE_I[s].get(n) if s in PAPER_TABLE_I else None
+        ref = (paper or {}).get(s, {}).get(n)
         rows.append(
             {
                 "map": m,
@@ -45,8 +65,8 @@ def summary_rows(records: list[dict[str, Any]]) -> list[dict[str, Any]]:
                 "completed": sum(r["completed"] for r in recs),
                 "moves_per_cell_mean": round(float(mpc.mean()), 4),
                 "moves_per_cell_std": round(float(mpc.std(ddof=1)) if len(recs) > 1 else 0.0, 4),
-                "paper_mean": paper[0] if paper else "",
-                "paper_std": paper[1] if paper else "",
+                "paper_mean": ref[0] if ref else "",
+                "paper_std": ref[1] if ref else "",
                 "steps_mean": round(float(np.mean([r["steps"] for r in recs])), 1),
                 "moves_total_per_cell_mean": round(
                     float(np.mean([r["moves_per_cell_total"] for r in recs])), 4
@@ -70,7 +90,7 @@ def write_csv(rows: list[dict[str, Any]], path: Path) -> None:
 
 
 def table_i_markdown(
-    rows: list[dict[str, Any]], map_name: str = TABLE_I_MAP, connection: str = TABLE_I_CONNECTION
+    rows: list[dict[str, Any]], paper: PaperTable, map_name: str, connection: str
 ) -> str:
     """Table I side by side with the paper: 'ours (paper)' mean and std, and the gap."""
     sel = {
@@ -90,11 +110,11 @@ def table_i_markdown(
         cells, gaps = [], []
         for n in robots:
             r = sel.get((s, n))
-            if r is None:
+            if r is None or n not in paper.get(s, {}):
                 cells.append("–")
                 gaps.append("–")
                 continue
-            pm, ps = PAPER_TABLE_I[s][n]
+            pm, ps = paper[s][n]
             cells.append(
                 f"{r['moves_per_cell_mean']:.2f} ({r['moves_per_cell_std']:.3f}) vs "
                 f"{pm:.2f} ({ps:.3f})"
@@ -112,17 +132,24 @@ def _padded_mean(series: list[list[float]]) -> np.ndarray:
     return arr.mean(axis=0)
 
 
-def unique_data_figure(records: list[dict[str, Any]], map_name: str, path: Path) -> None:
-    """Figs 6/7: average unique data per robot over time; rows min/max connectionTime,
+def unique_data_figure(
+    records: list[dict[str, Any]],
+    map_name: str,
+    path: Path,
+    labels: Mapping[float, str] | None = None,
+) -> None:
+    """Figs 6/7: average unique data per robot over time; a row per connectionTime label,
     columns base/rendezvous, one line per robot count (2-5). Also writes the CSV beside it."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    groups = group(records)
-    conns = ("min", "max")
-    fig, axes = plt.subplots(2, 2, figsize=(11, 7), sharex=True, sharey="row", squeeze=False)
+    groups = group(records, labels)
+    conns = tuple(labels.values()) if labels else tuple(sorted({k[3] for k in groups}))
+    fig, axes = plt.subplots(
+        max(1, len(conns)), 2, figsize=(11, 7), sharex=True, sharey="row", squeeze=False
+    )
     csv_rows = []
     for i, c in enumerate(conns):
         for j, s in enumerate(("base", "rendezvous")):
@@ -153,7 +180,7 @@ def unique_data_figure(records: list[dict[str, Any]], map_name: str, path: Path)
                 )
             ax.set_title(f"{s}, connectionTime {c}")
             ax.grid(alpha=0.3)
-            if i == 1:
+            if i == len(conns) - 1:
                 ax.set_xlabel("step")
             if j == 0:
                 ax.set_ylabel("mean unique data per robot")
@@ -167,10 +194,7 @@ def unique_data_figure(records: list[dict[str, Any]], map_name: str, path: Path)
 
 
 def table_i_figure(
-    rows: list[dict[str, Any]],
-    path: Path,
-    map_name: str = TABLE_I_MAP,
-    connection: str = TABLE_I_CONNECTION,
+    rows: list[dict[str, Any]], path: Path, paper: PaperTable, map_name: str, connection: str
 ) -> None:
     """Moves per cell seen vs robot count, ours (error bars = std) against the paper's."""
     import matplotlib
@@ -204,7 +228,7 @@ def table_i_figure(
         )
         ax.plot(
             n,
-            [PAPER_TABLE_I[s][k][0] for k in n],
+            [paper[s][k][0] if k in paper.get(s, {}) else np.nan for k in n],
             color=color,
             ls="--",
             marker="x",

@@ -11,8 +11,11 @@ list of the records is a time series.
   series as the median over runs with an interquartile band, one line per value of the ``hue``
   parameter and one panel per combination of the remaining swept parameters.
 
-Only runs with status ``ok`` contribute to metrics and series; failures are counted. Record fields
-that merely echo a parameter or the seed (e.g. an ``inputs`` block) are not metrics. Series of
+Only runs with status ``ok`` contribute to metrics and series; failures are counted. Parameters
+are read, never guessed: the swept ones are the store's ``param.*`` columns (the validated
+parameters of each run), and what a record echoes of its inputs — its ``params`` block (``inputs``
+in records written before), its ``command`` and ``seed``, and any top-level field named like a
+parameter — is neither a metric nor a series. Series of
 different lengths (runs that finished early) are padded with their last value by default — a
 finished run keeps its final state — or with NaN (``pad="nan"``) so that only runs still going
 contribute.
@@ -32,11 +35,26 @@ import numpy as np
 import pandas as pd
 
 from marsbullet.core.errors import InputError
-from marsbullet.sweep.spec import canonical_json
-from marsbullet.sweep.store import PARAM_PREFIX, ResultStore, load_runs, load_summary, plain
+from marsbullet.sweep.store import PARAM_PREFIX, ResultStore, load_runs, load_summary
 
 #: Identity and bookkeeping columns that are never metrics (``elapsed_s`` is: run time matters).
 NOT_METRICS = ("key", "command", "seed", "status", "error", "worker", "cpu_s")
+#: Record blocks that echo the run's inputs (``inputs``: records written before ``params``), and
+#: the record's own command and seed (stored as ``record.*``: the row's identity has those names).
+ECHO_PREFIXES = ("params.", "inputs.")
+ECHO_COLUMNS = ("record.command", "record.seed")
+
+
+def is_echo(column: str, frame: pd.DataFrame) -> bool:
+    """True for a record column that repeats an input rather than measuring something."""
+    return (
+        column.startswith(PARAM_PREFIX)
+        or column.startswith(ECHO_PREFIXES)
+        or column in ECHO_COLUMNS
+        or PARAM_PREFIX + column in frame.columns
+    )
+
+
 MAX_PANELS = 30
 PADS = ("last", "nan")
 
@@ -114,30 +132,19 @@ def swept_parameters(
 
 
 def metric_columns(frame: pd.DataFrame) -> list[str]:
-    """Numeric scalar columns of the records that are not a copy of a parameter or the seed."""
+    """Numeric (or boolean) scalar columns of the records that are not an echo of the inputs."""
     ok = frame[frame["status"] == "ok"]
-    inputs = [c for c in frame.columns if c.startswith(PARAM_PREFIX)] + ["seed"]
     metrics = []
     for col in frame.columns:
-        if col in NOT_METRICS or col.startswith(PARAM_PREFIX) or ok[col].isna().all():
+        if col in NOT_METRICS or is_echo(col, frame) or ok[col].isna().all():
             continue
         values = ok[col].dropna()
         if values.map(lambda v: isinstance(v, bool)).all():
             pass  # booleans are metrics too (mean = fraction true)
         elif not pd.api.types.is_numeric_dtype(values):
             continue
-        if any(_same(ok[col], ok[c]) for c in inputs):
-            continue
         metrics.append(col)
     return metrics
-
-
-def _same(a: pd.Series, b: pd.Series) -> bool:
-    """Equal value for value, whatever the dtypes (an int parameter vs a float echo)."""
-    try:
-        return bool(np.array_equal(a.to_numpy(dtype=float), b.to_numpy(dtype=float)))
-    except (TypeError, ValueError):
-        return a.astype(str).tolist() == b.astype(str).tolist()
 
 
 def _numeric(series: pd.Series) -> pd.Series:
@@ -261,27 +268,15 @@ def series_matrix(values: list[Any], pad: str) -> np.ndarray:
     return out
 
 
-def _as_text(value: Any) -> str:
-    return canonical_json(plain(value))
-
-
 def series_columns(runs: pd.DataFrame) -> list[str]:
     """Columns holding a 1-D numeric list in every finished run that has them (echoes of a
-    list-valued parameter, e.g. ``inputs.size``, excepted)."""
-    params = {
-        c: [v if isinstance(v, str) else _as_text(v) for v in runs[c]]
-        for c in runs.columns
-        if c.startswith(PARAM_PREFIX)
-    }
+    list-valued parameter, e.g. ``params.size``, excepted)."""
     out = []
     for col in runs.columns:
-        if col.startswith(PARAM_PREFIX):
+        if is_echo(col, runs):
             continue
         cells = [v for v in runs[col] if isinstance(v, (list, np.ndarray))]
         if not cells:
-            continue
-        text = [_as_text(v) if isinstance(v, (list, np.ndarray)) else None for v in runs[col]]
-        if any(text == values for values in params.values()):
             continue
         try:
             ok = all(np.asarray(v, dtype=float).ndim == 1 for v in cells)

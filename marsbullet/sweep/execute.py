@@ -20,8 +20,6 @@ timeout; a Dask nanny restarts the worker.
 from __future__ import annotations
 
 import ctypes
-import importlib
-import json
 import os
 import signal
 import socket
@@ -32,7 +30,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, TypeVar
 
-from marsbullet.core.config import validate
+from marsbullet.runs import run_module
 from marsbullet.sweep.spec import Task
 
 T = TypeVar("T")
@@ -72,18 +70,7 @@ def _worker_id() -> str:
 
 
 def _run_module(task: Task) -> dict[str, Any]:
-    module = importlib.import_module(task.module)
-    record = module.run(validate(module.Params, task.params), task.seed)
-    if not isinstance(record, dict):
-        raise TypeError(f"run() of {task.module} returned {type(record).__name__}, not a dict")
-    try:
-        # Normalise to plain JSON types (tuples -> lists, numpy floats -> float) so what the
-        # store holds is exactly what a reader of the JSON gets back.
-        return json.loads(json.dumps(record))
-    except (TypeError, ValueError) as exc:
-        raise TypeError(
-            f"run() of {task.module} returned a record that is not JSON-able: {exc}"
-        ) from None
+    return run_module(task.module, task.params, task.seed)
 
 
 def _with_alarm(fn: Callable[[], T], timeout: float) -> T:

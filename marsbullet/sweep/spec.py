@@ -11,20 +11,16 @@ processes and on Dask workers alike).
 from __future__ import annotations
 
 import hashlib
-import importlib
 import json
-import os
 from dataclasses import dataclass, field
 from types import ModuleType
 from typing import Any
 
 from marsbullet.core.config import validate
 from marsbullet.core.errors import InputError
-from marsbullet.runs import REGISTRY
+from marsbullet.runs import EXTRA_COMMANDS_ENV, check_seed, dumps, get_command
 
-#: Extra run commands, ``name=package.module`` separated by commas, for plug-ins and tests
-#: (the module must expose ``Params`` and ``run`` like any registered command).
-EXTRA_COMMANDS_ENV = "MARSBULLET_RUN_COMMANDS"
+__all__ = ["EXTRA_COMMANDS_ENV", "RunSpec", "Task", "make_task", "make_tasks", "resolve_command"]
 
 #: Version of the key derivation; bump only if the canonical form changes.
 KEY_VERSION = 1
@@ -50,8 +46,13 @@ class Task:
     seed: int
 
 
-def canonical_json(value: Any) -> str:
-    """One spelling of a JSON value: sorted keys, no spaces (NaN allowed, as Python writes it)."""
+def canonical_json(value: Any, strict: bool = True) -> str:
+    """One spelling of a JSON value: sorted keys, no spaces; NaN/Infinity raise ValueError.
+
+    ``strict=False`` only to re-read what older versions wrote (they spelt NaN as ``NaN``).
+    """
+    if strict:
+        return dumps(value, ensure_ascii=False)
     return json.dumps(value, sort_keys=True, separators=(",", ":"), ensure_ascii=False)
 
 
@@ -61,40 +62,15 @@ def run_key(command: str, params: dict[str, Any], seed: int) -> str:
     return hashlib.sha256(payload.encode("utf-8")).hexdigest()[:32]
 
 
-def command_table() -> dict[str, str]:
-    """Registered commands plus those named in ``$MARSBULLET_RUN_COMMANDS``."""
-    table = dict(REGISTRY)
-    extra = os.environ.get(EXTRA_COMMANDS_ENV, "").strip()
-    for item in filter(None, (part.strip() for part in extra.split(","))):
-        name, sep, module = item.partition("=")
-        if not sep or not name.strip() or not module.strip():
-            raise InputError(EXTRA_COMMANDS_ENV, f"expected name=package.module, got {item!r}")
-        table[name.strip()] = module.strip()
-    return table
-
-
 def resolve_command(name: str) -> tuple[str, ModuleType]:
-    """Module path and module of run command ``name`` (InputError if unknown)."""
-    table = command_table()
-    if not isinstance(name, str) or name not in table:
-        known = ", ".join(sorted(table))
-        raise InputError("command", f"unknown run command {name!r}; known: {known}")
-    path = table[name]
-    try:
-        module = importlib.import_module(path)
-    except ModuleNotFoundError as exc:
-        if exc.name and path.startswith(exc.name):
-            raise InputError("command", f"run command {name!r} is not built yet ({path})") from None
-        raise
-    if not hasattr(module, "Params") or not callable(getattr(module, "run", None)):
-        raise InputError("command", f"{path} does not define Params and run(params, seed)")
-    return path, module
+    """Module path and module of run command ``name`` (see :func:`marsbullet.runs.get_command`)."""
+    command = get_command(name)
+    return command.path, command.module
 
 
 def make_task(spec: RunSpec, module_path: str, module: ModuleType) -> Task:
     """Validate ``spec`` (InputError naming the field) and freeze it into a Task."""
-    if not isinstance(spec.seed, int) or isinstance(spec.seed, bool) or spec.seed < 0:
-        raise InputError("seed", f"must be a non-negative integer, got {spec.seed!r}")
+    check_seed(spec.seed)
     model = validate(module.Params, dict(spec.params))
     params = model.model_dump(mode="json")
     if validate(module.Params, params) != model:  # workers rebuild Params from this dict

@@ -123,12 +123,14 @@ def row_table(row: dict[str, Any]) -> pa.Table:
         try:
             array = pa.array([value])
         except (pa.ArrowInvalid, pa.ArrowTypeError, OverflowError):
-            array = pa.array([json.dumps(value)])
+            array = pa.array([json.dumps(value, allow_nan=False)])
             as_json.append(name)
         arrays.append(array)
         names.append(name)
     table = pa.Table.from_arrays(arrays, names=names)
-    return table.replace_schema_metadata({JSON_COLUMNS_META: json.dumps(as_json).encode()})
+    return table.replace_schema_metadata(
+        {JSON_COLUMNS_META: json.dumps(as_json, allow_nan=False).encode()}
+    )
 
 
 def table_bytes(table: pa.Table) -> bytes:
@@ -286,7 +288,7 @@ class ResultStore:
         if not isinstance(commit, dict) or commit.get("key") != key:
             raise ValueError("commit record names another run")
         claimed = commit.pop("sha256", None)
-        if claimed != _sha256(canonical_json(commit).encode("utf-8")):
+        if claimed != _sha256(canonical_json(commit, strict=False).encode("utf-8")):
             raise ValueError("commit record checksum mismatch")
         try:
             data = self.parquet_path(key).read_bytes()
@@ -324,7 +326,7 @@ class ResultStore:
     def append_manifest(self, entry: dict[str, Any]) -> None:
         """Append one JSON line (after completing a line a killed writer may have cut short)."""
         self.root.mkdir(parents=True, exist_ok=True)
-        line = json.dumps(entry, sort_keys=True) + "\n"
+        line = json.dumps(entry, sort_keys=True, allow_nan=False) + "\n"
         with open(self.manifest_path, "ab+") as fh:
             fh.seek(0, os.SEEK_END)
             if fh.tell() > 0:
@@ -421,7 +423,9 @@ def load_runs(root: str | os.PathLike[str], columns: list[str] | None = None):
     for name in frame.columns:
         if name.startswith(PARAM_PREFIX) and frame[name].dtype == object:
             # List-valued parameters as canonical JSON text, as in the summary: groupable.
-            frame[name] = [v if is_scalar(v) else canonical_json(plain(v)) for v in frame[name]]
+            frame[name] = [
+                v if is_scalar(v) else canonical_json(plain(v), strict=False) for v in frame[name]
+            ]
     return frame
 
 

@@ -134,7 +134,7 @@ def test_cli_json_and_exit_status(capsys):
     assert "robots" in capsys.readouterr().err
     assert main(["anomaly", "--estimator", "kalman"]) == 2
     assert main(["anomaly", "--devil-at", "-3", "40"]) == 2
-    assert "devil_list.0.x" in capsys.readouterr().err
+    assert "--devil-at: [0].x" in capsys.readouterr().err
 
 
 def test_params_defaults_are_the_documented_reproduction():

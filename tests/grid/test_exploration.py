@@ -133,10 +133,10 @@ def test_same_seed_same_json_different_seed_different_map(capsys):
         "movement_per_cell",
         "mean_unique_data",
         "completed",
-        "inputs",
+        "params",
     ):
         assert key in ja
-    assert ja["inputs"]["seed"] == 4 and ja["inputs"]["robots"] == 3
+    assert ja["command"] == "explore" and ja["seed"] == 4 and ja["params"]["robots"] == 3
 
 
 @pytest.mark.parametrize(

@@ -8,6 +8,7 @@ import pytest
 from marsbullet.cli.main import main
 from marsbullet.missions.exploration import Params, run
 from marsbullet.report import exploration as report
+from marsbullet.studies import exploration as study
 
 
 @pytest.fixture(scope="module")
@@ -22,13 +23,13 @@ def records():
 
 
 def test_summary_rows_are_the_statistics_of_the_runs(records):
-    rows = report.summary_rows(records)
+    rows = study.summary_rows(records)
     assert len(rows) == 4
     row = next(r for r in rows if r["strategy"] == "base" and r["connection_time"] == "max")
     vals = [
         r["movement_per_cell"]
         for r in records
-        if r["inputs"]["strategy"] == "base" and r["inputs"]["connection_time"] == 400.0
+        if r["params"]["strategy"] == "base" and r["params"]["connection_time"] == 400.0
     ]
     assert row["moves_per_cell_mean"] == pytest.approx(np.mean(vals), abs=1e-4)
     assert row["moves_per_cell_std"] == pytest.approx(np.std(vals, ddof=1), abs=1e-4)
@@ -36,14 +37,14 @@ def test_summary_rows_are_the_statistics_of_the_runs(records):
 
 
 def test_table_i_markdown_puts_ours_next_to_the_paper(records):
-    table = report.table_i_markdown(report.summary_rows(records))
+    table = study.table_i_markdown(study.summary_rows(records))
     assert "vs 0.40 (0.029)" in table and "vs 0.22 (0.008)" in table  # 2-agent paper values
     assert "| gap (base) |" in table
 
 
 def test_unique_data_figure_writes_png_and_csv(records, tmp_path):
     path = tmp_path / "fig.png"
-    report.unique_data_figure(records, "rugged", path)
+    report.unique_data_figure(records, "rugged", path, study.CONNECTION_LABELS)
     assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     rows = list(csv.DictReader(path.with_suffix(".csv").open()))
     assert {r["strategy"] for r in rows} == {"base", "rendezvous"}

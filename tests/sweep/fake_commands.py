@@ -43,7 +43,10 @@ def run(params: Params, seed: int) -> dict:
     rng = Streams(seed).rng("fake")
     series = np.cumsum(rng.normal(params.x, 1.0, params.n))
     return {
-        "inputs": {"x": params.x, "n": params.n, "seed": seed},  # an echo, as real commands do
+        "command": "fake",
+        "seed": seed,
+        "params": params.model_dump(mode="json"),  # every input, as real commands record them
+        "inputs": {"x": params.x, "n": params.n, "seed": seed},  # the layout of older records
         "mean": float(series.mean()),
         "final": float(series[-1]),
         "steps": params.n,

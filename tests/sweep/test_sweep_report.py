@@ -39,7 +39,8 @@ def test_tables_hold_the_statistics_of_the_runs(store):
     report = build_report(out)
     table = pd.read_csv(report.out / "fake_metrics.csv")
     assert set(table["metric"]) >= {"mean", "final", "nested.half", "elapsed_s"}
-    assert not any(m.startswith("inputs.") for m in table["metric"])  # echoes are not metrics
+    for echo in ("params.", "inputs.", "record."):  # echoes of the inputs are not metrics
+        assert not any(m.startswith(echo) for m in table["metric"])
     for (mode, x), seeds in {("ok", 0.0): range(5), ("raise", 2.0): (1, 2, 4)}.items():
         finals = [fake_commands.run(fake_commands.Params(x=x, n=8), s)["final"] for s in seeds]
         row = table[(table["mode"] == mode) & (table["x"] == x) & (table["metric"] == "final")]
