@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import hashlib
 import itertools
+import math
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
@@ -115,9 +116,12 @@ def parse_sweep(text: str, path: str = "<sweep>") -> Sweep:
     seeds = _seeds(doc.get("seeds", 1))
     timeout = doc.get("timeout")
     if timeout is not None and (
-        isinstance(timeout, bool) or not isinstance(timeout, (int, float)) or timeout <= 0
+        isinstance(timeout, bool)
+        or not isinstance(timeout, (int, float))
+        or not math.isfinite(timeout)
+        or timeout <= 0
     ):
-        raise InputError("timeout", "expected a positive number of seconds")
+        raise InputError("timeout", "expected a finite, positive number of seconds")
 
     fixed = _table(doc, "fixed")
     grid = _table(doc, "grid")

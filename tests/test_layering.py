@@ -1,0 +1,100 @@
+"""Layering: which packages may import which, read from the source with ``ast``.
+
+Every ``import`` statement counts, also those inside functions (lazy imports), and imports are
+followed transitively through marsbullet's own modules — without importing anything.
+"""
+
+from __future__ import annotations
+
+import ast
+from functools import cache
+from pathlib import Path
+
+import pytest
+
+PACKAGE = Path(__file__).resolve().parents[1] / "marsbullet"
+
+
+def _module_file(name: str) -> Path | None:
+    rel = Path(*name.split("."))
+    for candidate in (PACKAGE.parent / rel / "__init__.py", PACKAGE.parent / f"{rel}.py"):
+        if candidate.is_file():
+            return candidate
+    return None
+
+
+def _package_of(name: str, path: Path) -> str:
+    return name if path.name == "__init__.py" else name.rpartition(".")[0]
+
+
+@cache
+def direct_imports(name: str) -> frozenset[str]:
+    """Modules ``name`` imports (absolute names; ``from a import b`` gives ``a`` and ``a.b``)."""
+    path = _module_file(name)
+    if path is None:
+        return frozenset()
+    out = set()
+    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+        if isinstance(node, ast.Import):
+            out.update(alias.name for alias in node.names)
+        elif isinstance(node, ast.ImportFrom):
+            base = node.module or ""
+            if node.level:
+                parts = _package_of(name, path).split(".")
+                parts = parts[: len(parts) - node.level + 1]
+                base = ".".join([*parts, base] if base else parts)
+            out.add(base)
+            out.update(f"{base}.{alias.name}" for alias in node.names)
+    return frozenset(out)
+
+
+def imports_of(root: str) -> set[str]:
+    """Everything the modules of package ``root`` import, transitively through marsbullet."""
+    todo = [
+        ".".join(p.relative_to(PACKAGE.parent).with_suffix("").parts).removesuffix(".__init__")
+        for p in (PACKAGE.parent / Path(*root.split("."))).rglob("*.py")
+    ]
+    seen: set[str] = set()
+    found: set[str] = set()
+    while todo:
+        name = todo.pop()
+        if name in seen:
+            continue
+        seen.add(name)
+        for dep in direct_imports(name):
+            found.add(dep)
+            if dep.startswith("marsbullet") and _module_file(dep) is not None:
+                # importing a.b.c runs a/__init__ and a/b/__init__ too
+                parts = dep.split(".")
+                todo.extend(".".join(parts[:k]) for k in range(2, len(parts) + 1))
+    return found
+
+
+def _hits(found: set[str], forbidden: tuple[str, ...]) -> list[str]:
+    return sorted(d for d in found if any(d == f or d.startswith(f + ".") for f in forbidden))
+
+
+@pytest.mark.parametrize(
+    "root, forbidden",
+    [
+        (
+            "marsbullet.brain",
+            (
+                "pybullet",
+                "marsbullet.bodies",
+                "marsbullet.missions",
+                "marsbullet.report",
+                "marsbullet.studies",
+            ),
+        ),
+        ("marsbullet.report", ("marsbullet.missions", "marsbullet.bodies", "marsbullet.studies")),
+    ],
+)
+def test_package_does_not_import(root, forbidden):
+    assert _hits(imports_of(root), forbidden) == []
+
+
+def test_the_walk_sees_lazy_and_transitive_imports():
+    # missions.exploration imports PyBullet only inside a function, through bodies.physics
+    found = imports_of("marsbullet.missions")
+    assert "pybullet" in found and "marsbullet.bodies.physics.world" in found
