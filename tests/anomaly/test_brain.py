@@ -10,8 +10,8 @@ from marsbullet.brain.anomaly import (
     GradientMap,
     GradientPolicy,
     Gradients,
-    Knowledge,
     NonlinearLeastSquares,
+    RobotReadings,
     aggregate_gradients,
     choose_cluster,
     cluster_endpoints,
@@ -35,7 +35,7 @@ def _exact_gradients(points, s=25.0, src=SRC):
 
 
 def _knowledge(points, field, t=0.0, step0=0, radius=2.5):
-    k = Knowledge(grads=GradientMap(radius=radius))
+    k = RobotReadings(grads=GradientMap(radius=radius))
     for n, (x, y) in enumerate(points):
         k.observe(x, y, t, float(field.value(np.array([x, y, 0.0]), t)), step0 + n)
     return k
@@ -208,7 +208,7 @@ def test_nls_recovers_source_from_noise_free_readings():
 def test_nls_moving_tracks_a_moving_source():
     devil = DustDevil(20.0, 30.0, 25_000.0, vx=0.5, vy=0.25)
     field = PaperField([devil])
-    a, b = Knowledge(), Knowledge()
+    a, b = RobotReadings(), RobotReadings()
     for n in range(30):  # two robots on L-shaped tracks either side of the devil's path
         t = 2.0 * n
         for k, (x, y) in ((a, (60.5 - n, 60.5)), (b, (55.5, 10.5 + n))):
@@ -225,7 +225,7 @@ def test_nls_moving_tracks_a_moving_source():
 def test_nls_fits_per_mill_offsets():
     field = PaperField([DustDevil(*SRC, 25_000.0)])
     track = [(15.5 + i, 40.5 + 0.5 * i) for i in range(20)] + [(34.5, 40.5 + i) for i in range(6)]
-    k = Knowledge()
+    k = RobotReadings()
     for n, (x, y) in enumerate(track):
         k.observe(x, y, 0.0, float(field.value(np.array([x, y, 0.0]))) + 30.0, n)
     pred = NonlinearLeastSquares(fit_offset=True).predict(k)

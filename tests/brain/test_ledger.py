@@ -1,7 +1,7 @@
 import numpy as np
 
 from marsbullet.brain import kernels
-from marsbullet.brain.exploration.knowledge import DataLedger, Knowledge
+from marsbullet.brain.exploration.knowledge import DataLedger, MapKnowledge
 
 
 class Team:
@@ -10,7 +10,7 @@ class Team:
     def __init__(self, values, n_robots, passable=None):
         n = len(values)
         self.ledger = DataLedger(np.asarray(values), n_robots)
-        self.maps = [Knowledge(n) for _ in range(n_robots)]
+        self.maps = [MapKnowledge(n) for _ in range(n_robots)]
         self.passable = np.ones(n, bool) if passable is None else np.asarray(passable)
         self.seen = np.zeros(n, bool)
         self.accessible = np.ones(n, bool)

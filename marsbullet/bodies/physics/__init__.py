@@ -25,6 +25,7 @@ from marsbullet.bodies.physics.control import (
     TIPPED,
     DriveLimits,
     FollowerGains,
+    RoverStatus,
 )
 from marsbullet.bodies.physics.frames import Pose
 from marsbullet.bodies.physics.radio import LONG_RANGE, SHORT_RANGE, RadioSpec, Transfer
@@ -54,6 +55,7 @@ __all__ = [
     "Reading",
     "Rover",
     "RoverModel",
+    "RoverStatus",
     "Station",
     "Transfer",
     "read_rover_urdf",

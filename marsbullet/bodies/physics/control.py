@@ -12,6 +12,7 @@ import itertools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from enum import StrEnum
 
 from marsbullet.bodies.physics.frames import Pose, wrap_angle
 
@@ -33,8 +34,19 @@ STUCK_PROGRESS = 0.10  # [m]
 TIP_TILT = math.radians(45.0)  # [rad] REFERENCE.md tip-over slope
 TIP_HOLD = 0.5  # [s] tilt must persist this long (a wheel dropping off a bump is not a tip)
 
-IDLE, DRIVING, ARRIVED, STUCK, TIPPED = "idle", "driving", "arrived", "stuck", "tipped"
-STATUSES = (IDLE, DRIVING, ARRIVED, STUCK, TIPPED)
+
+class RoverStatus(StrEnum):
+    """What a rover is doing; a ``str`` too, so ``status == "arrived"`` and JSON keep working."""
+
+    IDLE = "idle"
+    DRIVING = "driving"
+    ARRIVED = "arrived"
+    STUCK = "stuck"
+    TIPPED = "tipped"
+
+
+IDLE, DRIVING, ARRIVED, STUCK, TIPPED = RoverStatus
+STATUSES = tuple(RoverStatus)
 
 
 @dataclass(frozen=True)

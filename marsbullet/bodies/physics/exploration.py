@@ -25,7 +25,7 @@ import math
 import numpy as np
 
 from marsbullet.bodies.physics.control import ARRIVED, IDLE, STUCK, TIPPED
-from marsbullet.bodies.physics.radio import RadioSpec
+from marsbullet.bodies.physics.radio import LONG_RANGE, SHORT_RANGE, RadioSpec
 from marsbullet.bodies.physics.world import PhysicsWorld
 from marsbullet.brain.exploration.mission import BASE, ExplorationBrain, Mode
 from marsbullet.brain.exploration.recorder import ExplorationRecorder
@@ -65,9 +65,11 @@ class PhysicsExplorationBody:
         self.rovers = [world.add_rover((sx + dx, sy + dy)) for dx, dy in SPAWN_OFFSETS[:n_robots]]
         self.base = world.add_station(start_cell)
         self._pass_through_base()
-        self.short = RadioSpec("short", range=max(short_range_cells, 0.5) * s, bandwidth=31_250)
+        self.short = RadioSpec(
+            "short", range=max(short_range_cells, 0.5) * s, bandwidth=SHORT_RANGE.bandwidth
+        )
         long_m = long_range_cells * s if math.isfinite(long_range_cells) else 1e9
-        self.long = RadioSpec("long", range=long_m, bandwidth=2_500)
+        self.long = RadioSpec("long", range=long_m, bandwidth=LONG_RANGE.bandwidth)
         speed = self.rovers[0].limits.max_speed
         # control periods per brain tick: the time to cross one cell at cruise speed
         self.periods_per_tick = max(1, round(s / speed / world.config.control_period))

@@ -4,7 +4,7 @@ Pieces take readings (position [m], value [V/m], time [s]) and return decisions 
 none of them knows which body produced the readings.
 
 * :class:`AnomalyTeam` — the per-step decide / observe / predict loop both bodies drive;
-* :class:`Knowledge` — one robot's :class:`ReadingLog` and :class:`GradientMap`;
+* :class:`RobotReadings` — one robot's :class:`ReadingLog` and :class:`GradientMap`;
 * :class:`GradientPolicy` — 20 % random move, else up the gradient with a ±45° deviation;
 * :class:`ExtendedGradients` — the paper's estimator (Algorithms 2–5);
 * :class:`NonlinearLeastSquares` — a model-fitting estimator for comparison;
@@ -29,8 +29,8 @@ from marsbullet.brain.anomaly.policy import NEIGHBOURS, GradientPolicy
 from marsbullet.brain.anomaly.readings import (
     GradientMap,
     Gradients,
-    Knowledge,
     ReadingLog,
+    RobotReadings,
     plane_gradient,
 )
 from marsbullet.brain.anomaly.team import AnomalyTeam
@@ -42,7 +42,7 @@ class Estimator(Protocol):
     name: str
     strength_model: str
 
-    def predict(self, own: Knowledge, others: Any = (), share: bool = False) -> Prediction: ...
+    def predict(self, own: RobotReadings, others: Any = (), share: bool = False) -> Prediction: ...
 
 
 def make_estimator(name: str, **options: Any) -> Estimator:
@@ -68,10 +68,10 @@ __all__ = [
     "GradientMap",
     "GradientPolicy",
     "Gradients",
-    "Knowledge",
     "NonlinearLeastSquares",
     "Prediction",
     "ReadingLog",
+    "RobotReadings",
     "aggregate_gradients",
     "choose_cluster",
     "cluster_endpoints",

@@ -31,7 +31,7 @@ import sklearn
 from scipy.stats import trim_mean
 from sklearn.cluster import DBSCAN
 
-from marsbullet.brain.anomaly.readings import Gradients, Knowledge
+from marsbullet.brain.anomaly.readings import Gradients, RobotReadings
 
 MAGNITUDES = ("field", "gradient")
 CLUSTER_CHOICES = ("strongest", "largest")
@@ -174,7 +174,7 @@ class ExtendedGradients:
     strength_model = "inverse_square"
 
     def predict(
-        self, own: Knowledge, others: Sequence[Knowledge] = (), share: bool = False
+        self, own: RobotReadings, others: Sequence[RobotReadings] = (), share: bool = False
     ) -> Prediction:
         """Prediction of one robot holding ``own``; ``others`` are used only when ``share``."""
         g = own.grads.gradients()

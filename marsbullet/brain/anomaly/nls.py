@@ -33,7 +33,7 @@ import numpy as np
 from scipy.optimize import least_squares
 
 from marsbullet.brain.anomaly.extended import Prediction
-from marsbullet.brain.anomaly.readings import Knowledge
+from marsbullet.brain.anomaly.readings import RobotReadings
 
 NLS_MODELS = ("inverse_square", "image_charge")
 
@@ -100,7 +100,7 @@ class NonlinearLeastSquares:
         return np.array(p, dtype=float)
 
     def predict(
-        self, own: Knowledge, others: Sequence[Knowledge] = (), share: bool = False
+        self, own: RobotReadings, others: Sequence[RobotReadings] = (), share: bool = False
     ) -> Prediction:
         holders = [own, *others] if share else [own]
         xy = np.concatenate([k.log.positions for k in holders])
@@ -180,7 +180,7 @@ class NonlinearLeastSquares:
 
     def _moment_starts(
         self,
-        holders: Sequence[Knowledge],
+        holders: Sequence[RobotReadings],
         xy: np.ndarray,
         y: np.ndarray,
         mill: np.ndarray,

@@ -169,7 +169,7 @@ class GradientMap:
 
 
 @dataclass
-class Knowledge:
+class RobotReadings:
     """Everything one robot holds: its reading log and its gradient map."""
 
     log: ReadingLog = field(default_factory=ReadingLog)

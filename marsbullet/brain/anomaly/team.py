@@ -13,7 +13,7 @@ import numpy as np
 
 from marsbullet.brain.anomaly.extended import Prediction
 from marsbullet.brain.anomaly.policy import GradientPolicy
-from marsbullet.brain.anomaly.readings import GradientMap, Knowledge
+from marsbullet.brain.anomaly.readings import GradientMap, RobotReadings
 
 
 class AnomalyTeam:
@@ -30,7 +30,8 @@ class AnomalyTeam:
     ) -> None:
         self.policy, self.estimator, self.share = policy, estimator, share
         self.robots = [
-            Knowledge(grads=GradientMap(cell_size=cell_size, radius=grad_radius)) for _ in range(n)
+            RobotReadings(grads=GradientMap(cell_size=cell_size, radius=grad_radius))
+            for _ in range(n)
         ]
 
     def decide(

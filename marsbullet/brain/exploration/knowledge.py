@@ -1,6 +1,6 @@
 """What each robot knows, and who holds which data.
 
-* :class:`Knowledge` — one robot's map: which cells it has seen (itself or via exchanges) and the
+* :class:`MapKnowledge` — one robot's map: which cells it has seen (itself or via exchanges) and the
   hazard it learnt there. Planning only ever uses known cells.
 
 Seeing cells updates both at once, in the compiled :func:`marsbullet.brain.kernels.observe`
@@ -15,7 +15,7 @@ from __future__ import annotations
 import numpy as np
 
 
-class Knowledge:
+class MapKnowledge:
     """One robot's knowledge map over a W x H grid (flat arrays, index y * W + x)."""
 
     def __init__(self, n_cells: int) -> None:
@@ -23,7 +23,7 @@ class Knowledge:
         # passable AND known: the only cells a robot plans over (it travels on known safe cells)
         self.safe = np.zeros(n_cells, dtype=bool)
 
-    def merge(self, other: Knowledge) -> None:
+    def merge(self, other: MapKnowledge) -> None:
         """Take over everything ``other`` knows (map exchange)."""
         self.known |= other.known
         self.safe |= other.safe

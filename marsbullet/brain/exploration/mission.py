@@ -28,7 +28,7 @@ import numpy as np
 
 from marsbullet.brain import kernels
 from marsbullet.brain.exploration.frontier import FrontierPolicy, plan_to_frontier
-from marsbullet.brain.exploration.knowledge import DataLedger, Knowledge
+from marsbullet.brain.exploration.knowledge import DataLedger, MapKnowledge
 from marsbullet.brain.planner import Planner
 
 Strategy = Literal["base", "rendezvous", "none"]
@@ -73,7 +73,7 @@ class LinkOracle(Protocol):
 @dataclass
 class RobotState:
     rid: int
-    knowledge: Knowledge
+    knowledge: MapKnowledge
     rng: np.random.Generator
     mode: Mode = Mode.EXPLORE
     path: deque = field(default_factory=deque)
@@ -119,8 +119,8 @@ class ExplorationBrain:
         self.config = config
         self.start = start
         n = self.passable.size
-        self.robots = [RobotState(k, Knowledge(n), rngs[k]) for k in range(n_robots)]
-        self.base = Knowledge(n)  # the base station's map (base strategy)
+        self.robots = [RobotState(k, MapKnowledge(n), rngs[k]) for k in range(n_robots)]
+        self.base = MapKnowledge(n)  # the base station's map (base strategy)
         self.ledger = DataLedger(cell_values, n_robots)
         self.team_seen = np.zeros(n, dtype=bool)
         self.counters = Counters()
