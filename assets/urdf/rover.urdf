@@ -1,14 +1,14 @@
 <?xml version="1.0"?>
 <!--
   marsbullet differential-drive rover: two driven wheels and a rear ball caster.
-  Primitive collision shapes only (box, cylinders, sphere: cheaper than meshes, REFERENCE.md).
+  Primitive collision shapes only (box, cylinders, sphere: cheaper to collide than meshes).
   Base frame = wheel axle centre, 0.10 m above flat ground at rest.
-  Wheel radius 0.10 m, track 0.45 m (REFERENCE.md, between Sojourner and MER); mass 22.3 kg.
+  Wheel radius 0.10 m, track 0.45 m (between Sojourner and MER); mass 22.3 kg.
   Inertias are solid-body formulas for the collision primitives:
     box  Ixx = m(b^2+c^2)/12 ...; cylinder about its axis m r^2/2, across m(3r^2+l^2)/12;
     sphere 2 m r^2 / 5.
   field_mill and antenna are sensor frames without collision: mill 0.80 m, antenna 0.50 m
-  above flat ground (REFERENCE.md antenna height ~0.5 m).
+  above flat ground (antenna height ~0.5 m).
   Joint and link names are the interface: the controller finds wheels by "left"/"right" and
   "wheel" in the joint name, sensors by the link names field_mill and antenna.
 -->

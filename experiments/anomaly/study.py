@@ -5,7 +5,7 @@
 Sections (each writes PNG + CSV into ``--out``):
 
 * ``regime`` — the other line-length regime: S = 25 V·m with factor 5, where every noise-free
-  line ends on the source (REFERENCE.md); Figs 4–5 layout (``regime_matched.png``).
+  line ends on the source (docs/anomaly.md); Figs 4–5 layout (``regime_matched.png``).
 * ``estimators`` — ``extended_gradients`` vs nonlinear least squares (``nls``) on the paper
   field with an ideal mill, the paper field with a realistic mill (sigma 7 V/m, offset ±30 V/m)
   and the physical image-charge field with the same mill; 2 and 5 robots, shared.

@@ -2,8 +2,8 @@
 
 On the grid body every move, straight or diagonal, takes one tick, so with unit hazard costs the
 cheapest route is the one with the fewest moves and BFS is exact. A 5-robot run plans thousands
-of times; compiled BFS keeps each plan to microseconds (pure-Python A* costs ~2 ms on 100 x 100,
-REFERENCE.md). Move rules match :class:`marsbullet.brain.gridgraph.GridGraph`: 8-connected, a
+of times; compiled BFS keeps each plan to microseconds (pure-Python A* costs ~2 ms on
+100 x 100). Move rules match :class:`marsbullet.brain.gridgraph.GridGraph`: 8-connected, a
 diagonal needs both orthogonal cells it passes to be passable. ``cache=True`` stores the machine
 code next to this file so spawned sweep workers do not recompile.
 

@@ -20,7 +20,7 @@ Units and sign (``strength`` is interpreted by the model that sums the devil):
   E_z is the upward component of the field vector (SI convention, *not* the atmospheric
   "potential gradient" convention). Dust devils carry net negative charge aloft (Delory 2002), and
   a negative charge above pulls the field vector upwards, so realistic devils have E0 > 0 here.
-  Defaults: E0 = 5 kV/m (Farrell 2004), H = 75 m (REFERENCE.md: 50–100 m). The total is clipped at
+  Defaults: E0 = 5 kV/m (Farrell 2004), H = 75 m (reported 50–100 m). The total is clipped at
   the breakdown field ``breakdown`` (|E| <= 20 kV/m).
 """
 

@@ -1,7 +1,7 @@
 """Field-mill measurement model: mount gain, offset, noise and range, shared by both bodies.
 
 A reading is ``clip(gain · E_true + offset + N(0, sigma), -range, +range)``. Defaults are an
-ideal sensor (the paper's readings are exact); REFERENCE.md gives realistic values: noise
+ideal sensor (the paper's readings are exact); realistic values are: noise
 sigma 5–10 V/m, offset up to ±30 V/m (Boltek EFM-100, Campbell CS110), mount enhancement gain
 2–3× (1–10) for a mill on a mast, range ±20 kV/m.
 """

@@ -3,7 +3,7 @@
 The physics body drives on the same terrain the grid body plans on: the map's smooth
 ``elevation`` noise becomes the large-scale relief, and each cell's hazard level becomes a
 physical surface the rover either can or cannot cross (documented choice, the paper leaves it
-open; wheel radius 0.10 m from REFERENCE.md):
+open; wheel radius 0.10 m, the shipped rover's):
 
 ===== ============================================ ==========================================
 level surface                                      measured (docs/physics.md)
@@ -24,7 +24,7 @@ gives one heightfield. Relief defaults to 1.5 x the cell size, which keeps the s
 elevation slope of the shipped noise (0.12 per cell) near 10 deg at any cell size, inside the
 20 deg nominal slope limit.
 
-Frames (DESIGN.md "Units and frames"). World x runs along grid x (array column), world y
+Frames (docs/physics.md). World x runs along grid x (array column), world y
 along grid y (array row); the map's lower-left corner is the world origin, so cell (x, y)
 covers ``[x*s, (x+1)*s) x [y*s, (y+1)*s)`` and its centre is ``((x+0.5)*s, (y+0.5)*s)``.
 Height vertices sit at sub-cell centres ``((i+0.5)*d, (j+0.5)*d)`` with ``d = s/k``, so every
@@ -87,7 +87,7 @@ class HeightfieldConfig:
             raise InputError("block_height", "level-5 blocks need a positive height")
         if len(self.roughness) != 5 or min(self.roughness) < 0:
             raise InputError("roughness", "give 5 non-negative amplitudes (index 0 unused)")
-        # A level-5 wall must be steeper than the 45 deg tip-over slope (REFERENCE.md) or the
+        # A level-5 wall must be steeper than the 45 deg tip-over slope or the
         # rover could drive up it and the hazard level would mean nothing.
         wall = np.degrees(np.arctan(self.block_height / self.spacing))
         if wall < 45.0:

@@ -68,7 +68,7 @@ def test_paper_regime_errors_shrink_as_robots_close_in():
 
 
 def test_matched_regime_finds_source_immediately():
-    # S = 25 with factor 5: every noise-free line ends on the source (REFERENCE.md caution).
+    # S = 25 with factor 5: every noise-free line ends on the source (docs/anomaly.md).
     r = _run(2, robots=2, strength=25.0, steps=15, record_tracks=False)
     d = np.array(r["distance_error"][3:])
     assert np.median(d) < 1.0 and np.mean(d < 2.0) > 0.7

@@ -19,7 +19,7 @@ PHYSICS_DT = 1.0 / 60.0  # [s]
 SOLVER_ITERATIONS = 10
 CONTROL_PERIOD = 6.0 / 60.0  # [s] 10 Hz (MER-class rovers steer at ~8 Hz); mills keep 20 Hz
 # A body may move at most this share of the wheel radius per physics substep before contacts
-# risk tunnelling (REFERENCE.md: bound speed*dt/substeps at config time).
+# risk tunnelling (so speed*dt/substeps is bounded at config time).
 TUNNEL_FRACTION = 0.25
 
 

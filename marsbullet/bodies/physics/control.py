@@ -16,7 +16,7 @@ from enum import StrEnum
 
 from marsbullet.bodies.physics.frames import Pose, wrap_angle
 
-# --- limits (REFERENCE.md: prototype rovers 0.1-0.3 m/s) ---------------------------------
+# --- limits (prototype rovers drive 0.1-0.3 m/s) ---------------------------------
 MAX_SPEED = 0.2  # [m/s]
 MAX_ACCEL = 0.5  # [m/s^2]
 MAX_TURN_RATE = 0.8  # [rad/s]
@@ -31,7 +31,7 @@ ARRIVAL_TOLERANCE = 0.2  # [m] distance to the final waypoint that counts as arr
 # --- watchdogs ------------------------------------------------------------------------------
 STUCK_TIME = 15.0  # [s] without STUCK_PROGRESS of progress along the path -> stuck
 STUCK_PROGRESS = 0.10  # [m]
-TIP_TILT = math.radians(45.0)  # [rad] REFERENCE.md tip-over slope
+TIP_TILT = math.radians(45.0)  # [rad] tip-over slope
 TIP_HOLD = 0.5  # [s] tilt must persist this long (a wheel dropping off a bump is not a tip)
 
 

@@ -8,7 +8,7 @@ so hits on the two end rovers (and on any other rover: a 0.5 m rover is small ne
 first Fresnel zone of a UHF link, ~3 m at 100 m and 914 MHz) are ignored. Rays go in chunks
 under PyBullet's 16384-per-call limit.
 
-Defaults follow Ingenuity's link (Chahat et al. 2020, REFERENCE.md): ~1 km at 20 kbit/s in its
+Defaults follow Ingenuity's link (Chahat et al. 2020): ~1 km at 20 kbit/s in its
 low-rate mode and ~250 m at 250 kbit/s in its high-rate mode.
 """
 

@@ -4,7 +4,7 @@ The field mill samples any :class:`marsbullet.fields.base.Field` at the mast's r
 position (z above the local ground, as the protocol asks) and the simulation time. The
 instrument's gain, offset, noise and saturation are the shared measurement model
 :class:`marsbullet.fields.mill.FieldMill` (both bodies read fields through it); the physics
-body adds what only a moving, time-stepped sensor has (REFERENCE.md; Boltek EFM-100, CS110):
+body adds what only a moving, time-stepped sensor has (Boltek EFM-100, Campbell CS110):
 
 * a sample rate (20 Hz): the world pauses its physics steps where a sample falls due, so the
   rate is kept exactly when 1/rate is a multiple of the physics step (else the sample is taken
@@ -27,12 +27,12 @@ from marsbullet.bodies.physics.frames import Pose, wrap_angle
 from marsbullet.core.errors import InputError
 from marsbullet.fields.mill import FieldMill as Instrument
 
-MILL_NOISE = 7.5  # [V/m] 1-sigma, REFERENCE.md 5-10 V/m
-MILL_OFFSET = 30.0  # [V/m] offset drawn uniformly in +-this, REFERENCE.md
-MILL_SATURATION = 20_000.0  # [V/m] +-20 kV/m range, REFERENCE.md (= breakdown at Mars pressure)
+MILL_NOISE = 7.5  # [V/m] 1-sigma; commercial mills 5-10 V/m
+MILL_OFFSET = 30.0  # [V/m] offset drawn uniformly in +-this
+MILL_SATURATION = 20_000.0  # [V/m] +-20 kV/m range (= breakdown at Mars pressure)
 MILL_RATE = 20.0  # [Hz]
 MILL_LAG = 0.1  # [s]
-MILL_GAIN = 2.5  # [-] mount enhancement, REFERENCE.md 2-3x
+MILL_GAIN = 2.5  # [-] mount enhancement on a mast, 2-3x
 
 
 @dataclass(frozen=True)

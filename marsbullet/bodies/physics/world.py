@@ -8,7 +8,7 @@
 
 A world owns its own client (DIRECT unless ``gui=True``; never the global client), is built
 fresh per run and released by :meth:`close` (or the context manager), so nothing - shapes,
-URDF caches, memory - leaks into the next run in the same process (REFERENCE.md).
+URDF caches, memory - leaks into the next run in the same process.
 """
 
 from __future__ import annotations

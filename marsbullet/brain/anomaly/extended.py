@@ -6,9 +6,9 @@ Conventions (the paper leaves these open; see docs/anomaly.md):
   (pointing towards the source); the paper negates its vector before extending, so its stored
   vector is the descent direction — both give the same line, from the cell towards the source.
 * ``magnitude`` is, by default, the field |E| at the cell ("field"): then with E = S/r^2 the line
-  length 5·sqrt(1/|E|) = 5 r / sqrt(S) equals r exactly when S = 25 — the property REFERENCE.md
-  points out. ``magnitude="gradient"`` uses |∇E| instead. The same magnitude ranks the
-  "strongest" gradients shared between robots.
+  length 5·sqrt(1/|E|) = 5 r / sqrt(S) equals r exactly when S = 25 — the property that makes
+  S = 25 the matched regime (docs/anomaly.md). ``magnitude="gradient"`` uses |∇E| instead.
+  The same magnitude ranks the "strongest" gradients shared between robots.
 * DBSCAN (scikit-learn) on line endpoints with ``eps`` metres and ``min_samples``; the prediction
   is the centre of one cluster, chosen by ``cluster_choice``: "strongest" (default: the cluster
   whose member gradients have the largest mean magnitude — short lines from strong readings are

@@ -8,7 +8,7 @@ readings when sharing) with ``scipy.optimize.least_squares``. Models of the devi
 
 Readings are put in the devil's polarity (the sign of the largest |reading|). With
 ``fit_offset`` each field mill (each robot whose readings are used) gets its own constant offset
-[V/m], the dominant field-mill error in REFERENCE.md; a mount gain is not identifiable from
+[V/m], the dominant field-mill error (docs/anomaly.md); a mount gain is not identifiable from
 strength and is left alone. With ``motion=True`` the source moves with a constant velocity
 (vx, vy), fitted too: its position at reading time t_i is p + v (t_i - t_now), and the
 prediction is the position now. Readings at or beyond ``saturation`` (the mill's range or the
