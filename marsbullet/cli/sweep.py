@@ -3,19 +3,7 @@
 from __future__ import annotations
 
 import argparse
-import math
 import sys
-
-
-def _seconds(text: str) -> float:
-    """A finite, positive number of seconds (``nan``/``inf`` are errors: omit for no limit)."""
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected seconds, got {text!r}") from None
-    if not (math.isfinite(value) and value > 0):
-        raise argparse.ArgumentTypeError(f"must be a finite, positive number, got {text!r}")
-    return value
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -51,7 +39,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     p.add_argument(
         "--timeout",
-        type=_seconds,
+        type=float,
         default=None,
         metavar="S",
         help="seconds per run (default: the sweep file's)",

@@ -8,6 +8,7 @@ table. Killing it at any point loses at most the runs in flight.
 
 from __future__ import annotations
 
+import math
 import os
 import sys
 import time
@@ -81,8 +82,8 @@ def run_sweep(
         )
     if scheduler and backend != "dask":
         raise InputError("--scheduler", "only the dask backend takes a scheduler address")
-    if timeout is not None and timeout <= 0:
-        raise InputError("--timeout", "must be a positive number of seconds")
+    if timeout is not None and not (math.isfinite(timeout) and timeout > 0):
+        raise InputError("--timeout", "must be a positive number of seconds (finite)")
     if max_tasks_per_child < 1:
         raise InputError("max_tasks_per_child", "must be at least 1")
     workers = default_workers() if workers is None else workers
