@@ -136,7 +136,7 @@ def test_same_seed_same_json_different_seed_different_map(capsys):
         "params",
     ):
         assert key in ja
-    assert ja["seed"] == 4 and ja["params"]["robots"] == 3
+    assert ja["command"] == "explore" and ja["seed"] == 4 and ja["params"]["robots"] == 3
 
 
 @pytest.mark.parametrize(

@@ -8,7 +8,7 @@ readings when sharing) with ``scipy.optimize.least_squares``. Models of the devi
 
 Readings are put in the devil's polarity (the sign of the largest |reading|). With
 ``fit_offset`` each field mill (each robot whose readings are used) gets its own constant offset
-[V/m], the dominant field-mill error in REFERENCE.md; a mount gain is not identifiable from
+[V/m], the dominant field-mill error (docs/anomaly.md); a mount gain is not identifiable from
 strength and is left alone. With ``motion=True`` the source moves with a constant velocity
 (vx, vy), fitted too: its position at reading time t_i is p + v (t_i - t_now), and the
 prediction is the position now. Readings at or beyond ``saturation`` (the mill's range or the
@@ -33,7 +33,7 @@ import numpy as np
 from scipy.optimize import least_squares
 
 from marsbullet.brain.anomaly.extended import Prediction
-from marsbullet.brain.anomaly.readings import Knowledge
+from marsbullet.brain.anomaly.readings import RobotReadings
 
 NLS_MODELS = ("inverse_square", "image_charge")
 
@@ -100,7 +100,7 @@ class NonlinearLeastSquares:
         return np.array(p, dtype=float)
 
     def predict(
-        self, own: Knowledge, others: Sequence[Knowledge] = (), share: bool = False
+        self, own: RobotReadings, others: Sequence[RobotReadings] = (), share: bool = False
     ) -> Prediction:
         holders = [own, *others] if share else [own]
         xy = np.concatenate([k.log.positions for k in holders])
@@ -180,7 +180,7 @@ class NonlinearLeastSquares:
 
     def _moment_starts(
         self,
-        holders: Sequence[Knowledge],
+        holders: Sequence[RobotReadings],
         xy: np.ndarray,
         y: np.ndarray,
         mill: np.ndarray,
