@@ -5,6 +5,7 @@
     python benchmarks/bench_physics.py --settings       # dt / solver-iteration trade-off
     python benchmarks/bench_physics.py --memory         # peak RSS per scene + leak check
     python benchmarks/bench_physics.py --breakdown      # overhead per feature, 5 rovers
+    python benchmarks/bench_physics.py --knobs          # speed AND accuracy per physics knob
     python benchmarks/bench_physics.py --json           # everything as one JSON object
 
 Scene: the canonical 100x100 rugged map at 1 m cells, rovers spawned around the cleared
@@ -267,6 +268,105 @@ def settings_table(args, terrain) -> list[dict]:
     return rows
 
 
+def hazard_table(config: PhysicsConfig | None = None, hf=None, band=12, quiet=False) -> list:
+    """Traversability per hazard level: 16 lanes (2 seeds x 8) crossing ``band`` cells."""
+    rows = []
+    for level in (1, 2, 3, 4, 5):
+        runs = [
+            hazard_trials(level, lanes=8, band=band, seed=s, config=config, heightfield=hf)
+            for s in (0, 1)
+        ]
+        ok = sum(r["success_rate"] * r["trials"] for r in runs) / sum(r["trials"] for r in runs)
+        speeds = [r["mean_speed"] for r in runs if r["mean_speed"] > 0]
+        row = {
+            "level": level,
+            "trials": sum(r["trials"] for r in runs),
+            "success_rate": round(ok, 3),
+            "mean_speed": round(statistics.mean(speeds), 4) if speeds else 0.0,
+            "peak_tilt_deg": round(statistics.mean(r["mean_peak_tilt_deg"] for r in runs), 1),
+        }
+        rows.append(row)
+        if not quiet:
+            log(
+                f"hazard {level}: success {100 * ok:5.1f} % of {row['trials']}, "
+                f"speed {row['mean_speed']} m/s, peak tilt {row['peak_tilt_deg']} deg"
+            )
+    return rows
+
+
+NO_EXTRAS = {"mill_rate": 0.0, "odometry": False, "poll": False}
+
+
+def exploration_rt(config: PhysicsConfig, hf, seconds: float, n: int = 3) -> float:
+    """Sim / CPU seconds of ``n`` rovers looping on the 2 m-cell exploration map (no field,
+    no polling: what an exploration run steps)."""
+    return seconds / measure_full(load_map("rugged"), n, config, hf, seconds, features=NO_EXTRAS)[0]
+
+
+def knob_variants() -> list[tuple[str, PhysicsConfig, HeightfieldConfig | None]]:
+    ex = HeightfieldConfig.exploration()
+    d = PhysicsConfig()
+    old = dict(
+        physics_dt=1 / 60,
+        solver_iterations=10,
+        implicit_cylinders=False,
+        renderer=True,
+        sleep_parked=False,
+    )
+    base = PhysicsConfig(**old)
+    return [
+        ("old defaults: dt 1/60, 10 it, hull wheels, 0.5 m", base, ex),
+        ("renderer off", PhysicsConfig(**{**old, "renderer": False}), ex),
+        ("implicit cylinders", PhysicsConfig(**{**old, "implicit_cylinders": True}), ex),
+        ("5 solver iterations", PhysicsConfig(**{**old, "solver_iterations": 5}), ex),
+        ("dt 1/40", PhysicsConfig(**{**old, "physics_dt": 1 / 40}), ex),
+        ("dt 1/30", PhysicsConfig(**{**old, "physics_dt": 1 / 30}), ex),
+        (
+            "dt 1/30, implicit cylinders",
+            PhysicsConfig(**{**old, "physics_dt": 1 / 30, "implicit_cylinders": True}),
+            ex,
+        ),
+        (
+            "dt 1/30, 5 iterations",
+            PhysicsConfig(**{**old, "physics_dt": 1 / 30, "solver_iterations": 5}),
+            ex,
+        ),
+        ("control period 0.2 s", PhysicsConfig(**{**old, "control_period": 0.2}), ex),
+        ("vertex spacing 0.67 m", base, HeightfieldConfig(cell_size=2.0, vertex_spacing=2 / 3)),
+        ("new defaults", d, ex),
+    ]
+
+
+def knobs_table(args) -> list[dict]:
+    """Speed (3 rovers, exploration map) and accuracy (straight drive, hazard table at the
+    exploration scale: 2 m cells, a 6-cell = 12 m band) per knob."""
+    variants = knob_variants()
+    if args.only:
+        variants = [v for v in variants if any(o in v[0] for o in args.only)]
+    rts: dict[str, list[float]] = {name: [] for name, _, _ in variants}
+    for _ in range(args.repeats):  # interleaved, so machine load hits all variants alike
+        for name, cfg, hf in variants:
+            rts[name].append(exploration_rt(cfg, hf, args.seconds))
+    rows = []
+    for name, cfg, hf in variants:
+        table = hazard_table(cfg, hf or HeightfieldConfig.exploration(), band=6, quiet=True)
+        row = {
+            "knob": name,
+            "rt_3_rovers": round(statistics.median(rts[name]), 1),
+            "straight_err_pct": straight_drive_error(cfg),
+            "hazard": [(r["success_rate"], r["mean_speed"], r["peak_tilt_deg"]) for r in table],
+        }
+        rows.append(row)
+        hz = "  ".join(
+            f"L{i + 1} {s:.2f}/{v:.3f}/{t:4.1f}" for i, (s, v, t) in enumerate(row["hazard"])
+        )
+        log(
+            f"{name:>48}: {row['rt_3_rovers']:6.1f}x  "
+            f"straight {row['straight_err_pct']:+.2f} %  {hz}"
+        )
+    return rows
+
+
 def straight_drive_error(cfg: PhysicsConfig) -> float:
     from marsbullet.terrain.maps import generate_flat
 
@@ -352,6 +452,8 @@ def main(argv: list[str] | None = None) -> None:
     p.add_argument("--breakdown", action="store_true", help="overhead per feature, 5 rovers")
     p.add_argument("--memory", action="store_true", help="peak RSS per scene (fresh processes)")
     p.add_argument("--memory-child", nargs=3, help=argparse.SUPPRESS)
+    p.add_argument("--knobs", action="store_true", help="speed and accuracy per physics knob")
+    p.add_argument("--only", nargs="+", help="--knobs: only variants whose name contains these")
     args = p.parse_args(argv)
     if args.memory_child:
         scene, n, renderer = args.memory_child
@@ -366,24 +468,9 @@ def main(argv: list[str] | None = None) -> None:
         }
     }
     if args.hazard_table:
-        rows = []
-        for level in (1, 2, 3, 4, 5):
-            runs = [hazard_trials(level, lanes=8, band=12, seed=s) for s in (0, 1)]
-            ok = sum(r["success_rate"] * r["trials"] for r in runs) / sum(r["trials"] for r in runs)
-            speeds = [r["mean_speed"] for r in runs if r["mean_speed"] > 0]
-            row = {
-                "level": level,
-                "trials": sum(r["trials"] for r in runs),
-                "success_rate": round(ok, 3),
-                "mean_speed": round(statistics.mean(speeds), 4) if speeds else 0.0,
-                "peak_tilt_deg": round(statistics.mean(r["mean_peak_tilt_deg"] for r in runs), 1),
-            }
-            rows.append(row)
-            log(
-                f"hazard {level}: success {100 * ok:5.1f} % of {row['trials']}, "
-                f"speed {row['mean_speed']} m/s, peak tilt {row['peak_tilt_deg']} deg"
-            )
-        out["hazard_table"] = rows
+        out["hazard_table"] = hazard_table(config)
+    elif args.knobs:
+        out["knobs"] = knobs_table(args)
     elif args.breakdown:
         out["breakdown"] = breakdown_table(args, load_map("rugged"))
     elif args.memory:

@@ -34,7 +34,13 @@ class PhysicsConfig:
     gui: bool = False
     # PyBullet's TinyRenderer keeps a render mesh of the heightfield (~0.7 KB per height
     # vertex, measured): turn it off for headless sweeps that never call getCameraImage.
-    renderer: bool = True
+    renderer: bool = False
+    # Wheels as Bullet's smooth implicit cylinder instead of PyBullet's default tessellated
+    # convex hull of the URDF cylinder (URDF_USE_IMPLICIT_CYLINDER).
+    implicit_cylinders: bool = True
+    # Let Bullet put a parked (braked, at rest for 2 s) rover to sleep: it costs no contacts
+    # or solver rows until it is commanded to drive again or something touches it.
+    sleep_parked: bool = True
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.physics_dt) and 0 < self.physics_dt <= 0.1):

@@ -62,6 +62,7 @@ class Rover:
         self._get_pose = c.getBasePositionAndOrientation  # bound once (hot path)
         self._set_motors = c.setJointMotorControlArray
         self._velocity_control = world.pb.VELOCITY_CONTROL
+        self._can_sleep = world.config.sleep_parked
         self.drive = DiffDrive(model.wheel_radius, model.track, model.max_wheel_speed, limits)
         self.follower = PurePursuit(gains, limits.max_speed)
         self.watchdog = Watchdog(gains)
@@ -116,6 +117,11 @@ class Rover:
             self._brake()
             return
         if (left, right) != self._last_wheels:
+            if self._last_wheels == "brake" and self._can_sleep:
+                # a parked rover may be asleep: wake it, or it would ignore the new command
+                self.world.client.changeDynamics(
+                    self.body, -1, activationState=self.world.pb.ACTIVATION_STATE_WAKE_UP
+                )
             n = self._n_left
             targets = [left] * n + [right] * (len(self._wheels) - n)
             self._set_motors(

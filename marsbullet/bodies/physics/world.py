@@ -186,7 +186,10 @@ class PhysicsWorld:
         # Lowest wheel bottom sits 1 wheel radius below the axle (base frame): clear it.
         z = self.raycast_ground((wx, wy)) + model.wheel_radius + SPAWN_CLEARANCE
         with _stdout_to_stderr():
-            body = self.client.loadURDF(str(model.path), [wx, wy, z], yaw_quat(yaw))
+            flags = pybullet.URDF_USE_IMPLICIT_CYLINDER if self.config.implicit_cylinders else 0
+            if self.config.sleep_parked:
+                flags |= pybullet.URDF_ENABLE_SLEEPING
+            body = self.client.loadURDF(str(model.path), [wx, wy, z], yaw_quat(yaw), flags=flags)
         if body < 0:
             raise InputError("urdf", f"PyBullet could not load {model.path}")
         c = self.client
