@@ -312,6 +312,7 @@ def knob_variants() -> list[tuple[str, PhysicsConfig, HeightfieldConfig | None]]
         implicit_cylinders=False,
         renderer=True,
         sleep_parked=False,
+        contact_erp=None,
     )
     base = PhysicsConfig(**old)
     return [
@@ -332,6 +333,7 @@ def knob_variants() -> list[tuple[str, PhysicsConfig, HeightfieldConfig | None]]
             ex,
         ),
         ("control period 0.2 s", PhysicsConfig(**{**old, "control_period": 0.2}), ex),
+        ("sleep parked rovers", PhysicsConfig(**{**old, "sleep_parked": True}), ex),
         ("vertex spacing 0.67 m", base, HeightfieldConfig(cell_size=2.0, vertex_spacing=2 / 3)),
         ("new defaults", d, ex),
     ]

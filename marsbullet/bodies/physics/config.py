@@ -15,9 +15,10 @@ from dataclasses import dataclass
 from marsbullet.core.errors import InputError
 
 MARS_GRAVITY = 3.711  # [m/s^2] ESA fact sheet
-PHYSICS_DT = 1.0 / 60.0  # [s]
+PHYSICS_DT = 1.0 / 40.0  # [s]
 SOLVER_ITERATIONS = 10
-CONTROL_PERIOD = 6.0 / 60.0  # [s] 10 Hz (MER-class rovers steer at ~8 Hz); mills keep 20 Hz
+CONTACT_ERP = None  # [-] None: PyBullet's own (see PhysicsConfig.contact_erp)
+CONTROL_PERIOD = 4.0 / 40.0  # [s] 10 Hz (MER-class rovers steer at ~8 Hz); mills keep 20 Hz
 # A body may move at most this share of the wheel radius per physics substep before contacts
 # risk tunnelling (REFERENCE.md: bound speed*dt/substeps at config time).
 TUNNEL_FRACTION = 0.25
@@ -29,6 +30,9 @@ class PhysicsConfig:
     control_period: float = CONTROL_PERIOD  # [s], a whole multiple of physics_dt
     solver_iterations: int = SOLVER_ITERATIONS
     substeps: int = 1  # PyBullet numSubSteps per physics step
+    # Share of a contact's penetration the solver removes per step (Bullet's erp2): at dt 1/30
+    # PyBullet's default lets a landing wheel sink ~1 cm and climb back over ~3 s.
+    contact_erp: float | None = CONTACT_ERP
     gravity: float = MARS_GRAVITY  # [m/s^2]
     terrain_friction: float = 1.0  # multiplies the wheels' 0.7 (Bullet multiplies frictions)
     gui: bool = False
@@ -37,7 +41,7 @@ class PhysicsConfig:
     renderer: bool = False
     # Wheels as Bullet's smooth implicit cylinder instead of PyBullet's default tessellated
     # convex hull of the URDF cylinder (URDF_USE_IMPLICIT_CYLINDER).
-    implicit_cylinders: bool = True
+    implicit_cylinders: bool = False
     # Let Bullet put a parked (braked, at rest for 2 s) rover to sleep: it costs no contacts
     # or solver rows until it is commanded to drive again or something touches it.
     sleep_parked: bool = True
@@ -58,6 +62,8 @@ class PhysicsConfig:
             raise InputError("solver_iterations", "must be an integer in 1..1000")
         if not (isinstance(self.substeps, int) and 1 <= self.substeps <= 100):
             raise InputError("substeps", "must be an integer in 1..100")
+        if self.contact_erp is not None and not 0.0 < self.contact_erp <= 1.0:
+            raise InputError("contact_erp", f"must be in (0, 1], got {self.contact_erp}")
         if not (math.isfinite(self.gravity) and self.gravity > 0):
             raise InputError("gravity", "must be a positive number of m/s^2")
 

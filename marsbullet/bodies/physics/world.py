@@ -118,6 +118,8 @@ class PhysicsWorld:
             deterministicOverlappingPairs=1,
             enableFileCaching=0,  # a rewritten URDF at the same path must not load stale
         )
+        if cfg.contact_erp is not None:
+            c.setPhysicsEngineParameter(contactERP=cfg.contact_erp)
         self._n_steps = cfg.steps_per_control
         self._step_physics = c.stepSimulation  # bound once: BulletClient wraps per attribute
         self._ray_batch = c.rayTestBatch
