@@ -1,10 +1,10 @@
 """Physics settings, checked at construction (dm_control style).
 
-Defaults (measured on this machine, docs/physics.md): dt 1/60 s with 10 solver iterations keeps
-the closed-form driving tests inside their tolerances and runs 5 rovers at well over 40x real
-time; a control period of 6 physics steps (10 Hz) keeps the Python side of a step (control,
-watchdogs, odometry) inside the 15 % overhead budget, and the world still samples the 20 Hz
-field mill between control steps.
+Defaults (measured on this machine, docs/physics.md "Knobs"): dt 1/40 s with 10 solver
+iterations is the largest step that keeps the closed-form driving tests, the straight drive
+(within 2 % of v*T) and the hazard-level table of dt 1/60, at ~1.5x its speed; a control
+period of 4 physics steps (10 Hz) keeps the Python side of a step small, and the world still
+samples the 20 Hz field mill exactly between control steps (0.05 s = 2 steps).
 """
 
 from __future__ import annotations
