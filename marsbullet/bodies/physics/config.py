@@ -1,10 +1,10 @@
 """Physics settings, checked at construction (dm_control style).
 
-Defaults (measured on this machine, docs/physics.md): dt 1/60 s with 10 solver iterations keeps
-the closed-form driving tests inside their tolerances and runs 5 rovers at well over 40x real
-time; a control period of 6 physics steps (10 Hz) keeps the Python side of a step (control,
-watchdogs, odometry) inside the 15 % overhead budget, and the world still samples the 20 Hz
-field mill between control steps.
+Defaults (measured on this machine, docs/physics.md "Knobs"): dt 1/40 s with 10 solver
+iterations is the largest step that keeps the closed-form driving tests, the straight drive
+(within 2 % of v*T) and the hazard-level table of dt 1/60, at ~1.5x its speed; a control
+period of 4 physics steps (10 Hz) keeps the Python side of a step small, and the world still
+samples the 20 Hz field mill exactly between control steps (0.05 s = 2 steps).
 """
 
 from __future__ import annotations
@@ -15,9 +15,10 @@ from dataclasses import dataclass
 from marsbullet.core.errors import InputError
 
 MARS_GRAVITY = 3.711  # [m/s^2] ESA fact sheet
-PHYSICS_DT = 1.0 / 60.0  # [s]
+PHYSICS_DT = 1.0 / 40.0  # [s]
 SOLVER_ITERATIONS = 10
-CONTROL_PERIOD = 6.0 / 60.0  # [s] 10 Hz (MER-class rovers steer at ~8 Hz); mills keep 20 Hz
+CONTACT_ERP = None  # [-] None: PyBullet's own (see PhysicsConfig.contact_erp)
+CONTROL_PERIOD = 4.0 / 40.0  # [s] 10 Hz (MER-class rovers steer at ~8 Hz); mills keep 20 Hz
 # A body may move at most this share of the wheel radius per physics substep before contacts
 # risk tunnelling (so speed*dt/substeps is bounded at config time).
 TUNNEL_FRACTION = 0.25
@@ -29,12 +30,21 @@ class PhysicsConfig:
     control_period: float = CONTROL_PERIOD  # [s], a whole multiple of physics_dt
     solver_iterations: int = SOLVER_ITERATIONS
     substeps: int = 1  # PyBullet numSubSteps per physics step
+    # Share of a contact's penetration the solver removes per step (Bullet's erp2): at dt 1/30
+    # PyBullet's default lets a landing wheel sink ~1 cm and climb back over ~3 s.
+    contact_erp: float | None = CONTACT_ERP
     gravity: float = MARS_GRAVITY  # [m/s^2]
     terrain_friction: float = 1.0  # multiplies the wheels' 0.7 (Bullet multiplies frictions)
     gui: bool = False
     # PyBullet's TinyRenderer keeps a render mesh of the heightfield (~0.7 KB per height
     # vertex, measured): turn it off for headless sweeps that never call getCameraImage.
-    renderer: bool = True
+    renderer: bool = False
+    # Wheels as Bullet's smooth implicit cylinder instead of PyBullet's default tessellated
+    # convex hull of the URDF cylinder (URDF_USE_IMPLICIT_CYLINDER).
+    implicit_cylinders: bool = False
+    # Let Bullet put a parked (braked, at rest for 2 s) rover to sleep: it costs no contacts
+    # or solver rows until it is commanded to drive again or something touches it.
+    sleep_parked: bool = True
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.physics_dt) and 0 < self.physics_dt <= 0.1):
@@ -52,6 +62,8 @@ class PhysicsConfig:
             raise InputError("solver_iterations", "must be an integer in 1..1000")
         if not (isinstance(self.substeps, int) and 1 <= self.substeps <= 100):
             raise InputError("substeps", "must be an integer in 1..100")
+        if self.contact_erp is not None and not 0.0 < self.contact_erp <= 1.0:
+            raise InputError("contact_erp", f"must be in (0, 1], got {self.contact_erp}")
         if not (math.isfinite(self.gravity) and self.gravity > 0):
             raise InputError("gravity", "must be a positive number of m/s^2")
 
