@@ -27,11 +27,12 @@ class ExplorationEpisode:
 
     mission = "explore"
 
-    def __init__(self, brain: ExplorationBrain, body: ExplorationBody) -> None:
+    def __init__(self, brain: ExplorationBrain, body: ExplorationBody, terrain=None) -> None:
         if body.n_robots != brain.n_robots:
             raise ValueError(f"body has {body.n_robots} robots, brain {brain.n_robots}")
         self.brain = brain
         self.body = body
+        self.terrain = terrain  # the TerrainMap, for hooks that draw it (traces); optional
         # What the brain's communicate() queries: the body, or a wrapper a hook installs at
         # on_start (fault schedules: dropouts, base-station outages).
         self.links: LinkOracle = body

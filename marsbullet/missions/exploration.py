@@ -103,7 +103,7 @@ def run(params: Params, seed: int, hooks: Sequence[Hook] = ()) -> dict[str, Any]
             params.short_range,
             _finite_or_none(params.long_range),
         )
-        record = _run_episode(params, brain, body, hooks)
+        record = _run_episode(params, brain, body, hooks, terrain)
     else:
         record = _run_physics(params, terrain, brain, hooks, seed)
     metric = "moves_per_cell_per_robot" if params.metric == "per_robot" else "moves_per_cell_total"
@@ -121,9 +121,11 @@ def _finite_or_none(value: float | None) -> float | None:
     return None if value is None or not math.isfinite(value) else value
 
 
-def _run_episode(params: Params, brain, body, hooks: Sequence[Hook]) -> dict[str, Any]:
+def _run_episode(
+    params: Params, brain, body, hooks: Sequence[Hook], terrain=None
+) -> dict[str, Any]:
     """The one loop, with the recorder and the event log as hooks."""
-    episode = ExplorationEpisode(brain, body)
+    episode = ExplorationEpisode(brain, body, terrain)
     recorder = ExplorationRecorder(params.record_every)
     events = EventLog()
     run_episode(episode, [recorder, events, *hooks], max_ticks=params.max_steps)
@@ -154,7 +156,7 @@ def _run_physics(params, terrain, brain, hooks, seed) -> dict[str, Any]:
             _finite_or_none(params.long_range),
             params.line_of_sight,
         )
-        record = _run_episode(params, brain, body, hooks)
+        record = _run_episode(params, brain, body, hooks, terrain)
         stats = brain.stats()
         record.update(
             {

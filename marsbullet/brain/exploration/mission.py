@@ -159,6 +159,12 @@ class ExplorationBrain:
             r.mode.value, r.target, int(r.knowledge.known.sum()), r.partner, r.new_data
         )
 
+    def known_mask(self, k: int) -> np.ndarray:
+        """(cells,) read-only view of the cells robot ``k`` knows (for traces)."""
+        view = self.robots[k].knowledge.known.view()
+        view.flags.writeable = False
+        return view
+
     def stats(self) -> dict[str, Any]:
         """Counters of the protocol so far (exchanges, requests, ..., blocked)."""
         c = self.counters

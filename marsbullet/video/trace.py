@@ -1,0 +1,383 @@
+"""Run traces: what a renderer needs to redraw a run, and nothing it can recompute.
+
+A trace is one compressed ``.npz``. ``header`` holds a small JSON object (uint8 bytes); every
+other entry is a numpy array. One *sample* is taken at the start and after every episode tick
+(``every`` = 1) or every ``every`` ticks, plus the last tick:
+
+=================  ==================  =====================================================
+key                dtype, shape        meaning
+=================  ==================  =====================================================
+``tick``           int32 (T,)          episode tick of each sample (0 = after start)
+``time``           float32 (T,)        trace time of each sample (``header.time_unit``)
+``pos``            float32 (T, N, 3)   robot x, y, z (``header.units``: "cell" or "m")
+``quat``           float16 (T, N, 4)   physics only: orientation quaternion (x, y, z, w)
+``yaw``            float16 (T, N)      heading [rad]
+``mode``           int8 (T, N)         index into ``header.modes`` (exploration)
+``target``         int32 (T, N)        flat target cell, -1 none (exploration)
+``known``          int32 (T, N)        known-cell count per robot (exploration)
+``unique``         float32 (T,)        mean unique data per robot (exploration)
+``seen_robot``     int8 (S,)           sparse first-seen ticks: robot ...
+``seen_cell``      int32 (S,)          ... learned of flat cell ...
+``seen_tick``      int32 (S,)          ... at this tick (by sensing or an exchange)
+``ev_*``           (E,)                events: tick, kind (index into ``header.event_kinds``),
+                                       robot, partner (-1 base, -2 none), cell (-1), value
+``hazard``         uint8 (H, W)        hazard levels 1..5 (row = y)
+``heights``        float16 (H, W)      physics: terrain height [m] at cell centres
+``devil_pos``      float32 (T, D, 2)   anomaly: devil axis positions [m] (NaN: inactive)
+``pred``           float32 (T, N, 3)   anomaly: each robot's prediction x, y, strength (NaN)
+=================  ==================  =====================================================
+
+Writing a trace only reads the episode (brain queries, body poses, PyBullet state queries):
+the run's record is the same with and without it.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from marsbullet.brain.events import BASE, Event, EventKind
+from marsbullet.episode.loop import Episode, Hook, Outcome
+
+FORMAT = "marsbullet-trace"
+VERSION = 1
+MODES = ("explore", "to_base", "to_meeting", "lost")
+EVENT_KINDS = tuple(k.value for k in EventKind if k is not EventKind.PREDICTION)
+NO_PARTNER = -2
+
+
+class TraceWriter(Hook):
+    """Records a trace of an ``explore``, ``anomaly`` or ``drive`` episode (grid or physics).
+
+    ``every``: ticks between samples (1 = every brain tick; on the physics exploration body a
+    tick is the time to cross one cell, ~100 control periods, so renderers interpolate).
+    Call :meth:`save` after the run (or pass ``path`` to save at ``on_end``).
+    """
+
+    def __init__(self, path: str | Path | None = None, every: int = 1) -> None:
+        if every < 1:
+            raise ValueError(f"every must be >= 1, got {every}")
+        self.path = None if path is None else Path(path)
+        self.every = every
+        self.header: dict[str, Any] = {}
+        self.static: dict[str, np.ndarray] = {}
+        self._ticks: list[int] = []
+        self._time: list[float] = []
+        self._pos: list[Any] = []
+        self._quat: list[Any] = []
+        self._yaw: list[Any] = []
+        self._mode: list[list[int]] = []
+        self._target: list[list[int]] = []
+        self._known: list[list[int]] = []
+        self._unique: list[float] = []
+        self._devils: list[Any] = []
+        self._pred: list[Any] = []
+        self._events: list[Event] = []
+        self._seen: list[np.ndarray] = []  # per robot: first-seen tick per cell (-1)
+        self._last = -1
+
+    # ------------------------------------------------------------------ hook points
+    def on_start(self, episode: Episode) -> None:
+        mission = getattr(episode, "mission", None)
+        if mission == "explore":
+            self._start_explore(episode)
+        elif mission == "anomaly":
+            self._start_anomaly(episode)
+        elif mission == "drive":
+            self._start_drive(episode)
+        else:
+            raise TypeError(f"TraceWriter does not know the {mission!r} mission")
+        self.header.update(format=FORMAT, version=VERSION, every=self.every, modes=list(MODES))
+        self.header["event_kinds"] = list(EVENT_KINDS)
+        self._sample(episode, 0)
+
+    def after_tick(self, episode: Episode, tick: int) -> None:
+        if tick % self.every == 0:
+            self._sample(episode, tick)
+
+    def on_event(self, episode: Episode, event: Event) -> None:
+        if event.kind is not EventKind.PREDICTION:
+            self._events.append(event)
+
+    def on_end(self, episode: Episode, outcome: Outcome) -> None:
+        if self._last != outcome.ticks:
+            self._sample(episode, outcome.ticks)
+        self.header["ticks"] = outcome.ticks
+        self.header["termination"] = outcome.termination.value
+        if self.path is not None:
+            self.save(self.path)
+
+    # ------------------------------------------------------------------ per mission
+    def _start_explore(self, ep: Any) -> None:
+        brain, body = ep.brain, ep.body
+        h, w = brain.shape
+        world = getattr(body, "world", None)
+        self._physics = world is not None
+        terrain = world.terrain if world is not None else getattr(ep, "terrain", None)
+        if terrain is not None:
+            hazard = terrain.hazard
+        else:  # no terrain handed over: passable / impassable from the brain
+            hazard = np.where(brain.passable.reshape(h, w), 1, 5)
+        self.static["hazard"] = np.asarray(hazard, np.uint8)
+        base = body.base_cell
+        self.header.update(
+            mission="explore",
+            body="physics" if self._physics else "grid",
+            n_robots=brain.n_robots,
+            shape=[h, w],
+            base=[base % w, base // w],
+            strategy=brain.config.strategy,
+            map=getattr(terrain, "name", None),
+        )
+        self._physics_header(world)
+        self._seen = [np.full(h * w, -1, np.int32) for _ in range(brain.n_robots)]
+
+    def _physics_header(self, world: Any) -> None:
+        if world is None:
+            self.header.update(units="cell", cell_size=1.0, time_unit="tick")
+            return
+        self.header.update(units="m", cell_size=world.frame.cell_size, time_unit="s")
+        self.static["heights"] = world.heightfield.cell_centre_heights.astype(np.float16)
+        self.header["rover_size"] = _rover_size(world)
+
+    def _start_anomaly(self, ep: Any) -> None:
+        body = ep.body
+        field = body.field
+        kind = "paper" if hasattr(field, "cap") else "physical"
+        cap = getattr(field, "cap", getattr(field, "breakdown", None))
+        devils = [
+            {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in d}
+            for d in (_devil_items(d) for d in field.devils)
+        ]
+        self._physics = False
+        self.static["hazard"] = np.ones((body.height, body.width), np.uint8)
+        self.header.update(
+            mission="anomaly",
+            body="grid",
+            n_robots=body.n_robots,
+            shape=[body.height, body.width],
+            units="m",
+            cell_size=body.cell_size,
+            time_unit="s",
+            field={"kind": kind, "cap": cap, "devils": devils},
+            sensor_height=body.sensor_height,
+        )
+
+    def _start_drive(self, ep: Any) -> None:
+        world = ep.world
+        self._physics = True
+        h, w = world.terrain.shape
+        self.static["hazard"] = np.asarray(world.terrain.hazard, np.uint8)
+        self.header.update(
+            mission="drive", body="physics", n_robots=ep.n_robots, shape=[h, w],
+            map=world.terrain.name,
+            path=[list(map(float, p)) for p in ep.path],
+        )  # fmt: skip
+        self._physics_header(world)
+
+    # ------------------------------------------------------------------ sampling
+    def _sample(self, ep: Any, tick: int) -> None:
+        self._last = tick
+        self._ticks.append(tick)
+        mission = self.header["mission"]
+        if mission == "explore":
+            self._sample_explore(ep, tick)
+        elif mission == "anomaly":
+            self._sample_anomaly(ep)
+        else:
+            self._time.append(ep.world.time - ep.t0)
+            self._sample_rovers(ep.rovers)
+
+    def _sample_rovers(self, rovers: list) -> None:
+        pos, quat, yaw = [], [], []
+        for r in rovers:
+            p = r.pose
+            pos.append((p.x, p.y, p.z))
+            yaw.append(p.yaw)
+            # a state query: reads the orientation, changes nothing in the simulation
+            quat.append(r.world.client.getBasePositionAndOrientation(r.body)[1])
+        self._pos.append(pos)
+        self._quat.append(quat)
+        self._yaw.append(yaw)
+
+    def _sample_explore(self, ep: Any, tick: int) -> None:
+        brain, body = ep.brain, ep.body
+        n = brain.n_robots
+        if self._physics:
+            self._time.append(body.world.time)
+            self._sample_rovers(body.rovers)
+        else:
+            self._time.append(float(tick))
+            poses = [body.pose(k) for k in range(n)]
+            self._pos.append([p[:3] for p in poses])
+            self._yaw.append([p[3] for p in poses])
+        views = [brain.robot_view(k) for k in range(n)]
+        self._mode.append([MODES.index(v.mode) for v in views])
+        self._target.append([v.target for v in views])
+        self._known.append([v.known_cells for v in views])
+        self._unique.append(float(brain.ledger.unique_per_robot().mean()))
+        for k in range(n):
+            seen = self._seen[k]
+            new = brain.known_mask(k) & (seen < 0)
+            if new.any():
+                seen[new] = tick
+
+    def _sample_anomaly(self, ep: Any) -> None:
+        body, t = ep.body, ep.time
+        n = body.n_robots
+        self._time.append(float(t))
+        self._pos.append([body.pose(k)[:3] for k in range(n)])
+        self._yaw.append([0.0] * n)
+        devils = []
+        for d in body.field.devils:
+            devils.append(d.position(t) if d.active(t) else (math.nan, math.nan))
+        self._devils.append(devils)
+        preds = ep.predictions or []
+        row = [(math.nan,) * 3] * n
+        for k, p in enumerate(preds[:n]):
+            if p.located:
+                s = math.nan if p.strength is None else p.strength
+                row[k] = (p.x, p.y, s)
+        self._pred.append(row)
+
+    # ------------------------------------------------------------------ output
+    def arrays(self) -> dict[str, np.ndarray]:
+        """Every array of the trace (as :func:`save_trace` writes them)."""
+        n = self.header["n_robots"]
+        t = len(self._ticks)
+        out = dict(self.static)
+        out["tick"] = np.asarray(self._ticks, np.int32)
+        out["time"] = np.asarray(self._time, np.float32)
+        out["pos"] = np.asarray(self._pos, np.float32).reshape(t, n, 3)
+        out["yaw"] = np.asarray(self._yaw, np.float16).reshape(t, n)
+        if self._quat:
+            out["quat"] = np.asarray(self._quat, np.float16).reshape(t, n, 4)
+        if self.header["mission"] == "explore":
+            out["mode"] = np.asarray(self._mode, np.int8).reshape(t, n)
+            out["target"] = np.asarray(self._target, np.int32).reshape(t, n)
+            out["known"] = np.asarray(self._known, np.int32).reshape(t, n)
+            out["unique"] = np.asarray(self._unique, np.float32)
+            robots, cells, ticks = [], [], []
+            for k, seen in enumerate(self._seen):
+                idx = np.flatnonzero(seen >= 0)
+                robots.append(np.full(idx.size, k, np.int8))
+                cells.append(idx.astype(np.int32))
+                ticks.append(seen[idx])
+            order = np.argsort(np.concatenate(ticks), kind="stable")
+            out["seen_robot"] = np.concatenate(robots)[order]
+            out["seen_cell"] = np.concatenate(cells)[order]
+            out["seen_tick"] = np.concatenate(ticks)[order].astype(np.int32)
+        if self.header["mission"] == "anomaly":
+            d = len(self.header["field"]["devils"])
+            out["devil_pos"] = np.asarray(self._devils, np.float32).reshape(t, d, 2)
+            out["pred"] = np.asarray(self._pred, np.float32).reshape(t, n, 3)
+        ev = self._events
+        out["ev_tick"] = np.asarray([e.tick for e in ev], np.int32)
+        out["ev_kind"] = np.asarray([EVENT_KINDS.index(e.kind.value) for e in ev], np.int8)
+        out["ev_robot"] = np.asarray([e.robot for e in ev], np.int8)
+        out["ev_partner"] = np.asarray(
+            [NO_PARTNER if e.partner is None else e.partner for e in ev], np.int16
+        )
+        out["ev_cell"] = np.asarray([-1 if e.cell is None else e.cell for e in ev], np.int32)
+        out["ev_value"] = np.asarray(
+            [math.nan if e.value is None else e.value for e in ev], np.float32
+        )
+        return out
+
+    def save(self, path: str | Path) -> Path:
+        return save_trace(path, self.header, self.arrays())
+
+
+def _devil_items(d: Any) -> list[tuple[str, Any]]:
+    names = ("x", "y", "strength", "vx", "vy", "height", "t_start", "lifetime")
+    return [(k, float(getattr(d, k))) for k in names]
+
+
+def _rover_size(world: Any) -> list[float]:
+    """(length, width, height) [m] of the first rover's bounding box (for replay markers)."""
+    if not world.rovers:
+        return [0.5, 0.4, 0.3]
+    r = world.rovers[0]
+    lo, hi = r.world.client.getAABB(r.body, -1)
+    return [round(float(b - a), 3) for a, b in zip(lo, hi, strict=True)]
+
+
+def save_trace(path: str | Path, header: dict[str, Any], arrays: dict[str, np.ndarray]) -> Path:
+    """Write a trace file (compressed npz; the header as JSON bytes)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    blob = np.frombuffer(json.dumps(header, sort_keys=True).encode(), np.uint8)
+    with open(path, "wb") as f:  # an open file: np.savez would append ".npz" to other names
+        np.savez_compressed(f, header=blob, **arrays)
+    return path
+
+
+@dataclass
+class Trace:
+    """A loaded trace: ``header`` (dict) and ``arrays`` (name -> numpy array)."""
+
+    header: dict[str, Any]
+    arrays: dict[str, np.ndarray]
+
+    def __getitem__(self, key: str) -> np.ndarray:
+        return self.arrays[key]
+
+    def __contains__(self, key: str) -> bool:
+        return key in self.arrays
+
+    @property
+    def n_robots(self) -> int:
+        return int(self.header["n_robots"])
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        h, w = self.header["shape"]
+        return int(h), int(w)
+
+    def events(self) -> list[Event]:
+        """The events as :class:`~marsbullet.brain.events.Event` tuples (cells flat)."""
+        kinds = [EventKind(k) for k in self.header["event_kinds"]]
+        out = []
+        a = self.arrays
+        for i in range(a["ev_tick"].size):
+            partner = int(a["ev_partner"][i])
+            cell = int(a["ev_cell"][i])
+            value = float(a["ev_value"][i])
+            out.append(
+                Event(
+                    int(a["ev_tick"][i]),
+                    kinds[int(a["ev_kind"][i])],
+                    int(a["ev_robot"][i]),
+                    None if partner == NO_PARTNER else partner,
+                    None if cell < 0 else cell,
+                    None if math.isnan(value) else value,
+                )
+            )
+        return out
+
+
+def load_trace(path: str | Path) -> Trace:
+    """Read a trace written by :class:`TraceWriter`; raises InputError on other files."""
+    from marsbullet.core.errors import InputError
+
+    try:
+        with np.load(Path(path), allow_pickle=False) as data:
+            arrays = {k: data[k] for k in data.files}
+    except (OSError, ValueError) as exc:
+        raise InputError("trace", f"cannot read {path}: {exc}") from None
+    if "header" not in arrays:
+        raise InputError("trace", f"{path} is not a marsbullet trace (no header)")
+    header = json.loads(arrays.pop("header").tobytes().decode())
+    if header.get("format") != FORMAT:
+        raise InputError("trace", f"{path} is not a marsbullet trace")
+    if header.get("version", 0) > VERSION:
+        raise InputError("trace", f"{path} has trace version {header['version']} > {VERSION}")
+    return Trace(header, arrays)
+
+
+__all__ = ["BASE", "Trace", "TraceWriter", "load_trace", "save_trace"]
