@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from marsbullet.cli.common import add_run_arguments, emit
+from marsbullet.cli.common import add_run_arguments, emit, traced_run
 from marsbullet.runs import get_command
 
 
@@ -83,7 +83,7 @@ def _fmt(v: float | None, unit: str) -> str:
 def _handle(args: argparse.Namespace) -> int:
     command = get_command("anomaly")
     params = command.params(params_from_args(args))
-    record = command.module.run(params, args.seed)
+    record = traced_run(command.module.run, params, args.seed, args)
     summary = (
         f"anomaly: {params.robots} robot(s), {'shared' if params.share else 'not shared'}, "
         f"{params.estimator}, {params.field} field, {len(record['devils'])} devil(s), "

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from marsbullet.cli.common import add_run_arguments, as_flag, emit, params_from_args
+from marsbullet.cli.common import add_run_arguments, as_flag, emit, params_from_args, traced_run
 from marsbullet.core.errors import InputError
 
 FLAGS = {"starts": "--start", "urdf": "--urdf", "waypoints": "--waypoints", "map": "--map"}
@@ -69,7 +69,7 @@ def handle(args: argparse.Namespace) -> int:
     }
     params = params_from_args(drive.Params, values, FLAGS)
     try:
-        record = drive.run(params, args.seed)
+        record = traced_run(drive.run, params, args.seed, args)
     except InputError as exc:
         raise as_flag(exc, FLAGS) from None
     lines = [

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from marsbullet.cli.common import add_run_arguments, as_flag, emit, params_from_args
+from marsbullet.cli.common import add_run_arguments, as_flag, emit, params_from_args, traced_run
 from marsbullet.core.errors import InputError
 
 
@@ -86,7 +86,7 @@ def handle(args: argparse.Namespace) -> int:
     if args.seed < 0:
         raise InputError("--seed", "must be a non-negative integer")
     try:
-        record = exploration.run(params, args.seed)
+        record = traced_run(exploration.run, params, args.seed, args)
     except InputError as exc:  # e.g. a malformed map file, found when the run loads it
         raise as_flag(exc) from None
     summary = (

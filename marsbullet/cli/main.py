@@ -14,7 +14,7 @@ import sys
 from marsbullet import __version__
 from marsbullet.core.errors import InputError
 
-SUBCOMMANDS = ("explore", "anomaly", "reproduce", "sweep", "report", "drive")
+SUBCOMMANDS = ("explore", "anomaly", "reproduce", "sweep", "report", "drive", "render")
 
 
 class _Parser(argparse.ArgumentParser):

@@ -134,6 +134,10 @@ class TraceWriter(Hook):
             strategy=brain.config.strategy,
             map=getattr(terrain, "name", None),
         )
+        if world is not None:
+            self.header["short_range"] = body.short.range / world.frame.cell_size  # cells
+        else:
+            self.header["short_range"] = body.short_range
         self._physics_header(world)
         self._seen = [np.full(h * w, -1, np.int32) for _ in range(brain.n_robots)]
 

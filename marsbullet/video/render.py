@@ -1,0 +1,137 @@
+"""Render a trace to a browser-playable MP4 (H.264, yuv420p) through imageio-ffmpeg.
+
+Video time maps to trace time linearly: frame ``i`` shows trace time
+``t0 + i * speed / fps`` (clamped to the end, so the last frame is the run's end);
+``speed`` is trace time units (ticks on the grid exploration body, seconds otherwise) per
+second of video. By default the whole run lasts ``DEFAULT_DURATION`` seconds of video.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from collections.abc import Callable, Iterator
+from pathlib import Path
+from typing import Literal
+
+import numpy as np
+
+from marsbullet.core.errors import InputError
+from marsbullet.video.trace import Trace, load_trace
+
+View = Literal["top", "3d", "both"]
+VIEWS = ("top", "3d", "both")
+DEFAULT_DURATION = 20.0  # [s] of video for a whole run when no speed is given
+# x264 "superfast": ~2x the encoding speed of "veryfast" at ~2x the (small) size;
+# faststart: the browser can start playing before the whole file has loaded.
+X264_PARAMS = ["-preset", "superfast", "-crf", "23", "-movflags", "+faststart"]
+
+
+def frame_times(trace: Trace, fps: float, speed: float | None = None) -> np.ndarray:
+    """Trace times of every frame (the last one is the trace's last sample)."""
+    t = trace["time"].astype(np.float64)
+    t0, t1 = float(t[0]), float(t[-1])
+    span = t1 - t0
+    if speed is None:
+        speed = span / DEFAULT_DURATION if span > 0 else 1.0
+    if not (speed > 0 and math.isfinite(speed)):
+        raise InputError("--speed", f"must be a positive number, got {speed}")
+    n = math.ceil(span * fps / speed - 1e-9) + 1
+    return np.minimum(t0 + np.arange(n) * speed / fps, t1)
+
+
+def even_size(size: tuple[int, int]) -> tuple[int, int]:
+    """H.264 in yuv420p needs even dimensions: round each down to even (at least 16)."""
+    w, h = size
+    if w < 16 or h < 16:
+        raise InputError("--size", f"must be at least 16x16, got {w}x{h}")
+    return (w - w % 2, h - h % 2)
+
+
+def make_renderer(trace: Trace, view: View, size: tuple[int, int], **kw) -> Callable:
+    """A function trace time -> RGB frame (H, W, 3) for ``view``."""
+    w, h = size
+    if view == "top":
+        from marsbullet.video.top import TopView
+
+        top = TopView(trace, size)
+        top._ticks_per_frame = kw.get("ticks_per_frame", 1.0)
+        return top.frame
+    if view == "3d":
+        from marsbullet.video.scene3d import ReplayScene
+
+        scene = ReplayScene(trace, size, camera=kw.get("camera", "chase"))
+        return scene.frame
+    if view == "both":
+        left = (w // 2) - (w // 2) % 2
+        f_top = make_renderer(trace, "top", (left, h), **kw)
+        f_3d = make_renderer(trace, "3d", (w - left, h), **kw)
+
+        def both(t: float) -> np.ndarray:
+            return np.concatenate([f_top(t), f_3d(t)], axis=1)
+
+        return both
+    raise InputError("--view", f"must be one of {', '.join(VIEWS)}, got {view!r}")
+
+
+def write_mp4(path: str | Path, frames: Iterator[np.ndarray], size: tuple[int, int], fps: float):
+    """Encode RGB frames of ``size`` (W, H, both even) to H.264/yuv420p MP4 at ``path``."""
+    import imageio_ffmpeg
+
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    writer = imageio_ffmpeg.write_frames(
+        str(path),
+        size,
+        fps=fps,
+        codec="libx264",
+        pix_fmt_in="rgb24",
+        pix_fmt_out="yuv420p",
+        macro_block_size=1,
+        ffmpeg_log_level="error",
+        output_params=X264_PARAMS,
+    )
+    writer.send(None)  # start ffmpeg
+    n = 0
+    try:
+        for frame in frames:
+            writer.send(np.ascontiguousarray(frame))
+            n += 1
+    finally:
+        writer.close()
+    return n
+
+
+def render_trace(
+    trace: Trace | str | Path,
+    out: str | Path,
+    view: View = "top",
+    size: tuple[int, int] = (640, 480),
+    fps: float = 30.0,
+    speed: float | None = None,
+    camera: str = "chase",
+    progress: bool = True,
+    max_frames: int | None = None,
+) -> int:
+    """Render ``trace`` to ``out`` (MP4); returns the number of frames written."""
+    from tqdm import tqdm
+
+    if not isinstance(trace, Trace):
+        trace = load_trace(trace)
+    if not (fps > 0 and math.isfinite(fps)):
+        raise InputError("--fps", f"must be a positive number, got {fps}")
+    if view not in VIEWS:
+        raise InputError("--view", f"must be one of {', '.join(VIEWS)}, got {view!r}")
+    if view != "top" and trace.header["mission"] == "anomaly" and camera == "chase":
+        camera = "overview"  # anomaly robots move one cell per step: the arena tells more
+    size = even_size(size)
+    times = frame_times(trace, fps, speed)
+    if max_frames is not None:
+        times = times[:max_frames]
+    ticks = trace["tick"].astype(np.float64)
+    tt = trace["time"].astype(np.float64)
+    span_t = max(tt[-1] - tt[0], 1e-9)
+    per_frame = (ticks[-1] - ticks[0]) / span_t * (times[1] - times[0] if times.size > 1 else 1)
+    render = make_renderer(trace, view, size, ticks_per_frame=per_frame, camera=camera)
+    bar = tqdm(times, desc=f"render {view}", unit="frame", file=sys.stderr, disable=not progress)
+    return write_mp4(out, (render(float(t)) for t in bar), size, fps)
