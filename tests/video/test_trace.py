@@ -1,0 +1,83 @@
+"""Traces: they do not change the run, and they hold what the renderer needs."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from marsbullet.core.config import validate
+from marsbullet.video.trace import TraceWriter, load_trace
+
+
+def _same_record(module, params: dict, tmp_path, seed: int = 5) -> dict:
+    p = validate(module.Params, params)
+    plain = module.run(p, seed)
+    traced = module.run(p, seed, hooks=[TraceWriter(tmp_path / "t.npz")])
+    plain.pop("timing", None)
+    traced.pop("timing", None)
+    assert traced == plain
+    return traced
+
+
+def test_grid_exploration_record_unchanged(tmp_path):
+    from marsbullet.missions import exploration
+
+    params = {"map": "random", "size": (16, 16), "robots": 3, "strategy": "base"}
+    record = _same_record(exploration, params, tmp_path)
+    tr = load_trace(tmp_path / "t.npz")
+    assert tr["tick"][-1] == record["steps"]
+    assert "trace" not in str(record["params"])
+
+
+def test_anomaly_record_unchanged(tmp_path):
+    from marsbullet.missions import anomaly
+
+    _same_record(anomaly, {"width": 30, "height": 30, "steps": 15, "moving": 0.5}, tmp_path)
+    tr = load_trace(tmp_path / "t.npz")
+    assert tr["devil_pos"].shape == (16, 1, 2)
+    assert tr["pred"].shape == (16, 2, 3)
+    assert tr.header["field"]["kind"] == "paper"
+
+
+def test_drive_record_unchanged(tmp_path):
+    from marsbullet.missions import drive
+
+    params = {"map": "flat", "starts": [(50, 50)], "waypoints": [(52, 50)], "timeout": 8}
+    _same_record(drive, params, tmp_path)
+    tr = load_trace(tmp_path / "t.npz")
+    assert tr["quat"].shape[1:] == (1, 4)
+    assert tr["pos"][-1, 0, 0] > tr["pos"][0, 0, 0]  # drove east
+
+
+def test_physics_exploration_record_unchanged(tmp_path):
+    from marsbullet.missions import exploration
+
+    params = {"map": "random", "size": (10, 10), "robots": 2, "body": "physics", "max_steps": 12}
+    _same_record(exploration, params, tmp_path)
+    tr = load_trace(tmp_path / "t.npz")
+    assert tr.header["units"] == "m" and tr["heights"].shape == (10, 10)
+
+
+def test_grid_trace_contents(grid_trace):
+    record, tr = grid_trace
+    h, w = tr.shape
+    assert tr["hazard"].shape == (h, w) and tr["hazard"].dtype == np.uint8
+    # robots start at the base (map centre) in cell units
+    bx, by = tr.header["base"]
+    np.testing.assert_allclose(tr["pos"][0, :, :2], [[bx + 0.5, by + 0.5]] * tr.n_robots)
+    # the sparse first-seen ticks rebuild every sampled known-cell count
+    for i in (0, len(tr["tick"]) // 2, len(tr["tick"]) - 1):
+        for k in range(tr.n_robots):
+            sel = (tr["seen_robot"] == k) & (tr["seen_tick"] <= tr["tick"][i])
+            assert sel.sum() == tr["known"][i, k]
+    kinds = {e.kind.value for e in tr.events()}
+    assert "exchange" in kinds
+    assert len(tr.events()) == len(record["events"])
+
+
+def test_not_a_trace(tmp_path):
+    from marsbullet.core.errors import InputError
+
+    np.savez(tmp_path / "x.npz", a=np.zeros(3))
+    with pytest.raises(InputError):
+        load_trace(tmp_path / "x.npz")
