@@ -31,6 +31,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="series of runs that ended early: hold the last value (default) or leave gaps",
     )
     p.add_argument("--no-figures", action="store_true", help="tables only")
+    p.add_argument(
+        "--html",
+        action="store_true",
+        help="also write index.html: tables, embedded figures and videos of kept traces",
+    )
     p.set_defaults(handler=_handle)
 
 
@@ -44,4 +49,9 @@ def _handle(args: argparse.Namespace) -> int:
         f"{report.out}: {report.runs} runs of {', '.join(report.commands)}; "
         f"{len(report.files)} files (index.md)\n"
     )
+    if args.html:
+        from marsbullet.report.html import build_html
+
+        page = build_html(args.dir, report=report)
+        sys.stderr.write(f"{page}\n")
     return 0

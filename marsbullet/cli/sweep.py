@@ -55,6 +55,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="recycle a local worker process after this many runs (default 100)",
     )
     p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    p.add_argument(
+        "--keep-traces",
+        action="store_true",
+        help="write each run's trace to DIR/traces/<key>.npz (videos in `report --html`)",
+    )
     p.set_defaults(handler=_handle)
 
 
@@ -72,6 +77,7 @@ def _handle(args: argparse.Namespace) -> int:
         retry_failed=args.retry_failed,
         progress=not args.no_progress,
         max_tasks_per_child=args.max_tasks_per_child,
+        keep_traces=args.keep_traces,
     )
     sys.stderr.write(result.line() + "\n")
     return 0

@@ -30,6 +30,7 @@ import time
 import traceback
 from collections.abc import Callable
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any, TypeVar
 
 from marsbullet.core.config import validate
@@ -73,7 +74,12 @@ def _worker_id() -> str:
 
 def _run_module(task: Task) -> dict[str, Any]:
     module = importlib.import_module(task.module)
-    record = module.run(validate(module.Params, task.params), task.seed)
+    hooks = []
+    if task.trace_dir is not None:
+        from marsbullet.video.trace import TraceWriter
+
+        hooks.append(TraceWriter(Path(task.trace_dir) / f"{task.key}.npz"))
+    record = module.run(validate(module.Params, task.params), task.seed, hooks=hooks)
     if not isinstance(record, dict):
         raise TypeError(f"run() of {task.module} returned {type(record).__name__}, not a dict")
     try:

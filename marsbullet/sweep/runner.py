@@ -8,6 +8,7 @@ table. Killing it at any point loses at most the runs in flight.
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import sys
 import time
@@ -73,8 +74,10 @@ def run_sweep(
     retry_failed: bool = False,
     progress: bool = True,
     max_tasks_per_child: int = 100,
+    keep_traces: bool = False,
 ) -> SweepResult:
-    """Run (or resume) ``sweep`` into the store at ``out``."""
+    """Run (or resume) ``sweep`` into the store at ``out``; ``keep_traces``: every run it
+    runs also writes its trace to ``out/traces/<key>.npz`` (runs already finished keep none)."""
     if backend not in BACKENDS:
         raise InputError(
             "--backend", f"unknown backend {backend!r}; choose {' or '.join(BACKENDS)}"
@@ -107,6 +110,7 @@ def run_sweep(
             retry_failed,
             progress,
             max_tasks_per_child,
+            keep_traces,
         )
     finally:
         lock.close()
@@ -122,6 +126,7 @@ def _run_locked(
     retry_failed: bool,
     progress: bool,
     max_tasks_per_child: int,
+    keep_traces: bool = False,
 ) -> SweepResult:
     root = store.root
     store.create()
@@ -140,6 +145,8 @@ def _run_locked(
         if state.state != "missing":
             redone["failed" if state.state == "finished" else state.state] += 1
     result = SweepResult(root, len(sweep.tasks), len(sweep.tasks) - len(todo), dict(redone))
+    if keep_traces:  # traces are outputs, not inputs: the run keys stay the same
+        todo = [dataclasses.replace(t, trace_dir=str(root / "traces")) for t in todo]
 
     # Connect to the backend before logging anything: a bad scheduler fails cleanly here.
     stream = _backend(backend, todo, workers, timeout, scheduler, max_tasks_per_child)

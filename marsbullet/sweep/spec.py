@@ -48,6 +48,7 @@ class Task:
     module: str
     params: dict[str, Any]
     seed: int
+    trace_dir: str | None = None  # keep a trace of the run as <trace_dir>/<key>.npz
 
 
 def canonical_json(value: Any) -> str:

@@ -316,8 +316,10 @@ def save_trace(path: str | Path, header: dict[str, Any], arrays: dict[str, np.nd
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     blob = np.frombuffer(json.dumps(header, sort_keys=True).encode(), np.uint8)
-    with open(path, "wb") as f:  # an open file: np.savez would append ".npz" to other names
+    tmp = path.with_name(path.name + ".part")
+    with open(tmp, "wb") as f:  # an open file: np.savez would append ".npz" to other names
         np.savez_compressed(f, header=blob, **arrays)
+    tmp.replace(path)  # atomic: a run killed mid-write leaves no half trace
     return path
 
 

@@ -1,0 +1,189 @@
+"""One self-contained HTML page per results store (``marsbullet report DIR --html``).
+
+The page embeds the report's tables (HTML) and figures (PNG as base64 data URIs), and shows
+the videos of runs that kept a trace (``DIR/traces/<key>.npz``, see ``sweep --keep-traces``):
+each trace is rendered to ``videos/<key>.mp4`` next to the page and referenced relatively, so
+the page works opened from disk (file://). A small inline script checks on load that every
+image decoded and every video can play, and writes the result as JSON into
+``<pre id="selftest">`` (what the browser test reads).
+"""
+
+from __future__ import annotations
+
+import base64
+import html
+import json
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+
+from marsbullet.report.sweep import Report, build_report
+
+PAGE = """<!DOCTYPE html>
+<html lang="en"><head><meta charset="utf-8">
+<title>{title}</title>
+<style>
+body {{ font: 14px/1.45 system-ui, sans-serif; margin: 2em auto; max-width: 1100px;
+       padding: 0 1em; color: #222; }}
+table {{ border-collapse: collapse; margin: .5em 0 1.5em; font-size: 12px; }}
+th, td {{ border: 1px solid #ccc; padding: 2px 6px; text-align: right; }}
+th {{ background: #f2f2f2; }}
+img.fig {{ max-width: 100%; border: 1px solid #ddd; margin: .5em 0; }}
+.video {{ display: inline-block; vertical-align: top; margin: 0 1em 1.5em 0; }}
+.video table {{ font-size: 11px; }}
+pre#selftest {{ color: #888; font-size: 11px; }}
+</style></head><body>
+<h1>{title}</h1>
+<p>{summary}</p>
+{body}
+<pre id="selftest">pending</pre>
+<script>
+// Self-test for headless browsers: every figure decoded, every video playable.
+(function () {{
+  function report() {{
+    var imgs = Array.prototype.slice.call(document.querySelectorAll("img"));
+    var vids = Array.prototype.slice.call(document.querySelectorAll("video"));
+    var out = {{
+      images: imgs.length,
+      images_ok: imgs.filter(function (i) {{ return i.complete && i.naturalWidth > 0; }}).length,
+      videos: vids.map(function (v) {{
+        return {{src: v.getAttribute("src"), readyState: v.readyState,
+                 duration: isFinite(v.duration) ? v.duration : null,
+                 error: v.error ? v.error.code : null}};
+      }})
+    }};
+    document.getElementById("selftest").textContent = JSON.stringify(out);
+  }}
+  function ready() {{
+    var vids = document.querySelectorAll("video");
+    for (var i = 0; i < vids.length; i++) {{
+      if (vids[i].readyState < 2 && !vids[i].error) return false;
+    }}
+    return true;
+  }}
+  window.addEventListener("load", function () {{
+    var tries = 0;
+    (function poll() {{
+      report();
+      if (!ready() && tries++ < 100) setTimeout(poll, 50);
+    }})();
+  }});
+}})();
+</script>
+</body></html>
+"""
+
+
+def _data_uri(path: Path) -> str:
+    return "data:image/png;base64," + base64.b64encode(path.read_bytes()).decode("ascii")
+
+
+def _table(path: Path, max_rows: int = 300) -> str:
+    frame = pd.read_csv(path)
+    extra = ""
+    if len(frame) > max_rows:
+        extra = f"<p>({len(frame) - max_rows} more rows in {html.escape(path.name)})</p>"
+        frame = frame.head(max_rows)
+    return frame.to_html(index=False, float_format=lambda v: f"{v:.4g}", border=0) + extra
+
+
+def _params_table(params: dict[str, Any]) -> str:
+    rows = "".join(
+        f"<tr><th>{html.escape(k)}</th><td>{html.escape(str(v))}</td></tr>"
+        for k, v in sorted(params.items())
+    )
+    return f"<table>{rows}</table>"
+
+
+def _run_params(root: Path) -> dict[str, dict[str, Any]]:
+    """key -> {command, seed, param...} of every finished run in the store."""
+    from marsbullet.sweep.store import PARAM_PREFIX, load_summary
+
+    try:
+        summary = load_summary(root)
+    except Exception:  # no store: a folder of traces only
+        return {}
+    out: dict[str, dict[str, Any]] = {}
+    for row in summary.to_dict("records"):
+        params = {
+            k[len(PARAM_PREFIX) :]: v
+            for k, v in row.items()
+            if k.startswith(PARAM_PREFIX) and not (isinstance(v, float) and v != v)
+        }
+        out[str(row["key"])] = {"command": row.get("command"), "seed": row.get("seed"), **params}
+    return out
+
+
+def render_videos(
+    root: Path, out: Path, view: str = "top", size: tuple[int, int] = (480, 360)
+) -> list[tuple[Path, str]]:
+    """Render every ``root/traces/*.npz`` to ``out/videos/<key>.mp4`` (kept if newer than its
+    trace); returns (video, key) pairs."""
+    from marsbullet.video.render import render_trace
+
+    traces = sorted((root / "traces").glob("*.npz"))
+    done = []
+    for trace in traces:
+        video = out / "videos" / f"{trace.stem}.mp4"
+        if not video.exists() or video.stat().st_mtime < trace.stat().st_mtime:
+            render_trace(trace, video, view=view, size=size, fps=15.0)
+        done.append((video, trace.stem))
+    return done
+
+
+def build_html(
+    root: str | Path,
+    out: str | Path | None = None,
+    report: Report | None = None,
+    videos: bool = True,
+    **report_kw: Any,
+) -> Path:
+    """Write ``index.html`` (tables, figures, videos) for the store at ``root``; returns it."""
+    root = Path(root)
+    report = report or build_report(root, out, **report_kw)
+    page_dir = report.out
+    body: list[str] = []
+    for command in report.commands:
+        body.append(f"<h2><code>{html.escape(command)}</code></h2>")
+        for path in report.files:
+            if not path.stem.startswith(command) or path.suffix != ".csv":
+                continue
+            title = path.stem[len(command) :].strip("_").replace("_", " ")
+            body.append(f"<h3>{html.escape(title)}</h3>" + _table(path))
+        figs = [p for p in report.files if p.suffix == ".png" and p.stem.startswith(command)]
+        if figs:
+            body.append("<h3>figures</h3>")
+        for fig in figs:
+            body.append(f'<img class="fig" alt="{html.escape(fig.stem)}" src="{_data_uri(fig)}">')
+    if videos:
+        params = _run_params(root)
+        pairs = render_videos(root, page_dir)
+        if pairs:
+            body.append("<h2>videos</h2>")
+        for video, key in pairs:
+            rel = video.relative_to(page_dir).as_posix()
+            info = params.get(key, {})
+            body.append(
+                '<div class="video">'
+                f'<video controls muted loop preload="auto" width="480" src="{html.escape(rel)}">'
+                "</video>"
+                f"<div><code>{html.escape(key)}</code></div>{_params_table(info)}</div>"
+            )
+    title = f"marsbullet report: {root.name}"
+    summary = (
+        f"{report.runs} runs of {', '.join(report.commands) or 'nothing'}; "
+        f"generated from <code>{html.escape(str(root))}</code>."
+    )
+    path = page_dir / "index.html"
+    path.write_text(PAGE.format(title=html.escape(title), summary=summary, body="\n".join(body)))
+    return path
+
+
+def selftest_json(dom: str) -> dict[str, Any]:
+    """The self-test result a browser wrote into the page's ``<pre id="selftest">``."""
+    start = dom.find('<pre id="selftest">')
+    if start < 0:
+        raise ValueError("no selftest element in the page")
+    text = dom[start + len('<pre id="selftest">') : dom.find("</pre>", start)]
+    return json.loads(html.unescape(text))

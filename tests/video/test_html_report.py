@@ -1,0 +1,89 @@
+"""The HTML report of a store with kept traces, opened from disk in headless Chromium."""
+
+from __future__ import annotations
+
+import shutil
+import subprocess
+
+import pytest
+
+from marsbullet.report.html import build_html, selftest_json
+
+SWEEP = """name = "html"
+command = "explore"
+seeds = 1
+[fixed]
+map = "random"
+size = [10, 10]
+connection_time = 20.0
+[grid]
+robots = [1, 2]
+"""
+
+
+def _chromium() -> str | None:
+    return shutil.which("chromium") or shutil.which("chromium-browser")
+
+
+def dump_dom(url: str, profile) -> str:
+    """The page's DOM after load, from headless Chromium (virtual time: no real waiting)."""
+    cmd = [
+        _chromium(),
+        "--headless",
+        "--no-sandbox",
+        "--disable-gpu",
+        "--disable-background-networking",
+        "--disable-component-update",
+        "--disable-sync",
+        "--no-first-run",
+        "--mute-audio",
+        f"--user-data-dir={profile}",
+        "--virtual-time-budget=10000",
+        "--dump-dom",
+        url,
+    ]
+    done = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr[-2000:]
+    return done.stdout
+
+
+@pytest.fixture(scope="module")
+def report_page(tmp_path_factory):
+    from marsbullet.sweep import load_sweep, run_sweep
+
+    root = tmp_path_factory.mktemp("store")
+    sweep_file = root.parent / "html.toml"
+    sweep_file.write_text(SWEEP)
+    out = root / "results"
+    run_sweep(load_sweep(sweep_file), out, workers=0, progress=False, keep_traces=True)
+    assert len(list((out / "traces").glob("*.npz"))) == 2
+    return build_html(out)
+
+
+def test_page_links_videos_relatively(report_page):
+    text = report_page.read_text()
+    assert 'src="videos/' in text and "data:image/png;base64," in text
+    assert len(list((report_page.parent / "videos").glob("*.mp4"))) == 2
+    assert "robots" in text  # each video shows its run's parameters
+
+
+def test_report_cli_html(report_page, capsys):
+    from marsbullet.cli.main import main
+
+    store = report_page.parent.parent
+    assert main(["report", str(store), "--html"]) == 0
+    assert report_page.exists()
+
+
+@pytest.mark.skipif(_chromium() is None, reason="chromium is not installed")
+def test_report_renders_in_chromium(report_page, tmp_path):
+    dom = dump_dom(report_page.as_uri(), tmp_path / "profile")
+    assert "<h1>marsbullet report" in dom
+    result = selftest_json(dom)
+    assert result["images"] > 0
+    assert result["images_ok"] == result["images"], result
+    assert len(result["videos"]) == 2
+    for video in result["videos"]:
+        assert video["error"] is None, video
+        assert video["readyState"] >= 2, video
+        assert video["duration"] and video["duration"] > 0, video
