@@ -146,7 +146,7 @@ class ReplayScene:
         if base is not None:
             x, y = (base[0] + 0.5) * self.cell, (base[1] + 0.5) * self.cell
             z = float(self.heights[base[1], base[0]])
-            s = 0.25 * self.cell
+            s = 0.15 * self.cell  # a mast about the rovers' size, not a tower
             vs = c.createVisualShape(
                 self.pb.GEOM_BOX, halfExtents=[s, s, 2 * s], rgbaColor=[0.95, 0.95, 0.95, 1]
             )

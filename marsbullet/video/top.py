@@ -190,7 +190,7 @@ class TopView:
         self._field_t: float | None = None
         top = max((abs(float(spec["cap"])),) if spec["cap"] else (1.0,))
         self._log_hi = math.log10(top)
-        self._log_lo = self._log_hi - 3.0  # three decades of |E|
+        self._log_lo = self._log_hi - 4.5  # 4.5 decades: 1/r^2 tails stay visible at 50 m
         self._cells = np.zeros((self.rows * self.cols, 3), np.uint8)
 
     def _field_cells(self, t: float) -> None:
@@ -403,4 +403,8 @@ class TopView:
                 label = f"R{k}" + (" lost" if k in self.lost else "")
             cv2.putText(img, label, (x + 14, y), FONT, 0.38, TEXT, 1, AA)
             y += 16
+        if self.mission == "anomaly":
+            lo, hi = self._log_lo, self._log_hi
+            legend = f"|E| 1e{lo:.1f}..1e{hi:.1f} V/m (log)"
+            cv2.putText(img, legend, (x, y + 6), FONT, 0.33, MUTED, 1, AA)
         self._draw_plot(img, t)
