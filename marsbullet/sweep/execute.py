@@ -74,12 +74,14 @@ def _worker_id() -> str:
 
 def _run_module(task: Task) -> dict[str, Any]:
     module = importlib.import_module(task.module)
-    hooks = []
-    if task.trace_dir is not None:
+    params = validate(module.Params, task.params)
+    if task.trace_dir is None:  # hooks only when asked: not every command takes them
+        record = module.run(params, task.seed)
+    else:
         from marsbullet.video.trace import TraceWriter
 
-        hooks.append(TraceWriter(Path(task.trace_dir) / f"{task.key}.npz"))
-    record = module.run(validate(module.Params, task.params), task.seed, hooks=hooks)
+        writer = TraceWriter(Path(task.trace_dir) / f"{task.key}.npz")
+        record = module.run(params, task.seed, hooks=[writer])
     if not isinstance(record, dict):
         raise TypeError(f"run() of {task.module} returned {type(record).__name__}, not a dict")
     try:
