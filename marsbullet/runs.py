@@ -18,6 +18,7 @@ from __future__ import annotations
 import importlib
 import json
 import os
+from collections.abc import Sequence
 from dataclasses import dataclass
 from types import ModuleType
 from typing import Any
@@ -110,15 +111,20 @@ def dumps(value: Any, **kwargs: Any) -> str:
     return json.dumps(value, allow_nan=False, **kwargs)
 
 
-def run_module(path: str, params: dict[str, Any], seed: int) -> dict[str, Any]:
+def run_module(
+    path: str, params: dict[str, Any], seed: int, hooks: Sequence[Any] = ()
+) -> dict[str, Any]:
     """Run the command at module ``path`` (the worker entry point: no registry look-up).
 
-    The record comes back as plain, strict JSON types (tuples -> lists, numpy floats -> float),
-    so what a store holds is exactly what a reader of the JSON gets back; a record holding
-    NaN, Infinity or a non-JSON value is an error of the command.
+    ``hooks`` (episode observers, e.g. a trace writer) are passed only when given: a plug-in
+    command's ``run`` need not take them. The record comes back as plain, strict JSON types
+    (tuples -> lists, numpy floats -> float), so what a store holds is exactly what a reader of
+    the JSON gets back; a record holding NaN, Infinity or a non-JSON value is an error of the
+    command.
     """
     module = load_module(path)
-    record = module.run(validate(module.Params, params), check_seed(seed))
+    args = (validate(module.Params, params), check_seed(seed))
+    record = module.run(*args, hooks=list(hooks)) if hooks else module.run(*args)
     if not isinstance(record, dict):
         raise TypeError(f"run() of {path} returned {type(record).__name__}, not a dict")
     try:

@@ -14,7 +14,7 @@ import sys
 from marsbullet import __version__
 from marsbullet.core.errors import InputError
 
-SUBCOMMANDS = ("explore", "anomaly", "reproduce", "sweep", "report", "drive")
+SUBCOMMANDS = ("explore", "anomaly", "reproduce", "sweep", "report", "drive", "render")
 #: Run commands: their flags come from their ``Params``, so building them imports the command's
 #: module; only the subcommand being run (or asked for ``--help``) is built in full.
 RUN_SUBCOMMANDS = ("explore", "anomaly", "drive")

@@ -31,6 +31,7 @@ from typing import Any, Literal, Union, get_args, get_origin
 from pydantic import BaseModel
 from pydantic.fields import FieldInfo
 
+from marsbullet.cli.outputs import add_video_arguments, traced_run
 from marsbullet.core.config import validate
 from marsbullet.core.errors import InputError
 from marsbullet.runs import check_seed, dumps, get_command
@@ -337,6 +338,7 @@ def add_params_arguments(
         "--seed", type=_seed, default=0, metavar="S", help="run seed, a non-negative integer (0)"
     )
     run.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+    add_video_arguments(run)
 
 
 # -- from a namespace to a run -------------------------------------------------------------------
@@ -405,7 +407,7 @@ class RunCLI:
         try:
             params = validate(model, given)
             only_with_errors(model, params, flags)
-            record = command.module.run(params, args.seed)
+            record = traced_run(command.module.run, params, args.seed, args)
         except InputError as exc:  # also what the run finds later, e.g. a malformed map file
             raise as_flag(exc, model, flags, self.internal) from None
         if args.json:

@@ -28,6 +28,7 @@ import time
 import traceback
 from collections.abc import Callable
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any, TypeVar
 
 from marsbullet.runs import run_module
@@ -70,7 +71,12 @@ def _worker_id() -> str:
 
 
 def _run_module(task: Task) -> dict[str, Any]:
-    return run_module(task.module, task.params, task.seed)
+    if task.trace_dir is None:
+        return run_module(task.module, task.params, task.seed)
+    from marsbullet.video.trace import TraceWriter  # only sweeps that keep traces pay for it
+
+    writer = TraceWriter(Path(task.trace_dir) / f"{task.key}.npz")
+    return run_module(task.module, task.params, task.seed, hooks=[writer])
 
 
 def _with_alarm(fn: Callable[[], T], timeout: float) -> T:

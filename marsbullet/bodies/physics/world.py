@@ -14,13 +14,10 @@ URDF caches, memory - leaks into the next run in the same process.
 from __future__ import annotations
 
 import contextlib
-import ctypes
 import functools
 import math
-import os
-import sys
 import time
-from collections.abc import Iterator, Sequence
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
@@ -50,29 +47,13 @@ from marsbullet.bodies.physics.urdf import read_rover_urdf
 from marsbullet.core.assets import asset_path
 from marsbullet.core.errors import InputError
 from marsbullet.core.seeding import Streams
+from marsbullet.core.stdio import c_stdout_to_stderr as _stdout_to_stderr
 from marsbullet.terrain.heightfield import Heightfield, HeightfieldConfig, build_heightfield
 from marsbullet.terrain.maps import TerrainMap
 
-_LIBC = ctypes.CDLL(None)
 DEFAULT_MILL = MillSpec()
 SPAWN_CLEARANCE = 0.03  # [m] wheels start this far above the ground hit by the spawn ray
 SIGHT_TARGET_HEIGHT = 0.1  # [m] a cell counts as seen if this point above its centre is visible
-
-
-@contextlib.contextmanager
-def _stdout_to_stderr() -> Iterator[None]:
-    """PyBullet's C code prints to fd 1 (e.g. "argv[0]="), which would corrupt --json output."""
-    fd = 1  # the C-level stdout, whatever Python's sys.stdout has been replaced with
-    with contextlib.suppress(Exception):
-        sys.stdout.flush()
-    saved = os.dup(fd)
-    try:
-        os.dup2(2, fd)
-        yield
-    finally:
-        _LIBC.fflush(None)  # C stdio buffers what PyBullet printed: flush it to stderr
-        os.dup2(saved, fd)
-        os.close(saved)
 
 
 class PhysicsWorld:
