@@ -91,7 +91,9 @@ class GridExplorationBody:
         return kernels.disk_cells(self.cells[k], self.width, self.height, self._dx, self._dy)
 
     def _dist(self, a: int, b: int) -> float:
-        ca, cb = self.position(a), self.position(b)
+        # inline, not position(): the brain asks for links thousands of times a run
+        ca = self.base_cell if a == BASE else self.cells[a]
+        cb = self.base_cell if b == BASE else self.cells[b]
         return math.hypot(ca % self.width - cb % self.width, ca // self.width - cb // self.width)
 
     def short_link(self, a: int, b: int) -> bool:

@@ -44,9 +44,11 @@ class DataLedger:
         self.n_robots = n_robots
         self.base_bit = np.uint16(1 << 15)
         self.holders = np.zeros(values.size, dtype=np.uint16)
+        # made once: bit() is asked for at every cell a robot enters
+        self._bits = [np.uint16(1 << k) for k in range(n_robots)]
 
     def bit(self, robot: int) -> np.uint16:
-        return np.uint16(1 << robot)
+        return self._bits[robot]
 
     def exchange(self, a: int, b: int | None) -> None:
         """Two-way transfer of everything between robots ``a`` and ``b`` (``None`` = the base)."""
