@@ -58,6 +58,14 @@ def register(sub: argparse._SubParsersAction) -> None:
         default=None,
         help="physics body: sense only cells in line of sight over the terrain",
     )
+    p.add_argument(
+        "--fault",
+        action="append",
+        default=None,
+        metavar="SPEC",
+        help="fault to inject (repeatable): lose:ROBOT@TICK, dropout:P, burst:P_BAD,P_GOOD, "
+        "base-down:T0-T1, stall:ROBOT@TICK+TICKS (physics); docs/faults.md",
+    )
     add_run_arguments(p)
     p.set_defaults(handler=handle)
 
@@ -81,8 +89,9 @@ def handle(args: argparse.Namespace) -> int:
         "body": args.body,
         "cell_size": args.cell_size,
         "line_of_sight": args.line_of_sight,
+        "faults": args.fault,
     }
-    params = params_from_args(exploration.Params, values)
+    params = params_from_args(exploration.Params, values, {"faults": "--fault"})
     if args.seed < 0:
         raise InputError("--seed", "must be a non-negative integer")
     try:

@@ -32,4 +32,6 @@ def validate(model: type[M], data: dict[str, Any]) -> M:
         msg = err["msg"]
         if err["type"] == "extra_forbidden":
             msg = "unknown parameter"
+        elif err["type"] == "value_error" and "error" in err.get("ctx", {}):
+            msg = str(err["ctx"]["error"])  # a validator's own message, without pydantic's prefix
         raise InputError(field, msg) from None

@@ -12,16 +12,19 @@ from collections.abc import Sequence
 from typing import Any, Literal
 
 import numpy as np
-from pydantic import Field, model_validator
+from pydantic import Field, ValidationInfo, field_validator, model_validator
 
 from marsbullet.bodies.grid.exploration import GridExplorationBody
 from marsbullet.brain.exploration.mission import ExplorationBrain, ExplorationConfig
 from marsbullet.brain.planner import Planner
 from marsbullet.core.config import StrictModel
+from marsbullet.core.errors import InputError
 from marsbullet.core.seeding import Streams
 from marsbullet.episode import Hook, run_episode
 from marsbullet.episode.exploration import ExplorationEpisode, ExplorationRecorder
 from marsbullet.episode.hooks import EventLog
+from marsbullet.faults.hooks import FaultHook
+from marsbullet.faults.spec import parse_faults
 from marsbullet.terrain.maps import IMPASSABLE, TerrainMap, generate_rugged, load_map
 
 # The paper compares a minimum and a maximum connectionTime without giving values. These two
@@ -51,6 +54,30 @@ class Params(StrictModel):
     line_of_sight: bool = False  # physics: sense only cells in line of sight over the terrain
     max_steps: int = Field(50_000, ge=1)
     record_every: int = Field(10, ge=1)
+    faults: list[str] = Field(
+        default_factory=list,
+        description="fault schedule, one spec each (repeatable --fault): lose:ROBOT@TICK "
+        "(ROBOT an id or 'any', TICK an integer or A-B drawn uniformly), dropout:P, "
+        "burst:P_BAD,P_GOOD, base-down:T0-T1, stall:ROBOT@TICK+TICKS (physics body); "
+        "docs/faults.md",
+    )
+
+    @field_validator("faults")
+    @classmethod
+    def _valid_faults(cls, value: list[str], info: ValidationInfo) -> list[str]:
+        # checked here, so a sweep rejects a bad schedule before any run starts
+        try:
+            parse_faults(value, info.data.get("robots"), info.data.get("body"))
+        except InputError as exc:
+            raise ValueError(exc.message) from None
+        return value
+
+    def model_dump(self, **kwargs: Any) -> dict[str, Any]:
+        # No faults: the dump (run record, sweep run keys) stays what it was before faults.
+        out = super().model_dump(**kwargs)
+        if not self.faults:
+            out.pop("faults", None)
+        return out
 
     @model_validator(mode="after")
     def _positive_costs(self) -> Params:
@@ -94,6 +121,8 @@ def run(params: Params, seed: int, hooks: Sequence[Hook] = ()) -> dict[str, Any]
     brain = ExplorationBrain(
         passable, costs, params.robots, start, config, cell_values, rngs, accessible
     )
+    if params.faults:
+        hooks = [*hooks, FaultHook(parse_faults(params.faults), streams, params.robots)]
     if params.body == "grid":
         body = GridExplorationBody(
             (h, w),
@@ -114,6 +143,18 @@ def run(params: Params, seed: int, hooks: Sequence[Hook] = ()) -> dict[str, Any]
         "map_name": terrain.name,
         "movement_per_cell": record[metric],
         **record,
+        **_fault_record(params, brain, hooks),
+    }
+
+
+def _fault_record(params: Params, brain: ExplorationBrain, hooks: Sequence[Hook]) -> dict:
+    """The fault keys every record has (0 / [] without faults)."""
+    fault = next((h for h in hooks if isinstance(h, FaultHook)), None)
+    return {
+        "faults": list(params.faults),
+        **brain.loss_stats(),
+        "dropped_links": 0 if fault is None else fault.dropped_links,
+        "stall_reason": brain.stall_reason() if brain.stalled else "",
     }
 
 

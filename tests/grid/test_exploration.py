@@ -193,14 +193,13 @@ def test_time_series_are_sampled_every_record_every_ticks():
 
 
 def test_a_mission_that_cannot_go_on_stops_as_stalled():
-    # one robot, lost at once (as a tipped rover is): no cell is ever entered again
+    # one robot that never enters a cell: stalled after stall_ticks; lost: stalled at once
     passable = np.ones((9, 9), dtype=bool)
     cfg = ExplorationConfig(strategy="base", stall_ticks=20)
     brain = ExplorationBrain(
         passable, np.ones(81), 1, 40, cfg, np.ones(81), [np.random.default_rng(0)]
     )
     brain.sense(0, np.array([40]))
-    brain.lost(0)
 
     class Links:
         def position(self, k):
@@ -217,6 +216,14 @@ def test_a_mission_that_cannot_go_on_stops_as_stalled():
         assert not brain.stalled
     brain.communicate(21, Links())
     assert brain.stalled and not brain.done
+    assert "no robot moved" in brain.stall_reason()
+
+    lone = ExplorationBrain(
+        passable, np.ones(81), 1, 40, cfg, np.ones(81), [np.random.default_rng(0)]
+    )
+    lone.sense(0, np.array([40]))
+    lone.lost(0)  # as a tipped rover is: nobody is left
+    assert lone.stalled and lone.stall_reason() == "every robot lost"
 
 
 def test_entering_a_later_path_cell_drops_the_skipped_ones():

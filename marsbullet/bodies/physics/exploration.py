@@ -77,6 +77,8 @@ class PhysicsExplorationBody:
         self.cells = [self._cell(k) for k in range(n_robots)]
         self._sent: list[tuple[int, ...] | None] = [None] * n_robots
         self._halted = [False] * n_robots
+        self._substep = 0  # control periods run so far
+        self._stalled_until = [0] * n_robots  # substep a stalled motor turns again (faults)
 
     def _pass_through_base(self) -> None:
         """Rovers do not collide with the base station's mast: on the grid the base shares its
@@ -116,7 +118,7 @@ class PhysicsExplorationBody:
 
     def command(self, k: int, path: Sequence[int]) -> None:
         """Hand the rover the next cells of its brain path (only when the plan changed)."""
-        if self._halted[k]:
+        if self._halted[k] or self._substep < self._stalled_until[k]:
             return
         ahead = tuple(itertools.islice(path, LOOKAHEAD_CELLS))
         rover = self.rovers[k]
@@ -131,6 +133,7 @@ class PhysicsExplorationBody:
     def advance(self) -> list[BodyReport]:
         """One control period of physics; report cell entries, stuck and tipped rovers."""
         self.world.step()
+        self._substep += 1
         reports = []
         for k, rover in enumerate(self.rovers):
             if self._halted[k]:
@@ -147,6 +150,13 @@ class PhysicsExplorationBody:
                 rover.stop()
                 self._sent[k] = None  # re-issue whatever the brain plans next
         return reports
+
+    def stall(self, k: int, ticks: int) -> None:
+        """Fault injection: the wheels stop for ``ticks`` brain ticks (a stuck motor); then the
+        rover takes up whatever the brain plans. Not reported as blocked: the terrain is fine."""
+        self._stalled_until[k] = self._substep + ticks * self.substeps_per_tick
+        self.rovers[k].stop()
+        self._sent[k] = None
 
     def halt(self, k: int) -> None:
         """The rover is out of the mission: wheels stop for good."""

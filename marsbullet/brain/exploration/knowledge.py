@@ -68,3 +68,11 @@ class DataLedger:
         return np.bincount(robot, weights=self.values[alone], minlength=self.n_robots).astype(
             np.int64
         )
+
+    def drop(self, robot: int) -> np.ndarray:
+        """Robot ``robot`` is gone with everything it held: clear its bit everywhere and return
+        the cells whose data only it held (now held by nobody)."""
+        bit = self.bit(robot)
+        only = np.flatnonzero(self.holders == bit)
+        self.holders &= ~bit
+        return only

@@ -60,6 +60,10 @@ class ExplorationConfig:
     # A run stops as stalled after this many ticks in which no robot entered a cell and no
     # exchange happened (possible only where robots get stuck or lost: the physics body).
     stall_ticks: int = 100
+    # Base outage: a robot that has arrived at the base and got no exchange for ``base_wait``
+    # ticks explores again and drives back ``base_retry`` ticks later (docs/faults.md).
+    base_wait: int = 20
+    base_retry: int = 50
 
 
 @dataclass(frozen=True)
@@ -90,6 +94,8 @@ class RobotState:
     meeting_deadline: int = 0
     retry_at: int = 0
     lost_unique_data: int = 0  # data only this robot held when it was lost
+    cells_lost: int = 0  # accessible cells only it had seen, to be seen again
+    base_wait_until: int = -1  # arrived at a silent base: give up at this tick (-1: not waiting)
 
 
 @dataclass
@@ -136,6 +142,8 @@ class ExplorationBrain:
         self._tick = 0
         self.events: list[Event] = []  # drained by the episode loop every tick
         self._now = 0  # the tick being run (event time stamps)
+        self.lost_order: list[int] = []  # robots lost, in order
+        self.moves_at_first_loss: int | None = None  # team moves when the first robot was lost
 
     # ------------------------------------------------------------------ queries
 
@@ -176,6 +184,28 @@ class ExplorationBrain:
         """Data units that were held only by robots when they were lost."""
         return sum(r.lost_unique_data for r in self.robots)
 
+    def loss_stats(self) -> dict[str, Any]:
+        """What losses cost: robots lost (in order), data only they held, accessible cells only
+        they had seen (seen again before the run could complete), team moves since the first."""
+        moves = sum(r.moves for r in self.robots)
+        first = self.moves_at_first_loss
+        return {
+            "lost_robots": list(self.lost_order),
+            "lost_unique_data": self.lost_unique_data(),
+            "cells_lost": sum(r.cells_lost for r in self.robots),
+            "extra_moves_after_loss": 0 if first is None else moves - first,
+        }
+
+    def stall_reason(self) -> str:
+        """Why the mission cannot go on ("" while it can)."""
+        if self.done:
+            return ""
+        if not self.active_robots():
+            return "every robot lost"
+        if self._tick - self._last_progress > self.config.stall_ticks:
+            return f"no robot moved or exchanged for {self.config.stall_ticks} ticks"
+        return ""
+
     def begin_tick(self, tick: int) -> None:
         """Tick ``tick`` (1-based) starts: stamps the events the body's reports cause."""
         self._now = tick
@@ -196,7 +226,9 @@ class ExplorationBrain:
     def stalled(self) -> bool:
         """No robot has entered a cell or exchanged data for ``stall_ticks`` ticks: the mission
         cannot go on (every robot lost, or the cells left unreachable for the rovers)."""
-        return self._tick - self._last_progress > self.config.stall_ticks
+        if self._tick - self._last_progress > self.config.stall_ticks:
+            return True
+        return bool(self.lost_order) and len(self.lost_order) == len(self.robots)
 
     # ------------------------------------------------------------------ body interface
 
@@ -266,11 +298,22 @@ class ExplorationBrain:
         self._event(EventKind.YIELDED, k, cell=int(cell))
 
     def lost(self, k: int) -> None:
-        """Robot k is out of the mission (e.g. tipped over): the data only it held is lost."""
+        """Robot k is out of the mission (tipped over, failed): the data only it held is gone.
+
+        Its copies leave the ledger; cells nobody else holds are unseen again for the team, so
+        the run completes only once the others have seen them (they never knew those cells:
+        knowledge travels with the data)."""
         r = self.robots[k]
         if r.mode is Mode.LOST:
             return
         r.lost_unique_data = int(self.ledger.unique_per_robot()[k])
+        gone = self.ledger.drop(k)
+        self.team_seen[gone] = False
+        r.cells_lost = int(self.accessible[gone].sum())
+        self.accessible_seen -= r.cells_lost
+        if self.moves_at_first_loss is None:
+            self.moves_at_first_loss = sum(rb.moves for rb in self.robots)
+        self.lost_order.append(k)
         self._event(EventKind.LOST, k, value=r.lost_unique_data)
         r.mode = Mode.LOST
         r.path.clear()
@@ -299,13 +342,16 @@ class ExplorationBrain:
         """Exchanges between partners in range, then threshold checks and requests."""
         self._tick = self._now = tick
         for r in self.robots:
-            if r.mode is Mode.TO_BASE and links.short_link(r.rid, BASE):
-                self._exchange(r, None)
+            if r.mode is Mode.TO_BASE:
+                if links.short_link(r.rid, BASE):
+                    self._exchange(r, None)
+                elif not r.path:
+                    self._wait_for_base(r, tick)
             elif r.mode is Mode.TO_MEETING and r.partner is not None:
                 p = self.robots[r.partner]
-                if p.mode is Mode.LOST:
-                    self._abort(r, p, tick)
-                elif links.short_link(r.rid, p.rid):
+                # A lost partner's radio is dead; the robot cannot tell it from one that is late,
+                # so it waits for the meeting's deadline like for any partner that does not come.
+                if p.mode is not Mode.LOST and links.short_link(r.rid, p.rid):
                     self._exchange(r, p)
                 elif tick > r.meeting_deadline:
                     self._abort(r, p, tick)
@@ -328,6 +374,17 @@ class ExplorationBrain:
         r.mode = Mode.TO_BASE
         r.path = deque(route[1:])
 
+    def _wait_for_base(self, r: RobotState, tick: int) -> None:
+        """At the base, no exchange (an outage, or dropped links): wait ``base_wait`` ticks,
+        then explore again and come back after ``base_retry`` ticks (bounded, no livelock)."""
+        if r.base_wait_until < 0:
+            r.base_wait_until = tick + self.config.base_wait
+        elif tick >= r.base_wait_until:
+            self._event(EventKind.MEETING_ABORTED, r.rid, BASE, self.start)
+            r.mode = Mode.EXPLORE
+            r.base_wait_until = -1
+            r.retry_at = tick + self.config.base_retry
+
     def _request_rendezvous(self, r: RobotState, tick: int, links: LinkOracle) -> None:
         """Ask partners (nearest first) over the long-range link; first acceptance wins.
 
@@ -339,7 +396,12 @@ class ExplorationBrain:
         self.counters.requests += 1
         self._event(EventKind.REQUEST, r.rid)
         here = links.position(r.rid)
-        peers = [p for p in self.robots if p.rid != r.rid and links.long_link(r.rid, p.rid)]
+        # a lost robot's radio is dead: it never answers
+        peers = [
+            p
+            for p in self.robots
+            if p.rid != r.rid and p.mode is not Mode.LOST and links.long_link(r.rid, p.rid)
+        ]
         peers.sort(key=lambda p: (self._euclid(here, links.position(p.rid)), p.rid))
         for p in peers:
             if p.mode is not Mode.EXPLORE:
@@ -424,6 +486,7 @@ class ExplorationBrain:
         r.mode = Mode.EXPLORE
         r.partner = None
         r.meeting_cell = -1
+        r.base_wait_until = -1
         r.new_data = 0
         r.path.clear()
 
