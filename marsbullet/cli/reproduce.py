@@ -9,7 +9,7 @@ from pathlib import Path
 
 from marsbullet.core.errors import InputError
 
-STUDIES = ("exploration", "anomaly")
+STUDIES = ("exploration", "anomaly", "risk")
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -23,7 +23,9 @@ def register(sub: argparse._SubParsersAction) -> None:
         "shared} with extended_gradients -> Figs 4-5 and a Fig 3 single run. Runs over local "
         "worker processes; PNG + CSV.",
     )
-    p.add_argument("study", nargs="?", default="exploration", help="exploration | anomaly")
+    p.add_argument(
+        "study", nargs="?", default="exploration", help="exploration | anomaly | risk (faults)"
+    )
     p.add_argument("--out", type=Path, default=None, help="default results/<study>")
     p.add_argument("--workers", type=int, default=2, help="local worker processes (default 2)")
     p.add_argument("--seeds", type=int, default=20, help="runs per configuration (default 20)")
@@ -44,6 +46,13 @@ def handle(args: argparse.Namespace) -> int:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise InputError("--out", f"cannot create {out}: {exc.strerror}") from None
+    if args.study == "risk":
+        from marsbullet.studies.risk import reproduce as risk
+
+        files = risk(out, seeds, args.workers)
+        sys.stdout.write((out / "risk.md").read_text())
+        sys.stdout.write(f"\nwrote {out}/: {', '.join(files)}\n")
+        return 0
     if args.study == "anomaly":
         from marsbullet.studies.anomaly import reproduce_figs
 
