@@ -27,6 +27,7 @@ from typing import Any
 
 from marsbullet.core.errors import InputError
 from marsbullet.sweep.execute import Outcome, execute_task, hard_grace
+from marsbullet.sweep.shm import clean_stale_semaphores, tag_semaphores
 from marsbullet.sweep.spec import Task
 
 BACKENDS = ("local", "dask")
@@ -88,6 +89,9 @@ def run_local(
     """
     if workers < 1:
         raise InputError("--workers", "the local backend needs at least one worker")
+    # semaphores a kill -9 left behind: remove stale ones of ours, name ours so a later sweep can
+    clean_stale_semaphores()
+    tag_semaphores()
     ctx = mp.get_context("spawn")
     pending: deque[Task] = deque(tasks)
     suspects: deque[Task] = deque()  # shared a pool that broke: re-run alone
