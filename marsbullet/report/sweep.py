@@ -265,6 +265,10 @@ def _as_text(value: Any) -> str:
     return canonical_json(plain(value))
 
 
+# Numeric lists that are sets, not series over time: the robots lost, the fault specs echoed.
+NOT_SERIES = frozenset({"lost_robots", "faults"})
+
+
 def series_columns(runs: pd.DataFrame) -> list[str]:
     """Columns holding a 1-D numeric list in every finished run that has them (echoes of a
     list-valued parameter, e.g. ``inputs.size``, excepted)."""
@@ -275,9 +279,9 @@ def series_columns(runs: pd.DataFrame) -> list[str]:
     }
     out = []
     for col in runs.columns:
-        if col.startswith(PARAM_PREFIX):
+        if col.startswith(PARAM_PREFIX) or col in NOT_SERIES:
             continue
-        cells = [v for v in runs[col] if isinstance(v, (list, np.ndarray))]
+        cells = [v for v in runs[col] if isinstance(v, (list, np.ndarray)) and len(v)]
         if not cells:
             continue
         text = [_as_text(v) if isinstance(v, (list, np.ndarray)) else None for v in runs[col]]
