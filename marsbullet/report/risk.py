@@ -117,11 +117,22 @@ def loss_figure(rows: list[dict[str, Any]], path: Path) -> None:
         )
         axes[2].plot(n, [r["cells_lost"] for r in sel], color=color, marker="o", label=s)
     titles = (
-        "data lost when one robot fails",
+        "data lost when one robot fails (symlog)",
         "extra ticks to finish (vs fault-free)",
-        "cells lost (seen again)",
+        "cells lost, seen again (symlog)",
     )
     ylabels = ("data units", "ticks", "cells")
+    # one robot under rendezvous never transfers: it loses everything, orders of magnitude more
+    for ax in (axes[0], axes[2]):
+        ax.set_yscale("symlog", linthresh=10)
+    if any(r["completed"] == 0 for r in rows):
+        axes[1].annotate(
+            "1 robot: no run completes (its only robot is lost)",
+            xy=(0.02, 0.02),
+            xycoords="axes fraction",
+            fontsize=8,
+            color="0.35",
+        )
     for ax, title, ylabel in zip(axes, titles, ylabels, strict=True):
         ax.set_title(title)
         ax.set_xlabel("robots")
@@ -141,7 +152,7 @@ def dropout_figure(rows: list[dict[str, Any]], path: Path) -> None:
     plt = _plt()
     metrics = (("steps", "ticks to finish"), ("unique_at_risk", "mean unique data at risk"))
     metrics += (("exchanges", "exchanges"),)
-    fig, axes = plt.subplots(1, 3, figsize=(14, 4.4))
+    fig, axes = plt.subplots(1, 3, figsize=(14, 5.0))
     styles = {2: ":", 3: "-.", 4: "--", 5: "-"}
     for ax, (key, title) in zip(axes, metrics, strict=True):
         for s, color in COLORS.items():
@@ -164,8 +175,9 @@ def dropout_figure(rows: list[dict[str, Any]], path: Path) -> None:
         ax.set_xlabel("link dropout probability p")
         ax.set_xticks(sorted({r["dropout"] for r in rows}))
         ax.grid(alpha=0.3)
-    axes[0].legend(fontsize=7, ncol=2)
+    handles, labels = axes[0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="lower center", ncol=4, fontsize=8)  # below: no data hidden
     fig.suptitle("Link dropout — rugged map, connectionTime 400 (mean over seeds)")
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0.12, 1, 1))
     fig.savefig(path, dpi=120)
     plt.close(fig)
