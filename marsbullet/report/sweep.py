@@ -268,14 +268,18 @@ def series_matrix(values: list[Any], pad: str) -> np.ndarray:
     return out
 
 
+# Numeric lists that are sets, not series over time: the robots lost, the fault specs echoed.
+NOT_SERIES = frozenset({"lost_robots", "faults"})
+
+
 def series_columns(runs: pd.DataFrame) -> list[str]:
     """Columns holding a 1-D numeric list in every finished run that has them (echoes of a
     list-valued parameter, e.g. ``params.size``, excepted)."""
     out = []
     for col in runs.columns:
-        if is_echo(col, runs):
+        if is_echo(col, runs) or col in NOT_SERIES:
             continue
-        cells = [v for v in runs[col] if isinstance(v, (list, np.ndarray))]
+        cells = [v for v in runs[col] if isinstance(v, (list, np.ndarray)) and len(v)]
         if not cells:
             continue
         try:

@@ -110,7 +110,8 @@ def _documented_command_lines() -> list[list[str]]:
     """Every ``marsbullet explore|anomaly|drive ...`` line of README.md and docs/*.md."""
     lines = []
     for path in [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]:
-        for line in path.read_text(encoding="utf-8").splitlines():
+        text = path.read_text(encoding="utf-8").replace("\\\n", " ")  # shell line continuations
+        for line in text.splitlines():
             m = re.match(r"\s*marsbullet (explore|anomaly|drive)\b(.*)$", line)
             if m:
                 argv = shlex.split(m.group(0).split("#")[0])[1:]
