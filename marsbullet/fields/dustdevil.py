@@ -108,9 +108,31 @@ class DustDevilField:
             grad += g
         return value, grad
 
+    def _value_profile(self, dx: np.ndarray, dy: np.ndarray, z: np.ndarray, devil: DustDevil):
+        """One devil's value only; subclasses may override to skip the gradient."""
+        return self._profile(dx, dy, z, devil)[0]
+
     def value(self, points: np.ndarray, t: float = 0.0) -> np.ndarray:
-        """E_z [V/m] at ``points`` (..., 3) [m] and time ``t`` [s]."""
-        return self._evaluate(points, t)[0]
+        """E_z [V/m] at ``points`` (..., 3) [m] and time ``t`` [s].
+
+        The same arithmetic as :meth:`gradient`'s value, without the gradient: field mills
+        sample this at 20 Hz, where the discarded gradient cost as much as the value."""
+        p = np.asarray(points, dtype=float)
+        if p.shape[-1] != 3:
+            raise ValueError(f"points must have shape (..., 3), got {p.shape}")
+        value = None
+        for devil in self.devils:
+            if not devil.active(t):
+                continue
+            dt = t - devil.t_start  # = DustDevil.position, without building an array
+            v = self._value_profile(
+                p[..., 0] - (devil.x + devil.vx * dt),
+                p[..., 1] - (devil.y + devil.vy * dt),
+                p[..., 2],
+                devil,
+            )
+            value = v if value is None else value + v
+        return np.zeros(p.shape[:-1]) if value is None else value
 
     def gradient(self, points: np.ndarray, t: float = 0.0) -> np.ndarray:
         """Spatial gradient of E_z [V/m/m] at ``points`` (..., 3) -> (..., 3)."""
@@ -139,6 +161,9 @@ class PaperField(DustDevilField):
         coef = np.where(inside, 0.0, -2.0 * s / (r2 * r2))
         grad = np.stack([coef * dx, coef * dy, np.zeros_like(dx)], axis=-1)
         return value, grad
+
+    def _value_profile(self, dx, dy, z, devil):
+        return devil.strength / np.maximum(dx * dx + dy * dy, self.core_radius(devil) ** 2)
 
 
 class ImageChargeField(DustDevilField):
@@ -177,6 +202,12 @@ class ImageChargeField(DustDevilField):
             gy += sign * kq * (-3.0 * a * dy / d5)
             gz += sign * kq * ((rho2 - 2.0 * a * a) / d5)
         return value, np.stack([gx, gy, gz], axis=-1)
+
+    def value(self, points, t=0.0):
+        value = super().value(points, t)
+        if self.breakdown is not None:
+            value = np.clip(value, -self.breakdown, self.breakdown)
+        return value
 
     def _evaluate(self, points, t):
         value, grad = super()._evaluate(points, t)
