@@ -85,30 +85,45 @@ class MillSensor:
 
     def respond(self, t: float, e: float) -> float:
         """Advance the first-order lag to time ``t`` for field ``e``; return the lagged field."""
-        lag = self.spec.lag
-        if self._state is None or lag == 0:
-            self._state = e
-        else:  # exact first-order response to the input held since the last sample
-            a = 1.0 - math.exp(-(t - self._t_last) / lag)
-            self._state += (self._input - self._state) * a
-        self._input = e
-        self._t_last = t
+        self.schedule(t)
+        return self.lag(t, e)
+
+    def schedule(self, t: float) -> None:
+        """A sample is taken at ``t``: move the next due time on by one period."""
         period = 1.0 / self.spec.rate
         self._next += period
         if self._next <= t:  # control period longer than the sample period: no backlog
             self._next = t + period
+
+    def lag(self, t: float, e: float) -> float:
+        """The rotor's exact first-order response at ``t`` to the input held since the last
+        sample, then hold ``e``; returns the lagged field."""
+        lag = self.spec.lag
+        if self._state is None or lag == 0:
+            self._state = e
+        else:
+            a = 1.0 - math.exp(-(t - self._t_last) / lag)
+            self._state += (self._input - self._state) * a
+        self._input = e
+        self._t_last = t
         return self._state
 
 
 class MillBank:
-    """All field mills of a world, sampled together (:meth:`sample`): one vectorised field
-    evaluation per sample instant and one shared-instrument call per group of mills with the
-    same spec, which keeps 20 Hz sensing inside a step's overhead budget (docs/physics.md)."""
+    """All field mills of a world, sampled together.
+
+    The world queues (:meth:`queue`) each sample instant as it falls due, with the mast's
+    real position then, and flushes (:meth:`flush`) once per control period: one vectorised
+    field evaluation per instant, and one shared-instrument call for all the period's samples
+    when the mills share a spec. Noise is drawn in the same order as sampling one instant at a
+    time (a generator's normals do not depend on how the draws are split), so the readings are
+    the same; only the Python and numpy calls per sample are fewer (docs/physics.md)."""
 
     def __init__(self, field, rng: np.random.Generator) -> None:
         self.field = field
         self.rng = rng
         self._instruments: dict[tuple, Instrument] = {}
+        self._pending: list[tuple[float, list[MillSensor], list[tuple[float, float, float]]]] = []
 
     def _instrument(self, spec: MillSpec, mills: list[MillSensor]) -> Instrument:
         key = (spec, *map(id, mills))
@@ -121,26 +136,54 @@ class MillBank:
             self._instruments[key] = inst
         return inst
 
-    def sample(
+    def queue(
         self, t: float, mills: list[MillSensor], points: list[tuple[float, float, float]]
     ) -> None:
-        """Sample ``mills`` at ``points`` (x, y, z above ground) and time ``t``."""
-        true = np.asarray(self.field.value(np.array(points), t), np.float64).reshape(-1).tolist()
-        lagged = [m.respond(t, e) for m, e in zip(mills, true, strict=True)]
-        spec0 = mills[0].spec
-        if all(m.spec is spec0 or m.spec == spec0 for m in mills):
-            groups = [(spec0, list(range(len(mills))))]
-        else:
+        """Take a sample of ``mills`` at ``points`` (x, y, z above ground) at time ``t``; its
+        readings appear at the next :meth:`flush`."""
+        for m in mills:
+            m.schedule(t)
+        self._pending.append((t, mills, points))
+
+    def flush(self) -> None:
+        """Evaluate the field and the instrument for every queued sample, in time order."""
+        pending, self._pending = self._pending, []
+        if not pending:
+            return
+        trues, lagged = [], []
+        for t, mills, points in pending:
+            true = self.field.value(np.array(points), t)
+            true = np.asarray(true, np.float64).reshape(-1).tolist()
+            trues.append(true)
+            lagged.append([m.lag(t, e) for m, e in zip(mills, true, strict=True)])
+        spec0 = pending[0][1][0].spec
+        if all(m.spec is spec0 or m.spec == spec0 for _, mills, _ in pending for m in mills):
+            # one instrument call for the whole period, noise in sampling order
+            every = [m for _, mills, _ in pending for m in mills]
+            inst = self._instrument(spec0, every)
+            flat = [e for row in lagged for e in row]
+            values = iter(inst.measure(np.array(flat), self.rng).tolist())
+            for (t, mills, points), true in zip(pending, trues, strict=True):
+                for m, (x, y, z), e, v in zip(mills, points, true, values, strict=False):
+                    m.readings.append(Reading(t, x, y, z, v, e))
+            return
+        for (t, mills, points), true, lag_row in zip(pending, trues, lagged, strict=True):
             by_spec: dict[MillSpec, list[int]] = {}
             for k, m in enumerate(mills):
                 by_spec.setdefault(m.spec, []).append(k)
-            groups = list(by_spec.items())
-        for spec, idx in groups:
-            inst = self._instrument(spec, [mills[k] for k in idx])
-            values = inst.measure(np.array([lagged[k] for k in idx]), self.rng).tolist()
-            for k, v in zip(idx, values, strict=True):
-                x, y, z = points[k]
-                mills[k].readings.append(Reading(t, x, y, z, v, true[k]))
+            for spec, idx in by_spec.items():
+                inst = self._instrument(spec, [mills[k] for k in idx])
+                values = inst.measure(np.array([lag_row[k] for k in idx]), self.rng).tolist()
+                for k, v in zip(idx, values, strict=True):
+                    x, y, z = points[k]
+                    mills[k].readings.append(Reading(t, x, y, z, v, true[k]))
+
+    def sample(
+        self, t: float, mills: list[MillSensor], points: list[tuple[float, float, float]]
+    ) -> None:
+        """Sample ``mills`` at ``points`` (x, y, z above ground) and time ``t`` now."""
+        self.queue(t, mills, points)
+        self.flush()
 
 
 @dataclass(frozen=True)

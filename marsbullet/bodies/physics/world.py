@@ -78,6 +78,7 @@ class PhysicsWorld:
         self.steps = 0  # control steps taken
         self.physics_cpu = 0.0  # [s] CPU spent inside stepSimulation (for overhead figures)
         self.rovers: list[Rover] = []
+        self._milled: list[Rover] = []  # rovers with a field mill
         self.stations: list[Station] = []
         self.transfers: list[Transfer] = []
         self._radio_rng = self.streams.rng("radio")
@@ -202,6 +203,7 @@ class PhysicsWorld:
         )
         self.rovers.append(rover)
         if mill_obj is not None:
+            self._milled.append(rover)
             self._mill_next = self.time  # sample the new mill at the next opportunity
         return rover
 
@@ -238,6 +240,7 @@ class PhysicsWorld:
         for rover in self.rovers:
             rover.after_step(self.time)
         self._sample_mills(self.time)
+        self._mills.flush()
         self._advance_transfers(dt)
 
     def _physics_steps(self) -> None:
@@ -263,18 +266,21 @@ class PhysicsWorld:
                 self._sample_mills(t_start + done * pdt, fresh=True)
 
     def _sample_mills(self, t: float, fresh: bool = False) -> None:
+        """Queue a sample of every mill due at ``t`` (the bank evaluates them at the end of
+        the step, :meth:`MillBank.flush`)."""
         if self._mill_next is None or t + 1e-9 < self._mill_next:
             return
-        due = [r for r in self.rovers if r.mill is not None and r.mill.due(t)]
-        if due:
-            height = self.heightfield.height_xy
-            points = []
-            for r in due:
+        height = self.heightfield.height_xy
+        mills, points = [], []
+        for r in self._milled:
+            m = r.mill
+            if t + 1e-9 >= m.next_due:
                 x, y, z = r.mill_position(fresh=fresh)
+                mills.append(m)
                 points.append((x, y, z - height(x, y)))  # the Field protocol: z above ground
-            self._mills.sample(t, [r.mill for r in due], points)
-        nexts = [r.mill.next_due for r in self.rovers if r.mill is not None]
-        self._mill_next = min(nexts) if nexts else None
+        if mills:
+            self._mills.queue(t, mills, points)
+        self._mill_next = min(r.mill.next_due for r in self._milled)
 
     def run(self, seconds: float, until=None) -> None:
         """Step for ``seconds`` of sim time, or until ``until(world)`` is true."""
