@@ -185,18 +185,45 @@ class Heightfield:
     def _rows_list(self) -> list[list[float]]:
         return self.heights.tolist()
 
-    def height_xy(self, x: float, y: float) -> float:
-        """:meth:`height_at` for one point, in plain Python (hot path: no numpy call)."""
-        u = min(max(x / self.spacing - 0.5, 0.0), self.rows - 1.0)
-        v = min(max(y / self.spacing - 0.5, 0.0), self.columns - 1.0)
-        i, j = min(int(u), self.rows - 2), min(int(v), self.columns - 2)
-        if i < 0 or j < 0:  # a single row or column of vertices
-            return float(self.heights[max(j, 0), max(i, 0)])
-        fu, fv = u - i, v - j
+    @cached_property
+    def height_xy(self):
+        """:meth:`height_at` for one point ``height_xy(x, y)``, in plain Python (hot path: no
+        numpy call; a closure over the grid's constants, built once)."""
+        d, rows, cols = self.spacing, self.rows, self.columns
+        u_max, v_max, i_max, j_max = rows - 1.0, cols - 1.0, rows - 2, cols - 2
         h = self._rows_list
-        lo = h[j][i] + fu * (h[j][i + 1] - h[j][i])
-        hi = h[j + 1][i] + fu * (h[j + 1][i + 1] - h[j + 1][i])
-        return lo + fv * (hi - lo)
+        if i_max < 0 or j_max < 0:  # a single row or column of vertices
+
+            def height_xy(x: float, y: float) -> float:
+                u = min(max(x / d - 0.5, 0.0), u_max)
+                v = min(max(y / d - 0.5, 0.0), v_max)
+                i, j = min(int(u), i_max), min(int(v), j_max)
+                if i < 0 or j < 0:
+                    return float(self.heights[max(j, 0), max(i, 0)])
+                return _bilinear(h, i, j, u - i, v - j)
+
+            return height_xy
+
+        def height_xy(x: float, y: float) -> float:
+            u = x / d - 0.5
+            u = 0.0 if u < 0.0 else (u_max if u > u_max else u)
+            v = y / d - 0.5
+            v = 0.0 if v < 0.0 else (v_max if v > v_max else v)
+            i = int(u)
+            j = int(v)
+            if i > i_max:
+                i = i_max
+            if j > j_max:
+                j = j_max
+            fu, fv = u - i, v - j
+            r0, r1 = h[j], h[j + 1]
+            a = r0[i]
+            lo = a + fu * (r0[i + 1] - a)
+            b = r1[i]
+            hi = b + fu * (r1[i + 1] - b)
+            return lo + fv * (hi - lo)
+
+        return height_xy
 
     @cached_property
     def cell_centre_heights(self) -> np.ndarray:
@@ -211,6 +238,12 @@ class Heightfield:
         coords = np.stack([p[..., 1].ravel(), p[..., 0].ravel()])
         z = map_coordinates(self.heights, coords, order=1, mode="nearest")
         return z.reshape(p.shape[:-1])
+
+
+def _bilinear(h, i: int, j: int, fu: float, fv: float) -> float:
+    lo = h[j][i] + fu * (h[j][i + 1] - h[j][i])
+    hi = h[j + 1][i] + fu * (h[j + 1][i + 1] - h[j + 1][i])
+    return lo + fv * (hi - lo)
 
 
 def build_heightfield(terrain: TerrainMap, config: HeightfieldConfig | None = None) -> Heightfield:

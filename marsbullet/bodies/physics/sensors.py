@@ -74,14 +74,10 @@ class MillSensor:
         self._state: float | None = None
         self._input = 0.0
         self._t_last = 0.0
-        self._next = 0.0
+        self.next_due = 0.0  # [s] when the next sample falls due (a plain attribute: polled)
 
     def due(self, t: float) -> bool:
-        return t + 1e-9 >= self._next
-
-    @property
-    def next_due(self) -> float:
-        return self._next
+        return t + 1e-9 >= self.next_due
 
     def respond(self, t: float, e: float) -> float:
         """Advance the first-order lag to time ``t`` for field ``e``; return the lagged field."""
@@ -91,9 +87,9 @@ class MillSensor:
     def schedule(self, t: float) -> None:
         """A sample is taken at ``t``: move the next due time on by one period."""
         period = 1.0 / self.spec.rate
-        self._next += period
-        if self._next <= t:  # control period longer than the sample period: no backlog
-            self._next = t + period
+        self.next_due += period
+        if self.next_due <= t:  # control period longer than the sample period: no backlog
+            self.next_due = t + period
 
     def lag(self, t: float, e: float) -> float:
         """The rotor's exact first-order response at ``t`` to the input held since the last
@@ -195,14 +191,23 @@ class OdometryNoise:
     heading_per_metre: float = 0.005  # [rad / m driven], 1 sigma
 
 
+ODOMETRY_BLOCK = 256  # control steps of odometry noise drawn per generator call
+
+
 class Odometry:
-    """Dead-reckoned pose: true body-frame increments corrupted by proportional noise."""
+    """Dead-reckoned pose: true body-frame increments corrupted by proportional noise.
+
+    The three normals per step come from a block drawn ahead (one generator call per
+    ``ODOMETRY_BLOCK`` steps, not one per step): the same numbers, in the same order, as
+    drawing three at a time, since this generator is the odometry's own stream."""
 
     def __init__(self, noise: OdometryNoise | None, rng: np.random.Generator) -> None:
         self.noise = noise
         self.rng = rng
         self.estimate: Pose | None = None
         self._last: Pose | None = None
+        self._normals: list[float] = []
+        self._k = 0
 
     def reset(self, pose: Pose) -> None:
         self.estimate = self._last = pose
@@ -221,7 +226,12 @@ class Odometry:
         dyaw = wrap_angle(true_pose.yaw - last.yaw)
         dist = math.hypot(fwd, side)
         n = self.noise
-        e1, e2, e3 = self.rng.standard_normal(3)
+        k, buf = self._k, self._normals
+        if k + 3 > len(buf):
+            buf = self._normals = self.rng.standard_normal(3 * ODOMETRY_BLOCK).tolist()
+            k = 0
+        e1, e2, e3 = buf[k], buf[k + 1], buf[k + 2]
+        self._k = k + 3
         fwd += n.per_metre * dist * e1
         dyaw += n.per_radian * abs(dyaw) * e2 + n.heading_per_metre * dist * e3
         est = self.estimate
