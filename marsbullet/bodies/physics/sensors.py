@@ -13,6 +13,9 @@ body adds what only a moving, time-stepped sensor has (REFERENCE.md; Boltek EFM-
   before the instrument model (gain is linear, so this equals lagging the mounted field):
   ``E_lag += (E_prev - E_lag) * (1 - exp(-dt / lag))``;
 * a per-instrument offset drawn once, uniformly in +-offset_max.
+
+The world draws each rover's offset from stream ``mill`` and its noise from stream ``sensor``
+(indexed by rover), the streams the grid anomaly body uses: one seed, the same instruments.
 """
 
 from __future__ import annotations
@@ -67,9 +70,17 @@ class MillSensor:
 
     The world samples all due mills together through a :class:`MillBank`."""
 
-    def __init__(self, spec: MillSpec, offset_rng: np.random.Generator) -> None:
+    def __init__(
+        self,
+        spec: MillSpec,
+        offset_rng: np.random.Generator,
+        noise_rng: np.random.Generator | None = None,
+    ) -> None:
         self.spec = spec
         self.offset = float(offset_rng.uniform(-spec.offset_max, spec.offset_max))
+        # own noise stream (as on the grid body); None: the bank's shared stream
+        self.noise_rng = noise_rng
+        self.instrument = Instrument(spec.noise, self.offset, spec.gain, spec.saturation)
         self.readings: list[Reading] = []
         self._state: float | None = None
         self._input = 0.0
@@ -127,6 +138,11 @@ class MillBank:
         """Sample ``mills`` at ``points`` (x, y, z above ground) and time ``t``."""
         true = np.asarray(self.field.value(np.array(points), t), np.float64).reshape(-1).tolist()
         lagged = [m.respond(t, e) for m, e in zip(mills, true, strict=True)]
+        if mills[0].noise_rng is not None:  # per-mill streams: draws match the grid body's
+            for m, e, (x, y, z), tv in zip(mills, lagged, points, true, strict=True):
+                v = float(m.instrument.measure(e, m.noise_rng))
+                m.readings.append(Reading(t, x, y, z, v, tv))
+            return
         spec0 = mills[0].spec
         if all(m.spec is spec0 or m.spec == spec0 for m in mills):
             groups = [(spec0, list(range(len(mills))))]

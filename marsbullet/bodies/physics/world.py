@@ -201,7 +201,10 @@ class PhysicsWorld:
         i = len(self.rovers)
         mill_obj = None
         if self.field is not None:
-            mill_obj = MillSensor(mill or DEFAULT_MILL, self.streams.rng("mill-offset", i))
+            # the grid anomaly body's streams: same seed, same offset and noise per robot
+            mill_obj = MillSensor(
+                mill or DEFAULT_MILL, self.streams.rng("mill", i), self.streams.rng("sensor", i)
+            )
         rover = Rover(
             self,
             i,
