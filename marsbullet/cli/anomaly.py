@@ -47,6 +47,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--mill-sigma", type=float, help="field-mill noise sigma V/m (default 0)")
     p.add_argument("--mill-offset", type=float, help="field-mill offset bound V/m (default 0)")
     p.add_argument("--mill-gain", type=float, help="field-mill mount gain (default 1)")
+    p.add_argument("--body", default="grid", help="grid (paper ABM) | physics (PyBullet rovers)")
+    p.add_argument("--map", help="flat | rugged | PATH hazard map (default: open field)")
+    p.add_argument("--cell-size", type=float, help="cell size in m (default 1)")
+    p.add_argument("--readings", help="physics: per_cell (default) | track (every mill sample)")
     add_run_arguments(p)
     p.set_defaults(handler=_handle)
 
@@ -59,6 +63,7 @@ def params_from_args(args: argparse.Namespace) -> dict[str, Any]:
         "field": args.field,
         "moving": args.moving,
         "devils": args.devils,
+        "body": args.body,
     }
     if args.devil_at:
         data["devil_list"] = [{"x": x, "y": y} for x, y in args.devil_at]
@@ -71,6 +76,9 @@ def params_from_args(args: argparse.Namespace) -> dict[str, Any]:
         "mill_sigma": args.mill_sigma,
         "mill_offset": args.mill_offset,
         "mill_gain": args.mill_gain,
+        "map": args.map,
+        "cell_size": args.cell_size,
+        "readings": args.readings,
     }
     data.update({k: v for k, v in optional.items() if v is not None})
     return data
@@ -91,5 +99,8 @@ def _handle(args: argparse.Namespace) -> int:
         f"final distance error {_fmt(record['final_distance_error'], 'm')}, "
         f"final strength error {_fmt(record['final_strength_error'], record['strength_units'])}"
     )
+    if "sim_time" in record:
+        summary += f"\n{params.body} body, map {record['map_name']}: {record['sim_time']:.0f} s"
+
     emit(record, args.json, summary)
     return 0

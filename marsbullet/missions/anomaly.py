@@ -19,6 +19,7 @@ import math
 from collections.abc import Sequence
 from typing import Any, Literal
 
+import numpy as np
 from pydantic import Field as PField
 
 from marsbullet.bodies.grid.anomaly import GridAnomalyBody
@@ -103,6 +104,27 @@ class Params(StrictModel):
     strength_min_distance: float = PField(5.0, ge=0)
     # nls
     nls_model: Literal["auto", "inverse_square", "image_charge"] = "auto"
+    # body (docs/anomaly.md "The physics body")
+    body: Literal["grid", "physics"] = PField(
+        "grid", description="grid: the paper's ABM; physics: PyBullet rovers, same brain"
+    )
+    map: str | None = PField(
+        None,
+        description="None: the open width x height field (grid; physics uses flat); "
+        "flat | rugged | PATH: a hazard map whose size replaces width x height and whose "
+        "impassable cells are never entered, on either body",
+    )
+    readings: Literal["per_cell", "track"] = PField(
+        "per_cell",
+        description="physics: one mill reading per step at the end of the drive (per_cell) or "
+        "every sample along the track at mill_rate (track)",
+    )
+    max_speed: float = PField(0.2, gt=0, description="physics: rover cruise speed [m/s]")
+    step_timeout: float = PField(
+        30.0, gt=0, description="physics: longest drive of one step [s] before it is cut off"
+    )
+    mill_rate: float = PField(20.0, gt=0, description="physics: field-mill sample rate [Hz]")
+    mill_lag: float = PField(0.1, ge=0, description="physics: field-mill response time [s]")
     # output
     record_tracks: bool = True
 
@@ -214,12 +236,47 @@ def _devil_json(d: DustDevil) -> dict[str, Any]:
     }
 
 
+def nearest_passable(
+    cells: Sequence[tuple[int, int]], passable: np.ndarray
+) -> list[tuple[int, int]]:
+    """Each cell, or — when it is impassable — the passable cell nearest to it (Euclidean; ties:
+    lower y, then lower x). Both bodies use it, so start points stay paired on rugged maps."""
+    ys, xs = np.nonzero(passable)
+    if len(xs) == 0:
+        raise InputError("map", "the map has no passable cell")
+    out = []
+    for x, y in cells:
+        if passable[y, x]:
+            out.append((int(x), int(y)))
+            continue
+        j = int(np.argmin((xs - x) ** 2 + (ys - y) ** 2))  # row-major: ties to lower y, x
+        out.append((int(xs[j]), int(ys[j])))
+    return out
+
+
+def _terrain(p: Params):
+    """The hazard map (None: the open field of the paper) and the params with its size."""
+    name = p.map if p.map is not None else ("flat" if p.body == "physics" else None)
+    if name is None:
+        return None, p
+    from marsbullet.terrain.maps import load_map
+
+    terrain = load_map(name, "map")
+    h, w = terrain.shape
+    return terrain, p.model_copy(update={"width": w, "height": h})
+
+
 def run(params: Params, seed: int, hooks: Sequence[Hook] = ()) -> dict[str, Any]:
-    p = params
+    terrain, p = _terrain(params)
     streams = Streams(seed)
     devils = _devils(p, streams)
     field = make_field(p.field, devils, cap=p.cap)
     starts = start_cells(p.robots, p.width, p.height, p.start_radius)
+    if terrain is not None:
+        starts = nearest_passable(starts, terrain.passable)
+    extra: dict[str, Any] = {}
+    if p.body == "physics":
+        return _run_physics(p, terrain, field, devils, starts, streams, seed, hooks)
     mills = []
     for i in range(p.robots):
         off = float(streams.rng("mill", i).uniform(-p.mill_offset, p.mill_offset))
@@ -233,7 +290,62 @@ def run(params: Params, seed: int, hooks: Sequence[Hook] = ()) -> dict[str, Any]
         [streams.rng("sensor", i) for i in range(p.robots)],
         cell_size=p.cell_size,
         step_seconds=p.step_seconds,
+        passable=None if terrain is None else terrain.passable,
     )
+    if terrain is not None:
+        extra = {"map_name": terrain.name, "sim_time": round_value(body.step_seconds * p.steps)}
+    return _run_body(p, body, field, devils, starts, streams, seed, hooks, extra)
+
+
+def _run_physics(p, terrain, field, devils, starts, streams, seed, hooks) -> dict[str, Any]:
+    """The same team on PyBullet rovers (imports PyBullet only when asked for)."""
+    import time
+
+    from marsbullet.bodies.physics.anomaly import PhysicsAnomalyBody, ShiftedClock
+    from marsbullet.bodies.physics.config import PhysicsConfig
+    from marsbullet.bodies.physics.sensors import MillSpec
+    from marsbullet.bodies.physics.world import PhysicsWorld
+    from marsbullet.terrain.heightfield import HeightfieldConfig
+
+    wall0 = time.perf_counter()
+    spec = MillSpec(
+        noise=p.mill_sigma,
+        offset_max=p.mill_offset,
+        saturation=math.inf if p.mill_range is None else p.mill_range,
+        rate=p.mill_rate,
+        lag=p.mill_lag,
+        gain=p.mill_gain,
+    )
+    settle = 1.0
+    world_field = ShiftedClock(field, settle)  # mission t = 0 after settling, as on the grid
+    config = PhysicsConfig(renderer=False)
+    hf = HeightfieldConfig(cell_size=p.cell_size)
+    with PhysicsWorld(terrain, config, seed=seed, heightfield=hf, field=world_field) as world:
+        body = PhysicsAnomalyBody(
+            world,
+            starts,
+            terrain.passable,
+            spec,
+            readings=p.readings,
+            max_speed=p.max_speed,
+            step_timeout=p.step_timeout,
+            settle=settle,
+        )
+        record = _run_body(p, body, field, devils, starts, streams, seed, hooks, {})
+        record.update(
+            {
+                "map_name": terrain.name,
+                "sim_time": round_value(body.sim_time),
+                "distance_driven": round_value(body.distance_driven()),
+                "failed_moves": dict(body.failed_moves),
+                "tipped": sum(r.status == "tipped" for r in body.rovers),
+            }
+        )
+    record["timing"] = {"wall_s": round(time.perf_counter() - wall0, 3)}
+    return record
+
+
+def _run_body(p, body, field, devils, starts, streams, seed, hooks, extra) -> dict[str, Any]:
     policy_rngs = [streams.rng("policy", i) for i in range(p.robots)]
     estimator = _estimator(p)
     comparable = estimator.strength_model == (
@@ -266,4 +378,5 @@ def run(params: Params, seed: int, hooks: Sequence[Hook] = ()) -> dict[str, Any]
         **scores,
         "series": series,
         "events": events.to_json(),
+        **extra,
     }

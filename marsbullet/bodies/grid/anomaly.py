@@ -30,6 +30,7 @@ class GridAnomalyBody:
         cell_size: float = 1.0,
         sensor_height: float = 0.0,
         step_seconds: float = 1.0,
+        passable: np.ndarray | None = None,
     ) -> None:
         self.width, self.height, self.cell_size = width, height, cell_size
         self.n_robots = len(starts)
@@ -42,6 +43,8 @@ class GridAnomalyBody:
                 raise ValueError(f"start cell {c} outside the {width}x{height} map")
         self.field, self.mills, self.noise_rngs = field, list(mills), list(noise_rngs)
         self.sensor_height = sensor_height
+        # (H, W) mask of a hazard map: impassable cells are not offered (as on the physics body)
+        self.passable = None if passable is None else np.asarray(passable, dtype=bool)
 
     def inside(self, cell: tuple[int, int]) -> bool:
         return 0 <= cell[0] < self.width and 0 <= cell[1] < self.height
@@ -52,7 +55,11 @@ class GridAnomalyBody:
 
     def allowed_moves(self, robot: int) -> list[tuple[int, int]]:
         x, y = self.cells[robot]
-        return [o for o in NEIGHBOURS if self.inside((x + o[0], y + o[1]))]
+        ok = [o for o in NEIGHBOURS if self.inside((x + o[0], y + o[1]))]
+        if self.passable is not None:
+            free = [o for o in ok if self.passable[y + o[1], x + o[0]]]
+            ok = free or ok  # walled in: any on-map move (the physics body does the same)
+        return ok
 
     def move(self, robot: int, offset: tuple[int, int]) -> None:
         x, y = self.cells[robot]

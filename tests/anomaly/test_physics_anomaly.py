@@ -1,0 +1,69 @@
+"""The anomaly brain on PyBullet rovers: paired with the grid body, converging on a devil."""
+
+import numpy as np
+import pytest
+
+from marsbullet.core.seeding import Streams
+from marsbullet.missions.anomaly import Params, nearest_passable, run
+
+pytest.importorskip("pybullet")
+
+
+def _small(**kw):
+    # a 30 x 30 m field keeps the drive short; devil in the middle, rovers 9 m away
+    base = dict(robots=2, width=30, height=30, steps=25, record_tracks=True, devil_margin=5.0)
+    return Params(**{**base, **kw})
+
+
+def test_noise_free_mill_static_devil_ends_within_2_m(tmp_path):
+    flat = tmp_path / "flat30.npy"
+    np.save(flat, np.ones((30, 30), dtype=np.int64))
+    p = _small(body="physics", map=str(flat), devil_list=[{"x": 15.0, "y": 16.0}], steps=40)
+    rec = run(p, 0)
+    assert rec["termination"] == "completed" and len(rec["distance_error"]) == 40
+    assert rec["final_distance_error"] is not None and rec["final_distance_error"] < 2.0, rec[
+        "distance_error"
+    ]
+    assert rec["sim_time"] > 40 * 4.0  # real drives: >= 1 m at 0.2 m/s per step
+    assert rec["tipped"] == 0
+
+
+def test_grid_and_physics_runs_of_one_seed_share_devils_starts_and_mill_offsets(tmp_path):
+    flat = tmp_path / "flat30.npy"
+    np.save(flat, np.ones((30, 30), dtype=np.int64))
+    common = dict(map=str(flat), steps=3, mill_offset=30.0, mill_sigma=5.0)
+    grid = run(_small(body="grid", **common), 4)
+    phys = run(_small(body="physics", **common), 4)
+    assert grid["devils"] == phys["devils"]
+    assert grid["starts"] == phys["starts"]
+    assert grid["tracks"][0][0] == phys["tracks"][0][0]
+    for key in ("distance_error", "strength_error", "final_distance_error", "predictions"):
+        assert key in phys
+    assert phys["params"]["body"] == "physics" and phys["sim_time"] > 0
+    # the mill offsets come from the same per-robot stream on both bodies
+    from marsbullet.bodies.physics.sensors import MillSensor, MillSpec
+
+    spec = MillSpec(offset_max=30.0)
+    grid_off = Streams(4).rng("mill", 1).uniform(-30.0, 30.0)
+    assert MillSensor(spec, Streams(4).rng("mill", 1)).offset == grid_off
+
+
+def test_start_on_impassable_cell_moves_to_the_nearest_passable_one():
+    passable = np.ones((5, 5), dtype=bool)
+    passable[2, 2] = passable[2, 1] = False
+    passable[1, 2] = False  # (x=2, y=1)
+    # distance-1 candidates (3, 2) and (2, 3): the tie goes to the lower y
+    assert nearest_passable([(2, 2), (0, 0)], passable) == [(3, 2), (0, 0)]
+
+
+def test_rugged_map_moves_never_enter_impassable_cells_on_the_grid(tmp_path):
+    hazard = np.ones((30, 30), dtype=np.int64)
+    hazard[10:20, 14:16] = 5  # a wall across the middle
+    hazard[24, 15] = 5  # robot 0's start cell (15, 24) is impassable
+    path = tmp_path / "wall.npy"
+    np.save(path, hazard)
+    rec = run(_small(body="grid", map=str(path), steps=60), 1)
+    assert rec["starts"][0] != [15, 24]
+    for track in rec["tracks"]:
+        for x, y in track:
+            assert hazard[y, x] < 5
