@@ -49,6 +49,11 @@ class Params(StrictModel):
     body: Literal["grid", "physics"] = "grid"
     cell_size: float = Field(2.0, gt=0, le=100)  # [m] physics cell (docs/physics.md)
     line_of_sight: bool = False  # physics: sense only cells in line of sight over the terrain
+    radio_line_of_sight: bool = Field(
+        True,
+        description="physics: radio links need line of sight over the terrain as well as "
+        "range (False: range only, as on the grid)",
+    )
     max_steps: int = Field(50_000, ge=1)
     record_every: int = Field(10, ge=1)
 
@@ -153,6 +158,7 @@ def _run_physics(params, terrain, brain, hooks, seed) -> dict[str, Any]:
             params.short_range,
             _finite_or_none(params.long_range),
             params.line_of_sight,
+            params.radio_line_of_sight,
         )
         record = _run_episode(params, brain, body, hooks)
         stats = brain.stats()

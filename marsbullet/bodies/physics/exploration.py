@@ -53,6 +53,7 @@ class PhysicsExplorationBody:
         short_range_cells: float,
         long_range_cells: float | None,
         line_of_sight: bool = False,
+        radio_line_of_sight: bool = True,
     ) -> None:
         if n_robots > len(SPAWN_OFFSETS):
             raise ValueError(f"at most {len(SPAWN_OFFSETS)} rovers fit on the landing site")
@@ -61,6 +62,7 @@ class PhysicsExplorationBody:
         s = world.frame.cell_size
         self.sensing_radius = sensing_radius
         self.line_of_sight = line_of_sight
+        self.radio_line_of_sight = radio_line_of_sight  # False: radios need range only
         sx, sy = start_cell
         self.rovers = [world.add_rover((sx + dx, sy + dy)) for dx, dy in SPAWN_OFFSETS[:n_robots]]
         self.base = world.add_station(start_cell)
@@ -99,10 +101,16 @@ class PhysicsExplorationBody:
         return self.base if k == BASE else self.rovers[k]
 
     def short_link(self, a: int, b: int) -> bool:
-        return self.world.link_up(self._node(a), self._node(b), self.short)
+        return self._link(a, b, self.short)
 
     def long_link(self, a: int, b: int) -> bool:
-        return self.world.link_up(self._node(a), self._node(b), self.long)
+        return self._link(a, b, self.long)
+
+    def _link(self, a: int, b: int, radio: RadioSpec) -> bool:
+        na, nb = self._node(a), self._node(b)
+        if self.radio_line_of_sight:
+            return self.world.link_up(na, nb, radio)
+        return math.dist(na.antenna_position(), nb.antenna_position()) <= radio.range
 
     def sensed(self, k: int) -> np.ndarray:
         cells = self.world.cells_in_view(self.rovers[k], self.sensing_radius, self.line_of_sight)
