@@ -1,0 +1,51 @@
+"""The paired verdict rule on synthetic paired data."""
+
+import numpy as np
+import pytest
+
+from marsbullet.report.verdicts import decide, paired_verdict, verdicts_markdown
+
+
+def _data(physics_mean, physics_sd=0.1, n=10, seed=1):
+    rng = np.random.default_rng(seed)
+    grid = 1.0 + 0.1 * rng.standard_normal(n)
+    return grid, physics_mean + physics_sd * rng.standard_normal(n)
+
+
+def test_a_known_effect_on_both_bodies_holds():
+    grid, phys = _data(0.95)
+    assert paired_verdict("F", grid, phys).verdict == "holds"
+
+
+def test_a_sign_flip_reverses():
+    grid, phys = _data(-1.0)
+    v = paired_verdict("F", grid, phys)
+    assert v.verdict == "reverses" and v.physics_effect < 0 < v.grid_effect
+
+
+def test_noise_is_inconclusive():
+    grid, phys = _data(0.0, physics_sd=2.0)
+    assert paired_verdict("F", grid, phys).verdict == "inconclusive"
+
+
+def test_a_much_smaller_effect_of_the_same_sign_weakens():
+    grid, phys = _data(0.3, physics_sd=0.05)
+    assert paired_verdict("F", grid, phys).verdict == "weakens"
+
+
+def test_min_over_components_needs_every_component():
+    rng = np.random.default_rng(0)
+    grid = 1.0 + 0.1 * rng.standard_normal((10, 3))
+    phys = grid.copy()
+    phys[:, 2] = -1.0 + 0.1 * rng.standard_normal(10)  # one robot count flips
+    assert paired_verdict("F", grid, phys, how="mean").verdict == "weakens"
+    assert paired_verdict("F", grid, phys, how="min").verdict == "reverses"
+
+
+def test_decide_edges_and_table():
+    assert decide(0.0, (1.0, 2.0), 1.0, (0.5, 1.5)) == "inconclusive"
+    assert decide(1.0, (1.5, 2.0), 0.7, (0.1, 1.0)) == "holds"  # stronger on physics
+    with pytest.raises(ValueError):
+        paired_verdict("F", [1.0], [1.0])
+    md = verdicts_markdown([paired_verdict("F1", *_data(0.95))])
+    assert "| F1 |" in md and "holds" in md
