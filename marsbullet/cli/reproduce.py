@@ -9,7 +9,7 @@ from pathlib import Path
 
 from marsbullet.core.errors import InputError
 
-STUDIES = ("exploration", "anomaly")
+STUDIES = ("exploration", "anomaly", "validation")
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -23,11 +23,15 @@ def register(sub: argparse._SubParsersAction) -> None:
         "shared} with extended_gradients -> Figs 4-5 and a Fig 3 single run. Runs over local "
         "worker processes; PNG + CSV.",
     )
-    p.add_argument("study", nargs="?", default="exploration", help="exploration | anomaly")
+    p.add_argument(
+        "study", nargs="?", default="exploration", help="exploration | anomaly | validation"
+    )
     p.add_argument("--out", type=Path, default=None, help="default results/<study>")
     p.add_argument("--workers", type=int, default=2, help="local worker processes (default 2)")
     p.add_argument("--seeds", type=int, default=20, help="runs per configuration (default 20)")
     p.add_argument("--quick", action="store_true", help="3 seeds per configuration")
+    p.add_argument("--backend", default="local", help="validation: local | dask (sweep runner)")
+    p.add_argument("--scheduler", default=None, help="validation: Dask scheduler address")
     p.set_defaults(handler=handle)
 
 
@@ -44,6 +48,12 @@ def handle(args: argparse.Namespace) -> int:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise InputError("--out", f"cannot create {out}: {exc.strerror}") from None
+    if args.study == "validation":  # its own design: see docs/validation.md
+        from marsbullet.studies.validation import reproduce as validation
+
+        files = validation(out, args.quick, args.workers, args.backend, args.scheduler)
+        sys.stdout.write(f"wrote {out}/: {', '.join(files)}\n")
+        return 0
     if args.study == "anomaly":
         from marsbullet.studies.anomaly import reproduce_figs
 

@@ -1,0 +1,161 @@
+"""Tables and figures of the paired validation study (data in, files out; no simulation)."""
+
+from __future__ import annotations
+
+import csv
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+import numpy as np
+
+from marsbullet.report.verdicts import Verdict
+
+BODY_COLOURS = {"grid": "#1f77b4", "physics": "#d62728"}
+VERDICT_COLOURS = {
+    "holds": "#2ca02c",
+    "weakens": "#ff7f0e",
+    "reverses": "#d62728",
+    "inconclusive": "#7f7f7f",
+}
+
+
+def write_csv(rows: Sequence[Mapping[str, Any]], path: Path) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with path.open("w", newline="") as fh:
+        if not rows:
+            fh.write("")
+            return
+        writer = csv.DictWriter(fh, fieldnames=list(rows[0]))
+        writer.writeheader()
+        writer.writerows(rows)
+
+
+TERRAIN_COLUMNS = (
+    "exchanges",
+    "aborted_meetings",
+    "moves_per_cell",
+    "peak_unique",
+    "mean_unique",
+    "steps",
+    "completed",
+)
+
+
+def terrain_markdown(rows: Sequence[Mapping[str, Any]]) -> str:
+    """The terrain-and-communication table: mean (sd) per radios x strategy x robots."""
+    head = ["radios", "strategy", "robots", "runs", *TERRAIN_COLUMNS]
+    lines = [
+        "### Terrain and communication (physics body): mean (sd) over seeds",
+        "",
+        "| " + " | ".join(head) + " |",
+        "|" + "---|" * len(head),
+    ]
+    for r in rows:
+        cells = [str(r[k]) for k in head[:4]]
+        cells += [f"{r[k]:.3g} ({r[k + '_sd']:.2g})" for k in TERRAIN_COLUMNS]
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def effects_figure(verdicts: Sequence[Verdict], path: Path) -> None:
+    """Each finding's effect on both bodies side by side (95 % bootstrap intervals); the
+    panel title carries the verdict in its colour. Terrain rows (T*) compare range-only
+    radios (left bar) with line-of-sight radios (right bar)."""
+    n = len(verdicts)
+    if n == 0:
+        return
+    cols = min(4, n)
+    rows = int(np.ceil(n / cols))
+    fig, axes = plt.subplots(rows, cols, figsize=(3.4 * cols, 3.0 * rows), squeeze=False)
+    for ax in axes.ravel()[n:]:
+        ax.axis("off")
+    for ax, v in zip(axes.ravel(), verdicts, strict=False):
+        terrain = v.finding.startswith("T")
+        labels = ("range only", "line of sight") if terrain else ("grid", "physics")
+        vals = [v.grid_effect, v.physics_effect]
+        lo = [v.grid_ci_low, v.physics_ci_low]
+        hi = [v.grid_ci_high, v.physics_ci_high]
+        err = np.array(
+            [
+                [max(0.0, a - b) for a, b in zip(vals, lo, strict=True)],
+                [max(0.0, b - a) for a, b in zip(vals, hi, strict=True)],
+            ]
+        )
+        ax.bar(
+            [0, 1],
+            vals,
+            yerr=err,
+            capsize=5,
+            color=[BODY_COLOURS["grid"], BODY_COLOURS["physics"]],
+            alpha=0.85,
+        )
+        ax.axhline(0.0, color="black", lw=0.8)
+        ax.set_xticks([0, 1], labels, fontsize=9)
+        ax.set_title(
+            f"{v.finding}: {v.verdict}", fontsize=10, color=VERDICT_COLOURS.get(v.verdict, "black")
+        )
+        ax.tick_params(axis="y", labelsize=8)
+        ax.grid(axis="y", alpha=0.3)
+    fig.suptitle(
+        "Effect in the paper's direction (> 0 = the finding), 95 % bootstrap CI over paired seeds",
+        fontsize=10,
+    )
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def _padded_mean(series: Sequence[Sequence[float]]) -> np.ndarray:
+    length = max(len(s) for s in series)
+    arr = np.array([list(s) + [s[-1]] * (length - len(s)) for s in series], dtype=float)
+    return arr.mean(axis=0)
+
+
+def unique_data_figure(
+    series: Mapping[tuple[str, str, int], Sequence[tuple[int, Sequence[float]]]], path: Path
+) -> None:
+    """Figs 6-7 on both bodies: mean unique data per robot over brain steps; rows = body,
+    columns = strategy, one line per robot count. ``series``: (body, strategy, robots) ->
+    [(record_every, mean_unique_data series) per run]."""
+    bodies = [b for b in ("grid", "physics") if any(k[0] == b for k in series)]
+    if not bodies:
+        return
+    counts = sorted({k[2] for k in series})
+    fig, axes = plt.subplots(
+        len(bodies), 2, figsize=(11, 3.4 * len(bodies)), squeeze=False, sharey=True
+    )
+    cmap = plt.get_cmap("viridis")
+    for i, body in enumerate(bodies):
+        for j, strategy in enumerate(("base", "rendezvous")):
+            ax = axes[i][j]
+            for c, n in enumerate(counts):
+                runs = series.get((body, strategy, n))
+                if not runs:
+                    continue
+                every = runs[0][0]
+                mean = _padded_mean([s for _, s in runs])
+                ax.plot(
+                    np.arange(mean.size) * every,
+                    mean,
+                    color=cmap(c / max(1, len(counts) - 1)),
+                    label=f"{n} robot{'s' if n > 1 else ''} ({len(runs)} runs)",
+                )
+            ax.set_title(f"{body} body, {strategy}", fontsize=10)
+            ax.set_xlabel("brain step")
+            if j == 0:
+                ax.set_ylabel("mean unique data per robot")
+            ax.grid(alpha=0.3)
+            ax.legend(fontsize=8)
+    fig.suptitle(
+        "Figs 6-7 on both bodies: unique data (held by one robot only) over time, "
+        "rugged map, connectionTime max",
+        fontsize=10,
+    )
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
