@@ -51,6 +51,8 @@ class Design:
     terrain_robots: tuple[int, ...] = (3, 5)
     terrain_seeds: int = 5
     timeout: float = 3600.0  # [s] per run: a stalled physics run fails, the study goes on
+    # the paper's max; --quick scales it down with the map so robots still exchange data
+    connection_time: float = CONNECTION_MAX
     notes: dict[str, str] = field(default_factory=dict)
 
 
@@ -76,6 +78,7 @@ def design(quick: bool, out: Path) -> Design:
         terrain_robots=(3,),
         terrain_seeds=3,
         timeout=900.0,
+        connection_time=40.0,
     )
 
 
@@ -112,7 +115,7 @@ def sweep_texts(d: Design) -> dict[str, str]:
     explore = (
         'name = "validation-exploration"\ncommand = "explore"\n'
         f"seeds = {d.explore_seeds}\ntimeout = {d.timeout}\n\n[fixed]\n"
-        f"map = {_toml(d.explore_map)}\nconnection_time = {CONNECTION_MAX}\n\n[grid]\n"
+        f"map = {_toml(d.explore_map)}\nconnection_time = {d.connection_time}\n\n[grid]\n"
         '[grid]\nbody = ["grid", "physics"]\nstrategy = ["base", "rendezvous"]\n'
         f"robots = {_toml(list(d.explore_robots))}\n"
     ).replace("[grid]\n[grid]\n", "[grid]\n")
@@ -128,7 +131,7 @@ def sweep_texts(d: Design) -> dict[str, str]:
         'name = "validation-terrain"\ncommand = "explore"\n'
         f"seeds = {d.terrain_seeds}\ntimeout = {d.timeout}\n\n[fixed]\n"
         f'body = "physics"\nmap = {_toml(d.terrain_map)}\n'
-        f"connection_time = {CONNECTION_MAX}\n\n[grid]\n"
+        f"connection_time = {d.connection_time}\n\n[grid]\n"
         'radio_line_of_sight = [true, false]\nstrategy = ["base", "rendezvous"]\n'
         f"robots = {_toml(list(d.terrain_robots))}\n"
     )
