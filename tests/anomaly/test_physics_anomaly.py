@@ -67,3 +67,23 @@ def test_rugged_map_moves_never_enter_impassable_cells_on_the_grid(tmp_path):
     for track in rec["tracks"]:
         for x, y in track:
             assert hazard[y, x] < 5
+
+
+def test_world_mills_take_the_grid_offsets_and_noise_streams(tmp_path):
+    from marsbullet.bodies.physics.sensors import MillSpec
+    from marsbullet.bodies.physics.world import PhysicsWorld
+    from marsbullet.fields import DustDevil, make_field
+    from marsbullet.terrain.heightfield import HeightfieldConfig
+    from marsbullet.terrain.maps import load_map
+
+    flat = tmp_path / "flat10.npy"
+    np.save(flat, np.ones((10, 10), dtype=np.int64))
+    field = make_field("paper", [DustDevil(5.0, 5.0, 25_000.0)])
+    spec = MillSpec(noise=5.0, offset_max=30.0)
+    hf = HeightfieldConfig(cell_size=1.0)
+    with PhysicsWorld(load_map(str(flat)), seed=9, heightfield=hf, field=field) as world:
+        rovers = [world.add_rover(c, mill=spec) for c in ((2, 2), (7, 7))]
+        for i, r in enumerate(rovers):
+            assert r.mill.offset == Streams(9).rng("mill", i).uniform(-30.0, 30.0)
+            expected = Streams(9).rng("sensor", i).normal(0.0, 5.0)
+            assert r.mill.noise_rng.normal(0.0, 5.0) == expected
