@@ -8,7 +8,7 @@ from pathlib import Path
 
 from marsbullet.core.errors import InputError
 
-STUDIES = ("exploration", "anomaly", "risk")
+STUDIES = ("exploration", "anomaly", "risk", "validation")
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -23,12 +23,17 @@ def register(sub: argparse._SubParsersAction) -> None:
         "worker processes; PNG + CSV.",
     )
     p.add_argument(
-        "study", nargs="?", default="exploration", help="exploration | anomaly | risk (faults)"
+        "study",
+        nargs="?",
+        default="exploration",
+        help="exploration | anomaly | risk (faults) | validation (grid vs physics)",
     )
     p.add_argument("--out", type=Path, default=None, help="default results/<study>")
     p.add_argument("--workers", type=int, default=2, help="local worker processes (default 2)")
     p.add_argument("--seeds", type=int, default=20, help="runs per configuration (default 20)")
     p.add_argument("--quick", action="store_true", help="3 seeds per configuration")
+    p.add_argument("--backend", default="local", help="validation: local | dask (sweep runner)")
+    p.add_argument("--scheduler", default=None, help="validation: Dask scheduler address")
     p.set_defaults(handler=handle)
 
 
@@ -51,6 +56,12 @@ def handle(args: argparse.Namespace) -> int:
         files = risk(out, seeds, args.workers)
         sys.stdout.write((out / "risk.md").read_text())
         sys.stdout.write(f"\nwrote {out}/: {', '.join(files)}\n")
+        return 0
+    if args.study == "validation":  # its own design: see docs/validation.md
+        from marsbullet.studies.validation import reproduce as validation
+
+        files = validation(out, args.quick, args.workers, args.backend, args.scheduler)
+        sys.stdout.write(f"wrote {out}/: {', '.join(files)}\n")
         return 0
     if args.study == "anomaly":
         from marsbullet.studies.anomaly import reproduce_figs

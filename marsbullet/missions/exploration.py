@@ -101,6 +101,11 @@ class Params(StrictModel):
     line_of_sight: bool = Field(
         False, description="physics body: sense only cells in line of sight over the terrain"
     )
+    radio_line_of_sight: bool = Field(
+        True,
+        description="physics: radio links need line of sight over the terrain as well as "
+        "range (False: range only, as on the grid)",
+    )
     max_steps: int = Field(50_000, ge=1, description="step cap")
     record_every: int = Field(10, ge=1, description="sample the time series every N steps")
     faults: list[str] = Field(
@@ -251,6 +256,7 @@ def _run_physics(params, terrain, brain, hooks, seed) -> dict[str, Any]:
             params.short_range,
             _finite_or_none(params.long_range),
             params.line_of_sight,
+            params.radio_line_of_sight,
         )
         record = _run_episode(params, brain, body, hooks, terrain)
         stats = brain.stats()
