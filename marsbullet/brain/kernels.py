@@ -184,3 +184,25 @@ def observe(cells, passable, known, safe, holders, bit, values, team_seen, acces
             if accessible[c]:
                 new_accessible += 1
     return gained, new_accessible
+
+
+@njit(cache=True)
+def unique_data(holders, values, n_robots, base_bit):
+    """(n_robots,) data held by that robot alone, and the data the base holds, in one pass
+    (sampled every few ticks of every run: numpy's masks and bincount cost several passes)."""
+    unique = np.zeros(n_robots, dtype=np.int64)
+    base = 0
+    for c in range(holders.size):
+        h = holders[c]
+        if h == 0:
+            continue
+        if h & base_bit:
+            base += values[c]
+        elif h & (h - 1) == 0:  # exactly one robot's bit
+            k = 0
+            while h > 1:
+                h >>= 1
+                k += 1
+            if k < n_robots:  # no bounds checks in compiled code: never write past the end
+                unique[k] += values[c]
+    return unique, base

@@ -14,6 +14,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from marsbullet.brain import kernels
+
 
 class MapKnowledge:
     """One robot's knowledge map over a W x H grid (flat arrays, index y * W + x)."""
@@ -63,13 +65,12 @@ class DataLedger:
 
     def unique_per_robot(self) -> np.ndarray:
         """(n_robots,) data held by that robot alone (not by another robot or the base)."""
-        h = self.holders
-        # exactly one bit set, and it is a robot's bit (not the base's)
-        alone = (h != 0) & ((h & (h - np.uint16(1))) == 0) & (h < self.base_bit)
-        robot = np.log2(h[alone]).astype(np.int64)
-        return np.bincount(robot, weights=self.values[alone], minlength=self.n_robots).astype(
-            np.int64
-        )
+        return kernels.unique_data(self.holders, self.values, self.n_robots, self.base_bit)[0]
+
+    def unique_and_base(self) -> tuple[np.ndarray, int]:
+        """:meth:`unique_per_robot` and :meth:`held_by` (the base) in one pass."""
+        unique, base = kernels.unique_data(self.holders, self.values, self.n_robots, self.base_bit)
+        return unique, int(base)
 
     def drop(self, robot: int) -> np.ndarray:
         """Robot ``robot`` is gone with everything it held: clear its bit everywhere and return

@@ -16,10 +16,10 @@ from marsbullet.brain.exploration.mission import ExplorationBrain
 def sample(brain: ExplorationBrain) -> tuple[float, int, int, int]:
     """(mean unique data per robot, data held by the base, max unique data on one robot,
     accessible cells seen by the team) right now."""
-    unique = brain.ledger.unique_per_robot()
+    unique, base = brain.ledger.unique_and_base()
     return (
         float(unique.mean()),
-        brain.ledger.held_by(None),
+        base,
         int(unique.max()),
         brain.accessible_seen,  # a running count: no pass over the map per sample
     )
