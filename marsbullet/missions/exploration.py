@@ -237,6 +237,7 @@ def _run_episode(
 
 def _run_physics(params, terrain, brain, hooks, seed) -> dict[str, Any]:
     """The same brain on PyBullet rovers (imports PyBullet only when asked for)."""
+    import resource
     import time
 
     from marsbullet.bodies.physics.control import TIPPED
@@ -268,7 +269,14 @@ def _run_physics(params, terrain, brain, hooks, seed) -> dict[str, Any]:
                 "yielded_events": stats["yielded_events"],
                 "lost_unique_data": brain.lost_unique_data(),
                 "distance_driven": round(sum(r.distance for r in body.rovers), 3),
-                "timing": {"wall_s": round(time.perf_counter() - t0, 3)},
+                "timing": {
+                    "wall_s": round(time.perf_counter() - t0, 3),
+                    # the process's peak so far (a sweep worker's over its earlier runs too:
+                    # --max-tasks-per-child 1 gives one run's own)
+                    "peak_rss_mb": round(
+                        resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, 1
+                    ),
+                },
             }
         )
     return record
