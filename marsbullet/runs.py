@@ -5,7 +5,12 @@ A run command is a module exposing
 * ``Params`` — a :class:`marsbullet.core.config.StrictModel` of its inputs (seed excluded), and
 * ``run(params: Params, seed: int) -> dict`` — one complete run, returning a JSON-able record
   (deterministic for a given seed; no wall-clock fields in grid-body output), and optionally
-* ``summary(record) -> str`` — the human summary the CLI prints without ``--json``.
+* ``summary(record) -> str`` — the human summary the CLI prints without ``--json``, and
+* ``check(params, maps=None) -> None`` — the checks ``run`` makes after ``Params`` (map files and
+  their shape, spawn cells, physics limits, a display for ``--gui``) without simulating: an
+  :class:`InputError` naming the field if the run would fail on its input. A sweep calls it for
+  every distinct parameter set before any run starts; ``maps`` is a cache of loaded maps
+  (:class:`marsbullet.terrain.maps.MapCache`) shared across those calls.
 
 Commands are named by *module path*: listing them never imports PyBullet, and a worker (a spawned
 process, a Dask worker) imports the module itself from the path a task carries, so it never needs
@@ -88,6 +93,12 @@ class RunCommand:
 
     def run(self, data: dict[str, Any], seed: int) -> dict[str, Any]:
         return self.module.run(self.params(data), check_seed(seed))
+
+    def check(self, params: StrictModel, maps: Any = None) -> None:
+        """The run's own input checks without simulating (nothing if the command has none)."""
+        fn = getattr(self.module, "check", None)
+        if callable(fn):
+            fn(params, maps)
 
     def summary(self, record: dict[str, Any]) -> str:
         """The command's human summary of ``record`` (its JSON if it has no ``summary``)."""

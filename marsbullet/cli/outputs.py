@@ -21,6 +21,17 @@ def add_video_arguments(parser: argparse.ArgumentParser) -> None:
     )
 
 
+def check_outputs(args) -> None:
+    """``--trace`` and ``--video`` can be written (InputError naming the flag), before the run."""
+    from marsbullet.core.paths import writable_file
+
+    trace_path, video = getattr(args, "trace", None), getattr(args, "video", None)
+    if trace_path is not None:
+        writable_file(trace_path, "--trace")
+    if video is not None:
+        writable_file(video, "--video")
+
+
 def traced_run(run: Callable[..., dict[str, Any]], params: Any, seed: int, args) -> dict[str, Any]:
     """``run(params, seed)``, with a trace hook when ``--trace`` or ``--video`` asks for one;
     the video is rendered from the trace after the run (a temporary file without --trace)."""

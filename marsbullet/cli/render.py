@@ -66,6 +66,16 @@ def render_from_args(trace, out: str, args: argparse.Namespace) -> int:
     return n
 
 
+def check_args(out: str, args: argparse.Namespace, flag: str = "--out") -> None:
+    """Every option of a render, and that ``out`` can be written, before any work."""
+    from marsbullet.core.paths import writable_file
+    from marsbullet.video.render import check_options
+
+    check_options(args.video_size, args.fps, args.speed)
+    writable_file(out, flag)
+
+
 def handle(args: argparse.Namespace) -> int:
+    check_args(args.out, args)
     render_from_args(args.trace, args.out, args)
     return 0

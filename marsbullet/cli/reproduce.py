@@ -7,6 +7,11 @@ import sys
 from pathlib import Path
 
 from marsbullet.core.errors import InputError
+from marsbullet.core.paths import writable_dir
+
+#: Bounds: runs per configuration (a study's runs and memory follow from it), worker processes.
+MAX_SEEDS = 1000
+MAX_WORKERS = 256
 
 STUDIES = ("exploration", "anomaly", "risk", "validation")
 
@@ -41,15 +46,15 @@ def handle(args: argparse.Namespace) -> int:
     if args.study not in STUDIES:
         raise InputError("study", f"unknown study {args.study!r}; choose {' or '.join(STUDIES)}")
     seeds = 3 if args.quick else args.seeds
-    if seeds < 1:
-        raise InputError("--seeds", "must be at least 1")
-    if args.workers < 1:
-        raise InputError("--workers", "must be at least 1")
-    out = args.out or Path("results") / args.study
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise InputError("--out", f"cannot create {out}: {exc.strerror}") from None
+    if not 1 <= seeds <= MAX_SEEDS:
+        raise InputError("--seeds", f"must be in 1..{MAX_SEEDS}, got {seeds}")
+    if not 1 <= args.workers <= MAX_WORKERS:
+        raise InputError("--workers", f"must be in 1..{MAX_WORKERS}, got {args.workers}")
+    if args.backend not in ("local", "dask"):
+        raise InputError("--backend", f"expected local or dask, got {args.backend!r}")
+    if args.scheduler and args.study != "validation":
+        raise InputError("--scheduler", "only the validation study takes a scheduler address")
+    out = writable_dir(args.out or Path("results") / args.study, "--out")
     if args.study == "risk":
         from marsbullet.studies.risk import reproduce as risk
 

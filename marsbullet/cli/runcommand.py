@@ -31,7 +31,7 @@ from typing import Any, Literal, Union, get_args, get_origin
 from pydantic import BaseModel
 from pydantic.fields import FieldInfo
 
-from marsbullet.cli.outputs import add_video_arguments, traced_run
+from marsbullet.cli.outputs import add_video_arguments, check_outputs, traced_run
 from marsbullet.core.config import validate
 from marsbullet.core.errors import InputError
 from marsbullet.runs import check_seed, dumps, get_command
@@ -407,6 +407,8 @@ class RunCLI:
         try:
             params = validate(model, given)
             only_with_errors(model, params, flags)
+            command.check(params)  # what the run checks before simulating (maps, --gui, ...)
+            check_outputs(args)
             record = traced_run(command.module.run, params, args.seed, args)
         except InputError as exc:  # also what the run finds later, e.g. a malformed map file
             raise as_flag(exc, model, flags, self.internal) from None

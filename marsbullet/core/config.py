@@ -7,7 +7,8 @@ than a silently ignored default. :func:`validate` turns pydantic's report into o
 
 from __future__ import annotations
 
-from typing import Any, TypeVar
+import types
+from typing import Any, TypeVar, Union, get_args, get_origin
 
 from pydantic import BaseModel, ConfigDict, ValidationError
 
@@ -23,8 +24,47 @@ class StrictModel(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
 
+def _numeric_bool(annotation: Any, value: Any, loc: str) -> None:
+    """InputError at ``loc`` for a bool where ``annotation`` wants a number: pydantic takes
+    ``true`` as 1, so ``robots = [true]`` in a sweep file would silently run one robot."""
+    if get_origin(annotation) in (Union, types.UnionType):
+        options = [a for a in get_args(annotation) if a is not type(None)]
+        if bool not in options and any(a in (int, float) for a in options):
+            if isinstance(value, bool):
+                raise InputError(loc, f"expected a number, got {str(value).lower()}")
+        if len(options) == 1:
+            _numeric_bool(options[0], value, loc)
+        return
+    if annotation in (int, float):
+        if isinstance(value, bool):
+            raise InputError(loc, f"expected a number, got {str(value).lower()}")
+        return
+    origin = get_origin(annotation)
+    if origin in (list, tuple) and isinstance(value, (list, tuple)):
+        args = get_args(annotation)
+        if origin is tuple and args and args[-1] is not Ellipsis:
+            items = list(args)
+        else:
+            items = [args[0] if args else Any] * len(value)
+        for i, (tp, v) in enumerate(zip(items, value, strict=False)):
+            _numeric_bool(tp, v, f"{loc}.{i}")
+        return
+    if isinstance(annotation, type) and issubclass(annotation, BaseModel):
+        if isinstance(value, dict):
+            _model_bools(annotation, value, f"{loc}.")
+
+
+def _model_bools(model: type[BaseModel], data: dict[str, Any], prefix: str = "") -> None:
+    for name, value in data.items():
+        info = model.model_fields.get(name) if isinstance(name, str) else None
+        if info is not None:
+            _numeric_bool(info.annotation, value, prefix + name)
+
+
 def validate(model: type[M], data: dict[str, Any]) -> M:
     """Build ``model`` from ``data`` or raise an InputError naming the bad field."""
+    if isinstance(data, dict):
+        _model_bools(model, data)
     try:
         return model.model_validate(data)
     except ValidationError as exc:

@@ -68,10 +68,13 @@ class Params(StrictModel):
     # map and time
     width: int = PField(100, ge=8, le=2000, description="map width in cells")
     height: int = PField(100, ge=8, le=2000, description="map height in cells")
-    cell_size: float = PField(1.0, gt=0, description="metres per cell")
+    cell_size: float = PField(1.0, gt=0, le=1000, description="metres per cell")
     steps: int = PField(100, ge=1, le=100_000, description="number of steps")
     step_seconds: float = PField(
-        5.0, gt=0, description="duration of one step in s (one cell per step: 0.2 m/s rover)"
+        5.0,
+        gt=0,
+        le=86_400,
+        description="duration of one step in s (one cell per step: 0.2 m/s rover)",
     )
     start_radius: float = PField(
         0.3, gt=0, le=0.5, description="radius of the robots' start circle / min(width, height)"
@@ -164,7 +167,10 @@ class Params(StrictModel):
     )
     max_speed: float = PField(0.2, gt=0, description="physics: rover cruise speed [m/s]")
     step_timeout: float = PField(
-        30.0, gt=0, description="physics: longest drive of one step [s] before it is cut off"
+        30.0,
+        gt=0,
+        le=3600,
+        description="physics: longest drive of one step [s] before it is cut off",
     )
     mill_rate: float = PField(20.0, gt=0, description="physics: field-mill sample rate [Hz]")
     mill_lag: float = PField(0.1, ge=0, description="physics: field-mill response time [s]")
@@ -286,20 +292,40 @@ def nearest_passable(
     return out
 
 
-def _terrain(p: Params):
+def _terrain(p: Params, maps=None):
     """The hazard map (None: the open field of the paper) and the params with its size."""
     name = p.map if p.map is not None else ("flat" if p.body == "physics" else None)
     if name is None:
         return None, p
-    from marsbullet.terrain.maps import load_map
+    from marsbullet.terrain.maps import load_cached
 
-    terrain = load_map(name, "map")
+    terrain = load_cached(name, maps, "map")
     h, w = terrain.shape
     return terrain, p.model_copy(update={"width": w, "height": h})
 
 
+def _check_terrain(p: Params, terrain) -> None:
+    if terrain is None:
+        return
+    if not terrain.passable.any():
+        raise InputError("map", "the map has no passable cell")
+    if p.body == "physics":
+        from marsbullet.terrain.heightfield import HeightfieldConfig, check_size
+
+        check_size(terrain.shape, HeightfieldConfig(cell_size=p.cell_size))
+
+
+def check(params: Params, maps=None) -> None:
+    """The run's input checks without running (a sweep calls it for every parameter set):
+    the map, the devils' placement on it, the physics heightfield's size."""
+    terrain, p = _terrain(params, maps)
+    _check_terrain(p, terrain)
+    _devils(p, Streams(0))
+
+
 def run(params: Params, seed: int, hooks: Sequence[Hook] = ()) -> dict[str, Any]:
     terrain, p = _terrain(params)
+    _check_terrain(p, terrain)
     streams = Streams(seed)
     devils = _devils(p, streams)
     field = make_field(p.field, devils, cap=p.cap)

@@ -26,6 +26,11 @@ from marsbullet.episode import Hook, Termination, run_episode
 from marsbullet.episode.hooks import EventLog
 from marsbullet.fields.placement import DevilPlacement
 
+#: Bounds that keep a drive's time and memory in reason: rovers, waypoints, simulated seconds.
+MAX_ROVERS = 50
+MAX_WAYPOINTS = 10_000
+MAX_SECONDS = 86_400.0  # one simulated day
+
 #: What a placed devil leaves open: paper-field strength [V m] (E = S / r^2) and charge height.
 DEVIL_STRENGTH = 25_000.0
 DEVIL_HEIGHT = 75.0
@@ -39,20 +44,27 @@ class Params(StrictModel):
     starts: list[tuple[int, int]] = PField(
         default_factory=lambda: [(50, 50)],
         min_length=1,
-        description="start cell of each rover, X,Y;X,Y",
+        max_length=MAX_ROVERS,
+        description=f"start cell of each rover, X,Y;X,Y (at most {MAX_ROVERS})",
     )
     waypoints: list[tuple[float, float]] = PField(
-        default_factory=list, description="cells every rover drives through, X,Y;X,Y"
+        default_factory=list,
+        max_length=MAX_WAYPOINTS,
+        description="cells every rover drives through, X,Y;X,Y",
     )
-    cell_size: float = PField(1.0, gt=0, description="metres per cell")
+    cell_size: float = PField(1.0, gt=0, le=100, description="metres per cell")
     physics_dt: float = PField(1.0 / 60.0, gt=0, description="physics time step [s]")
     control_period: float = PField(
         6.0 / 60.0, gt=0, description="control period [s], a multiple of --physics-dt"
     )
     solver_iterations: int = PField(10, ge=1, le=1000, description="PyBullet solver iterations")
     max_speed: float = PField(0.2, gt=0, description="rover speed limit [m/s]")
-    timeout: float = PField(600.0, gt=0, description="simulated seconds after settling")
-    settle: float = PField(1.0, ge=0, description="simulated seconds to settle before driving")
+    timeout: float = PField(
+        600.0, gt=0, le=MAX_SECONDS, description="simulated seconds after settling"
+    )
+    settle: float = PField(
+        1.0, ge=0, le=MAX_SECONDS, description="simulated seconds to settle before driving"
+    )
     devil: DevilPlacement | None = PField(
         None,
         description="a dust devil for the field mills (paper field, world metres), e.g. "
@@ -61,15 +73,30 @@ class Params(StrictModel):
     gui: bool = PField(False, description="open the PyBullet GUI")
 
 
-def _prepare(params: Params):
+def check(params: Params, maps=None) -> None:
+    """The run's input checks without running (a sweep calls it for every parameter set)."""
+    _prepare(params, maps)
+
+
+def check_display(gui: bool, field: str = "gui") -> None:
+    """The PyBullet GUI needs an X display: without one PyBullet exits the process."""
+    import os
+    import sys
+
+    if gui and sys.platform.startswith("linux") and not os.environ.get("DISPLAY"):
+        raise InputError(field, "no display: $DISPLAY is not set (drop --gui to run headless)")
+
+
+def _prepare(params: Params, maps=None):
     """Everything that can fail on user input, before a PyBullet client exists."""
     from marsbullet.bodies.physics.checks import check_spawn, default_urdf
     from marsbullet.bodies.physics.config import PhysicsConfig
     from marsbullet.bodies.physics.urdf import read_rover_urdf
-    from marsbullet.terrain.heightfield import GridFrame, HeightfieldConfig
-    from marsbullet.terrain.maps import load_map
+    from marsbullet.terrain.heightfield import GridFrame, HeightfieldConfig, check_size
+    from marsbullet.terrain.maps import load_cached
 
-    terrain = load_map(params.map)
+    check_display(params.gui)
+    terrain = load_cached(params.map, maps, "map")
     model = read_rover_urdf(params.urdf or default_urdf())
     config = PhysicsConfig(
         physics_dt=params.physics_dt,
@@ -79,6 +106,7 @@ def _prepare(params: Params):
     )
     config.check_speed(params.max_speed, model.wheel_radius)
     hf = HeightfieldConfig(cell_size=params.cell_size)
+    check_size(terrain.shape, hf)
     for cell in params.starts:
         check_spawn(terrain, cell, "starts")
     if len(set(params.starts)) != len(params.starts):

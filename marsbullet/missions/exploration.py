@@ -25,7 +25,14 @@ from marsbullet.episode.exploration import ExplorationEpisode, ExplorationRecord
 from marsbullet.episode.hooks import EventLog
 from marsbullet.faults.hooks import FaultHook
 from marsbullet.faults.spec import parse_faults
-from marsbullet.terrain.maps import IMPASSABLE, TerrainMap, generate_rugged, load_map
+from marsbullet.terrain.maps import (
+    IMPASSABLE,
+    MAX_SIDE,
+    MapCache,
+    TerrainMap,
+    generate_rugged,
+    load_cached,
+)
 
 # The paper compares a minimum and a maximum connectionTime without giving values. These two
 # bracket the calibrated Table I setting (docs/exploration.md): at 400 the base station's moves per
@@ -106,7 +113,7 @@ class Params(StrictModel):
         description="physics: radio links need line of sight over the terrain as well as "
         "range (False: range only, as on the grid)",
     )
-    max_steps: int = Field(50_000, ge=1, description="step cap")
+    max_steps: int = Field(50_000, ge=1, le=100_000_000, description="step cap")
     record_every: int = Field(10, ge=1, description="sample the time series every N steps")
     faults: list[str] = Field(
         default_factory=list,
@@ -145,19 +152,50 @@ class Params(StrictModel):
     def _size(cls, value: tuple[int, int]) -> tuple[int, int]:
         if min(value) < 3:
             raise ValueError("size must be at least 3x3")
+        if max(value) > MAX_SIDE:
+            raise ValueError(f"size must be at most {MAX_SIDE}x{MAX_SIDE}")
         return value
 
 
-def build_terrain(params: Params, streams: Streams) -> TerrainMap:
+def build_terrain(params: Params, streams: Streams, maps: MapCache | None = None) -> TerrainMap:
     if params.map == "random":
         w, h = params.size
         return generate_rugged(streams, width=w, height=h)
-    return load_map(params.map, "map")
+    return load_cached(params.map, maps, "map")
+
+
+def check_terrain(params: Params, terrain: TerrainMap) -> None:
+    """What a run needs of its map: a passable start cell (the map centre, where the robots and
+    the base station start), and for the physics body a heightfield of a size that fits."""
+    sx, sy = terrain.start_cell()
+    if not terrain.passable[sy, sx]:
+        raise InputError(
+            "map",
+            f"the start cell ({sx}, {sy}) at the map centre is impassable (hazard 5): "
+            "there is nothing the robots could explore",
+        )
+    if params.body == "physics":
+        from marsbullet.terrain.heightfield import HeightfieldConfig, check_size
+
+        check_size(terrain.shape, HeightfieldConfig(cell_size=params.cell_size))
+
+
+def check(params: Params, maps: MapCache | None = None) -> None:
+    """The run's input checks without running (a sweep calls it for every parameter set)."""
+    if params.map == "random":  # generated from the seed; only its size can be checked
+        if params.body == "physics":
+            from marsbullet.terrain.heightfield import HeightfieldConfig, check_size
+
+            w, h = params.size
+            check_size((h, w), HeightfieldConfig(cell_size=params.cell_size))
+        return
+    check_terrain(params, build_terrain(params, Streams(0), maps))
 
 
 def run(params: Params, seed: int, hooks: Sequence[Hook] = ()) -> dict[str, Any]:
     streams = Streams(seed)
     terrain = build_terrain(params, streams)
+    check_terrain(params, terrain)
     h, w = terrain.shape
     sx, sy = terrain.start_cell()
     start = sy * w + sx

@@ -35,6 +35,7 @@ import numpy as np
 import pandas as pd
 
 from marsbullet.core.errors import InputError
+from marsbullet.core.paths import writable_dir
 from marsbullet.sweep.store import PARAM_PREFIX, ResultStore, load_runs, load_summary
 
 #: Identity and bookkeeping columns that are never metrics (``elapsed_s`` is: run time matters).
@@ -175,6 +176,9 @@ def aggregate(frame: pd.DataFrame, by: list[str], metrics: list[str]) -> pd.Data
 
 
 def status_table(frame: pd.DataFrame, by: list[str]) -> pd.DataFrame:
+    if not by:  # nothing swept: one row of counts
+        counts = frame["status"].value_counts().sort_index()
+        return pd.DataFrame([counts.to_dict()], columns=list(counts.index))
     counts = frame.groupby([*by, "status"], dropna=False).size().unstack("status", fill_value=0)
     counts = counts.reset_index()
     counts.columns = [_label(str(c)) for c in counts.columns]
@@ -351,7 +355,7 @@ def build_report(
     if summary.empty:
         raise InputError(str(root), "the store holds no finished runs")
     report = Report(Path(out) if out else root / "report", runs=len(summary))
-    report.out.mkdir(parents=True, exist_ok=True)
+    writable_dir(report.out, "--out")
     damaged = len(ResultStore(root).keys()) - len(summary)
 
     index = [f"# Sweep report: {root}\n", f"{len(summary)} runs"]
@@ -363,6 +367,8 @@ def build_report(
         frame = frame.dropna(axis=1, how="all").reset_index(drop=True)
         report.commands.append(command)
         swept, fixed = swept_parameters(frame, sweep_order(root, command))
+        hue_col = _resolve(hue, swept, "--hue")  # checked with --no-figures too
+        x_col = _resolve(x, swept, "--x")
         metrics = metric_columns(frame)
         table = aggregate(frame, swept, metrics)
         name = _slug(command)
@@ -386,8 +392,7 @@ def build_report(
             md.append(f"## {metric}\n\n" + markdown_table(part))
 
         if figures:
-            hue_col = _resolve(hue, swept, "--hue")
-            x_col = _resolve(x, swept, "--x") or _choose_x(frame, swept, None)
+            x_col = x_col or _choose_x(frame, swept, None)
             figs: list[Path] = []
             if x_col is not None:
                 rest = [s for s in swept if s != x_col]

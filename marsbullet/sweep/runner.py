@@ -21,6 +21,7 @@ from pathlib import Path
 from tqdm import tqdm
 
 from marsbullet.core.errors import InputError
+from marsbullet.core.paths import writable_dir
 from marsbullet.sweep.backends import BACKENDS, run_dask, run_inline, run_local
 from marsbullet.sweep.execute import Outcome
 from marsbullet.sweep.spec import Task
@@ -88,7 +89,7 @@ def run_sweep(
     if timeout is not None and not (math.isfinite(timeout) and timeout > 0):
         raise InputError("--timeout", "must be a positive number of seconds (finite)")
     if max_tasks_per_child < 1:
-        raise InputError("max_tasks_per_child", "must be at least 1")
+        raise InputError("--max-tasks-per-child", "must be at least 1")
     workers = default_workers() if workers is None else workers
     if workers < 0:
         raise InputError("--workers", "must be 0 (this process) or more")
@@ -98,6 +99,7 @@ def run_sweep(
 
     root = Path(out)
     _check_out(root)
+    writable_dir(root, "--out")
     store = ResultStore(root)
     lock = store.lock()
     try:

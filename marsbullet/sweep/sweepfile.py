@@ -22,7 +22,11 @@
 Every combination is ``fixed | case | grid point``; a key given twice across the sections is an
 error, as is any unknown key (top level or parameter). Every combination is validated against the
 command's ``Params`` before anything runs, and errors name the section and key
-(``grid.robots``). The run order is cases × grid (file order) × seeds.
+(``grid.robots``). Beyond ``Params``, each distinct parameter set then goes through the command's
+own pre-run checks (``check``: map files and their size, spawn cells, waypoints on the map,
+physics limits), so a sweep that could only fail run by run fails before it starts. A sweep holds
+at most :data:`MAX_RUNS` runs, counted before any is expanded in memory. The run order is
+cases × grid (file order) × seeds.
 """
 
 from __future__ import annotations
@@ -36,7 +40,10 @@ from pathlib import Path
 from typing import Any
 
 from marsbullet.core.errors import InputError
-from marsbullet.sweep.spec import RunSpec, Task, make_task, resolve_command
+from marsbullet.sweep.spec import RunSpec, Task, canonical_json, make_task, resolve_command
+
+#: Most runs of one sweep file: each is a task in memory (and a pair of files in the store).
+MAX_RUNS = 100_000
 
 TOP_LEVEL = ("name", "description", "command", "seeds", "timeout", "fixed", "grid", "cases")
 
@@ -67,6 +74,8 @@ def _seeds(value: Any) -> tuple[int, ...]:
         return isinstance(n, int) and not isinstance(n, bool) and n >= 0
 
     if ok(value) and value > 0:
+        if value > MAX_RUNS:
+            raise InputError("seeds", f"{value} seeds: a sweep holds at most {MAX_RUNS} runs")
         return tuple(range(value))
     if isinstance(value, list) and value and all(ok(n) for n in value):
         if len(set(value)) != len(value):
@@ -81,6 +90,8 @@ def _seeds(value: Any) -> tuple[int, ...]:
             raise InputError("seeds.start", "must be a non-negative integer")
         if not ok(count) or count == 0:
             raise InputError("seeds.count", "must be a positive integer")
+        if count > MAX_RUNS:
+            raise InputError("seeds.count", f"{count} seeds: a sweep holds at most {MAX_RUNS} runs")
         return tuple(range(start, start + count))
     raise InputError(
         "seeds", "expected a positive count, a list of non-negative integers, or {start, count}"
@@ -132,6 +143,11 @@ def parse_sweep(text: str, path: str = "<sweep>") -> Sweep:
     if not isinstance(cases, list) or not cases or not all(isinstance(c, dict) for c in cases):
         raise InputError("cases", "expected an array of tables ([[cases]])")
 
+    total = len(cases) * math.prod(len(v) for v in grid.values()) * len(seeds)
+    if total > MAX_RUNS:
+        where = "seeds" if len(seeds) > 1 and not grid else ("grid" if grid else "cases")
+        raise InputError(where, f"{total} runs: a sweep holds at most {MAX_RUNS}")
+
     combos: list[dict[str, Any]] = []
     origin: list[dict[str, str]] = []
     for i, case in enumerate(cases):
@@ -173,6 +189,8 @@ def parse_sweep(text: str, path: str = "<sweep>") -> Sweep:
             seen[task.key] = len(tasks)
             tasks.append(task)
 
+    _check_runs(command, module_path, tasks, combos, origin, len(seeds))
+
     swept = tuple(
         k
         for k in dict.fromkeys(k for c in combos for k in c)
@@ -191,6 +209,41 @@ def parse_sweep(text: str, path: str = "<sweep>") -> Sweep:
         path=path,
         tasks=tuple(tasks),
     )
+
+
+def _check_runs(
+    command: str,
+    module_path: str,
+    tasks: list[Task],
+    combos: list[dict[str, Any]],
+    origin: list[dict[str, str]],
+    n_seeds: int,
+) -> None:
+    """The command's pre-run ``check`` on every distinct parameter set (maps loaded once);
+    an InputError names the sweep-file key it comes from and the run's parameters."""
+    from marsbullet.core.config import validate
+    from marsbullet.runs import RunCommand, load_module
+    from marsbullet.terrain.maps import MapCache
+
+    cmd = RunCommand(command, module_path, load_module(module_path))
+    maps = MapCache()
+    done: set[str] = set()
+    for i, (combo, where) in enumerate(zip(combos, origin, strict=True)):
+        task = tasks[i * n_seeds]
+        key = canonical_json(task.params)
+        if key in done:
+            continue
+        done.add(key)
+        try:
+            cmd.check(validate(cmd.model, task.params), maps)
+        except InputError as exc:
+            top = exc.field.split(".")[0]
+            field = where.get(top, exc.field)
+            shown = ", ".join(f"{k}={v!r}" for k, v in combo.items()) or "the defaults"
+            raise InputError(
+                field + exc.field[len(top) :],
+                f"{exc.message} (command {command!r}, run with {shown})",
+            ) from None
 
 
 def _hashable(value: Any) -> Any:

@@ -79,6 +79,12 @@ class HeightfieldConfig:
             raise InputError(
                 "cell_size", f"must be a positive number of metres, got {self.cell_size}"
             )
+        if np.isfinite(self.vertex_spacing) and 0 < self.cell_size < self.vertex_spacing:
+            raise InputError(
+                "cell_size",
+                f"must be at least {self.vertex_spacing:g} m (the heightfield's vertex "
+                f"spacing), got {self.cell_size:g}",
+            )
         if not (np.isfinite(self.vertex_spacing) and 0 < self.vertex_spacing <= self.cell_size):
             raise InputError(
                 "vertex_spacing", f"must be in (0, cell_size], got {self.vertex_spacing}"
@@ -144,6 +150,25 @@ class GridFrame:
             & (c[..., 0] < self.width)
             & (c[..., 1] >= 0)
             & (c[..., 1] < self.height)
+        )
+
+
+#: Most height samples of one heightfield (2048 x 2048): its arrays, PyBullet's copy and the
+#: noise that textures it stay well under 2 GB; more fails before anything is allocated.
+MAX_VERTICES = 2048 * 2048
+
+
+def check_size(shape: tuple[int, int], config: HeightfieldConfig) -> None:
+    """A map of ``shape`` (H, W) cells at ``config`` fits in MAX_VERTICES height samples;
+    InputError naming ``cell_size`` otherwise."""
+    h, w = shape
+    k = config.subcells
+    n = (h * k) * (w * k)
+    if n > MAX_VERTICES:
+        raise InputError(
+            "cell_size",
+            f"{config.cell_size:g} m cells on a {w}x{h} map need {n:,} height samples "
+            f"(at most {MAX_VERTICES:,}: use smaller cells or a smaller map)",
         )
 
 
@@ -249,6 +274,7 @@ def _bilinear(h, i: int, j: int, fu: float, fv: float) -> float:
 def build_heightfield(terrain: TerrainMap, config: HeightfieldConfig | None = None) -> Heightfield:
     """Heights in metres for ``terrain`` (deterministic for a given map and config)."""
     cfg = config or HeightfieldConfig()
+    check_size(terrain.shape, cfg)
     h_cells, w_cells = terrain.shape
     k, d = cfg.subcells, cfg.spacing
     # Vertex centres in cell-index units, for sampling cell-centred fields.

@@ -118,9 +118,46 @@ def _from_hazard(hazard: np.ndarray, name: str) -> TerrainMap:
     return TerrainMap(hazard.astype(np.uint8), rugged, np.zeros_like(rugged), name=name)
 
 
+#: Largest map side in cells: a map's memory (and a run's) grows with its area; 2000x2000
+#: keeps a run's arrays well under 2 GB, and a bigger file is refused before it is read whole.
+MAX_SIDE = 2000
+
+
+def check_shape(shape: tuple[int, ...], field_name: str) -> None:
+    """A map's shape (H, W): 2-D, 3..MAX_SIDE a side; InputError naming ``field_name``."""
+    if len(shape) != 2 or min(shape) < 3:
+        raise InputError(field_name, f"map must be a 2-D array of at least 3x3, got {shape}")
+    if max(shape) > MAX_SIDE:
+        h, w = shape
+        raise InputError(
+            field_name, f"map is {w}x{h} cells: at most {MAX_SIDE}x{MAX_SIDE} are supported"
+        )
+
+
+def _file_shape(path: Path) -> tuple[int, ...] | None:
+    """The hazard array's shape read from the file's header only (None if unknown)."""
+    import zipfile
+
+    suffix = path.suffix.lower()
+    try:
+        if suffix == ".npy":
+            with open(path, "rb") as fh:
+                version = np.lib.format.read_magic(fh)
+                return np.lib.format._read_array_header(fh, version)[0]
+        if suffix == ".npz":
+            with zipfile.ZipFile(path) as zf, zf.open("hazard.npy") as fh:
+                version = np.lib.format.read_magic(fh)
+                return np.lib.format._read_array_header(fh, version)[0]
+        from PIL import Image
+
+        with Image.open(path) as img:
+            return (img.height, img.width)
+    except Exception:  # unreadable header: the full read reports it
+        return None
+
+
 def _check_hazard(hazard: np.ndarray, field_name: str) -> np.ndarray:
-    if hazard.ndim != 2 or min(hazard.shape) < 3:
-        raise InputError(field_name, f"map must be a 2-D array of at least 3x3, got {hazard.shape}")
+    check_shape(hazard.shape, field_name)
     if not np.issubdtype(hazard.dtype, np.number) or not np.isfinite(hazard).all():
         raise InputError(field_name, "map values must be finite numbers")
     if hazard.min() < 1 or hazard.max() > 5 or not np.all(hazard == np.round(hazard)):
@@ -153,6 +190,9 @@ def load_map(spec: str, field_name: str = "map") -> TerrainMap:
         )
     if not path.is_file():
         raise InputError(field_name, f"map file not found: {spec}")
+    shape = _file_shape(path)
+    if shape is not None:
+        check_shape(tuple(shape), field_name)
     suffix = path.suffix.lower()
     if suffix == ".npz":
         return _load_npz(path, field_name)
@@ -195,9 +235,35 @@ def _load_npz(path: Path, field_name: str) -> TerrainMap:
     )
 
 
+class MapCache:
+    """Maps loaded once per spelling (a sweep checks many parameter sets on the same maps); a
+    map that failed to load fails the same way again without another read."""
+
+    def __init__(self) -> None:
+        self._maps: dict[str, TerrainMap | InputError] = {}
+
+    def load(self, spec: str, field_name: str = "map") -> TerrainMap:
+        if spec not in self._maps:
+            try:
+                self._maps[spec] = load_map(spec, "map")
+            except InputError as exc:
+                self._maps[spec] = exc
+        got = self._maps[spec]
+        if isinstance(got, InputError):
+            raise InputError(field_name, got.message)
+        return got
+
+
+def load_cached(spec: str, maps: MapCache | None, field_name: str = "map") -> TerrainMap:
+    """``load_map`` through ``maps`` when given."""
+    return load_map(spec, field_name) if maps is None else maps.load(spec, field_name)
+
+
 __all__ = [
     "CANONICAL",
     "IMPASSABLE",
+    "MAX_SIDE",
+    "MapCache",
     "TerrainMap",
     "assets_root",
     "generate_flat",

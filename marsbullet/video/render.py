@@ -27,6 +27,22 @@ DEFAULT_DURATION = 20.0  # [s] of video for a whole run when no speed is given
 X264_PARAMS = ["-preset", "superfast", "-crf", "23", "-movflags", "+faststart"]
 
 
+#: Bounds that keep a video's memory and time in reason: frame side [px], frames per second, frames.
+MAX_SIDE = 4096
+MAX_FPS = 240.0
+MAX_FRAMES = 200_000
+
+
+def check_options(size: tuple[int, int] | None, fps: float, speed: float | None) -> None:
+    """The video options alone (before a trace is read); InputError naming the flag."""
+    if size is not None:
+        even_size(size)
+    if not (math.isfinite(fps) and 0 < fps <= MAX_FPS):
+        raise InputError("--fps", f"must be a number in (0, {MAX_FPS:g}], got {fps}")
+    if speed is not None and not (math.isfinite(speed) and speed > 0):
+        raise InputError("--speed", f"must be a positive number, got {speed}")
+
+
 def frame_times(trace: Trace, fps: float, speed: float | None = None) -> np.ndarray:
     """Trace times of every frame (the last one is the trace's last sample)."""
     t = trace["time"].astype(np.float64)
@@ -36,7 +52,13 @@ def frame_times(trace: Trace, fps: float, speed: float | None = None) -> np.ndar
         speed = span / DEFAULT_DURATION if span > 0 else 1.0
     if not (speed > 0 and math.isfinite(speed)):
         raise InputError("--speed", f"must be a positive number, got {speed}")
-    n = math.ceil(span * fps / speed - 1e-9) + 1
+    frames = span * fps / speed
+    if not frames < MAX_FRAMES:  # also inf from a tiny speed
+        raise InputError(
+            "--speed",
+            f"{speed:g} per second of video makes {frames:.3g} frames (at most {MAX_FRAMES})",
+        )
+    n = math.ceil(frames - 1e-9) + 1
     return np.minimum(t0 + np.arange(n) * speed / fps, t1)
 
 
@@ -45,6 +67,8 @@ def even_size(size: tuple[int, int]) -> tuple[int, int]:
     w, h = size
     if w < 16 or h < 16:
         raise InputError("--size", f"must be at least 16x16, got {w}x{h}")
+    if w > MAX_SIDE or h > MAX_SIDE:
+        raise InputError("--size", f"must be at most {MAX_SIDE}x{MAX_SIDE}, got {w}x{h}")
     return (w - w % 2, h - h % 2)
 
 
@@ -118,8 +142,7 @@ def render_trace(
 
     if not isinstance(trace, Trace):
         trace = load_trace(trace)
-    if not (fps > 0 and math.isfinite(fps)):
-        raise InputError("--fps", f"must be a positive number, got {fps}")
+    check_options(size, fps, speed)
     if view not in VIEWS:
         raise InputError("--view", f"must be one of {', '.join(VIEWS)}, got {view!r}")
     if view != "top" and trace.header["mission"] == "anomaly" and camera == "chase":
