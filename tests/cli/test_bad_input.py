@@ -1,0 +1,304 @@
+"""Bad input, as a new user would type it, on every command and in the sweep file.
+
+Every row must exit 2 with one stderr line that names the option (or sweep-file key) and holds
+no traceback. Rows run in-process (``main(argv)``) and fail before any simulation; the few rows
+whose danger is time or memory run in a subprocess under a 2 GB address-space limit and must
+fail within seconds.
+"""
+
+from __future__ import annotations
+
+import os
+import resource
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from marsbullet.cli.main import main
+
+ROOT = Path(__file__).resolve().parents[2]
+
+SWEEPS = {
+    "nomap": 'command = "explore"\n[grid]\nmap = ["random", "nope/missing.npy"]\n',
+    "bigmapfile": 'command = "explore"\n[fixed]\nmap = "{tmp}/big.npy"\n',
+    "blockedmap": 'command = "explore"\n[grid]\nmap = ["rugged", "{tmp}/blocked.npy"]\n',
+    "bigsize": 'command = "explore"\n[fixed]\nmap = "random"\nsize = [20000, 20000]\n',
+    "boolrobots": 'command = "explore"\n[grid]\nrobots = [true]\n',
+    "boolsize": 'command = "explore"\n[fixed]\nmap = "random"\nsize = [true, 16]\n',
+    "cellsize": 'command = "explore"\n[fixed]\nbody = "physics"\ncell_size = 0.1\n',
+    "hugecell": 'command = "explore"\n[[cases]]\nbody = "physics"\ncell_size = 60.0\n',
+    "offwaypoint": 'command = "drive"\n[grid]\nwaypoints = [[[10, 10]], [[500, 500]]]\n',
+    "offstart": 'command = "drive"\n[fixed]\nstarts = [[500, 5]]\n',
+    "drivegui": 'command = "drive"\n[fixed]\ngui = true\n',
+    "badfault": 'command = "explore"\n[fixed]\nfaults = ["lose:9@3"]\n',
+    "badfault2": 'command = "explore"\n[grid]\nfaults = [["dropout:2"]]\n',
+    "nanfixed": 'command = "anomaly"\n[fixed]\nstrength = nan\n',
+    "infgrid": 'command = "anomaly"\n[grid]\nmoving = [0.0, inf]\n',
+    "nantimeout": 'command = "explore"\ntimeout = nan\n',
+    "inftimeout": 'command = "explore"\ntimeout = inf\n',
+    "manyseeds": 'command = "explore"\nseeds = 100000000\n',
+    "manycount": 'command = "explore"\nseeds = {{start = 0, count = 100000000}}\n',
+    "manygrid": 'command = "explore"\nseeds = 1000\n[grid]\nrobots = [1, 2, 3, 4, 5]\n'
+    "connection_time = [1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0, 10.0, 11.0, 12.0, 13.0, "
+    "14.0, 15.0, 16.0, 17.0, 18.0, 19.0, 20.0, 21.0]\n",
+    "unknownkey": 'command = "explore"\n[fixed]\nrobotz = 2\n',
+    "anomalymap": 'command = "anomaly"\n[fixed]\nmap = "{tmp}/blocked.npy"\n',
+    "devilout": 'command = "anomaly"\n[fixed]\ndevil_list = [{{x = 5000.0, y = 3.0}}]\n',
+    "ok": 'command = "explore"\n[fixed]\nmap = "random"\nsize = [16, 16]\n',
+}
+
+# (argv with {tmp} for the fixture folder, what stderr must name)
+ROWS = [
+    # explore
+    ("explore --connection-time nan", "--connection-time"),
+    ("explore --connection-time inf", "--connection-time"),
+    ("explore --sensing-radius nan", "--sensing-radius"),
+    ("explore --short-range -inf", "--short-range"),
+    ("explore --long-range inf", "--long-range"),
+    ("explore --hazard-costs 1,nan,1,1", "--hazard-costs"),
+    ("explore --cell-size nan", "--cell-size"),
+    ("explore --map random --size 20000x20000", "--size"),
+    ("explore --map random --size 3x100000", "--size"),
+    ("explore --size 48x48", "--size"),
+    ("explore --max-steps 100000000000000000000", "--max-steps"),
+    ("explore --robots true", "--robots"),
+    ("explore --map nope.npy", "--map"),
+    ("explore --map {tmp}/big.npy", "--map"),
+    ("explore --map {tmp}/blocked.npy", "--map"),
+    ("explore --map {tmp}/centre.npy", "--map"),
+    ("explore --map {tmp}/bad.npy", "--map"),
+    ("explore --body physics --cell-size 0.1", "--cell-size"),
+    ("explore --body physics --cell-size 60", "--cell-size"),
+    ("explore --fault lose:9@3", "--fault"),
+    ("explore --map random --size 16x16 --trace /proc/no/trace.npz", "--trace"),
+    ("explore --map random --size 16x16 --trace {tmp}/file.txt/trace.npz", "--trace"),
+    ("explore --map random --size 16x16 --trace {tmp}", "--trace"),
+    ("explore --map random --size 16x16 --video /proc/no/video.mp4", "--video"),
+    # anomaly
+    ("anomaly --strength nan", "--strength"),
+    ("anomaly --moving inf", "--moving"),
+    ("anomaly --cap inf", "--cap"),
+    ("anomaly --mill-sigma nan", "--mill-sigma"),
+    ("anomaly --devil-list x=nan,y=3", "--devil-list"),
+    ("anomaly --devil-list x=1e6,y=3", "--devil-list"),
+    ("anomaly --width 100000", "--width"),
+    ("anomaly --height 100000", "--height"),
+    ("anomaly --steps 1000000000", "--steps"),
+    ("anomaly --cell-size 1e300", "--cell-size"),
+    ("anomaly --step-seconds 1e308", "--step-seconds"),
+    ("anomaly --devil-margin 1000", "--devil-margin"),
+    ("anomaly --map {tmp}/blocked.npy", "--map"),
+    ("anomaly --map {tmp}/big.npy", "--map"),
+    ("anomaly --body physics --cell-size 0.1", "--cell-size"),
+    ("anomaly --body physics --cell-size 900", "--cell-size"),
+    ("anomaly --steps 2 --trace /proc/no/trace.npz", "--trace"),
+    # drive
+    ("drive --timeout nan", "--timeout"),
+    ("drive --timeout 1e12", "--timeout"),
+    ("drive --settle 1e12", "--settle"),
+    ("drive --cell-size 1e9", "--cell-size"),
+    ("drive --cell-size 60", "--cell-size"),
+    ("drive --waypoints 500,500", "--waypoints"),
+    ("drive --waypoints nan,3", "--waypoints"),
+    ("drive --starts 500,5", "--starts"),
+    ("drive --map {tmp}/blocked.npy", "--start"),
+    ("drive --map {tmp}/big.npy", "--map"),
+    ("drive --max-speed 100", "--max-speed"),
+    ("drive --physics-dt inf", "--physics-dt"),
+    ("drive --control-period 0.021", "--control-period"),
+    ("drive --gui", "--gui"),
+    ("drive --trace {tmp}/file.txt/t.npz", "--trace"),
+    # sweep: options
+    ("sweep {tmp}/ok.toml --out {tmp}/s-nan --timeout nan", "--timeout"),
+    ("sweep {tmp}/ok.toml --out {tmp}/s-inf --timeout inf", "--timeout"),
+    ("sweep {tmp}/ok.toml --out {tmp}/s-w --workers -1", "--workers"),
+    ("sweep {tmp}/ok.toml --out {tmp}/s-k --max-tasks-per-child 0", "--max-tasks-per-child"),
+    ("sweep {tmp}/ok.toml --out {tmp}/s-s --scheduler tcp://x:1", "--scheduler"),
+    ("sweep {tmp}/ok.toml --out /proc/no/store", "--out"),
+    ("sweep {tmp}/ok.toml --out {tmp}/file.txt", "--out"),
+    ("sweep {tmp}/ok.toml --out {tmp}/file.txt/store", "--out"),
+    ("sweep {tmp}/missing.toml --out {tmp}/s-m", "missing.toml"),
+    # sweep files: every run checked before the first starts
+    ("sweep {tmp}/nomap.toml --out {tmp}/s1", "grid.map"),
+    ("sweep {tmp}/bigmapfile.toml --out {tmp}/s2", "fixed.map"),
+    ("sweep {tmp}/blockedmap.toml --out {tmp}/s3", "grid.map"),
+    ("sweep {tmp}/bigsize.toml --out {tmp}/s4", "fixed.size"),
+    ("sweep {tmp}/boolrobots.toml --out {tmp}/s5", "grid.robots"),
+    ("sweep {tmp}/boolsize.toml --out {tmp}/s6", "fixed.size"),
+    ("sweep {tmp}/cellsize.toml --out {tmp}/s7", "fixed.cell_size"),
+    ("sweep {tmp}/hugecell.toml --out {tmp}/s8", "cases[0].cell_size"),
+    ("sweep {tmp}/offwaypoint.toml --out {tmp}/s9", "grid.waypoints"),
+    ("sweep {tmp}/offstart.toml --out {tmp}/s10", "fixed.starts"),
+    ("sweep {tmp}/drivegui.toml --out {tmp}/s11", "fixed.gui"),
+    ("sweep {tmp}/badfault.toml --out {tmp}/s12", "fixed.faults"),
+    ("sweep {tmp}/badfault2.toml --out {tmp}/s13", "grid.faults"),
+    ("sweep {tmp}/nanfixed.toml --out {tmp}/s14", "fixed.strength"),
+    ("sweep {tmp}/infgrid.toml --out {tmp}/s15", "grid.moving"),
+    ("sweep {tmp}/nantimeout.toml --out {tmp}/s16", "timeout"),
+    ("sweep {tmp}/inftimeout.toml --out {tmp}/s17", "timeout"),
+    ("sweep {tmp}/manyseeds.toml --out {tmp}/s18", "seeds"),
+    ("sweep {tmp}/manycount.toml --out {tmp}/s19", "seeds.count"),
+    ("sweep {tmp}/manygrid.toml --out {tmp}/s20", "grid"),
+    ("sweep {tmp}/unknownkey.toml --out {tmp}/s21", "fixed.robotz"),
+    ("sweep {tmp}/anomalymap.toml --out {tmp}/s22", "fixed.map"),
+    ("sweep {tmp}/devilout.toml --out {tmp}/s23", "fixed.devil_list"),
+    # report
+    ("report {tmp}/store --x nothere --no-figures", "--x"),
+    ("report {tmp}/store --hue nothere --no-figures", "--hue"),
+    ("report {tmp}/store --x nothere", "--x"),
+    ("report {tmp}/store --out /proc/no/report", "--out"),
+    ("report {tmp}/store --out {tmp}/file.txt", "--out"),
+    ("report {tmp}/nostore", "nostore"),
+    # reproduce
+    ("reproduce --seeds 100000000 --out {tmp}/r1", "--seeds"),
+    ("reproduce anomaly --seeds 0 --out {tmp}/r2", "--seeds"),
+    ("reproduce --workers 100000 --out {tmp}/r3", "--workers"),
+    ("reproduce --workers 0 --out {tmp}/r4", "--workers"),
+    ("reproduce --out /proc/no/results", "--out"),
+    ("reproduce --out {tmp}/file.txt", "--out"),
+    ("reproduce nostudy --out {tmp}/r5", "study"),
+    ("reproduce validation --backend slurm --out {tmp}/r6", "--backend"),
+    # render
+    ("render {tmp}/trace.npz --out {tmp}/v.mp4 --fps nan", "--fps"),
+    ("render {tmp}/trace.npz --out {tmp}/v.mp4 --fps inf", "--fps"),
+    ("render {tmp}/trace.npz --out {tmp}/v.mp4 --fps 1e9", "--fps"),
+    ("render {tmp}/trace.npz --out {tmp}/v.mp4 --speed nan", "--speed"),
+    ("render {tmp}/trace.npz --out {tmp}/v.mp4 --speed 1e-300", "--speed"),
+    ("render {tmp}/trace.npz --out {tmp}/v.mp4 --size 100000x100000", "--size"),
+    ("render {tmp}/trace.npz --out {tmp}/v.mp4 --size 8x8", "--size"),
+    ("render {tmp}/trace.npz --out /proc/no/v.mp4", "--out"),
+    ("render {tmp}/trace.npz --out {tmp}/file.txt/v.mp4", "--out"),
+    ("render {tmp}/file.txt --out {tmp}/v.mp4", "trace"),
+]
+
+
+def _exit(argv: list[str]) -> int:
+    try:
+        return main(argv)
+    except SystemExit as exc:  # argparse's own errors
+        return int(exc.code or 0)
+
+
+@pytest.fixture(scope="module")
+def tmp(tmp_path_factory) -> Path:
+    """Maps, sweep files, a trace and a one-run store, made once for the whole table."""
+    d = tmp_path_factory.mktemp("badinput")
+    np.save(d / "blocked.npy", np.full((8, 8), 5, np.uint8))
+    centre = np.ones((9, 9), np.uint8)
+    centre[4, 4] = 5
+    np.save(d / "centre.npy", centre)
+    np.save(d / "bad.npy", np.full((8, 8), 7, np.uint8))
+    # a header saying 3000x3000: refused from the header, never read whole
+    big = np.lib.format.open_memmap(d / "big.npy", "w+", np.uint8, (3000, 3000))
+    del big
+    (d / "file.txt").write_text("in the way\n")
+    for name, text in SWEEPS.items():
+        (d / f"{name}.toml").write_text(text.format(tmp=d))
+    argv = ["explore", "--map", "random", "--size", "12x12", "--trace", str(d / "trace.npz")]
+    assert main(argv) == 0
+    assert main(["sweep", str(d / "ok.toml"), "--out", str(d / "store"), "--workers", "0"]) == 0
+    return d
+
+
+@pytest.mark.parametrize("row, option", ROWS, ids=[r for r, _ in ROWS])
+def test_bad_input_exits_2_naming_the_option(row, option, tmp, capfd, monkeypatch):
+    monkeypatch.delenv("DISPLAY", raising=False)
+    argv = [a.format(tmp=tmp) for a in row.split()]
+    capfd.readouterr()
+    status = _exit(argv)
+    err = capfd.readouterr().err
+    assert status == 2, err
+    assert "Traceback" not in err
+    lines = [line for line in err.strip().splitlines() if line.strip()]
+    assert len(lines) == 1 and option in lines[0], err
+    assert "--Params" not in err and "vertex-spacing" not in err and "vertex_spacing" not in err
+
+
+def test_the_table_covers_every_command_and_the_sweep_file():
+    commands = {row.split()[0] for row, _ in ROWS}
+    assert commands == {"explore", "anomaly", "drive", "sweep", "report", "reproduce", "render"}
+    assert sum(".toml --out {tmp}/s" in row and "/ok.toml" not in row for row, _ in ROWS) >= 20
+    assert len(ROWS) >= 60
+
+
+def _store_files(root: Path) -> dict[str, bytes]:
+    return {str(p.relative_to(root)): p.read_bytes() for p in root.rglob("*") if p.is_file()}
+
+
+def test_bad_sweep_input_never_touches_the_store(tmp, capfd):
+    before = _store_files(tmp / "store")
+    for name in ("nomap", "boolrobots", "offwaypoint", "manyseeds"):
+        assert _exit(["sweep", str(tmp / f"{name}.toml"), "--out", str(tmp / "store")]) == 2
+    assert _store_files(tmp / "store") == before
+    for n in range(1, 24):  # the table's bad sweeps made no store either
+        assert not (tmp / f"s{n}" / "manifest.jsonl").exists()
+    capfd.readouterr()
+
+
+def test_a_bad_later_sweep_keeps_the_runs_already_written(tmp_path, capfd):
+    good = tmp_path / "good.toml"
+    good.write_text(SWEEPS["ok"])
+    store = tmp_path / "store"
+    assert main(["sweep", str(good), "--out", str(store), "--workers", "0"]) == 0
+    runs = sorted(p.name for p in (store / "runs").rglob("*.json"))
+    assert runs
+    # the same sweep grown by a run that cannot work: refused whole, the finished runs stay
+    bad = tmp_path / "bad.toml"
+    bad.write_text(
+        'command = "explore"\n[fixed]\nsize = [16, 16]\n[grid]\nmap = ["random", "gone.npy"]\n'
+    )
+    assert _exit(["sweep", str(bad), "--out", str(store), "--workers", "0"]) == 2
+    assert sorted(p.name for p in (store / "runs").rglob("*.json")) == runs
+    assert main(["sweep", str(good), "--out", str(store), "--workers", "0"]) == 0
+    assert "1 already done" in capfd.readouterr().err
+
+
+def test_no_swept_parameter_reports(tmp, capfd):
+    assert main(["report", str(tmp / "store"), "--no-figures", "--out", str(tmp / "rep")]) == 0
+    assert (tmp / "rep" / "explore_status.csv").read_text().splitlines()[0] == "ok"
+
+
+# -- time and memory: a subprocess under a 2 GB address-space limit ------------------------------
+
+LIMIT = 2 * 1024**3
+
+HEAVY = [
+    ("explore --map random --size 20000x20000", "--size"),
+    ("explore --body physics --map rugged --cell-size 80", "--cell-size"),
+    ("anomaly --width 2000 --height 2000 --steps 100000000", "--steps"),
+    ("drive --timeout 1e12 --waypoints 99,99", "--timeout"),
+    ("drive --cell-size 1e9", "--cell-size"),
+    ("sweep {tmp}/manyseeds.toml --out {tmp}/h1", "seeds"),
+    ("sweep {tmp}/manycount.toml --out {tmp}/h2", "seeds.count"),
+    ("sweep {tmp}/bigmapfile.toml --out {tmp}/h3", "fixed.map"),
+    ("render {tmp}/trace.npz --out {tmp}/h.mp4 --size 100000x100000", "--size"),
+    ("render {tmp}/trace.npz --out {tmp}/h.mp4 --speed 1e-300", "--speed"),
+    ("reproduce --seeds 100000000 --out {tmp}/h4", "--seeds"),
+]
+
+
+def _limit() -> None:
+    resource.setrlimit(resource.RLIMIT_AS, (LIMIT, LIMIT))
+
+
+@pytest.mark.parametrize("row, option", HEAVY, ids=[r for r, _ in HEAVY])
+def test_heavy_bad_input_fails_fast_in_bounded_memory(row, option, tmp):
+    argv = [a.format(tmp=tmp) for a in row.split()]
+    env = {**os.environ, "PYTHONPATH": str(ROOT), "OPENBLAS_NUM_THREADS": "1"}
+    t0 = time.perf_counter()
+    proc = subprocess.run(
+        [sys.executable, "-m", "marsbullet.cli.main", *argv],
+        capture_output=True,
+        text=True,
+        env=env,
+        preexec_fn=_limit,
+        timeout=60,
+    )
+    elapsed = time.perf_counter() - t0
+    assert proc.returncode == 2, proc.stderr
+    assert "Traceback" not in proc.stderr and option in proc.stderr
+    assert elapsed < 8.0  # interpreter start and imports included
