@@ -44,6 +44,9 @@ class Params(StrictModel):
     short_range: float = Field(2.0, ge=0)  # cells; 2 cells = 200 m at the paper's 100 m cells
     long_range: float = Field(math.inf, gt=0)  # cells; the paper assumes requests always arrive
     hazard_costs: tuple[float, float, float, float] = (1.0, 1.0, 1.0, 1.0)  # A* cost, levels 1-4
+    # A* cost per level 1-4 on the physics body; None: from the measured traversability
+    # (marsbullet.bodies.physics.traversability). The grid body uses ``hazard_costs``.
+    physics_hazard_costs: tuple[float, float, float, float] | None = None
     metric: Literal["per_robot", "total"] = "per_robot"
     # The body that executes the brain: the paper's grid, or PyBullet rovers (same decisions).
     body: Literal["grid", "physics"] = "grid"
@@ -54,7 +57,7 @@ class Params(StrictModel):
 
     @model_validator(mode="after")
     def _positive_costs(self) -> Params:
-        if min(self.hazard_costs) <= 0:
+        if min(self.hazard_costs) <= 0 or min(self.physics_hazard_costs or (1.0,)) <= 0:
             raise ValueError("hazard_costs must be positive")
         if min(self.size) < 3:
             raise ValueError("size must be at least 3x3")
@@ -78,7 +81,7 @@ def run(params: Params, seed: int, hooks: Sequence[Hook] = ()) -> dict[str, Any]
 
     costs = np.ones(terrain.hazard.size)
     flat_hazard = terrain.hazard.reshape(-1)
-    for level, c in enumerate(params.hazard_costs, start=1):
+    for level, c in enumerate(_hazard_costs(params), start=1):
         costs[flat_hazard == level] = c
     costs[flat_hazard == IMPASSABLE] = math.inf
 
@@ -87,6 +90,7 @@ def run(params: Params, seed: int, hooks: Sequence[Hook] = ()) -> dict[str, Any]
         connection_time=params.connection_time,
         frontier=params.frontier,
         replan=params.replan,
+        meeting_pair=params.body == "physics",  # a rover fills a cell: meet on two cells
     )
     cell_values = 1 + streams.rng("data_gain").integers(0, 4, size=h * w)  # 1 + randint(0, 3)
     rngs = [streams.rng("frontier", k) for k in range(params.robots)]
@@ -115,6 +119,18 @@ def run(params: Params, seed: int, hooks: Sequence[Hook] = ()) -> dict[str, Any]
         "movement_per_cell": record[metric],
         **record,
     }
+
+
+def _hazard_costs(params: Params) -> tuple[float, ...]:
+    """Planner cost per hazard level 1-4 for the body that runs: on the grid a move is a tick
+    whatever the level; on the physics body, the measured expected time per cell."""
+    if params.body == "grid":
+        return params.hazard_costs
+    if params.physics_hazard_costs is not None:
+        return params.physics_hazard_costs
+    from marsbullet.bodies.physics.traversability import hazard_costs
+
+    return hazard_costs()
 
 
 def _finite_or_none(value: float | None) -> float | None:

@@ -192,8 +192,8 @@ def test_time_series_are_sampled_every_record_every_ticks():
     assert rec["base_data"] == sorted(rec["base_data"])  # the base never loses data
 
 
-def test_a_mission_that_cannot_go_on_stops_as_stalled():
-    # one robot, lost at once (as a tipped rover is): no cell is ever entered again
+def test_a_mission_with_every_robot_lost_stops_as_stalled_at_once():
+    # one robot, lost at once (as a tipped rover is): hopeless, no need to wait for stall_ticks
     passable = np.ones((9, 9), dtype=bool)
     cfg = ExplorationConfig(strategy="base", stall_ticks=20)
     brain = ExplorationBrain(
@@ -212,10 +212,7 @@ def test_a_mission_that_cannot_go_on_stops_as_stalled():
         def long_link(self, a, b):
             return True
 
-    for tick in range(1, 21):
-        brain.communicate(tick, Links())
-        assert not brain.stalled
-    brain.communicate(21, Links())
+    brain.communicate(1, Links())
     assert brain.stalled and not brain.done
 
 

@@ -6,8 +6,11 @@ physically did:
 * brain path (cells) -> :meth:`Rover.follow` over the next few cell centres (pure pursuit);
 * the rover's real pose entering a new cell -> ``brain.entered`` with the cells in view of its
   real position (optionally only those in line of sight over the terrain);
-* stuck (no progress) -> ``brain.blocked``: the cell is learnt as undrivable and re-planned;
-  tipped over -> ``brain.lost``: the robot, and the data only it held, are gone;
+* stuck (no progress) -> ``brain.blocked`` (the brain retries the cell later); tipped over ->
+  ``brain.lost``: the robot, and the data only it held, are gone;
+* another rover in the way is not a terrain fact -> ``brain.yielded``: the traffic rule in
+  :meth:`PhysicsExplorationBody._traffic` (wait behind it, or pass it) and a rover stuck
+  against another rover report YIELDED, never BLOCKED;
 * links: both radios need range and line of sight between antenna links (raycasts on the
   heightfield the wheels drive on); ranges are the grid's, in cells, times the cell size, so the
   two bodies compare like for like.
@@ -25,12 +28,19 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from marsbullet.bodies.physics.control import ARRIVED, IDLE, STUCK, TIPPED
+from marsbullet.bodies.physics.control import ARRIVED, DRIVING, IDLE, STUCK, TIPPED
 from marsbullet.bodies.physics.radio import RadioSpec
 from marsbullet.bodies.physics.world import PhysicsWorld
 from marsbullet.brain.exploration.body import BASE, BodyReport, Report
 
 LOOKAHEAD_CELLS = 3  # cell centres handed to the follower at once: smooth pure pursuit
+# Traffic between rovers (docs/physics.md, "Rovers meeting rovers"); centre distances [m].
+YIELD_GAP = 1.2  # another rover this close and ahead (within AHEAD of the heading): give way
+AHEAD = math.radians(60.0)
+PASS_SEPARATION = 0.75  # lateral centre distance kept when passing (rover ~0.55 m wide)
+PASS_CLEAR = 2.0  # a passed rover this far away (or behind): back on the plain path
+CONTACT_GAP = 1.0  # stuck with another rover this close: it was the rover, not the terrain
+MAX_WAIT = 20.0  # [s] waiting longer than this (a circle of waiting rovers): pass instead
 # Robots land on distinct cells of the cleared 5 x 5 landing site (a rover fills a cell).
 SPAWN_OFFSETS = [
     (dx, dy)
@@ -77,6 +87,8 @@ class PhysicsExplorationBody:
         self.cells = [self._cell(k) for k in range(n_robots)]
         self._sent: list[tuple[int, ...] | None] = [None] * n_robots
         self._halted = [False] * n_robots
+        # traffic state per rover: None (plain path), ("wait", other, since), ("pass", other, side)
+        self._traffic: list[tuple | None] = [None] * n_robots
 
     def _pass_through_base(self) -> None:
         """Rovers do not collide with the base station's mast: on the grid the base shares its
@@ -120,13 +132,34 @@ class PhysicsExplorationBody:
             return
         ahead = tuple(itertools.islice(path, LOOKAHEAD_CELLS))
         rover = self.rovers[k]
-        if ahead == self._sent[k] and rover.status not in (ARRIVED, IDLE):
+        state = self._traffic[k]
+        waiting = state is not None and state[0] == "wait"
+        if ahead == self._sent[k] and (waiting or rover.status not in (ARRIVED, IDLE)):
             return
         self._sent[k] = ahead
         if not ahead:
+            self._traffic[k] = None
             rover.stop()
             return
-        rover.follow(self.world.cells_to_world([(c % self.width, c // self.width) for c in ahead]))
+        if waiting:
+            return  # the new plan starts once the way is clear
+        self._follow(k, state[2] if state is not None else 0.0)
+
+    def _follow(self, k: int, side: float) -> None:
+        """Follow the sent cells, shifted ``side`` metres to the right (passing a rover)."""
+        ahead = self._sent[k] or ()
+        pts = self.world.cells_to_world([(c % self.width, c // self.width) for c in ahead])
+        rover = self.rovers[k]
+        if side:
+            px, py = rover.pose.x, rover.pose.y
+            shifted = []
+            for x, y in pts:
+                dx, dy = x - px, y - py
+                norm = math.hypot(dx, dy) or 1.0
+                shifted.append((x + side * dy / norm, y - side * dx / norm))
+                px, py = x, y
+            pts = shifted
+        rover.follow(pts)
 
     def advance(self) -> list[BodyReport]:
         """One control period of physics; report cell entries, stuck and tipped rovers."""
@@ -143,10 +176,90 @@ class PhysicsExplorationBody:
                 self.cells[k] = cell
                 reports.append(BodyReport(Report.ENTERED, k, cell))
             elif rover.status == STUCK:
-                reports.append(BodyReport(Report.BLOCKED, k, cell))
+                near = self._nearest(k, CONTACT_GAP, ahead_only=False)
+                kind = Report.BLOCKED if near is None else Report.YIELDED
+                reports.append(BodyReport(kind, k, cell if near is None else self.cells[near]))
                 rover.stop()
                 self._sent[k] = None  # re-issue whatever the brain plans next
+                self._traffic[k] = None
+                continue
+            report = self._traffic_rule(k)
+            if report is not None:
+                reports.append(report)
         return reports
+
+    # ------------------------------------------------------------------ traffic
+    def _active(self, j: int) -> bool:
+        return not self._halted[j] and self.rovers[j].status != TIPPED
+
+    def _ahead(self, k: int, j: int) -> bool:
+        """Rover j lies within AHEAD of rover k's heading."""
+        a, b = self.rovers[k].pose, self.rovers[j].pose
+        bearing = math.atan2(b.y - a.y, b.x - a.x) - a.yaw
+        return abs(math.atan2(math.sin(bearing), math.cos(bearing))) < AHEAD
+
+    def _dist(self, k: int, j: int) -> float:
+        a, b = self.rovers[k].pose, self.rovers[j].pose
+        return math.hypot(b.x - a.x, b.y - a.y)
+
+    def _nearest(self, k: int, gap: float, ahead_only: bool = True) -> int | None:
+        """The nearest active rover within ``gap`` metres of k (ahead of it, if asked)."""
+        best, best_d = None, gap
+        for j in range(self.n_robots):
+            if j == k or not self._active(j):
+                continue
+            d = self._dist(k, j)
+            if d < best_d and (not ahead_only or self._ahead(k, j)):
+                best, best_d = j, d
+        return best
+
+    def _moving(self, j: int) -> bool:
+        state = self._traffic[j]
+        return self.rovers[j].status == DRIVING and (state is None or state[0] != "wait")
+
+    def _traffic_rule(self, k: int) -> BodyReport | None:
+        """Give way to a rover ahead: wait behind a moving one (in a head-on meeting or a
+        crossing, the higher id waits), pass a standing one (or after MAX_WAIT) on the side
+        away from it. Reports YIELDED when the rover starts to wait or to pass."""
+        rover, state = self.rovers[k], self._traffic[k]
+        if not self._sent[k]:
+            return None
+        if state is not None and state[0] == "pass":
+            j = state[1]
+            if not self._active(j) or self._dist(k, j) > PASS_CLEAR or not self._ahead(k, j):
+                self._traffic[k] = None
+                self._follow(k, 0.0)
+            return None
+        if state is None and rover.status != DRIVING:
+            return None
+        j = self._nearest(k, YIELD_GAP)
+        if state is not None:  # waiting
+            since = state[2]
+            if j is None:
+                self._traffic[k] = None
+                self._follow(k, 0.0)
+                return None
+            if self.world.time - since < MAX_WAIT:
+                return None
+        elif j is None:
+            return None
+        must_wait = self._moving(j) and (not self._ahead(j, k) or k > j)
+        if state is None and must_wait:
+            self._traffic[k] = ("wait", j, self.world.time)
+            rover.stop()
+            return BodyReport(Report.YIELDED, k, self.cells[j])
+        side = self._pass_side(k, j)
+        self._traffic[k] = ("pass", j, side)
+        self._follow(k, side)
+        return BodyReport(Report.YIELDED, k, self.cells[j])
+
+    def _pass_side(self, k: int, j: int) -> float:
+        """Lateral shift [m] (+: right) that keeps PASS_SEPARATION from rover j."""
+        a, b = self.rovers[k].pose, self.rovers[j].pose
+        # j's offset to the left (+) of k's heading
+        lateral = -math.sin(a.yaw) * (b.x - a.x) + math.cos(a.yaw) * (b.y - a.y)
+        shift = max(0.0, PASS_SEPARATION - abs(lateral))
+        return shift if lateral >= 0 else -shift
 
     def halt(self, k: int) -> None:
         """The rover is out of the mission: wheels stop for good."""

@@ -57,9 +57,19 @@ class ExplorationConfig:
     retry_interval: int = 10  # ticks before a declined requester asks again
     meeting_slack: float = 2.0  # abort a rendezvous after slack * planned travel + 20 ticks
     max_candidates: int = 32  # meeting-point candidates per request (small message)
-    # A run stops as stalled after this many ticks in which no robot entered a cell and no
-    # exchange happened (possible only where robots get stuck or lost: the physics body).
+    # A run stops as stalled at once when every robot is lost; and, as a safety net that a
+    # working body never reaches, after this many ticks in which no robot entered a cell and no
+    # exchange happened.
     stall_ticks: int = 100
+    # A cell a robot could not drive into (``blocked``) is left out of its plans for
+    # ``block_cooldown`` x 2^(failures - 1) ticks, then retried; after ``block_retries``
+    # failures the robot gives it up (docs/exploration.md, "Blocked cells").
+    block_cooldown: int = 10
+    block_retries: int = 3
+    # Rendezvous: the partner's route stops one cell short of the meeting cell, so two rovers
+    # never drive onto one cell (a body where robots fill a cell: physics). The grid keeps the
+    # paper's single meeting cell.
+    meeting_pair: bool = False
 
 
 @dataclass(frozen=True)
@@ -90,6 +100,11 @@ class RobotState:
     meeting_deadline: int = 0
     retry_at: int = 0
     lost_unique_data: int = 0  # data only this robot held when it was lost
+    # Blocked cells: failures so far, and the tick until which each is left out of plans
+    # (a cell given up stays out for good: ``math.inf``).
+    failures: dict[int, int] = field(default_factory=dict)
+    avoid_until: dict[int, float] = field(default_factory=dict)
+    avoid: np.ndarray | None = None  # mask of the cells left out now (None: none ever)
 
 
 @dataclass
@@ -132,6 +147,10 @@ class ExplorationBrain:
         self.accessible = np.ones(n, dtype=bool) if accessible is None else accessible.reshape(-1)
         self.accessible_total = int(self.accessible.sum())
         self.accessible_seen = 0
+        # Cells the team gave up (blocked after retries) and the accessible cells that are
+        # unreachable from the start without them: they do not count towards completion.
+        self.given_up = np.zeros(n, dtype=bool)
+        self.unreachable = np.zeros(n, dtype=bool)
         self._last_progress = 0  # tick of the last cell entered or exchange made
         self._tick = 0
         self.events: list[Event] = []  # drained by the episode loop every tick
@@ -189,14 +208,28 @@ class ExplorationBrain:
 
     @property
     def done(self) -> bool:
-        """Every accessible cell has been seen by some robot."""
-        return self.accessible_seen >= self.accessible_total
+        """Every accessible cell the robots can still reach has been seen by some robot."""
+        if self.accessible_seen >= self.accessible_total:
+            return True
+        if not self.given_up.any():  # the grid body: never anything given up
+            return False
+        left = int(np.count_nonzero(self.unreachable & ~self.team_seen))
+        return self.accessible_seen + left >= self.accessible_total
 
     @property
     def stalled(self) -> bool:
-        """No robot has entered a cell or exchanged data for ``stall_ticks`` ticks: the mission
-        cannot go on (every robot lost, or the cells left unreachable for the rovers)."""
+        """The mission cannot go on: every robot is lost, or (a safety net) no robot has entered
+        a cell or exchanged data for ``stall_ticks`` ticks."""
+        if all(r.mode is Mode.LOST for r in self.robots):
+            return True
         return self._tick - self._last_progress > self.config.stall_ticks
+
+    def unreachable_cells(self) -> dict[str, int]:
+        """Accessible cells left out of completion: given up after repeated blocked reports,
+        and those behind them (unreachable from the start without the given-up cells)."""
+        gave_up = int(np.count_nonzero(self.given_up & self.accessible))
+        total = int(np.count_nonzero(self.unreachable))
+        return {"blocked_after_retries": gave_up, "behind_blocked": total - gave_up}
 
     # ------------------------------------------------------------------ body interface
 
@@ -204,13 +237,11 @@ class ExplorationBrain:
         """Cells robot k should drive next (plans a new exploration trip if it has none)."""
         r = self.robots[k]
         if not r.path and r.mode is Mode.EXPLORE:
+            known, safe = r.knowledge.known, self._safe(r)
+            if r.avoid is not None:  # a left-out unknown cell is no target either
+                known = known | r.avoid
             plan = plan_to_frontier(
-                self.planner,
-                position,
-                r.knowledge.known,
-                r.knowledge.safe,
-                self.config.frontier,
-                r.rng,
+                self.planner, position, known, safe, self.config.frontier, r.rng
             )
             if plan:
                 r.path.extend(plan)
@@ -239,25 +270,59 @@ class ExplorationBrain:
     def blocked(self, k: int, position: int) -> None:
         """Robot k could not drive into the next cell of its path (a body that can get stuck).
 
-        It learns that cell is not drivable and re-plans: a new exploration trip, or a new route
-        to the transfer it is driving to; with no route left the transfer is dropped and
-        retried later."""
+        Not a permanent fact: the cell is left out of k's plans for a cooldown that doubles with
+        each failure, then retried (from wherever k is then); after ``block_retries`` failures k
+        gives it up, and the team stops counting it (and what lies behind it) for completion.
+        k re-plans: a new exploration trip, or a new route to the transfer it is driving to;
+        with no route left the transfer is dropped and retried later."""
         r = self.robots[k]
         self.counters.blocked += 1
         self._event(EventKind.BLOCKED, k, cell=int(r.path[0]) if r.path else int(position))
         if r.path:
-            cell = r.path[0]
-            if cell not in (self.start, r.meeting_cell):
-                r.knowledge.safe[cell] = False
+            cell = int(r.path[0])
+            if cell not in (self.start, r.meeting_cell, position):
+                self._avoid(r, cell)
         r.path.clear()
         goal = self.start if r.mode is Mode.TO_BASE else r.meeting_cell
         if r.mode in (Mode.TO_BASE, Mode.TO_MEETING):
-            route = self.planner.route(position, goal, r.knowledge.safe)
+            route = self.planner.route(position, goal, self._safe(r))
             if route is not None:
                 r.path.extend(route[1:])
             elif r.mode is Mode.TO_BASE:
                 r.mode = Mode.EXPLORE
                 r.retry_at = 0
+
+    def _avoid(self, r: RobotState, cell: int) -> None:
+        """Leave ``cell`` out of r's plans for a while (or for good after the last retry)."""
+        n = r.failures.get(cell, 0) + 1
+        r.failures[cell] = n
+        if r.avoid is None:
+            r.avoid = np.zeros(self.passable.size, dtype=bool)
+        r.avoid[cell] = True
+        if n >= self.config.block_retries:
+            r.avoid_until[cell] = math.inf
+            if not self.given_up[cell]:
+                self.given_up[cell] = True
+                reach = self.planner.reachable(self.start, self.passable & ~self.given_up)
+                self.unreachable = self.accessible & ~reach
+        else:
+            r.avoid_until[cell] = self._now + self.config.block_cooldown * 2 ** (n - 1)
+
+    def _safe(self, r: RobotState) -> np.ndarray:
+        """The cells r plans over: known safe, minus those it leaves out after blocked reports."""
+        if r.avoid is None:
+            return r.knowledge.safe
+        return r.knowledge.safe & ~r.avoid
+
+    def _retry_blocked(self, tick: int) -> None:
+        """Cooldowns that have run out: those cells are planned over (retried) again."""
+        for r in self.robots:
+            if r.avoid is None:
+                continue
+            for cell, until in list(r.avoid_until.items()):
+                if until <= tick:
+                    del r.avoid_until[cell]
+                    r.avoid[cell] = False
 
     def yielded(self, k: int, cell: int) -> None:
         """Robot k waited: another rover stood in ``cell``. Not a terrain fact: the cell stays
@@ -298,6 +363,7 @@ class ExplorationBrain:
     def communicate(self, tick: int, links: LinkOracle) -> None:
         """Exchanges between partners in range, then threshold checks and requests."""
         self._tick = self._now = tick
+        self._retry_blocked(tick)
         for r in self.robots:
             if r.mode is Mode.TO_BASE and links.short_link(r.rid, BASE):
                 self._exchange(r, None)
@@ -321,7 +387,7 @@ class ExplorationBrain:
 
     def _go_to_base(self, r: RobotState, links: LinkOracle, tick: int) -> None:
         here = links.position(r.rid)
-        route = self.planner.route(here, self.start, r.knowledge.safe)
+        route = self.planner.route(here, self.start, self._safe(r))
         if route is None:  # cannot happen on a grid (it came from there); a blocked cell might
             r.retry_at = tick + self.config.retry_interval
             return
@@ -369,7 +435,7 @@ class ExplorationBrain:
         Requester: candidates = cells of its cheapest known route towards the partner's reported
         position (its known safe cell nearest to it), plus the landing site, which every robot
         knows. Partner: the candidate with the least max(its cost, requester's cost)."""
-        safe_r = r.knowledge.safe
+        safe_r = self._safe(r)
         known_cells = np.flatnonzero(safe_r)
         w = self.shape[1]
         d2 = (known_cells % w - there % w) ** 2 + (known_cells // w - there // w) ** 2
@@ -383,13 +449,20 @@ class ExplorationBrain:
             if back is not None:
                 candidates[self.start] = len(back) - 1
                 routes[self.start] = back
-        cell = self.planner.best_meeting(there, p.knowledge.safe, candidates)
+        safe_p = self._safe(p)
+        cell = self.planner.best_meeting(there, safe_p, candidates)
         if cell is None:
             return None
-        route_p = self.planner.route(there, cell, p.knowledge.safe)
+        route_p = self.planner.route(there, cell, safe_p)
         if route_p is None:
             return None
-        return cell, routes[cell], route_p
+        route_r = routes[cell]
+        if self.config.meeting_pair:  # one of the two stops next to the meeting cell
+            if len(route_p) > 1:
+                route_p = route_p[:-1]
+            elif len(route_r) > 1:
+                route_r = route_r[:-1]
+        return cell, route_r, route_p
 
     def _exchange(self, r: RobotState, p: RobotState | None) -> None:
         self.counters.exchanges += 1

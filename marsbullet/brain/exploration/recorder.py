@@ -33,6 +33,7 @@ def metrics(brain: ExplorationBrain, steps: int) -> dict[str, Any]:
     per_robot = float(np.mean([r.moves / max(1, int(r.knowledge.known.sum())) for r in robots]))
     transfer = sum(r.transfer_moves for r in robots)
     stats = brain.stats()
+    unreachable = brain.unreachable_cells()
     return {
         "completed": brain.done,
         "stalled": brain.stalled and not brain.done,
@@ -40,6 +41,10 @@ def metrics(brain: ExplorationBrain, steps: int) -> dict[str, Any]:
         "moves": moves,
         "cells_seen": cells_seen,
         "accessible_cells": brain.accessible_total,
+        # accessible cells the robots gave up (blocked after retries, or only behind those):
+        # the same denominator for a paired grid/physics comparison (always 0 on the grid)
+        "unreachable_cells": sum(unreachable.values()),
+        "unreachable": unreachable,
         "moves_per_cell_total": moves / max(1, cells_seen),
         "moves_per_cell_per_robot": per_robot,
         "trips": sum(r.trips for r in robots),
