@@ -1,0 +1,91 @@
+"""Blocked reports are retried, not learnt forever; given-up cells leave the completion count."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from marsbullet.brain.exploration.body import Report
+from marsbullet.brain.exploration.mission import ExplorationBrain, ExplorationConfig
+from marsbullet.brain.exploration.recorder import metrics
+from marsbullet.episode import Hook, run_episode
+from marsbullet.episode.exploration import ExplorationEpisode
+from tests.episode.fake_body import FakeExplorationBody
+
+
+def _episode(shape, start, walls, strategy="none", n_robots=1):
+    h, w = shape
+    passable = np.ones(shape, dtype=bool)  # the brain's map says every cell is drivable
+    rngs = [np.random.default_rng(k) for k in range(n_robots)]
+    brain = ExplorationBrain(
+        passable, np.ones(h * w), n_robots, start, ExplorationConfig(strategy=strategy),
+        np.ones(h * w), rngs,
+    )  # fmt: skip
+    body = FakeExplorationBody(shape, n_robots, start, radius=1, walls=walls)
+    return ExplorationEpisode(brain, body), brain, body
+
+
+class ClearWallAfterFirstBlock(Hook):
+    """The wall is only there the first time (a rover that failed once may succeed later)."""
+
+    def __init__(self, body: FakeExplorationBody) -> None:
+        self.body = body
+
+    def on_event(self, episode, event) -> None:
+        if event.kind.value == "blocked":
+            self.body.walls.clear()
+
+
+def test_a_cell_blocked_once_is_retried_and_entered_later():
+    # a 1 x 9 corridor from the start (cell 4): cell 6 blocks once, then is drivable
+    episode, brain, body = _episode((1, 9), 4, walls=[6])
+    entered = []
+    orig = brain.entered
+
+    def spy(k, cell, sensed):
+        entered.append(cell)
+        orig(k, cell, sensed)
+
+    brain.entered = spy
+    outcome = run_episode(episode, [ClearWallAfterFirstBlock(body)], max_ticks=500)
+    assert outcome.termination.value == "completed"
+    assert brain.counters.blocked == 1
+    assert 6 in entered and 7 in entered  # retried after the cooldown, then crossed
+    rec = metrics(brain, outcome.ticks)
+    assert rec["unreachable_cells"] == 0 and rec["completed"]
+
+
+def test_a_cell_that_stays_blocked_is_given_up_and_what_lies_behind_it_too():
+    # the same corridor, cell 6 never drivable: given up after block_retries failures
+    episode, brain, _ = _episode((1, 9), 4, walls=[6])
+    outcome = run_episode(episode, max_ticks=1000)
+    assert outcome.termination.value == "completed"
+    assert brain.counters.blocked == ExplorationConfig().block_retries
+    rec = metrics(brain, outcome.ticks)
+    # cell 6 itself, and cells 7 and 8 behind it (never seen with a sensing radius of 1)
+    assert rec["unreachable"] == {"blocked_after_retries": 1, "behind_blocked": 2}
+    assert rec["unreachable_cells"] == 3
+    assert rec["cells_seen"] == 7  # 0..6: cell 6 was seen, only entering it failed
+
+
+def test_a_walled_in_pocket_ends_completed_with_the_pocket_unreachable():
+    # 7 x 7 map, start at the centre; the pocket cell (6, 6) in the corner is ringed by walls
+    w = 7
+    ring = [5 * w + 5, 5 * w + 6, 6 * w + 5]
+    episode, brain, _ = _episode((w, w), 3 * w + 3, walls=ring, n_robots=2)
+    outcome = run_episode(episode, max_ticks=2000)
+    assert outcome.termination.value == "completed"
+    rec = metrics(brain, outcome.ticks)
+    assert rec["unreachable"]["blocked_after_retries"] == 3
+    assert rec["unreachable"]["behind_blocked"] == 1  # the pocket
+    assert not brain.stalled
+
+
+def test_yielded_reports_leave_the_cell_drivable():
+    episode, brain, _ = _episode((1, 9), 4, walls=[])
+    episode.start()
+    brain.path(0, 4)
+    plan = list(brain.robots[0].path)
+    brain.yielded(0, plan[0])
+    assert list(brain.robots[0].path) == plan  # the plan stands
+    assert brain.robots[0].avoid is None and brain.counters.blocked == 0
+    assert Report.YIELDED.value == "yielded"

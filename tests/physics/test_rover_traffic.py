@@ -1,0 +1,61 @@
+"""Rovers meeting rovers: another rover in the way is reported YIELDED, never BLOCKED."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from marsbullet.brain.exploration.body import Report
+from tests.physics.physics_maps import hand_map
+
+pytest.importorskip("pybullet")
+
+
+def _corridor_body():
+    from marsbullet.bodies.physics.exploration import PhysicsExplorationBody
+    from marsbullet.bodies.physics.world import PhysicsWorld
+    from marsbullet.terrain.heightfield import HeightfieldConfig
+
+    # 16 x 6: a two-cell corridor (rows 2-3) between level-5 walls, plus the spawn niche (7, 1)
+    hazard = np.full((6, 16), 5)
+    hazard[2:4, :] = 1
+    hazard[1, 7] = 1
+    world = PhysicsWorld(hand_map(hazard), seed=0, heightfield=HeightfieldConfig(cell_size=2.0))
+    body = PhysicsExplorationBody(world, 2, (8, 3), 1.0, 2.0, None)  # rovers at (8,3), (7,2)
+    return world, body
+
+
+def _drive(body, paths, ticks):
+    """Command each rover's remaining path (popping entered cells); collect every report."""
+    reports = []
+    for _ in range(ticks * body.substeps_per_tick):
+        for k, path in paths.items():
+            body.command(k, path)
+        for rep in body.advance():
+            reports.append(rep)
+            path = paths.get(rep.robot)
+            if rep.kind is Report.ENTERED and path and rep.cell in path:
+                del path[: path.index(rep.cell) + 1]
+        if not any(paths.values()):
+            break
+    return reports
+
+
+def test_two_rovers_meeting_head_on_in_a_corridor_pass_without_blocking():
+    world, body = _corridor_body()
+    try:
+        body.start()
+        w = body.width
+        cells = {k: body.position(k) for k in range(2)}
+        assert cells == {0: 3 * w + 8, 1: 2 * w + 7}
+        # rover 0 drives east first, out of the way, then both drive head-on along row 3
+        _drive(body, {0: [3 * w + x for x in range(9, 14)], 1: []}, ticks=15)
+        east = [3 * w + x for x in range(8, 15)]
+        west = [3 * w + x for x in range(12, 1, -1)]
+        reports = _drive(body, {0: west, 1: [3 * w + 7, *east]}, ticks=40)
+        kinds = [r.kind for r in reports]
+        assert Report.BLOCKED not in kinds  # no cell learnt as blocked by the other rover
+        assert Report.YIELDED in kinds  # they did meet
+        assert body.position(0) == 3 * w + 2 and body.position(1) == 3 * w + 14
+    finally:
+        world.close()
