@@ -37,6 +37,7 @@ LOOKAHEAD_CELLS = 3  # cell centres handed to the follower at once: smooth pure 
 # Traffic between rovers (docs/physics.md, "Rovers meeting rovers"); centre distances [m].
 YIELD_GAP = 1.2  # another rover this close and ahead (within AHEAD of the heading): give way
 AHEAD = math.radians(60.0)
+BEHIND = math.radians(100.0)  # hysteresis: a rover in the way counts as gone once behind this
 PASS_SEPARATION = 0.75  # lateral centre distance kept when passing (rover ~0.55 m wide)
 PASS_CLEAR = 2.0  # a passed rover this far away (or behind): back on the plain path
 CONTACT_GAP = 1.0  # stuck with another rover this close: it was the rover, not the terrain
@@ -192,11 +193,16 @@ class PhysicsExplorationBody:
     def _active(self, j: int) -> bool:
         return not self._halted[j] and self.rovers[j].status != TIPPED
 
-    def _ahead(self, k: int, j: int) -> bool:
-        """Rover j lies within AHEAD of rover k's heading."""
+    def _ahead(self, k: int, j: int, cone: float = AHEAD) -> bool:
+        """Rover j lies within ``cone`` of rover k's heading."""
         a, b = self.rovers[k].pose, self.rovers[j].pose
         bearing = math.atan2(b.y - a.y, b.x - a.x) - a.yaw
-        return abs(math.atan2(math.sin(bearing), math.cos(bearing))) < AHEAD
+        return abs(math.atan2(math.sin(bearing), math.cos(bearing))) < cone
+
+    def _gone(self, k: int, j: int, gap: float) -> bool:
+        """Rover j no longer in k's way: halted, beyond ``gap`` or behind (wider than AHEAD, so
+        a rover turning on the spot does not flap between waiting and driving)."""
+        return not self._active(j) or self._dist(k, j) > gap or not self._ahead(k, j, BEHIND)
 
     def _dist(self, k: int, j: int) -> float:
         a, b = self.rovers[k].pose, self.rovers[j].pose
@@ -225,24 +231,24 @@ class PhysicsExplorationBody:
         if not self._sent[k]:
             return None
         if state is not None and state[0] == "pass":
-            j = state[1]
-            if not self._active(j) or self._dist(k, j) > PASS_CLEAR or not self._ahead(k, j):
+            if self._gone(k, state[1], PASS_CLEAR):
                 self._traffic[k] = None
                 self._follow(k, 0.0)
             return None
         if state is None and rover.status != DRIVING:
             return None
-        j = self._nearest(k, YIELD_GAP)
-        if state is not None:  # waiting
-            since = state[2]
-            if j is None:
+        if state is not None:  # waiting for rover j
+            j, since = state[1], state[2]
+            if self._gone(k, j, YIELD_GAP + 0.3):
                 self._traffic[k] = None
                 self._follow(k, 0.0)
                 return None
-            if self.world.time - since < MAX_WAIT:
+            if self._moving(j) and self.world.time - since < MAX_WAIT:
+                return None  # j stopping too, or waiting too long: pass it instead
+        else:
+            j = self._nearest(k, YIELD_GAP)
+            if j is None:
                 return None
-        elif j is None:
-            return None
         must_wait = self._moving(j) and (not self._ahead(j, k) or k > j)
         if state is None and must_wait:
             self._traffic[k] = ("wait", j, self.world.time)

@@ -151,6 +151,7 @@ class ExplorationBrain:
         # unreachable from the start without them: they do not count towards completion.
         self.given_up = np.zeros(n, dtype=bool)
         self.unreachable = np.zeros(n, dtype=bool)
+        self._n_given_up = 0
         self._last_progress = 0  # tick of the last cell entered or exchange made
         self._tick = 0
         self.events: list[Event] = []  # drained by the episode loop every tick
@@ -211,7 +212,7 @@ class ExplorationBrain:
         """Every accessible cell the robots can still reach has been seen by some robot."""
         if self.accessible_seen >= self.accessible_total:
             return True
-        if not self.given_up.any():  # the grid body: never anything given up
+        if not self._n_given_up:  # the grid body: never anything given up
             return False
         left = int(np.count_nonzero(self.unreachable & ~self.team_seen))
         return self.accessible_seen + left >= self.accessible_total
@@ -303,6 +304,7 @@ class ExplorationBrain:
             r.avoid_until[cell] = math.inf
             if not self.given_up[cell]:
                 self.given_up[cell] = True
+                self._n_given_up += 1
                 reach = self.planner.reachable(self.start, self.passable & ~self.given_up)
                 self.unreachable = self.accessible & ~reach
         else:
