@@ -42,6 +42,9 @@ PASS_SEPARATION = 0.75  # lateral centre distance kept when passing (rover ~0.55
 PASS_CLEAR = 2.0  # a passed rover this far away (or behind): back on the plain path
 CONTACT_GAP = 1.0  # stuck with another rover this close: it was the rover, not the terrain
 MAX_WAIT = 20.0  # [s] waiting longer than this (a circle of waiting rovers): pass instead
+BACK_GAP = 0.9  # a waiting rover closer than this backs off (room for the other to turn)
+BACK_SPEED = 0.1  # [m/s]
+BACK_TIME = 6.0  # [s] at most, then it holds
 # Robots land on distinct cells of the cleared 5 x 5 landing site (a rover fills a cell).
 SPAWN_OFFSETS = [
     (dx, dy)
@@ -243,7 +246,12 @@ class PhysicsExplorationBody:
                 self._traffic[k] = None
                 self._follow(k, 0.0)
                 return None
-            if self._moving(j) and self.world.time - since < MAX_WAIT:
+            waited = self.world.time - since
+            if self._dist(k, j) < BACK_GAP and waited < BACK_TIME:
+                rover.command(-BACK_SPEED, 0.0)
+            else:
+                rover.stop()
+            if self._moving(j) and waited < MAX_WAIT:
                 return None  # j stopping too, or waiting too long: pass it instead
         else:
             j = self._nearest(k, YIELD_GAP)
