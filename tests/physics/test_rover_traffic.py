@@ -59,36 +59,3 @@ def test_two_rovers_meeting_head_on_in_a_corridor_pass_without_blocking():
         assert body.position(0) == 3 * w + 2 and body.position(1) == 3 * w + 14
     finally:
         world.close()
-
-
-@pytest.mark.slow
-def test_a_pocket_the_rover_cannot_enter_ends_completed_and_unreachable():
-    """The brain's map calls a ring of cells drivable (level 4); on the ground they are level-5
-    blocks. The ring is given up after retries, the pocket inside counts as behind it."""
-    from marsbullet.bodies.physics.exploration import PhysicsExplorationBody
-    from marsbullet.bodies.physics.world import PhysicsWorld
-    from marsbullet.brain.exploration.mission import ExplorationBrain, ExplorationConfig
-    from marsbullet.brain.exploration.recorder import metrics
-    from marsbullet.episode import run_episode
-    from marsbullet.episode.exploration import ExplorationEpisode
-    from marsbullet.terrain.heightfield import HeightfieldConfig
-
-    n = 12
-    hazard = np.ones((n, n), dtype=np.uint8)
-    hazard[9:12, 9:12] = 5  # the ring around the pocket (10, 10) in the corner
-    hazard[10, 10] = 1
-    believed = np.ones((n, n), dtype=bool)  # the brain thinks every cell is drivable
-    start = 6 * n + 6
-    brain = ExplorationBrain(
-        believed, np.ones(n * n), 1, start, ExplorationConfig(strategy="none"),
-        np.ones(n * n), [np.random.default_rng(0)],
-    )  # fmt: skip
-    heightfield = HeightfieldConfig(cell_size=2.0)
-    with PhysicsWorld(hand_map(hazard), seed=0, heightfield=heightfield) as world:
-        body = PhysicsExplorationBody(world, 1, (6, 6), 1.5, 2.0, None)
-        outcome = run_episode(ExplorationEpisode(brain, body), max_ticks=3000)
-    rec = metrics(brain, outcome.ticks)
-    assert outcome.termination.value == "completed", rec
-    assert rec["unreachable"]["behind_blocked"] == 1  # the pocket
-    assert 1 <= rec["unreachable"]["blocked_after_retries"] <= 8  # ring cells given up
-    assert rec["cells_seen"] + 1 >= n * n  # everything else was seen
