@@ -89,3 +89,26 @@ def test_yielded_reports_leave_the_cell_drivable():
     assert list(brain.robots[0].path) == plan  # the plan stands
     assert brain.robots[0].avoid is None and brain.counters.blocked == 0
     assert Report.YIELDED.value == "yielded"
+
+
+def _agreed_meeting(meeting_pair: bool) -> tuple[list[int], list[int], int]:
+    passable = np.ones((1, 12), dtype=bool)
+    cfg = ExplorationConfig(strategy="rendezvous", connection_time=1, meeting_pair=meeting_pair)
+    rngs = [np.random.default_rng(k) for k in range(2)]
+    brain = ExplorationBrain(passable, np.ones(12), 2, 2, cfg, np.ones(12), rngs)
+    body = FakeExplorationBody((1, 12), 2, 2)
+    body.cells = [2, 9]
+    for k in range(2):
+        brain.sense(k, np.arange(12))  # both know the whole line
+    brain.communicate(1, body)
+    a, b = brain.robots
+    assert a.partner == 1 and b.partner == 0
+    return list(a.path), list(b.path), a.meeting_cell
+
+
+def test_meeting_pair_stops_the_partner_next_to_the_meeting_cell():
+    path_a, path_b, cell = _agreed_meeting(meeting_pair=True)
+    ends = {path_a[-1] if path_a else 2, path_b[-1] if path_b else 9}
+    assert len(ends) == 2 and cell in ends and max(ends) - min(ends) == 1
+    path_a, path_b, cell = _agreed_meeting(meeting_pair=False)  # the grid: one meeting cell
+    assert path_a[-1] == path_b[-1] == cell

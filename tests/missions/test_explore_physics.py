@@ -34,3 +34,13 @@ def test_physics_body_explores_the_map_with_the_same_brain(small_map):
     again = run(Params(**params), 0)
     assert _strip_timing(again) == _strip_timing(rec)
     assert np.isfinite(rec["movement_per_cell"])
+
+
+def test_hazard_costs_are_measured_on_the_physics_body_and_unit_on_the_grid():
+    from marsbullet.missions.exploration import _hazard_costs
+
+    assert _hazard_costs(Params()) == (1.0, 1.0, 1.0, 1.0)  # the grid: unchanged
+    costs = _hazard_costs(Params(body="physics"))
+    assert costs[:3] == (1.0, 1.0, 1.0) and 1.05 < costs[3] < 1.15  # level 4 risks a stall
+    mine = (1.0, 2.0, 3.0, 4.0)
+    assert _hazard_costs(Params(body="physics", physics_hazard_costs=mine)) == mine
