@@ -112,3 +112,16 @@ def test_meeting_pair_stops_the_partner_next_to_the_meeting_cell():
     assert len(ends) == 2 and cell in ends and max(ends) - min(ends) == 1
     path_a, path_b, cell = _agreed_meeting(meeting_pair=False)  # the grid: one meeting cell
     assert path_a[-1] == path_b[-1] == cell
+
+
+def test_a_robot_standing_in_a_left_out_cell_still_plans_from_it():
+    # a rover cutting a corner can end up inside a cell it gave up; it must not be stranded
+    episode, brain, _ = _episode((1, 9), 4, walls=[])
+    episode.start()
+    brain.sense(0, np.arange(9))
+    r = brain.robots[0]
+    for _ in range(ExplorationConfig().block_retries):
+        r.path.extend([5, 6])
+        brain.blocked(0, 4)  # cell 5 given up
+    assert brain.given_up[5]
+    assert brain.planner.route(5, 4, brain._safe(r, 5)) == [5, 4]

@@ -238,7 +238,7 @@ class ExplorationBrain:
         """Cells robot k should drive next (plans a new exploration trip if it has none)."""
         r = self.robots[k]
         if not r.path and r.mode is Mode.EXPLORE:
-            known, safe = r.knowledge.known, self._safe(r)
+            known, safe = r.knowledge.known, self._safe(r, position)
             if r.avoid is not None:  # a left-out unknown cell is no target either
                 known = known | r.avoid
             plan = plan_to_frontier(
@@ -286,7 +286,7 @@ class ExplorationBrain:
         r.path.clear()
         goal = self.start if r.mode is Mode.TO_BASE else r.meeting_cell
         if r.mode in (Mode.TO_BASE, Mode.TO_MEETING):
-            route = self.planner.route(position, goal, self._safe(r))
+            route = self.planner.route(position, goal, self._safe(r, position))
             if route is not None:
                 r.path.extend(route[1:])
             elif r.mode is Mode.TO_BASE:
@@ -310,11 +310,14 @@ class ExplorationBrain:
         else:
             r.avoid_until[cell] = self._now + self.config.block_cooldown * 2 ** (n - 1)
 
-    def _safe(self, r: RobotState) -> np.ndarray:
-        """The cells r plans over: known safe, minus those it leaves out after blocked reports."""
+    def _safe(self, r: RobotState, here: int) -> np.ndarray:
+        """The cells r plans over from ``here``: known safe, minus those it leaves out after
+        blocked reports, except its own cell (a rover cutting a corner may stand in one)."""
         if r.avoid is None:
             return r.knowledge.safe
-        return r.knowledge.safe & ~r.avoid
+        mask = r.knowledge.safe & ~r.avoid
+        mask[here] = r.knowledge.safe[here]
+        return mask
 
     def _retry_blocked(self, tick: int) -> None:
         """Cooldowns that have run out: those cells are planned over (retried) again."""
@@ -389,7 +392,7 @@ class ExplorationBrain:
 
     def _go_to_base(self, r: RobotState, links: LinkOracle, tick: int) -> None:
         here = links.position(r.rid)
-        route = self.planner.route(here, self.start, self._safe(r))
+        route = self.planner.route(here, self.start, self._safe(r, here))
         if route is None:  # cannot happen on a grid (it came from there); a blocked cell might
             r.retry_at = tick + self.config.retry_interval
             return
@@ -437,7 +440,7 @@ class ExplorationBrain:
         Requester: candidates = cells of its cheapest known route towards the partner's reported
         position (its known safe cell nearest to it), plus the landing site, which every robot
         knows. Partner: the candidate with the least max(its cost, requester's cost)."""
-        safe_r = self._safe(r)
+        safe_r = self._safe(r, here)
         known_cells = np.flatnonzero(safe_r)
         w = self.shape[1]
         d2 = (known_cells % w - there % w) ** 2 + (known_cells // w - there // w) ** 2
@@ -451,7 +454,7 @@ class ExplorationBrain:
             if back is not None:
                 candidates[self.start] = len(back) - 1
                 routes[self.start] = back
-        safe_p = self._safe(p)
+        safe_p = self._safe(p, there)
         cell = self.planner.best_meeting(there, safe_p, candidates)
         if cell is None:
             return None
