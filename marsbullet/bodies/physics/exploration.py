@@ -93,6 +93,7 @@ class PhysicsExplorationBody:
         self._halted = [False] * n_robots
         # traffic state per rover: None (plain path), ("wait", other, since), ("pass", other, side)
         self._traffic: list[tuple | None] = [None] * n_robots
+        self._plan: list[tuple[int, ...]] = [()] * n_robots  # the cells last commanded
 
     def _pass_through_base(self) -> None:
         """Rovers do not collide with the base station's mast: on the grid the base shares its
@@ -135,6 +136,7 @@ class PhysicsExplorationBody:
         if self._halted[k]:
             return
         ahead = tuple(itertools.islice(path, LOOKAHEAD_CELLS))
+        self._plan[k] = ahead
         rover = self.rovers[k]
         state = self._traffic[k]
         waiting = state is not None and state[0] == "wait"
@@ -186,6 +188,10 @@ class PhysicsExplorationBody:
                 rover.stop()
                 self._sent[k] = None  # re-issue whatever the brain plans next
                 self._traffic[k] = None
+                if near is not None and k > near:
+                    # two rovers pushing against each other: the higher id backs off and waits
+                    self._sent[k] = tuple(itertools.islice(self._plan[k], LOOKAHEAD_CELLS))
+                    self._traffic[k] = ("wait", near, self.world.time)
                 continue
             report = self._traffic_rule(k)
             if report is not None:
