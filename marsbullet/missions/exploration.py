@@ -92,6 +92,12 @@ class Params(StrictModel):
         description="A* step cost of hazard levels 1-4 (all positive)",
         json_schema_extra={"metavar": "C1,C2,C3,C4"},
     )
+    physics_hazard_costs: tuple[float, float, float, float] | None = Field(
+        None,
+        description="A* step cost of hazard levels 1-4 on the physics body; none: from the "
+        "measured traversability (docs/physics.md)",
+        json_schema_extra={"metavar": "C1,C2,C3,C4"},
+    )
     metric: Literal["per_robot", "total"] = Field(
         "per_robot",
         description="movement_per_cell: moves per cell seen per robot (Table I) or in total "
@@ -144,6 +150,13 @@ class Params(StrictModel):
     @classmethod
     def _positive_costs(cls, value: tuple[float, ...]) -> tuple[float, ...]:
         if min(value) <= 0:
+            raise ValueError("hazard costs must be positive")
+        return value
+
+    @field_validator("physics_hazard_costs")
+    @classmethod
+    def _positive_physics_costs(cls, value):
+        if value is not None and min(value) <= 0:
             raise ValueError("hazard costs must be positive")
         return value
 
@@ -203,7 +216,7 @@ def run(params: Params, seed: int, hooks: Sequence[Hook] = ()) -> dict[str, Any]
 
     costs = np.ones(terrain.hazard.size)
     flat_hazard = terrain.hazard.reshape(-1)
-    for level, c in enumerate(params.hazard_costs, start=1):
+    for level, c in enumerate(_hazard_costs(params), start=1):
         costs[flat_hazard == level] = c
     costs[flat_hazard == IMPASSABLE] = math.inf
 
@@ -212,6 +225,7 @@ def run(params: Params, seed: int, hooks: Sequence[Hook] = ()) -> dict[str, Any]
         connection_time=params.connection_time,
         frontier=params.frontier,
         replan=params.replan,
+        meeting_pair=params.body == "physics",  # a rover fills a cell: meet on two cells
     )
     cell_values = 1 + streams.rng("data_gain").integers(0, 4, size=h * w)  # 1 + randint(0, 3)
     rngs = [streams.rng("frontier", k) for k in range(params.robots)]
@@ -254,6 +268,18 @@ def _fault_record(params: Params, brain: ExplorationBrain, hooks: Sequence[Hook]
         "dropped_links": 0 if fault is None else fault.dropped_links,
         "stall_reason": brain.stall_reason() if brain.stalled else "",
     }
+
+
+def _hazard_costs(params: Params) -> tuple[float, ...]:
+    """Planner cost per hazard level 1-4 for the body that runs: on the grid a move is a tick
+    whatever the level; on the physics body, the measured expected time per cell."""
+    if params.body == "grid":
+        return params.hazard_costs
+    if params.physics_hazard_costs is not None:
+        return params.physics_hazard_costs
+    from marsbullet.bodies.physics.traversability import hazard_costs
+
+    return hazard_costs()
 
 
 def _finite_or_none(value: float | None) -> float | None:
