@@ -57,7 +57,7 @@ class ExplorationEpisode:
                 elif kind is Report.BLOCKED:
                     brain.blocked(k, body.position(k))
                 elif kind is Report.YIELDED:
-                    brain.yielded(k, cell)
+                    brain.yielded(k, cell, body.position(k))
                 elif kind is Report.LOST:
                     brain.lost(k)
                     body.halt(k)

@@ -91,6 +91,26 @@ def test_yielded_reports_leave_the_cell_drivable():
     assert Report.YIELDED.value == "yielded"
 
 
+def test_endless_giving_way_makes_the_rover_go_round_without_learning_terrain():
+    # a 5 x 9 field: robot 0 keeps giving way at the start; after yield_limit yields it
+    # leaves its next cell out for a cooldown and re-plans, and nothing is given up
+    episode, brain, _ = _episode((5, 9), 22, walls=[])
+    episode.start()
+    brain.path(0, 22)
+    nxt = brain.robots[0].path[0]
+    limit = brain.config.yield_limit
+    for _ in range(limit - 1):
+        brain.yielded(0, nxt, 22)
+    assert brain.robots[0].path[0] == nxt and brain.robots[0].avoid is None  # still waiting
+    brain.yielded(0, nxt, 22)
+    r = brain.robots[0]
+    assert r.avoid is not None and r.avoid[nxt] and r.failures == {}
+    assert not r.path or r.path[0] != nxt  # re-planned round it
+    assert brain.counters.blocked == 0 and not brain.given_up.any()
+    brain.entered(0, brain.path(0, 22)[0], np.array([], dtype=np.int64))
+    assert r.yields == 0  # entering a cell resets the count
+
+
 def _agreed_meeting(meeting_pair: bool) -> tuple[list[int], list[int], int]:
     passable = np.ones((1, 12), dtype=bool)
     cfg = ExplorationConfig(strategy="rendezvous", connection_time=1, meeting_pair=meeting_pair)

@@ -70,6 +70,10 @@ class ExplorationConfig:
     # failures the robot gives it up (docs/exploration.md, "Blocked cells").
     block_cooldown: int = 10
     block_retries: int = 3
+    # Give-way deadlock: after ``yield_limit`` yields with no cell entered, a rover takes the
+    # other way round: the next cell is left out of its plans for ``block_cooldown`` ticks
+    # (not a failure: nothing is learnt about the terrain) and it re-plans.
+    yield_limit: int = 30
     # Rendezvous: the partner's route stops one cell short of the meeting cell, so two rovers
     # never drive onto one cell (a body where robots fill a cell: physics). The grid keeps the
     # paper's single meeting cell.
@@ -111,6 +115,7 @@ class RobotState:
     failures: dict[int, int] = field(default_factory=dict)
     avoid_until: dict[int, float] = field(default_factory=dict)
     avoid: np.ndarray | None = None  # mask of the cells left out now (None: none ever)
+    yields: int = 0  # yields since the robot last entered a cell
 
 
 @dataclass
@@ -300,6 +305,7 @@ class ExplorationBrain:
             while path.popleft() != cell:
                 pass
         r.moves += 1
+        r.yields = 0
         self._last_progress = self._tick
         if r.mode is not Mode.EXPLORE:
             r.transfer_moves += 1
@@ -325,6 +331,11 @@ class ExplorationBrain:
             cell = int(r.path[0])
             if cell not in (self.start, r.meeting_cell, position):
                 self._avoid(r, cell)
+        self._replan(r, position)
+
+    def _replan(self, r: RobotState, position: int) -> None:
+        """Drop r's path: a new exploration trip follows, or a new route to its transfer (with
+        no route left, a base transfer is dropped and retried later)."""
         r.path.clear()
         goal = self.start if r.mode is Mode.TO_BASE else r.meeting_cell
         if r.mode in (Mode.TO_BASE, Mode.TO_MEETING):
@@ -371,11 +382,28 @@ class ExplorationBrain:
                     del r.avoid_until[cell]
                     r.avoid[cell] = False
 
-    def yielded(self, k: int, cell: int) -> None:
+    def yielded(self, k: int, cell: int, position: int | None = None) -> None:
         """Robot k waited: another rover stood in ``cell``. Not a terrain fact: the cell stays
-        drivable in its knowledge and the plan stands (the body retries)."""
+        drivable in its knowledge and the plan stands (the body retries) — unless k has given
+        way ``yield_limit`` times without entering a cell: then it goes round (see
+        :attr:`ExplorationConfig.yield_limit`)."""
         self.counters.yielded += 1
         self._event(EventKind.YIELDED, k, cell=int(cell))
+        r = self.robots[k]
+        r.yields += 1
+        if position is None or r.yields < self.config.yield_limit or not r.path:
+            return
+        # Rovers giving way to each other for ever (a livelock): go the other way round.
+        r.yields = 0
+        nxt = int(r.path[0])
+        if nxt not in (self.start, r.meeting_cell, position):
+            if r.avoid is None:
+                r.avoid = np.zeros(self.passable.size, dtype=bool)
+            r.avoid[nxt] = True
+            r.avoid_until[nxt] = max(
+                r.avoid_until.get(nxt, 0), self._now + self.config.block_cooldown
+            )
+        self._replan(r, position)
 
     def lost(self, k: int) -> None:
         """Robot k is out of the mission (tipped over, failed): the data only it held is gone.
