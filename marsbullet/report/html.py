@@ -33,6 +33,8 @@ img.fig {{ max-width: 100%; border: 1px solid #ddd; margin: .5em 0; }}
 .video {{ display: inline-block; vertical-align: top; margin: 0 1em 1.5em 0; }}
 .video table {{ font-size: 11px; }}
 pre#selftest {{ color: #888; font-size: 11px; }}
+summary {{ cursor: pointer; }} summary h3 {{ display: inline; }}
+img.fig {{ width: 48%; }}
 </style></head><body>
 <h1>{title}</h1>
 <p>{summary}</p>
@@ -144,18 +146,8 @@ def build_html(
     report = report or build_report(root, out, **report_kw)
     page_dir = report.out
     body: list[str] = []
-    for command in report.commands:
-        body.append(f"<h2><code>{html.escape(command)}</code></h2>")
-        for path in report.files:
-            if not path.stem.startswith(command) or path.suffix != ".csv":
-                continue
-            title = path.stem[len(command) :].strip("_").replace("_", " ")
-            body.append(f"<h3>{html.escape(title)}</h3>" + _table(path))
-        figs = [p for p in report.files if p.suffix == ".png" and p.stem.startswith(command)]
-        if figs:
-            body.append("<h3>figures</h3>")
-        for fig in figs:
-            body.append(f'<img class="fig" alt="{html.escape(fig.stem)}" src="{_data_uri(fig)}">')
+    # What people look at first: the videos, then each command's figures; the long metric
+    # tables follow, folded (one click opens them).
     if videos:
         params = _run_params(root)
         pairs = render_videos(root, page_dir)
@@ -168,7 +160,24 @@ def build_html(
                 '<div class="video">'
                 f'<video controls muted loop preload="auto" width="480" src="{html.escape(rel)}">'
                 "</video>"
-                f"<div><code>{html.escape(key)}</code></div>{_params_table(info)}</div>"
+                f"<details><summary><code>{html.escape(key)}</code> parameters</summary>"
+                f"{_params_table(info)}</details></div>"
+            )
+    for command in report.commands:
+        body.append(f"<h2><code>{html.escape(command)}</code></h2>")
+        figs = [p for p in report.files if p.suffix == ".png" and p.stem.startswith(command)]
+        if figs:
+            body.append("<h3>figures</h3>")
+        for fig in figs:
+            body.append(f'<img class="fig" alt="{html.escape(fig.stem)}" src="{_data_uri(fig)}">')
+        for path in report.files:
+            if not path.stem.startswith(command) or path.suffix != ".csv":
+                continue
+            title = path.stem[len(command) :].strip("_").replace("_", " ")
+            body.append(
+                f"<details><summary><h3>{html.escape(title)}</h3></summary>"
+                + _table(path)
+                + "</details>"
             )
     title = f"marsbullet report: {root.name}"
     summary = (
