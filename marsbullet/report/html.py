@@ -153,14 +153,19 @@ def build_html(
         pairs = render_videos(root, page_dir)
         if pairs:
             body.append("<h2>videos</h2>")
+        shown = [params.get(key, {}) for _, key in pairs]
+        varying = sorted({k for d in shown for k in d if len({str(e.get(k)) for e in shown}) > 1})
         for video, key in pairs:
             rel = video.relative_to(page_dir).as_posix()
             info = params.get(key, {})
+            # label a video by what differs between the runs shown (the run key is in the table)
+            label = ", ".join(f"{k} {info.get(k)}" for k in varying) or key
             body.append(
                 '<div class="video">'
                 f'<video controls muted loop preload="auto" width="480" src="{html.escape(rel)}">'
                 "</video>"
-                f"<details><summary><code>{html.escape(key)}</code> parameters</summary>"
+                f"<details><summary>{html.escape(label)}</summary>"
+                f"<code>{html.escape(key)}</code>"
                 f"{_params_table(info)}</details></div>"
             )
     for command in report.commands:
