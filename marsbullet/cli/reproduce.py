@@ -24,8 +24,11 @@ def register(sub: argparse._SubParsersAction) -> None:
         description="exploration: the paper's exploration study on the grid body (both maps x "
         "both strategies x 1-5 robots x min/max connectionTime x 20 seeds) -> Table I (side by "
         "side with the paper) and Figs 6-7. anomaly: 20 runs x {2, 5} robots x {shared, not "
-        "shared} with extended_gradients -> Figs 4-5 and a Fig 3 single run. Runs over local "
-        "worker processes; PNG + CSV.",
+        "shared} with extended_gradients -> Figs 4-5 and a Fig 3 single run. risk: base vs "
+        "rendezvous with one robot really lost (and radio dropouts) -> docs/faults.md. "
+        "validation: every paper finding paired on the grid and the physics body -> "
+        "verdicts.csv/.md (docs/validation.md). Runs through the resumable sweep runner; "
+        "PNG + CSV.",
     )
     p.add_argument(
         "study",
