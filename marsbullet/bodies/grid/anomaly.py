@@ -13,7 +13,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from marsbullet.brain.anomaly.body import FieldReading
-from marsbullet.brain.anomaly.policy import NEIGHBOURS
+from marsbullet.brain.anomaly.policy import allowed_moves
 from marsbullet.fields.base import Field
 from marsbullet.fields.mill import FieldMill
 
@@ -54,12 +54,7 @@ class GridAnomalyBody:
         return ((cell[0] + 0.5) * self.cell_size, (cell[1] + 0.5) * self.cell_size)
 
     def allowed_moves(self, robot: int) -> list[tuple[int, int]]:
-        x, y = self.cells[robot]
-        ok = [o for o in NEIGHBOURS if self.inside((x + o[0], y + o[1]))]
-        if self.passable is not None:
-            free = [o for o in ok if self.passable[y + o[1], x + o[0]]]
-            ok = free or ok  # walled in: any on-map move (the physics body does the same)
-        return ok
+        return allowed_moves(self.cells[robot], self.width, self.height, self.passable)
 
     def move(self, robot: int, offset: tuple[int, int]) -> None:
         x, y = self.cells[robot]

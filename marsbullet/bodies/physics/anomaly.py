@@ -29,7 +29,7 @@ from marsbullet.bodies.physics.control import DRIVING, STUCK, TIPPED, DriveLimit
 from marsbullet.bodies.physics.sensors import MillSpec
 from marsbullet.bodies.physics.world import PhysicsWorld
 from marsbullet.brain.anomaly.body import FieldReading
-from marsbullet.brain.anomaly.policy import NEIGHBOURS
+from marsbullet.brain.anomaly.policy import allowed_moves
 
 ReadingMode = Literal["per_cell", "track"]
 
@@ -121,12 +121,7 @@ class PhysicsAnomalyBody:
         return self.cells[k]
 
     def allowed_moves(self, k: int) -> list[tuple[int, int]]:
-        """Neighbours on the map that are not impassable (all on-map ones if none is)."""
-        x, y = self.cells[k]
-        ok = [o for o in NEIGHBOURS if self._passable((x + o[0], y + o[1]))]
-        if ok:
-            return ok
-        return [o for o in NEIGHBOURS if 0 <= x + o[0] < self.width and 0 <= y + o[1] < self.height]
+        return allowed_moves(self.cells[k], self.width, self.height, self.passable)
 
     def command(self, k: int, offset: tuple[int, int]) -> None:
         x, y = self.cells[k]

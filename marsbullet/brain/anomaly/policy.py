@@ -29,6 +29,19 @@ NEIGHBOURS: tuple[tuple[int, int], ...] = (
 )
 
 
+def allowed_moves(
+    cell: tuple[int, int], width: int, height: int, passable: np.ndarray | None = None
+) -> list[tuple[int, int]]:
+    """Neighbour offsets from ``cell`` that stay on the map and, with a (H, W) ``passable``
+    mask, avoid impassable cells; a robot walled in may take any on-map move. One rule for
+    every body, so grid and physics runs of a seed are offered the same moves."""
+    x, y = cell
+    ok = [o for o in NEIGHBOURS if 0 <= x + o[0] < width and 0 <= y + o[1] < height]
+    if passable is None:
+        return ok
+    return [o for o in ok if passable[y + o[1], x + o[0]]] or ok
+
+
 def _angle_gap(a: float, b: float) -> float:
     return abs((a - b + math.pi) % (2 * math.pi) - math.pi)
 
