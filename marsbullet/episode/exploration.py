@@ -87,7 +87,7 @@ class ExplorationRecorder(Hook):
         self.unique: list[float] = []
         self.base: list[int] = []
         self.max_unique: list[int] = []
-        self.cells_seen: list[int] = []
+        self.accessible_seen: list[int] = []
         self.outcome: Outcome | None = None
 
     def _sample(self, episode: ExplorationEpisode, tick: int) -> None:
@@ -96,7 +96,7 @@ class ExplorationRecorder(Hook):
         self.unique.append(mean)
         self.base.append(base)
         self.max_unique.append(peak)
-        self.cells_seen.append(seen)
+        self.accessible_seen.append(seen)
 
     def before_tick(self, episode: ExplorationEpisode, tick: int) -> None:
         if tick % self.every == 0:
@@ -117,6 +117,6 @@ class ExplorationRecorder(Hook):
         out["series"] = {
             "tick": self.ticks,
             "max_unique_data": self.max_unique,
-            "accessible_seen": self.cells_seen,
+            "accessible_seen": self.accessible_seen,
         }
         return out
