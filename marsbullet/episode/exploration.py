@@ -9,6 +9,7 @@ Written once for every body implementing
                 the body acts:                                   body.advance() -> reports
                 each report goes to the brain:                   entered | blocked | yielded | lost
             brain.communicate(tick, episode.links)               # exchanges, thresholds, requests
+            robots the brain found stranded stop:                 body.halt(k)
 """
 
 from __future__ import annotations
@@ -62,6 +63,8 @@ class ExplorationEpisode:
                     brain.lost(k)
                     body.halt(k)
         brain.communicate(tick, self.links)
+        for k in brain.take_halted():  # stranded rovers (rare)
+            body.halt(k)
 
     def lose(self, k: int) -> None:
         """Take robot ``k`` out of the mission now (fault injection)."""

@@ -145,3 +145,69 @@ def test_a_robot_standing_in_a_left_out_cell_still_plans_from_it():
         brain.blocked(0, 4)  # cell 5 given up
     assert brain.given_up[5]
     assert brain.planner.route(5, 4, brain._safe(r, 5)) == [5, 4]
+
+
+class OneWayCell(Hook):
+    """The first cell the rover drives into from the start (cell 4) can be driven into but not
+    back out of: once the rover is past it, it blocks (a pocket it cannot leave)."""
+
+    def __init__(self, body: FakeExplorationBody) -> None:
+        self.body = body
+        self.cell: int | None = None
+
+    def after_tick(self, episode, tick) -> None:
+        here = self.body.cells[0]
+        if self.cell is None and here != 4:
+            self.cell = here
+        elif self.cell is not None and abs(here - 4) > 1:
+            self.body.walls.add(self.cell)
+
+
+def test_a_rover_stranded_in_a_pocket_is_lost_and_a_lone_rover_stalls_at_once():
+    # 1 x 12 corridor, start at cell 4: the rover leaves the start to one side, explores it,
+    # then cannot get back to the unseen cells on the other side (nor to the landing site)
+    episode, brain, body = _episode((1, 12), 4, walls=[])
+    events = []
+
+    class Log(Hook):
+        def on_event(self, episode, event):
+            events.append(event)
+
+    one_way = OneWayCell(body)
+    outcome = run_episode(episode, [one_way, Log()], max_ticks=2000)
+    assert outcome.termination.value == "stalled"
+    assert brain.stall_reason() == "every robot lost"
+    assert brain.loss_stats()["stranded_robots"] == [0]
+    kinds = [e.kind.value for e in events]
+    assert kinds.count("blocked") == brain.config.block_retries
+    assert kinds[-2:] == ["stranded", "lost"]
+    stranded = events[-2]
+    assert abs(stranded.cell - one_way.cell) == 1 and abs(stranded.cell - 4) == 2
+    last_block = [e.tick for e in events if e.kind.value == "blocked"][-1]
+    # at once: not through the 100-tick no-progress safety net
+    assert stranded.tick - last_block < brain.config.stall_ticks // 2
+    assert body._halted[0]  # the body was told to stop it
+
+
+def test_a_rover_with_a_retry_pending_is_not_stranded():
+    # the same pocket, stopped after the first blocked report: cell 5 comes back after the
+    # cooldown, so the rover is not written off yet
+    episode, brain, body = _episode((1, 12), 4, walls=[])
+
+    class StopAtFirstBlock(Hook):
+        def on_event(self, episode, event):
+            if event.kind.value == "blocked":
+                self.tick = event.tick
+
+    stop = StopAtFirstBlock()
+    hooks = [OneWayCell(body), stop]
+    episode.start()
+    tick = 0
+    while not hasattr(stop, "tick"):
+        tick += 1
+        episode.tick(tick)
+        for e in brain.drain_events():
+            stop.on_event(episode, e)
+        hooks[0].after_tick(episode, tick)
+    episode.tick(tick + 1)
+    assert not brain.is_lost(0) and brain.loss_stats()["stranded_robots"] == []

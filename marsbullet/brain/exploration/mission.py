@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import math
 from collections import deque
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from enum import Enum
 from typing import Any, Literal
@@ -116,6 +117,7 @@ class RobotState:
     avoid_until: dict[int, float] = field(default_factory=dict)
     avoid: np.ndarray | None = None  # mask of the cells left out now (None: none ever)
     yields: int = 0  # yields since the robot last entered a cell
+    no_plan: bool = False  # its last look for a frontier found none it can reach
 
 
 @dataclass
@@ -169,6 +171,8 @@ class ExplorationBrain:
         self._now = 0  # the tick being run (event time stamps)
         self._active = list(range(n_robots))
         self.lost_order: list[int] = []  # robots lost, in order
+        self.stranded: list[int] = []  # robots found stranded (then lost), in order
+        self._to_halt: list[int] = []  # robots the brain took out, for the body to stop
         self.moves_at_first_loss: int | None = None  # team moves when the first robot was lost
 
     # ------------------------------------------------------------------ queries
@@ -226,6 +230,7 @@ class ExplorationBrain:
             "lost_unique_data": self.lost_unique_data(),
             "cells_lost": sum(r.cells_lost for r in self.robots),
             "extra_moves_after_loss": 0 if first is None else moves - first,
+            "stranded_robots": list(self.stranded),
         }
 
     def stall_reason(self) -> str:
@@ -288,6 +293,7 @@ class ExplorationBrain:
             plan = plan_to_frontier(
                 self.planner, position, known, safe, self.config.frontier, r.rng
             )
+            r.no_plan = not plan
             if plan:
                 r.path.extend(plan)
                 r.target = plan[-1]
@@ -428,6 +434,34 @@ class ExplorationBrain:
         r.path.clear()
         r.partner = None
 
+    def take_halted(self) -> Sequence[int]:
+        """Robots the brain took out of the mission since the last call (stranded): the body
+        must stop them. Empty on almost every tick."""
+        if not self._to_halt:
+            return ()
+        out, self._to_halt = self._to_halt, []
+        return out
+
+    def _find_stranded(self, links: LinkOracle) -> None:
+        """A rover with nothing left to explore that it can reach, no retry pending, and no way
+        back to the landing site over the cells it may drive is immobilised, as a Mars rover
+        bogged in a pocket is: every way out leads through cells it gave up. It is taken out of
+        the mission like a tipped rover (its data only it held is lost), so the others go on
+        without waiting for it and a lone rover's run ends at once as stalled, not through the
+        no-progress safety net."""
+        for r in self.robots:
+            if not r.no_plan or r.mode is not Mode.EXPLORE or r.path or r.avoid is None:
+                continue
+            if any(until != math.inf for until in r.avoid_until.values()):
+                continue  # a cell comes back into its plans soon: it may drive out then
+            here = links.position(r.rid)
+            if self.planner.route(here, self.start, self._safe(r, here)) is not None:
+                continue
+            self.stranded.append(r.rid)
+            self._event(EventKind.STRANDED, r.rid, cell=int(here))
+            self.lost(r.rid)
+            self._to_halt.append(r.rid)
+
     def sense(self, k: int, sensed: np.ndarray) -> None:
         """Robot k sees ``sensed``: learn hazards, gain data for cells new to it."""
         r = self.robots[k]
@@ -451,6 +485,8 @@ class ExplorationBrain:
         """Exchanges between partners in range, then threshold checks and requests."""
         self._tick = self._now = tick
         self._retry_blocked(tick)
+        if self._n_given_up:  # only cells given up for good can strand a rover
+            self._find_stranded(links)
         for r in self.robots:
             if r.mode is Mode.TO_BASE:
                 if links.short_link(r.rid, BASE):
