@@ -336,6 +336,7 @@ def knob_variants() -> list[tuple[str, PhysicsConfig, HeightfieldConfig | None]]
         ("sleep parked rovers", PhysicsConfig(**{**old, "sleep_parked": True}), ex),
         ("vertex spacing 0.67 m", base, HeightfieldConfig(cell_size=2.0, vertex_spacing=2 / 3)),
         ("new defaults", d, ex),
+        ("new defaults, implicit cylinders", PhysicsConfig(implicit_cylinders=True), ex),
     ]
 
 

@@ -24,7 +24,7 @@ class EventKind(StrEnum):
     BLOCKED = "blocked"  # robot could not drive into cell (physics body)
     YIELDED = "yielded"  # robot waited for another rover in its way (physics body)
     LOST = "lost"  # robot is out of the mission; the data only it held is gone
-    STRANDED = "stranded"  # robot cannot drive out of where it stands (then LOST follows)
+    STRANDED = "stranded"  # robot cannot drive out of where it stands; it keeps its data
     PREDICTION = "prediction"  # anomaly mission: the team's predictions of a step
 
 

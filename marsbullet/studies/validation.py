@@ -138,6 +138,9 @@ def sweep_texts(d: Design) -> dict[str, str]:
     return {"exploration": explore, "anomaly": anomaly, "terrain": terrain}
 
 
+STORE = {"terrain": "exploration"}  # sweep -> store folder under DIR/stores, when shared
+
+
 def run_sweeps(
     d: Design,
     out: Path,
@@ -154,7 +157,9 @@ def run_sweeps(
         if name not in only:
             continue
         sweep = parse_sweep(text, f"validation/{name}")
-        store = out / "stores" / name
+        # The terrain sweep's line-of-sight runs are exploration runs with the same params
+        # (same run keys): one store, so they run once.
+        store = out / "stores" / STORE.get(name, name)
         t0 = time.perf_counter()
         result = run_sweep(sweep, store, backend=backend, workers=workers, scheduler=scheduler)
         sys.stderr.write(result.line() + f" [{time.perf_counter() - t0:.0f} s]\n")

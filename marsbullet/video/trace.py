@@ -46,7 +46,7 @@ from marsbullet.episode.loop import Episode, Hook, Outcome
 
 FORMAT = "marsbullet-trace"
 VERSION = 1
-MODES = ("explore", "to_base", "to_meeting", "lost")
+MODES = ("explore", "to_base", "to_meeting", "lost", "stranded")
 EVENT_KINDS = tuple(k.value for k in EventKind if k is not EventKind.PREDICTION)
 NO_PARTNER = -2
 

@@ -163,7 +163,7 @@ class OneWayCell(Hook):
             self.body.walls.add(self.cell)
 
 
-def test_a_rover_stranded_in_a_pocket_is_lost_and_a_lone_rover_stalls_at_once():
+def test_a_rover_stranded_in_a_pocket_parks_keeping_its_data_and_a_lone_rover_stalls_at_once():
     # 1 x 12 corridor, start at cell 4: the rover leaves the start to one side, explores it,
     # then cannot get back to the unseen cells on the other side (nor to the landing site)
     episode, brain, body = _episode((1, 12), 4, walls=[])
@@ -176,12 +176,16 @@ def test_a_rover_stranded_in_a_pocket_is_lost_and_a_lone_rover_stalls_at_once():
     one_way = OneWayCell(body)
     outcome = run_episode(episode, [one_way, Log()], max_ticks=2000)
     assert outcome.termination.value == "stalled"
-    assert brain.stall_reason() == "every robot lost"
+    assert brain.stall_reason() == "every robot stranded"
     assert brain.loss_stats()["stranded_robots"] == [0]
+    assert brain.loss_stats()["lost_robots"] == [] and brain.lost_unique_data() == 0
+    assert brain.mode(0).value == "stranded" and brain.active_robots() == []
+    # what it saw still counts: its side of the corridor and the start's neighbours
+    assert brain.accessible_seen == (6 if one_way.cell < 4 else 9)
     kinds = [e.kind.value for e in events]
     assert kinds.count("blocked") == brain.config.block_retries
-    assert kinds[-2:] == ["stranded", "lost"]
-    stranded = events[-2]
+    assert kinds[-1] == "stranded"
+    stranded = events[-1]
     assert abs(stranded.cell - one_way.cell) == 1 and abs(stranded.cell - 4) == 2
     last_block = [e.tick for e in events if e.kind.value == "blocked"][-1]
     # at once: not through the 100-tick no-progress safety net

@@ -43,6 +43,7 @@ class Mode(Enum):
     TO_BASE = "to_base"
     TO_MEETING = "to_meeting"
     LOST = "lost"  # tipped over or otherwise out of the mission (physics body)
+    STRANDED = "stranded"  # cannot drive out of where it stands: parked, keeps its data
 
 
 @dataclass(frozen=True)
@@ -58,9 +59,9 @@ class ExplorationConfig:
     retry_interval: int = 10  # ticks before a declined requester asks again
     meeting_slack: float = 2.0  # abort a rendezvous after slack * planned travel + 20 ticks
     max_candidates: int = 32  # meeting-point candidates per request (small message)
-    # A run stops as stalled at once when every robot is lost; and, as a safety net that a
-    # working body never reaches, after this many ticks in which no robot entered a cell and no
-    # exchange happened.
+    # A run stops as stalled at once when every robot is lost or stranded; and, as a safety net
+    # that a working body never reaches, after this many ticks in which no robot entered a cell
+    # and no exchange happened.
     stall_ticks: int = 100
     # Base outage: a robot that has arrived at the base and got no exchange for ``base_wait``
     # ticks explores again and drives back ``base_retry`` ticks later (docs/faults.md).
@@ -171,7 +172,7 @@ class ExplorationBrain:
         self._now = 0  # the tick being run (event time stamps)
         self._active = list(range(n_robots))
         self.lost_order: list[int] = []  # robots lost, in order
-        self.stranded: list[int] = []  # robots found stranded (then lost), in order
+        self.stranded: list[int] = []  # robots found stranded, in order
         self._to_halt: list[int] = []  # robots the brain took out, for the body to stop
         self.moves_at_first_loss: int | None = None  # team moves when the first robot was lost
 
@@ -238,7 +239,9 @@ class ExplorationBrain:
         if self.done:
             return ""
         if not self.active_robots():
-            return "every robot lost"
+            if not self.stranded:
+                return "every robot lost"
+            return "every robot stranded" if not self.lost_order else "every robot lost or stranded"
         if self._tick - self._last_progress > self.config.stall_ticks:
             return f"no robot moved or exchanged for {self.config.stall_ticks} ticks"
         return ""
@@ -268,9 +271,9 @@ class ExplorationBrain:
 
     @property
     def stalled(self) -> bool:
-        """The mission cannot go on: every robot is lost, or (a safety net) no robot has entered
-        a cell or exchanged data for ``stall_ticks`` ticks."""
-        if all(r.mode is Mode.LOST for r in self.robots):
+        """The mission cannot go on: every robot is lost or stranded, or (a safety net) no robot
+        has entered a cell or exchanged data for ``stall_ticks`` ticks."""
+        if not self._active:
             return True
         return self._tick - self._last_progress > self.config.stall_ticks
 
@@ -445,9 +448,10 @@ class ExplorationBrain:
     def _find_stranded(self, links: LinkOracle) -> None:
         """A rover with nothing left to explore that it can reach, no retry pending, and no way
         back to the landing site over the cells it may drive is immobilised, as a Mars rover
-        bogged in a pocket is: every way out leads through cells it gave up. It is taken out of
-        the mission like a tipped rover (its data only it held is lost), so the others go on
-        without waiting for it and a lone rover's run ends at once as stalled, not through the
+        bogged in a pocket is: every way out leads through cells it gave up. It parks for good
+        and leaves the active robots; unlike a lost rover it keeps its data (its radio works,
+        and what it saw still counts as seen). The others go on without waiting for it; a run
+        whose every robot is stranded or lost ends at once as stalled, not through the
         no-progress safety net."""
         for r in self.robots:
             if not r.no_plan or r.mode is not Mode.EXPLORE or r.path or r.avoid is None:
@@ -457,9 +461,11 @@ class ExplorationBrain:
             here = links.position(r.rid)
             if self.planner.route(here, self.start, self._safe(r, here)) is not None:
                 continue
+            # always in EXPLORE: no partner is waiting for it, and requests to it are declined
             self.stranded.append(r.rid)
             self._event(EventKind.STRANDED, r.rid, cell=int(here))
-            self.lost(r.rid)
+            self._active = [i for i in self._active if i != r.rid]
+            r.mode = Mode.STRANDED
             self._to_halt.append(r.rid)
 
     def sense(self, k: int, sensed: np.ndarray) -> None:
