@@ -42,6 +42,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--quick", action="store_true", help="3 seeds per configuration")
     p.add_argument("--backend", default="local", help="validation: local | dask (sweep runner)")
     p.add_argument("--scheduler", default=None, help="validation: Dask scheduler address")
+    p.add_argument(
+        "--report-only",
+        action="store_true",
+        help="validation: write the tables and figures from the runs finished so far, "
+        "running nothing",
+    )
     p.set_defaults(handler=handle)
 
 
@@ -57,6 +63,8 @@ def handle(args: argparse.Namespace) -> int:
         raise InputError("--backend", f"expected local or dask, got {args.backend!r}")
     if args.scheduler and args.study != "validation":
         raise InputError("--scheduler", "only the validation study takes a scheduler address")
+    if args.report_only and args.study != "validation":
+        raise InputError("--report-only", "only the validation study has a report-only mode")
     out = writable_dir(args.out or Path("results") / args.study, "--out")
     if args.study == "risk":
         from marsbullet.studies.risk import reproduce as risk
@@ -68,7 +76,9 @@ def handle(args: argparse.Namespace) -> int:
     if args.study == "validation":  # its own design: see docs/validation.md
         from marsbullet.studies.validation import reproduce as validation
 
-        files = validation(out, args.quick, args.workers, args.backend, args.scheduler)
+        files = validation(
+            out, args.quick, args.workers, args.backend, args.scheduler, args.report_only
+        )
         sys.stdout.write(f"wrote {out}/: {', '.join(files)}\n")
         return 0
     if args.study == "anomaly":

@@ -62,6 +62,45 @@ def terrain_markdown(rows: Sequence[Mapping[str, Any]]) -> str:
     return "\n".join(lines) + "\n"
 
 
+PAIR_COLUMNS = (
+    ("strategy", "strategy"),
+    ("robots", "robots"),
+    ("seed", "seed"),
+    ("grid: end, moves/cell", None),
+    ("physics: end", "physics_termination"),
+    ("unreachable cells", "unreachable_cells"),
+    ("stranded / lost rovers", None),
+    ("physics moves/cell", "physics_moves_per_cell"),
+    ("sim time [s]", "sim_time_s"),
+    ("wall [s]", "wall_s"),
+    ("peak RSS [MB]", "peak_rss_mb"),
+)
+
+
+def pairs_markdown(rows: Sequence[Mapping[str, Any]]) -> str:
+    """Every exploration run on both bodies, side by side (``exploration_pairs.csv``)."""
+    if not rows:
+        return ""
+    head = [h for h, _ in PAIR_COLUMNS]
+    lines = [
+        "### Exploration runs, paired by seed (grid | physics)",
+        "",
+        "| " + " | ".join(head) + " |",
+        "|" + "---|" * len(head),
+    ]
+    for r in rows:
+        cells = []
+        for h, key in PAIR_COLUMNS:
+            if h.startswith("grid"):
+                cells.append(f"{r['grid_termination']}, {r['grid_moves_per_cell']}")
+            elif h.startswith("stranded"):
+                cells.append(f"{r['stranded']} / {r['lost']}")
+            else:
+                cells.append(str(r[key]))
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
 def effects_figure(verdicts: Sequence[Verdict], path: Path) -> None:
     """Each finding's effect on both bodies side by side (95 % bootstrap intervals); the
     panel title carries the verdict in its colour. Terrain rows (T*) compare range-only

@@ -20,7 +20,7 @@ from __future__ import annotations
 import json
 import sys
 import time
-from collections import defaultdict
+from collections import Counter, defaultdict
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -148,8 +148,10 @@ def run_sweeps(
     backend: str = "local",
     scheduler: str | None = None,
     only: tuple[str, ...] = ("exploration", "anomaly", "terrain"),
+    run: bool = True,
 ) -> dict[str, list[dict[str, Any]]]:
-    """Run (or resume) the sweeps; returns name -> records of the runs that finished ok."""
+    """Run (or resume) the sweeps; returns name -> records of the runs that finished ok.
+    ``run=False`` runs nothing: the records of the runs the stores hold so far."""
     from marsbullet.sweep import ResultStore, parse_sweep, run_sweep
 
     out_records: dict[str, list[dict[str, Any]]] = {}
@@ -160,9 +162,13 @@ def run_sweeps(
         # The terrain sweep's line-of-sight runs are exploration runs with the same params
         # (same run keys): one store, so they run once.
         store = out / "stores" / STORE.get(name, name)
-        t0 = time.perf_counter()
-        result = run_sweep(sweep, store, backend=backend, workers=workers, scheduler=scheduler)
-        sys.stderr.write(result.line() + f" [{time.perf_counter() - t0:.0f} s]\n")
+        if run:
+            t0 = time.perf_counter()
+            result = run_sweep(sweep, store, backend=backend, workers=workers, scheduler=scheduler)
+            sys.stderr.write(result.line() + f" [{time.perf_counter() - t0:.0f} s]\n")
+        elif not store.exists():
+            out_records[name] = []
+            continue
         commits = {c["key"]: c for c in ResultStore(store).commits(t.key for t in sweep.tasks)}
         out_records[name] = [
             commits[t.key]["record"]
@@ -401,6 +407,38 @@ def terrain_verdicts(records: list[dict[str, Any]], robots: tuple[int, ...]) -> 
     ]
 
 
+def exploration_pairs(records: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """One row per (strategy, robots, seed) run on both bodies: how each ended, the physics
+    run's unreachable and stranded rovers, moves per cell on both, and the physics run's cost."""
+    idx = _index(records, "body", "strategy", "robots")
+    rows = []
+    for (body, strategy, n, seed), g in sorted(idx.items(), key=lambda kv: kv[0][1:]):
+        ph = idx.get(("physics", strategy, n, seed))
+        if body != "grid" or ph is None:
+            continue
+        timing = ph.get("timing", {})
+        rows.append(
+            {
+                "strategy": strategy,
+                "robots": n,
+                "seed": seed,
+                "grid_termination": g["termination"],
+                "grid_moves_per_cell": round(float(g["movement_per_cell"]), 3),
+                "grid_steps": g["steps"],
+                "physics_termination": ph["termination"],
+                "unreachable_cells": ph["unreachable_cells"],
+                "stranded": len(ph.get("stranded_robots", [])),
+                "lost": len(ph.get("lost_robots", [])),
+                "physics_moves_per_cell": round(float(ph["movement_per_cell"]), 3),
+                "physics_steps": ph["steps"],
+                "sim_time_s": ph.get("sim_time"),
+                "wall_s": timing.get("wall_s"),
+                "peak_rss_mb": timing.get("peak_rss_mb"),
+            }
+        )
+    return rows
+
+
 # ---------------------------------------------------------------------- the whole study
 def reproduce(
     out: Path,
@@ -408,12 +446,15 @@ def reproduce(
     workers: int = 2,
     backend: str = "local",
     scheduler: str | None = None,
+    report_only: bool = False,
 ) -> list[str]:
-    """Run (or resume) the study and write its tables and figures to ``out``."""
+    """Run (or resume) the study and write its tables and figures to ``out``;
+    ``report_only``: write them from the runs finished so far, running nothing (verdicts use
+    the seeds complete on both bodies)."""
     out.mkdir(parents=True, exist_ok=True)
     d = design(quick, out)
     t0 = time.perf_counter()
-    recs = run_sweeps(d, out, workers, backend, scheduler)
+    recs = run_sweeps(d, out, workers, backend, scheduler, run=not report_only)
     wall = time.perf_counter() - t0
     files = []
 
@@ -425,9 +466,12 @@ def reproduce(
     report.write_csv([v.row() for v in terrain], out / "terrain_verdicts.csv")
     t_rows = terrain_rows(recs["terrain"])
     report.write_csv(t_rows, out / "terrain_comm.csv")
+    pairs = exploration_pairs(recs["exploration"])
+    report.write_csv(pairs, out / "exploration_pairs.csv")
     md = [
         f"# Paired validation: grid vs physics ({'quick' if quick else 'full'} design)\n",
         verdicts_markdown(verdicts, "Paper findings: grid vs physics"),
+        report.pairs_markdown(pairs),
         report.terrain_markdown(t_rows),
         verdicts_markdown(
             terrain,
@@ -436,7 +480,13 @@ def reproduce(
         ),
     ]
     (out / "verdicts.md").write_text("\n".join(md))
-    files += ["verdicts.csv", "verdicts.md", "terrain_comm.csv", "terrain_verdicts.csv"]
+    files += [
+        "verdicts.csv",
+        "verdicts.md",
+        "terrain_comm.csv",
+        "terrain_verdicts.csv",
+        "exploration_pairs.csv",
+    ]
     report.effects_figure(verdicts + terrain, out / "effects.png")
     files.append("effects.png")
 
@@ -471,6 +521,10 @@ def reproduce(
     summary = {
         "design": asdict(d),
         "runs_ok": {k: len(v) for k, v in recs.items()},
+        "report_only": report_only,
+        "physics_exploration_terminations": dict(
+            sorted(Counter(p["physics_termination"] for p in pairs).items())
+        ),
         "wall_s": round(wall, 1),
         "physics_run_wall_s": {
             "median": round(float(np.median(physics_wall)), 2) if physics_wall else None,

@@ -41,3 +41,60 @@ def test_terrain_rows_average_over_seeds():
     }
     rows = terrain_rows([rec, {**rec, "exchanges": 4}])
     assert rows[0]["exchanges"] == 3.0 and rows[0]["peak_unique"] == 6.0 and rows[0]["runs"] == 2
+
+
+def test_terrain_line_of_sight_runs_are_exploration_runs_in_one_store(tmp_path):
+    from marsbullet.studies.validation import STORE
+
+    sweeps = {n: parse_sweep(t, n) for n, t in sweep_texts(design(False, tmp_path)).items()}
+    explore = {t.key for t in sweeps["exploration"].tasks}
+    terrain = sweeps["terrain"].tasks
+    los = [t for t in terrain if t.params["radio_line_of_sight"]]
+    assert STORE["terrain"] == "exploration"
+    assert len(los) == len(terrain) // 2 and all(t.key in explore for t in los)
+    assert not any(t.key in explore for t in terrain if not t.params["radio_line_of_sight"])
+
+
+def _explore_rec(body, strategy, n, seed, **kw):
+    return {
+        "params": {"body": body, "strategy": strategy, "robots": n},
+        "seed": seed,
+        "termination": "completed",
+        "movement_per_cell": 0.5,
+        "steps": 10,
+        "unreachable_cells": 0,
+        **kw,
+    }
+
+
+def test_exploration_pairs_put_both_bodies_of_a_seed_on_one_row():
+    from marsbullet.studies.validation import exploration_pairs
+
+    recs = [
+        _explore_rec("grid", "base", 3, 0),
+        _explore_rec(
+            "physics", "base", 3, 0, termination="stalled", stranded_robots=[1, 2],
+            lost_robots=[0], unreachable_cells=4, timing={"wall_s": 9.0, "peak_rss_mb": 300.0},
+        ),
+        _explore_rec("grid", "base", 3, 1),  # no physics partner: left out
+        _explore_rec("physics", "rendezvous", 3, 0),  # no grid partner: left out
+    ]  # fmt: skip
+    (row,) = exploration_pairs(recs)
+    assert (row["strategy"], row["robots"], row["seed"]) == ("base", 3, 0)
+    assert row["grid_termination"] == "completed" and row["physics_termination"] == "stalled"
+    assert (row["stranded"], row["lost"], row["unreachable_cells"]) == (2, 1, 4)
+    assert row["wall_s"] == 9.0 and row["peak_rss_mb"] == 300.0
+
+
+def test_report_only_runs_nothing_and_still_writes_the_outputs(tmp_path):
+    import json
+
+    from marsbullet.studies.validation import reproduce
+
+    files = reproduce(tmp_path, quick=True, report_only=True)
+    assert "verdicts.md" in files and "exploration_pairs.csv" in files
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["report_only"] and summary["runs_ok"] == {
+        "exploration": 0, "anomaly": 0, "terrain": 0
+    }  # fmt: skip
+    assert not (tmp_path / "stores").exists()  # nothing was run
