@@ -45,3 +45,15 @@ class FieldMill:
         if self.range is not None:
             e = np.clip(e, -self.range, self.range)
         return e
+
+    def measure_one(self, true_value: float, rng: np.random.Generator) -> float:
+        """One reading, as :meth:`measure` gives it for a scalar (the same arithmetic and the
+        same draw), without the array round trip: a mill sampled 20 times a second on each of
+        several rovers calls this in the physics body's inner loop."""
+        e = self.gain * float(true_value) + self.offset
+        if self.sigma > 0:
+            e += float(rng.normal(0.0, self.sigma))
+        r = self.range
+        if r is not None:
+            e = min(max(e, -r), r)
+        return e

@@ -130,3 +130,16 @@ def test_field_mill_model():
     assert abs(noisy.std() - 7.0) < 0.15 and abs(noisy.mean()) < 0.15
     with pytest.raises(ValueError):
         FieldMill(sigma=-1)
+
+
+@pytest.mark.parametrize("sigma, range_", [(0.0, None), (7.5, 20_000.0), (7.5, 50.0)])
+def test_one_reading_is_the_array_models_reading_bit_for_bit(sigma, range_):
+    # the scalar path of the physics body's inner loop: same arithmetic, same draws
+    mill = FieldMill(sigma=sigma, offset=-12.5, gain=2.5, range=range_)
+    values = [*np.random.default_rng(5).normal(0, 40, 500).tolist(), np.float64(1e6), 0.0]
+    a, b = np.random.default_rng(9), np.random.default_rng(9)
+    one = [mill.measure_one(v, a) for v in values]
+    arr = [float(mill.measure(v, b)) for v in values]
+    assert one == arr and all(type(v) is float for v in one)
+    if range_ == 50.0:
+        assert max(one) == 50.0 and min(one) == -50.0  # saturated both ways

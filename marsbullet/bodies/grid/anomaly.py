@@ -67,7 +67,7 @@ class GridAnomalyBody:
         """(x, y, reading) for ``robot`` at its cell centre at time ``t``."""
         x, y = self.centre(self.cells[robot])
         true = self.field.value(np.array([x, y, self.sensor_height]), t)
-        return x, y, float(self.mills[robot].measure(true, self.noise_rngs[robot]))
+        return x, y, self.mills[robot].measure_one(true, self.noise_rngs[robot])
 
     # ------------------------------------------------------------------ AnomalyBody
     def start(self) -> None:

@@ -167,7 +167,7 @@ class MillBank:
             # per-mill noise streams, as on the grid body: each mill draws from its own
             for (t, mills, points), true, lag_row in zip(pending, trues, lagged, strict=True):
                 for m, e, (x, y, z), tv in zip(mills, lag_row, points, true, strict=True):
-                    v = float(m.instrument.measure(e, m.noise_rng))
+                    v = m.instrument.measure_one(e, m.noise_rng)
                     m.readings.append(Reading(t, x, y, z, v, tv))
             return
         spec0 = pending[0][1][0].spec
