@@ -49,16 +49,20 @@ TERRAIN_COLUMNS = (
 def terrain_markdown(rows: Sequence[Mapping[str, Any]]) -> str:
     """The terrain-and-communication table: mean (sd) per radios x strategy x robots."""
     head = ["radios", "strategy", "robots", "runs", *TERRAIN_COLUMNS]
-    lines = [
-        "### Terrain and communication (physics body): mean (sd) over seeds",
-        "",
-        "| " + " | ".join(head) + " |",
-        "|" + "---|" * len(head),
+    body = [
+        [str(r[k]) for k in head[:4]]
+        + [f"{r[k]:.3g} ({r[k + '_sd']:.2g})" for k in TERRAIN_COLUMNS]
+        for r in rows
     ]
-    for r in rows:
-        cells = [str(r[k]) for k in head[:4]]
-        cells += [f"{r[k]:.3g} ({r[k + '_sd']:.2g})" for k in TERRAIN_COLUMNS]
-        lines.append("| " + " | ".join(cells) + " |")
+    return markdown_table(
+        "### Terrain and communication (physics body): mean (sd) over seeds", head, body
+    )
+
+
+def markdown_table(title: str, head: Sequence[str], body: Sequence[Sequence[str]]) -> str:
+    """A titled Markdown table."""
+    lines = [title, "", "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    lines += ["| " + " | ".join(cells) + " |" for cells in body]
     return "\n".join(lines) + "\n"
 
 
@@ -81,13 +85,7 @@ def pairs_markdown(rows: Sequence[Mapping[str, Any]]) -> str:
     """Every exploration run on both bodies, side by side (``exploration_pairs.csv``)."""
     if not rows:
         return ""
-    head = [h for h, _ in PAIR_COLUMNS]
-    lines = [
-        "### Exploration runs, paired by seed (grid | physics)",
-        "",
-        "| " + " | ".join(head) + " |",
-        "|" + "---|" * len(head),
-    ]
+    body = []
     for r in rows:
         cells = []
         for h, key in PAIR_COLUMNS:
@@ -97,8 +95,9 @@ def pairs_markdown(rows: Sequence[Mapping[str, Any]]) -> str:
                 cells.append(f"{r['stranded']} / {r['lost']}")
             else:
                 cells.append(str(r[key]))
-        lines.append("| " + " | ".join(cells) + " |")
-    return "\n".join(lines) + "\n"
+        body.append(cells)
+    title = "### Exploration runs, paired by seed (grid | physics)"
+    return markdown_table(title, [h for h, _ in PAIR_COLUMNS], body)
 
 
 def effects_figure(verdicts: Sequence[Verdict], path: Path) -> None:
