@@ -13,7 +13,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from marsbullet.report.verdicts import Verdict
+from marsbullet.report.verdicts import Verdict, grid_alone
 
 BODY_COLOURS = {"grid": "#1f77b4", "physics": "#d62728"}
 VERDICT_COLOURS = {
@@ -102,7 +102,8 @@ def pairs_markdown(rows: Sequence[Mapping[str, Any]]) -> str:
 
 def effects_figure(verdicts: Sequence[Verdict], path: Path) -> None:
     """Each finding's effect on both bodies side by side (95 % bootstrap intervals); the
-    panel title carries the verdict in its colour. Terrain rows (T*) compare range-only
+    panel title carries the verdict in its colour and what the grid shows on its own (the
+    verdict is agreement with the grid, not with the paper). Terrain rows (T*) compare range-only
     radios (left bar) with line-of-sight radios (right bar)."""
     n = len(verdicts)
     if n == 0:
@@ -135,7 +136,9 @@ def effects_figure(verdicts: Sequence[Verdict], path: Path) -> None:
         ax.axhline(0.0, color="black", lw=0.8)
         ax.set_xticks([0, 1], labels, fontsize=9)
         ax.set_title(
-            f"{v.finding}: {v.verdict}", fontsize=10, color=VERDICT_COLOURS.get(v.verdict, "black")
+            f"{v.finding}: {v.verdict}\n({'range only' if terrain else 'grid'}: {grid_alone(v)})",
+            fontsize=9,
+            color=VERDICT_COLOURS.get(v.verdict, "black"),
         )
         ax.tick_params(axis="y", labelsize=8)
         ax.grid(axis="y", alpha=0.3)

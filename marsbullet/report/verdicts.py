@@ -140,12 +140,22 @@ def paired_verdict(
     )
 
 
+def grid_alone(v: Verdict) -> str:
+    """What the grid (the reference side) shows on its own, by its own 95 % interval: the
+    verdict only says whether physics agrees with it, not whether the paper is reproduced."""
+    if v.grid_ci_low > 0:
+        return "the paper's finding"
+    if v.grid_ci_high < 0:
+        return "the opposite"
+    return "not significant"
+
+
 def verdicts_markdown(verdicts: Sequence[Verdict], title: str = "Paired verdicts") -> str:
     cols = ["finding", "grid_effect", "physics_effect", "paired_difference", "ci_low"]
-    cols += ["ci_high", "verdict", "n_seeds", "description"]
+    cols += ["ci_high", "verdict", "grid alone", "n_seeds", "description"]
     lines = [f"### {title}", "", "| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
     for v in verdicts:
-        r = v.row()
+        r = {**v.row(), "grid alone": grid_alone(v)}
         cells = [f"{r[c]:.3g}" if isinstance(r[c], float) else str(r[c]) for c in cols]
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"

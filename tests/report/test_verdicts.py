@@ -49,3 +49,15 @@ def test_decide_edges_and_table():
         paired_verdict("F", [1.0], [1.0])
     md = verdicts_markdown([paired_verdict("F1", *_data(0.95))])
     assert "| F1 |" in md and "holds" in md
+
+
+def test_grid_alone_says_what_the_grid_shows_by_its_own_interval():
+    from marsbullet.report.verdicts import grid_alone
+
+    rng = np.random.default_rng(3)
+    shows = paired_verdict("A", rng.normal(1.0, 0.1, 20), rng.normal(1.0, 0.1, 20))
+    opposite = paired_verdict("B", rng.normal(-1.0, 0.1, 20), rng.normal(-1.0, 0.1, 20))
+    noise = paired_verdict("C", rng.normal(0.0, 1.0, 20), rng.normal(1.0, 0.1, 20))
+    assert grid_alone(shows) == "the paper's finding"
+    assert opposite.verdict == "holds" and grid_alone(opposite) == "the opposite"
+    assert grid_alone(noise) == "not significant"
