@@ -59,3 +59,46 @@ def test_two_rovers_meeting_head_on_in_a_corridor_pass_without_blocking():
         assert body.position(0) == 3 * w + 2 and body.position(1) == 3 * w + 14
     finally:
         world.close()
+
+
+def test_a_rover_stuck_on_the_terrain_backs_out_before_driving_on():
+    from marsbullet.bodies.physics.exploration import RECOVER_DISTANCE, PhysicsExplorationBody
+    from marsbullet.bodies.physics.world import PhysicsWorld
+    from marsbullet.terrain.heightfield import HeightfieldConfig
+
+    # a corridor along row 3 closed by a level-5 block at x = 12
+    hazard = np.full((6, 16), 5)
+    hazard[2:4, :12] = 1
+    world = PhysicsWorld(hand_map(hazard), seed=0, heightfield=HeightfieldConfig(cell_size=2.0))
+    try:
+        body = PhysicsExplorationBody(world, 1, (6, 3), 1.0, 2.0, None)
+        body.start()
+        w = body.width
+        rover = body.rovers[0]
+        path = [3 * w + x for x in range(7, 14)]  # into the block
+        stuck_at = None
+        for _ in range(120 * body.substeps_per_tick):
+            body.command(0, path)
+            reps = body.advance()
+            for rep in reps:
+                if rep.kind is Report.ENTERED and rep.cell in path:
+                    del path[: path.index(rep.cell) + 1]
+            if any(r.kind is Report.BLOCKED for r in reps):
+                stuck_at = (rover.pose.x, rover.pose.y)
+                break
+        assert stuck_at is not None and stuck_at[0] > 21.0  # nosed into the block
+        path = [3 * w + 6, 3 * w + 5]  # the brain's new plan: back west
+        backed, entered = 0.0, False
+        for _ in range(60 * body.substeps_per_tick):
+            body.command(0, path)
+            for rep in body.advance():
+                assert rep.kind is not Report.BLOCKED
+                entered |= rep.kind is Report.ENTERED and rep.cell == 3 * w + 5
+            if body._recover[0] is not None:  # still reversing: straight back, no turn
+                backed = max(backed, stuck_at[0] - rover.pose.x)
+            if entered:
+                break
+        assert backed >= RECOVER_DISTANCE - 0.1  # it reversed out first ...
+        assert entered  # ... then drove the new plan
+    finally:
+        world.close()

@@ -45,6 +45,12 @@ MAX_WAIT = 20.0  # [s] waiting longer than this (a circle of waiting rovers): pa
 BACK_GAP = 0.9  # a waiting rover closer than this backs off (room for the other to turn)
 BACK_SPEED = 0.1  # [m/s]
 BACK_TIME = 6.0  # [s] at most, then it holds
+# Stuck on the terrain (no progress): reverse out before driving on, as an operator would. A
+# rover high-centred on a level-4 rock or nosed into a boulder cannot turn on the spot or drive
+# forward, but backs out of it (measured on a stranded pose: forward 0.04 m, reverse 1.26 m).
+RECOVER_SPEED = 0.15  # [m/s]
+RECOVER_DISTANCE = 0.8  # [m] backed off, or
+RECOVER_TIME = 8.0  # [s] at most
 # Robots land on distinct cells of the cleared 5 x 5 landing site (a rover fills a cell).
 SPAWN_OFFSETS = [
     (dx, dy)
@@ -100,6 +106,8 @@ class PhysicsExplorationBody:
         # traffic state per rover: None (plain path), ("wait", other, since), ("pass", other, side)
         self._traffic: list[tuple | None] = [None] * n_robots
         self._plan: list[tuple[int, ...]] = [()] * n_robots  # the cells last commanded
+        # backing out after getting stuck: (world time started, x, y) or None
+        self._recover: list[tuple[float, float, float] | None] = [None] * n_robots
 
     def _pass_through_base(self) -> None:
         """Rovers do not collide with the base station's mast: on the grid the base shares its
@@ -149,6 +157,8 @@ class PhysicsExplorationBody:
             return
         ahead = tuple(itertools.islice(path, LOOKAHEAD_CELLS))
         self._plan[k] = ahead
+        if self._recover[k] is not None:
+            return  # backing out: the new plan starts once it is done
         rover = self.rovers[k]
         state = self._traffic[k]
         waiting = state is not None and state[0] == "wait"
@@ -201,20 +211,51 @@ class PhysicsExplorationBody:
                 rover.stop()
                 self._sent[k] = None  # re-issue whatever the brain plans next
                 self._traffic[k] = None
-                if near is not None and k > near:
+                if near is None:  # the terrain stopped it: back out first
+                    self._recover[k] = (self.world.time, rover.pose.x, rover.pose.y)
+                    rover.command(-RECOVER_SPEED, 0.0)
+                elif k > near:
                     # two rovers pushing against each other: the higher id backs off and waits
                     self._sent[k] = tuple(itertools.islice(self._plan[k], LOOKAHEAD_CELLS))
                     self._traffic[k] = ("wait", near, self.world.time)
+                continue
+            if self._recover[k] is not None:
+                self._backing_out(k)
                 continue
             report = self._traffic_rule(k)
             if report is not None:
                 reports.append(report)
         return reports
 
+    def _backing_out(self, k: int) -> None:
+        """Reverse until RECOVER_DISTANCE from where it got stuck (or RECOVER_TIME, or a rover
+        behind it), then drive the brain's current plan again."""
+        rover = self.rovers[k]
+        t0, x0, y0 = self._recover[k]
+        backed = math.hypot(rover.pose.x - x0, rover.pose.y - y0)
+        behind = self._nearest_behind(k)
+        if backed < RECOVER_DISTANCE and self.world.time - t0 < RECOVER_TIME and not behind:
+            if rover.status != DRIVING:  # the stuck watchdog does not watch manual commands
+                rover.command(-RECOVER_SPEED, 0.0)
+            return
+        self._recover[k] = None
+        rover.stop()
+        self._sent[k] = None
+        self.command(k, self._plan[k])
+
+    def _nearest_behind(self, k: int) -> bool:
+        """Another active rover close behind k (do not back into it)."""
+        for j in range(self.n_robots):
+            if j != k and self._active(j) and self._dist(k, j) < YIELD_GAP:
+                if not self._ahead(k, j, math.pi - AHEAD):
+                    return True
+        return False
+
     def stall(self, k: int, ticks: int) -> None:
         """Fault injection: the wheels stop for ``ticks`` brain ticks (a stuck motor); then the
         rover takes up whatever the brain plans. Not reported as blocked: the terrain is fine."""
         self._stalled_until[k] = self._substep + ticks * self.substeps_per_tick
+        self._recover[k] = None
         self.rovers[k].stop()
         self._sent[k] = None
 
@@ -304,6 +345,7 @@ class PhysicsExplorationBody:
     def halt(self, k: int) -> None:
         """The rover is out of the mission: wheels stop for good."""
         self._halted[k] = True
+        self._recover[k] = None
         self.rovers[k].stop()
 
     def pose(self, k: int) -> tuple[float, float, float, float]:
