@@ -491,7 +491,10 @@ def reproduce(
     files.append("effects.png")
 
     series = defaultdict(list)
+    paired = {(p["strategy"], p["robots"], p["seed"]) for p in pairs}  # seeds on both bodies
     for r in recs["exploration"]:
+        if (_p(r, "strategy"), _p(r, "robots"), r["seed"]) not in paired:
+            continue
         series[(_p(r, "body"), _p(r, "strategy"), _p(r, "robots"))].append(
             (r["record_every"], r["mean_unique_data"])
         )

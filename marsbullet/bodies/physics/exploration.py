@@ -233,7 +233,7 @@ class PhysicsExplorationBody:
         rover = self.rovers[k]
         t0, x0, y0 = self._recover[k]
         backed = math.hypot(rover.pose.x - x0, rover.pose.y - y0)
-        behind = self._nearest_behind(k)
+        behind = self._nearest(k, YIELD_GAP, cone=AHEAD, rear=True) is not None
         if backed < RECOVER_DISTANCE and self.world.time - t0 < RECOVER_TIME and not behind:
             if rover.status != DRIVING:  # the stuck watchdog does not watch manual commands
                 rover.command(-RECOVER_SPEED, 0.0)
@@ -242,14 +242,6 @@ class PhysicsExplorationBody:
         rover.stop()
         self._sent[k] = None
         self.command(k, self._plan[k])
-
-    def _nearest_behind(self, k: int) -> bool:
-        """Another active rover close behind k (do not back into it)."""
-        for j in range(self.n_robots):
-            if j != k and self._active(j) and self._dist(k, j) < YIELD_GAP:
-                if not self._ahead(k, j, math.pi - AHEAD):
-                    return True
-        return False
 
     def stall(self, k: int, ticks: int) -> None:
         """Fault injection: the wheels stop for ``ticks`` brain ticks (a stuck motor); then the
@@ -278,15 +270,29 @@ class PhysicsExplorationBody:
         a, b = self.rovers[k].pose, self.rovers[j].pose
         return math.hypot(b.x - a.x, b.y - a.y)
 
-    def _nearest(self, k: int, gap: float, ahead_only: bool = True) -> int | None:
-        """The nearest active rover within ``gap`` metres of k (ahead of it, if asked)."""
+    def _nearest(
+        self,
+        k: int,
+        gap: float,
+        ahead_only: bool = True,
+        cone: float = AHEAD,
+        rear: bool = False,
+    ) -> int | None:
+        """The nearest active rover within ``gap`` metres of k: within ``cone`` of its heading
+        (``ahead_only``), or of its tail (``rear``, e.g. before backing up), or anywhere."""
         best, best_d = None, gap
         for j in range(self.n_robots):
             if j == k or not self._active(j):
                 continue
             d = self._dist(k, j)
-            if d < best_d and (not ahead_only or self._ahead(k, j)):
-                best, best_d = j, d
+            if d >= best_d:
+                continue
+            if rear:
+                if self._ahead(k, j, math.pi - cone):
+                    continue
+            elif ahead_only and not self._ahead(k, j, cone):
+                continue
+            best, best_d = j, d
         return best
 
     def _moving(self, j: int) -> bool:
