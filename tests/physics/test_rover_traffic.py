@@ -102,3 +102,31 @@ def test_a_rover_stuck_on_the_terrain_backs_out_before_driving_on():
         assert entered  # ... then drove the new plan
     finally:
         world.close()
+
+
+def test_a_rover_whose_plan_runs_out_parks_at_the_last_cell_centre():
+    """A grid move ends at a cell's centre; stopping where the rover entered its last cell left
+    rovers meeting on neighbouring cells out of short range (meetings aborted)."""
+    from marsbullet.bodies.physics.control import DRIVING
+
+    world, body = _corridor_body()
+    try:
+        body.start()
+        w = body.width
+        path = [3 * w + x for x in range(9, 12)]
+        entered_at = None
+        for _ in range(20 * body.substeps_per_tick):
+            body.command(0, path)
+            for rep in body.advance():
+                if rep.kind is Report.ENTERED and rep.robot == 0 and rep.cell in path:
+                    del path[: path.index(rep.cell) + 1]
+                    if not path:
+                        entered_at = body.rovers[0].pose.x
+        assert entered_at is not None and body.position(0) == 3 * w + 11
+        ((cx, cy),) = world.cells_to_world([(11, 3)])
+        pose = body.rovers[0].pose
+        assert cx - entered_at > 0.7  # it entered the cell near its edge ...
+        assert abs(pose.x - cx) < 0.35 and abs(pose.y - cy) < 0.35  # ... and parked mid-cell
+        assert body.rovers[0].status != DRIVING  # and stopped there
+    finally:
+        world.close()

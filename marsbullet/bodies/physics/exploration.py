@@ -164,11 +164,20 @@ class PhysicsExplorationBody:
         waiting = state is not None and state[0] == "wait"
         if ahead == self._sent[k] and (waiting or rover.status not in (ARRIVED, IDLE)):
             return
-        self._sent[k] = ahead
         if not ahead:
             self._traffic[k] = None
+            last = self._sent[k]
+            if last and last[-1] == self.cells[k] and rover.status == DRIVING:
+                # The plan ran out as the rover entered its last cell: finish the move at the
+                # cell's centre, where a grid move ends. Stopping on the cell's edge left two
+                # rovers meeting on neighbouring cells up to 5.5 m apart, beyond the 4 m
+                # short-range link, so the meeting aborted at its deadline.
+                self._sent[k] = last[-1:]
+                return
+            self._sent[k] = ahead
             rover.stop()
             return
+        self._sent[k] = ahead
         if waiting:
             return  # the new plan starts once the way is clear
         self._follow(k, state[2] if state is not None else 0.0)
