@@ -18,6 +18,7 @@ full design (:func:`design`) is what ``docs/validation.md`` describes. Verdicts 
 from __future__ import annotations
 
 import json
+import math
 import sys
 import time
 from collections import Counter, defaultdict
@@ -357,8 +358,9 @@ def terrain_rows(records: list[dict[str, Any]]) -> list[dict[str, Any]]:
         }
         for name, fn in metrics.items():
             vals = np.array([fn(r) for r in recs], dtype=float)
-            row[name] = round(float(np.nanmean(vals)), 3)
-            row[f"{name}_sd"] = round(float(np.nanstd(vals)), 3)
+            vals = vals[~np.isnan(vals)]  # e.g. no sim_time in a record from the grid
+            row[name] = round(float(vals.mean()), 3) if vals.size else math.nan
+            row[f"{name}_sd"] = round(float(vals.std()), 3) if vals.size else math.nan
         rows.append(row)
     return rows
 
