@@ -24,6 +24,7 @@ grid itself does not show significantly is flagged there, not in the verdict.
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Literal
@@ -71,7 +72,9 @@ class Verdict:
 
 def _aggregate(values: np.ndarray, how: str) -> np.ndarray:
     """(..., seeds, components) -> (...,): ``how`` over components of the means over seeds."""
-    means = np.nanmean(values, axis=-2)
+    with warnings.catch_warnings():  # a resample may draw only seeds missing a component
+        warnings.simplefilter("ignore", RuntimeWarning)
+        means = np.nanmean(values, axis=-2)
     return means.min(axis=-1) if how == "min" else means.mean(axis=-1)
 
 
@@ -109,6 +112,9 @@ def paired_verdict(
     g, p = (a.reshape(len(a), -1) for a in (g, p))
     if g.shape != p.shape or len(g) < 2:
         raise ValueError(f"need paired effects of >= 2 seeds, got {g.shape} and {p.shape}")
+    # paired: a value missing on one body (NaN, e.g. no finish time) is left out on both
+    missing = np.isnan(g) | np.isnan(p)
+    g, p = np.where(missing, np.nan, g), np.where(missing, np.nan, p)
     keep = ~(np.isnan(g).all(axis=1) | np.isnan(p).all(axis=1))
     g, p = g[keep], p[keep]
     n = len(g)

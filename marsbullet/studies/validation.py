@@ -199,7 +199,8 @@ def _peak_unique(rec: dict[str, Any]) -> float:
 
 EXPLORE_METRICS = {
     "moves_per_cell": lambda r: float(r["movement_per_cell"]),
-    "steps": lambda r: float(r["steps"]),
+    # steps to finish: undefined for a run that did not finish (every rover lost or stranded)
+    "steps": lambda r: float(r["steps"]) if r["completed"] else math.nan,
     "mean_unique": _mean_unique,
     "peak_unique": _peak_unique,
 }

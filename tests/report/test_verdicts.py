@@ -61,3 +61,12 @@ def test_grid_alone_says_what_the_grid_shows_by_its_own_interval():
     assert grid_alone(shows) == "the paper's finding"
     assert opposite.verdict == "holds" and grid_alone(opposite) == "the opposite"
     assert grid_alone(noise) == "not significant"
+
+
+def test_a_value_missing_on_one_body_leaves_the_pair_out_on_both():
+    # seed 2's physics run did not finish (no finish time): its grid value must not count
+    grid = np.array([[1.0, 2.0], [1.2, 2.2], [100.0, 2.1]])
+    phys = np.array([[0.9, 1.9], [1.1, 2.1], [np.nan, 2.0]])
+    v = paired_verdict("F3", grid, phys)
+    assert v.grid_effect == pytest.approx(np.mean([1.1, 2.1]))
+    assert v.physics_effect == pytest.approx(np.mean([1.0, 2.0]))
