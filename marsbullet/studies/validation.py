@@ -83,6 +83,18 @@ def design(quick: bool, out: Path) -> Design:
     )
 
 
+def _relative_paths(value: Any, out: Path) -> Any:
+    """Map paths under ``out`` written relative to it, so a copied output folder stays whole."""
+    if isinstance(value, dict):
+        return {k: _relative_paths(v, out) for k, v in value.items()}
+    if isinstance(value, str) and "/" in value:
+        try:
+            return Path(value).resolve().relative_to(out.resolve()).as_posix()
+        except ValueError:
+            return value
+    return value
+
+
 QUICK_EXPLORE = 14  # cells a side of the quick exploration map
 QUICK_ANOMALY = 40  # cells (m) a side of the quick anomaly maps
 
@@ -525,7 +537,7 @@ def reproduce(
         if "timing" in r and r["params"].get("body") == "physics"
     ]
     summary = {
-        "design": asdict(d),
+        "design": _relative_paths(asdict(d), out),
         "runs_ok": {k: len(v) for k, v in recs.items()},
         "report_only": report_only,
         "physics_exploration_terminations": dict(

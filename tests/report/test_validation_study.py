@@ -98,3 +98,5 @@ def test_report_only_runs_nothing_and_still_writes_the_outputs(tmp_path):
         "exploration": 0, "anomaly": 0, "terrain": 0
     }  # fmt: skip
     assert not (tmp_path / "stores").exists()  # nothing was run
+    # the quick maps are named relative to the output folder (a copied folder stays whole)
+    assert summary["design"]["explore_map"] == "maps/rugged14.npz"
