@@ -22,6 +22,7 @@ import math
 import sys
 import time
 from collections import Counter, defaultdict
+from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -209,12 +210,18 @@ def _peak_unique(rec: dict[str, Any]) -> float:
     return float(np.max(peaks))
 
 
+def _if_finished(metric: Callable[[dict[str, Any]], float]) -> Callable[[dict[str, Any]], float]:
+    """A run that did not finish the mission (every rover lost or stranded) has no finish time,
+    and its moves per cell and unique data cover only the start of the map: NaN, so the verdicts
+    leave that pair out on both bodies."""
+    return lambda r: metric(r) if r["completed"] else math.nan
+
+
 EXPLORE_METRICS = {
-    "moves_per_cell": lambda r: float(r["movement_per_cell"]),
-    # steps to finish: undefined for a run that did not finish (every rover lost or stranded)
-    "steps": lambda r: float(r["steps"]) if r["completed"] else math.nan,
-    "mean_unique": _mean_unique,
-    "peak_unique": _peak_unique,
+    "moves_per_cell": _if_finished(lambda r: float(r["movement_per_cell"])),
+    "steps": _if_finished(lambda r: float(r["steps"])),
+    "mean_unique": _if_finished(_mean_unique),
+    "peak_unique": _if_finished(_peak_unique),
 }
 
 

@@ -100,3 +100,18 @@ def test_report_only_runs_nothing_and_still_writes_the_outputs(tmp_path):
     assert not (tmp_path / "stores").exists()  # nothing was run
     # the quick maps are named relative to the output folder (a copied folder stays whole)
     assert summary["design"]["explore_map"] == "maps/rugged14.npz"
+
+
+def test_a_run_that_did_not_finish_counts_in_no_exploration_finding():
+    from marsbullet.studies.validation import EXPLORE_METRICS
+
+    rec = {
+        "completed": True,
+        "movement_per_cell": 0.5,
+        "steps": 100,
+        "mean_unique_data": [3.0, 5.0],
+        "series": {"max_unique_data": [4, 9]},
+    }
+    assert [f(rec) for f in EXPLORE_METRICS.values()] == [0.5, 100.0, 4.0, 9.0]
+    # the lone rover tipped over early: its figures cover only the start of the map
+    assert all(np.isnan(f({**rec, "completed": False})) for f in EXPLORE_METRICS.values())
