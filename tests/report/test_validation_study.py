@@ -103,6 +103,8 @@ def test_report_only_runs_nothing_and_still_writes_the_outputs(tmp_path):
 
 
 def test_a_run_that_did_not_finish_counts_in_no_exploration_finding():
+    import math
+
     from marsbullet.studies.validation import EXPLORE_METRICS
 
     rec = {
@@ -114,4 +116,4 @@ def test_a_run_that_did_not_finish_counts_in_no_exploration_finding():
     }
     assert [f(rec) for f in EXPLORE_METRICS.values()] == [0.5, 100.0, 4.0, 9.0]
     # the lone rover tipped over early: its figures cover only the start of the map
-    assert all(np.isnan(f({**rec, "completed": False})) for f in EXPLORE_METRICS.values())
+    assert all(math.isnan(f({**rec, "completed": False})) for f in EXPLORE_METRICS.values())
