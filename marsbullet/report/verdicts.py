@@ -115,7 +115,7 @@ def paired_verdict(
     # paired: a value missing on one body (NaN, e.g. no finish time) is left out on both
     missing = np.isnan(g) | np.isnan(p)
     g, p = np.where(missing, np.nan, g), np.where(missing, np.nan, p)
-    keep = ~(np.isnan(g).all(axis=1) | np.isnan(p).all(axis=1))
+    keep = ~missing.all(axis=1)  # a seed with no value left on either body
     g, p = g[keep], p[keep]
     n = len(g)
     rng = np.random.default_rng(seed)
