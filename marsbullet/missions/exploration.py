@@ -114,10 +114,11 @@ class Params(StrictModel):
     line_of_sight: bool = Field(
         False, description="physics body: sense only cells in line of sight over the terrain"
     )
-    radio_line_of_sight: bool = Field(
+    radio_line_of_sight: bool | Literal["data"] = Field(
         True,
         description="physics: radio links need line of sight over the terrain as well as "
-        "range (False: range only, as on the grid)",
+        'range (False: range only, as on the grid; "data": only the short-range data link '
+        "does, requests over the long-range link need range only)",
     )
     max_steps: int = Field(50_000, ge=1, le=100_000_000, description="step cap")
     record_every: int = Field(10, ge=1, description="sample the time series every N steps")

@@ -103,8 +103,8 @@ def pairs_markdown(rows: Sequence[Mapping[str, Any]]) -> str:
 def effects_figure(verdicts: Sequence[Verdict], path: Path) -> None:
     """Each finding's effect on both bodies side by side (95 % bootstrap intervals); the
     panel title carries the verdict in its colour and what the grid shows on its own (the
-    verdict is agreement with the grid, not with the paper). Terrain rows (T*) compare range-only
-    radios (left bar) with line-of-sight radios (right bar)."""
+    verdict is agreement with the grid, not with the paper). Each verdict names its two sides:
+    terrain rows (T*) compare two radio models instead of the two bodies."""
     n = len(verdicts)
     if n == 0:
         return
@@ -114,8 +114,6 @@ def effects_figure(verdicts: Sequence[Verdict], path: Path) -> None:
     for ax in axes.ravel()[n:]:
         ax.axis("off")
     for ax, v in zip(axes.ravel(), verdicts, strict=False):
-        terrain = v.finding.startswith("T")
-        labels = ("range only", "line of sight") if terrain else ("grid", "physics")
         vals = [v.grid_effect, v.physics_effect]
         lo = [v.grid_ci_low, v.physics_ci_low]
         hi = [v.grid_ci_high, v.physics_ci_high]
@@ -134,9 +132,9 @@ def effects_figure(verdicts: Sequence[Verdict], path: Path) -> None:
             alpha=0.85,
         )
         ax.axhline(0.0, color="black", lw=0.8)
-        ax.set_xticks([0, 1], labels, fontsize=9)
+        ax.set_xticks([0, 1], v.labels, fontsize=9)
         ax.set_title(
-            f"{v.finding}: {v.verdict}\n({'range only' if terrain else 'grid'}: {grid_alone(v)})",
+            f"{v.finding}: {v.verdict}\n({v.labels[0]}: {grid_alone(v)})",
             fontsize=9,
             color=VERDICT_COLOURS.get(v.verdict, "black"),
         )

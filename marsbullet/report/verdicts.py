@@ -51,6 +51,8 @@ class Verdict:
     n_seeds: int
     verdict: str
     description: str = ""
+    # what the two sides are (figures): the grid and physics bodies, or two radio models
+    labels: tuple[str, str] = ("grid", "physics")
 
     def row(self) -> dict[str, object]:
         out: dict[str, object] = {"finding": self.finding}
@@ -104,9 +106,11 @@ def paired_verdict(
     description: str = "",
     seed: int = 0,
     n_boot: int = N_BOOT,
+    labels: tuple[str, str] = ("grid", "physics"),
 ) -> Verdict:
     """Bootstrap verdict for one finding; ``grid``/``physics``: (seeds,) or (seeds, components)
-    effects, row i of both from the same seed."""
+    effects, row i of both from the same seed (``grid`` is the reference side, ``labels``
+    names both sides)."""
     g = np.asarray(grid, dtype=float)
     p = np.asarray(physics, dtype=float)
     g, p = (a.reshape(len(a), -1) for a in (g, p))
@@ -143,6 +147,7 @@ def paired_verdict(
         n,
         decide(G, ci_p, D, ci_d),
         description,
+        labels,
     )
 
 

@@ -146,11 +146,26 @@ def sweep_texts(d: Design) -> dict[str, str]:
         f"seeds = {d.terrain_seeds}\ntimeout = {d.timeout}\n\n[fixed]\n"
         f'body = "physics"\nmap = {_toml(d.terrain_map)}\n'
         f"connection_time = {d.connection_time}\n\n[grid]\n"
-        'radio_line_of_sight = [true, false]\nstrategy = ["base", "rendezvous"]\n'
         f"robots = {_toml(list(d.terrain_robots))}\n"
     )
+    for sight, strategy in TERRAIN_CASES:
+        terrain += (
+            f"\n[[cases]]\nradio_line_of_sight = {_toml(sight)}\nstrategy = {_toml(strategy)}\n"
+        )
     return {"exploration": explore, "anomaly": anomaly, "terrain": terrain}
 
+
+# Radios x strategy of the terrain sweep. "data": only the short-range data link needs line of
+# sight, requests go by range alone. Only rendezvous runs ask over the long-range link, so a base
+# run with "data" is the line-of-sight run itself: not run twice.
+TERRAIN_CASES = (
+    (True, "base"),
+    (True, "rendezvous"),
+    (False, "base"),
+    (False, "rendezvous"),
+    ("data", "rendezvous"),
+)
+RADIO_LABELS = {True: "line of sight", "data": "line of sight, data link only", False: "range only"}
 
 STORE = {"terrain": "exploration"}  # sweep -> store folder under DIR/stores, when shared
 
@@ -225,10 +240,15 @@ EXPLORE_METRICS = {
 }
 
 
+def _complete_seeds(idx: dict[tuple, dict], combos: list[tuple]) -> list[int]:
+    """Seeds present for every key combination in ``combos`` (complete pairs)."""
+    seeds = {k[-1] for k in idx}
+    return sorted(s for s in seeds if all((*c, s) in idx for c in combos))
+
+
 def _paired_seeds(idx: dict[tuple, dict], bodies: tuple, rest: list[tuple]) -> list[int]:
     """Seeds present for every body and every other key combination (complete pairs)."""
-    seeds = {k[-1] for k in idx}
-    return sorted(s for s in seeds if all((b, *r, s) in idx for b in bodies for r in rest))
+    return _complete_seeds(idx, [(b, *r) for b in bodies for r in rest])
 
 
 def exploration_verdicts(records: list[dict[str, Any]], robots: tuple[int, ...]) -> list[Verdict]:
@@ -367,11 +387,12 @@ def terrain_rows(records: list[dict[str, Any]]) -> list[dict[str, Any]]:
         "sim_time": lambda r: r.get("sim_time", np.nan),
         "completed": lambda r: float(r["completed"]),
     }
+    order = list(RADIO_LABELS)
     for (los, strategy, n), recs in sorted(
-        groups.items(), key=lambda kv: (not kv[0][0], *kv[0][1:])
+        groups.items(), key=lambda kv: (order.index(kv[0][0]), *kv[0][1:])
     ):
         row: dict[str, Any] = {
-            "radios": "line of sight" if los else "range only",
+            "radios": RADIO_LABELS[los],
             "strategy": strategy,
             "robots": n,
             "runs": len(recs),
@@ -386,47 +407,68 @@ def terrain_rows(records: list[dict[str, Any]]) -> list[dict[str, Any]]:
 
 
 def terrain_verdicts(records: list[dict[str, Any]], robots: tuple[int, ...]) -> list[Verdict]:
-    """The paper's ranking (rendezvous better) with range-only radios (in the ``grid_*``
-    columns) vs radios that need line of sight (``physics_*``), paired by seed."""
+    """The paper's ranking (rendezvous better), paired by seed: T1-T3 with range-only radios
+    (in the ``grid_*`` columns) vs radios that need line of sight (``physics_*``); T4 is T3
+    with only the data link needing line of sight (requests by range alone) on the left."""
     idx = _index(records, "radio_line_of_sight", "strategy", "robots")
-    combos = [(s, n) for s in ("base", "rendezvous") for n in robots]
-    seeds = _paired_seeds(idx, (False, True), combos)
-    if len(seeds) < 2:
-        return []
 
-    def diff(los, metric):
+    def seeds_with(*cases: tuple[Any, str]) -> list[int]:
+        return _complete_seeds(idx, [(*c, n) for c in cases for n in robots])
+
+    def diff(seeds, metric, rendezvous_radios, base_radios=None):
+        base_radios = rendezvous_radios if base_radios is None else base_radios
         return np.column_stack(
             [
                 [
-                    EXPLORE_METRICS[metric](idx[(los, "base", n, s)])
-                    - EXPLORE_METRICS[metric](idx[(los, "rendezvous", n, s)])
+                    EXPLORE_METRICS[metric](idx[(base_radios, "base", n, s)])
+                    - EXPLORE_METRICS[metric](idx[(rendezvous_radios, "rendezvous", n, s)])
                     for s in seeds
                 ]
                 for n in robots
             ]
         )
 
-    return [
-        paired_verdict(
-            "T1 fewer moves per cell",
-            diff(False, "moves_per_cell"),
-            diff(True, "moves_per_cell"),
-            how="min",
-            description="base minus rendezvous moves per cell, smallest over counts",
-        ),
-        paired_verdict(
-            "T2 finishes sooner",
-            diff(False, "steps"),
-            diff(True, "steps"),
-            description="base minus rendezvous steps, mean over counts",
-        ),
-        paired_verdict(
-            "T3 less data at risk",
-            diff(False, "mean_unique"),
-            diff(True, "mean_unique"),
-            description="base minus rendezvous time-mean unique data, mean over counts",
-        ),
-    ]
+    out = []
+    radios = ("range only", "line of sight")
+    seeds = seeds_with(*((los, st) for los in (False, True) for st in ("base", "rendezvous")))
+    if len(seeds) >= 2:
+        out += [
+            paired_verdict(
+                "T1 fewer moves per cell",
+                diff(seeds, "moves_per_cell", False),
+                diff(seeds, "moves_per_cell", True),
+                how="min",
+                description="base minus rendezvous moves per cell, smallest over counts",
+                labels=radios,
+            ),
+            paired_verdict(
+                "T2 finishes sooner",
+                diff(seeds, "steps", False),
+                diff(seeds, "steps", True),
+                description="base minus rendezvous steps, mean over counts",
+                labels=radios,
+            ),
+            paired_verdict(
+                "T3 less data at risk",
+                diff(seeds, "mean_unique", False),
+                diff(seeds, "mean_unique", True),
+                description="base minus rendezvous time-mean unique data, mean over counts",
+                labels=radios,
+            ),
+        ]
+    seeds = seeds_with((True, "base"), (True, "rendezvous"), ("data", "rendezvous"))
+    if len(seeds) >= 2:
+        out.append(
+            paired_verdict(
+                "T4 less data at risk, requests by range",
+                diff(seeds, "mean_unique", "data", base_radios=True),
+                diff(seeds, "mean_unique", True),
+                description="T3 with requests needing range only (left) vs line of sight "
+                "(right); the data link needs line of sight on both",
+                labels=("requests by range", "line of sight"),
+            )
+        )
+    return out
 
 
 def exploration_pairs(records: list[dict[str, Any]]) -> list[dict[str, Any]]:
@@ -497,8 +539,9 @@ def reproduce(
         report.terrain_markdown(t_rows),
         verdicts_markdown(
             terrain,
-            "Terrain and communication: range-only radios (grid_*) vs line-of-sight radios "
-            "(physics_*), physics body",
+            "Terrain and communication, physics body: radios needing line of sight "
+            "(physics_*) vs range-only radios (T1-T3) or a range-only request link (T4) "
+            "(grid_*)",
         ),
     ]
     (out / "verdicts.md").write_text("\n".join(md))

@@ -185,3 +185,28 @@ def test_mill_with_a_dust_devil_field_model():
         n, f = near.mill.readings[-1], far.mill.readings[-1]
         assert abs(n.value) > abs(f.value) > 0
         assert n.value == pytest.approx(float(field.value(np.array([n.x, n.y, n.z]), n.t)))
+
+
+@pytest.mark.parametrize(
+    "sight, short_needs_sight, long_needs_sight",
+    [(True, True, True), ("data", True, False), (False, False, False)],
+)
+def test_radio_line_of_sight_chooses_which_links_ask_the_terrain(
+    sight, short_needs_sight, long_needs_sight
+):
+    from marsbullet.bodies.physics.exploration import PhysicsExplorationBody
+
+    with PhysicsWorld(FLAT) as world:
+        body = PhysicsExplorationBody(world, 2, (10, 10), 3.0, 4.0, None, radio_line_of_sight=sight)
+        asked = []
+
+        def blocked(a, b, radio):  # as if a ridge stood between every pair
+            asked.append(radio.name)
+            return False
+
+        world.link_up = blocked
+        assert body.short_link(0, 1) is not short_needs_sight  # neighbours: in range
+        assert body.long_link(0, 1) is not long_needs_sight
+    assert asked == [
+        n for n, needs in (("short", short_needs_sight), ("long", long_needs_sight)) if needs
+    ]

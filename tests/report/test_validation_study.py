@@ -3,6 +3,9 @@
 import ast
 from pathlib import Path
 
+import numpy as np
+import pytest
+
 from marsbullet.studies.validation import design, sweep_texts, terrain_rows
 from marsbullet.sweep import parse_sweep
 
@@ -49,10 +52,56 @@ def test_terrain_line_of_sight_runs_are_exploration_runs_in_one_store(tmp_path):
     sweeps = {n: parse_sweep(t, n) for n, t in sweep_texts(design(False, tmp_path)).items()}
     explore = {t.key for t in sweeps["exploration"].tasks}
     terrain = sweeps["terrain"].tasks
-    los = [t for t in terrain if t.params["radio_line_of_sight"]]
+    los = [t for t in terrain if t.params["radio_line_of_sight"] is True]
     assert STORE["terrain"] == "exploration"
-    assert len(los) == len(terrain) // 2 and all(t.key in explore for t in los)
-    assert not any(t.key in explore for t in terrain if not t.params["radio_line_of_sight"])
+    # 2 robot counts x 5 seeds each: both links need sight, or neither (base and rendezvous),
+    # or only the data link (rendezvous: a base run never asks over the long-range link)
+    assert len(los) == 2 * 2 * 5 and len(terrain) == 5 * 2 * 5
+    assert all(t.key in explore for t in los)
+    assert not any(t.key in explore for t in terrain if t.params["radio_line_of_sight"] is not True)
+    data_only = [t for t in terrain if t.params["radio_line_of_sight"] == "data"]
+    assert {t.params["strategy"] for t in data_only} == {"rendezvous"} and len(data_only) == 10
+
+
+def _terrain_rec(radios, strategy, n, seed, unique):
+    return {
+        "params": {"radio_line_of_sight": radios, "strategy": strategy, "robots": n},
+        "seed": seed,
+        "completed": True,
+        "exchanges": 1,
+        "aborted_meetings": 0,
+        "movement_per_cell": 0.5,
+        "steps": 100,
+        "mean_unique_data": [unique],
+        "series": {"max_unique_data": [unique]},
+    }
+
+
+def test_t4_pairs_data_link_only_rendezvous_with_the_line_of_sight_base_runs():
+    from marsbullet.studies.validation import terrain_verdicts
+
+    # rendezvous holds less data than base when requests go by range (100 - 40 = +60), more
+    # when they need line of sight (100 - 300 = -200): T4 reverses. No range-only runs: no T1-3.
+    rng = np.random.default_rng(0)
+    recs = []
+    for s in range(6):
+        for n in (3, 5):
+            noise = rng.normal(0, 2, 3)
+            recs += [
+                _terrain_rec(True, "base", n, s, 100 + noise[0]),
+                _terrain_rec(True, "rendezvous", n, s, 300 + noise[1]),
+                _terrain_rec("data", "rendezvous", n, s, 40 + noise[2]),
+            ]
+    recs.append(_terrain_rec("data", "rendezvous", 3, 6, 40))  # seed 6 has no partners: out
+    (t4,) = terrain_verdicts(recs, (3, 5))
+    assert t4.finding.startswith("T4") and t4.n_seeds == 6
+    assert t4.grid_effect == pytest.approx(60, abs=3) and t4.physics_effect == pytest.approx(
+        -200, abs=3
+    )
+    assert t4.verdict == "reverses" and t4.labels == ("requests by range", "line of sight")
+    rows = terrain_rows(recs)
+    assert [r["radios"] for r in rows[:2]] == ["line of sight"] * 2
+    assert {r["radios"] for r in rows} == {"line of sight", "line of sight, data link only"}
 
 
 def _explore_rec(body, strategy, n, seed, **kw):
@@ -117,3 +166,9 @@ def test_a_run_that_did_not_finish_counts_in_no_exploration_finding():
     assert [f(rec) for f in EXPLORE_METRICS.values()] == [0.5, 100.0, 4.0, 9.0]
     # the lone rover tipped over early: its figures cover only the start of the map
     assert all(math.isnan(f({**rec, "completed": False})) for f in EXPLORE_METRICS.values())
+
+
+def test_committed_full_design_sweeps_are_the_generated_ones(tmp_path):
+    folder = Path(__file__).resolve().parents[2] / "experiments" / "validation"
+    for name, text in sweep_texts(design(False, tmp_path)).items():
+        assert (folder / f"{name}.toml").read_text().endswith(text), name

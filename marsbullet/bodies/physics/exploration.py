@@ -25,6 +25,7 @@ from __future__ import annotations
 import itertools
 import math
 from collections.abc import Sequence
+from typing import Literal
 
 import numpy as np
 
@@ -73,7 +74,7 @@ class PhysicsExplorationBody:
         short_range_cells: float,
         long_range_cells: float | None,
         line_of_sight: bool = False,
-        radio_line_of_sight: bool = True,
+        radio_line_of_sight: bool | Literal["data"] = True,
     ) -> None:
         if n_robots > len(SPAWN_OFFSETS):
             raise ValueError(f"at most {len(SPAWN_OFFSETS)} rovers fit on the landing site")
@@ -82,7 +83,9 @@ class PhysicsExplorationBody:
         s = world.frame.cell_size
         self.sensing_radius = sensing_radius
         self.line_of_sight = line_of_sight
-        self.radio_line_of_sight = radio_line_of_sight  # False: radios need range only
+        # True: both radios need line of sight; "data": only the short-range data link does
+        # (requests over the long-range link need range only, as on the grid); False: neither
+        self.radio_line_of_sight = radio_line_of_sight
         sx, sy = start_cell
         self.rovers = [world.add_rover((sx + dx, sy + dy)) for dx, dy in SPAWN_OFFSETS[:n_robots]]
         self.base = world.add_station(start_cell)
@@ -137,7 +140,8 @@ class PhysicsExplorationBody:
 
     def _link(self, a: int, b: int, radio: RadioSpec) -> bool:
         na, nb = self._node(a), self._node(b)
-        if self.radio_line_of_sight:
+        sight = self.radio_line_of_sight
+        if (radio is self.short) if sight == "data" else sight:
             return self.world.link_up(na, nb, radio)
         return math.dist(na.antenna_position(), nb.antenna_position()) <= radio.range
 
