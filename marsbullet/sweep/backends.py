@@ -26,6 +26,7 @@ from concurrent.futures.process import BrokenProcessPool
 from typing import Any
 
 from marsbullet.core.errors import InputError
+from marsbullet.core.stdio import quiet_native_output
 from marsbullet.sweep.execute import Outcome, execute_task, hard_grace
 from marsbullet.sweep.shm import clean_stale_semaphores, tag_semaphores
 from marsbullet.sweep.spec import Task
@@ -49,12 +50,14 @@ def run_inline(
         yield task, execute_task(task, timeout, hard_exit=False)
 
 
-def _watch_parent(parent: int) -> None:
-    """Worker initializer: exit when the sweep's process is gone.
+def _init_worker(parent: int) -> None:
+    """Worker initializer: exit when the sweep's process is gone; keep native chatter off the
+    sweep's terminal.
 
     A worker holds both ends of the executor's queues, so it never sees EOF when the parent is
     killed (``kill -9``); without this it would sleep forever as an orphan.
     """
+    quiet_native_output()
 
     def watch() -> None:
         while os.getppid() == parent:
@@ -103,7 +106,7 @@ def run_local(
             max_workers=workers,
             mp_context=ctx,
             max_tasks_per_child=max_tasks_per_child,
-            initializer=_watch_parent,
+            initializer=_init_worker,
             initargs=(os.getpid(),),
         )
         inflight: dict[Future, tuple[Task, float]] = {}
