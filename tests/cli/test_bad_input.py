@@ -12,7 +12,6 @@ import os
 import resource
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -289,7 +288,7 @@ def _limit() -> None:
 def test_heavy_bad_input_fails_fast_in_bounded_memory(row, option, tmp):
     argv = [a.format(tmp=tmp) for a in row.split()]
     env = {**os.environ, "PYTHONPATH": str(ROOT), "OPENBLAS_NUM_THREADS": "1"}
-    t0 = time.perf_counter()
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
     proc = subprocess.run(
         [sys.executable, "-m", "marsbullet.cli.main", *argv],
         capture_output=True,
@@ -298,7 +297,10 @@ def test_heavy_bad_input_fails_fast_in_bounded_memory(row, option, tmp):
         preexec_fn=_limit,
         timeout=60,
     )
-    elapsed = time.perf_counter() - t0
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
     assert proc.returncode == 2, proc.stderr
     assert "Traceback" not in proc.stderr and option in proc.stderr
-    assert elapsed < 8.0  # interpreter start and imports included
+    # CPU seconds, not wall time: a loaded machine stretches the wall clock, not the work.
+    # Interpreter start and imports included; building the input first would take minutes.
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    assert cpu < 8.0
