@@ -429,33 +429,23 @@ def terrain_verdicts(records: list[dict[str, Any]], robots: tuple[int, ...]) -> 
         )
 
     out = []
-    radios = ("range only", "line of sight")
     seeds = seeds_with(*((los, st) for los in (False, True) for st in ("base", "rendezvous")))
-    if len(seeds) >= 2:
-        out += [
-            paired_verdict(
-                "T1 fewer moves per cell",
-                diff(seeds, "moves_per_cell", False),
-                diff(seeds, "moves_per_cell", True),
-                how="min",
-                description="base minus rendezvous moves per cell, smallest over counts",
-                labels=radios,
-            ),
-            paired_verdict(
-                "T2 finishes sooner",
-                diff(seeds, "steps", False),
-                diff(seeds, "steps", True),
-                description="base minus rendezvous steps, mean over counts",
-                labels=radios,
-            ),
-            paired_verdict(
-                "T3 less data at risk",
-                diff(seeds, "mean_unique", False),
-                diff(seeds, "mean_unique", True),
-                description="base minus rendezvous time-mean unique data, mean over counts",
-                labels=radios,
-            ),
-        ]
+    for finding, metric, how, what in (
+        ("T1 fewer moves per cell", "moves_per_cell", "min", "moves per cell, smallest"),
+        ("T2 finishes sooner", "steps", "mean", "steps, mean"),
+        ("T3 less data at risk", "mean_unique", "mean", "time-mean unique data, mean"),
+    ):
+        if len(seeds) >= 2:
+            out.append(
+                paired_verdict(
+                    finding,
+                    diff(seeds, metric, False),
+                    diff(seeds, metric, True),
+                    how=how,
+                    description=f"base minus rendezvous {what} over counts",
+                    labels=("range only", "line of sight"),
+                )
+            )
     seeds = seeds_with((True, "base"), (True, "rendezvous"), ("data", "rendezvous"))
     if len(seeds) >= 2:
         out.append(
