@@ -11,15 +11,17 @@ The rule (docs/validation.md), with percentile-bootstrap 95 % intervals over pai
 (rows resampled together for both bodies, :data:`N_BOOT` resamples, a fixed generator):
 
 * G, P: the aggregate effect on grid and physics; D = P - G, its interval from the same
-  resamples. s = sign(G).
+  resamples. s = the sign of G when the grid's interval excludes 0, else +1 (the paper's
+  direction): the sign of an effect the grid cannot tell from 0 is noise, and a verdict must
+  not flip with it.
 * ``reverses``: P's interval excludes 0 with the sign -s;
 * ``weakens``: P's interval excludes 0 with the sign s, but D's interval excludes 0 with the
   sign -s and |D| >= |G| / 2 (significantly, and substantially, smaller);
 * ``holds``: P's interval excludes 0 with the sign s otherwise;
-* ``inconclusive``: anything else (P's interval includes 0, or G = 0).
+* ``inconclusive``: anything else (P's interval includes 0).
 
-The grid's own interval is reported beside it (``grid_ci_low``/``grid_ci_high``): a finding the
-grid itself does not show significantly is flagged there, not in the verdict.
+The grid's own interval is reported beside it (``grid_ci_low``/``grid_ci_high``, and
+:func:`grid_alone`): a finding the grid itself does not show significantly is flagged there.
 """
 
 from __future__ import annotations
@@ -85,11 +87,17 @@ def _excludes_zero(lo: float, hi: float) -> int:
     return 1 if lo > 0 else -1 if hi < 0 else 0
 
 
-def decide(g: float, ci_p: tuple[float, float], d: float, ci_d: tuple[float, float]) -> str:
+def decide(
+    g: float,
+    ci_p: tuple[float, float],
+    d: float,
+    ci_d: tuple[float, float],
+    ci_g: tuple[float, float],
+) -> str:
     """The verdict from the effects and intervals (module docstring)."""
-    s = int(np.sign(g))
+    s = _excludes_zero(*ci_g) or 1  # a grid effect indistinguishable from 0: the paper's sign
     p_sign = _excludes_zero(*ci_p)
-    if s == 0 or p_sign == 0:
+    if p_sign == 0:
         return "inconclusive"
     if p_sign == -s:
         return "reverses"
@@ -145,7 +153,7 @@ def paired_verdict(
         ci_g[0],
         ci_g[1],
         n,
-        decide(G, ci_p, D, ci_d),
+        decide(G, ci_p, D, ci_d, ci_g),
         description,
         labels,
     )

@@ -43,12 +43,26 @@ def test_min_over_components_needs_every_component():
 
 
 def test_decide_edges_and_table():
-    assert decide(0.0, (1.0, 2.0), 1.0, (0.5, 1.5)) == "inconclusive"
-    assert decide(1.0, (1.5, 2.0), 0.7, (0.1, 1.0)) == "holds"  # stronger on physics
+    assert decide(1.0, (-0.5, 2.0), 0.0, (-1.5, 1.0), (0.5, 1.5)) == "inconclusive"
+    assert decide(1.0, (1.5, 2.0), 0.7, (0.1, 1.0), (0.5, 1.5)) == "holds"  # stronger on physics
+    assert decide(-1.0, (-2.0, -1.5), -0.7, (-1.0, -0.1), (-1.5, -0.5)) == "holds"  # both opposite
     with pytest.raises(ValueError):
         paired_verdict("F", [1.0], [1.0])
     md = verdicts_markdown([paired_verdict("F1", *_data(0.95))])
     assert "| F1 |" in md and "holds" in md
+
+
+@pytest.mark.parametrize("grid_mean", [-0.05, 0.0, 0.05])
+def test_a_grid_effect_it_cannot_tell_from_zero_takes_the_papers_direction(grid_mean):
+    # the reference shows nothing (its sign is noise); physics shows the opposite of the paper
+    # clearly: "reverses" whatever the sign of the reference's noise
+    rng = np.random.default_rng(5)
+    grid = grid_mean + rng.normal(0.0, 1.0, 12)
+    grid -= grid.mean() - grid_mean  # exactly that mean: its interval spans 0
+    phys = -3.0 + rng.normal(0.0, 0.2, 12)
+    v = paired_verdict("T", grid, phys)
+    assert v.grid_ci_low < 0 < v.grid_ci_high and v.verdict == "reverses"
+    assert paired_verdict("T", grid, -phys).verdict == "holds"  # the paper's direction
 
 
 def test_grid_alone_says_what_the_grid_shows_by_its_own_interval():
