@@ -373,7 +373,7 @@ class ResultStore:
         known = known or {}
         rows = list(known.values())
         rows += self.summary_rows(k for k in self.keys() if k not in known)
-        frame = pd.DataFrame(rows)
+        frame = summary_frame(rows)
         if frame.empty:
             frame = pd.DataFrame(columns=list(ID_COLUMNS))
         frame = frame.sort_values(["command", "key"], kind="stable").reset_index(drop=True)
@@ -382,6 +382,25 @@ class ResultStore:
         atomic_write(self.root / "summary.parquet", sink.getvalue())
         atomic_write(self.root / "summary.csv", frame.to_csv(index=False).encode("utf-8"))
         return self.root / "summary.parquet"
+
+
+def summary_frame(rows: list[dict[str, Any]]):
+    """Summary rows as a DataFrame whose columns each hold one type: scalars of mixed types (a
+    parameter that is ``true`` in one run and ``"data"`` in another) become text, with
+    ``true``/``false``/numbers spelt as in JSON. Parquet cannot store a mixed column, and
+    grouping or sorting on one fails."""
+    import pandas as pd
+
+    frame = pd.DataFrame(rows)
+    for name in frame.columns:
+        column = frame[name]
+        if not pd.api.types.is_object_dtype(column):
+            continue
+        if len({type(v) for v in column if not pd.isna(v)}) > 1:
+            frame[name] = column.map(
+                lambda v: v if pd.isna(v) or isinstance(v, str) else canonical_json(v)
+            )
+    return frame
 
 
 def plain(value: Any) -> Any:
@@ -431,6 +450,4 @@ def load_runs(root: str | os.PathLike[str], columns: list[str] | None = None):
 
 def load_summary(root: str | os.PathLike[str]):
     """The summary table (one row per run, scalar columns) as a pandas DataFrame."""
-    import pandas as pd
-
-    return pd.DataFrame(ResultStore(root).summary_rows())
+    return summary_frame(ResultStore(root).summary_rows())

@@ -23,6 +23,7 @@ class Params(StrictModel):
     mode: Literal["ok", "raise", "hang", "hang_hard", "crash"] = "ok"
     bad_seeds: tuple[int, ...] = ()  # seeds at which ``mode`` applies (empty: every seed)
     sleep_s: float = 0.0
+    flag: bool | Literal["both"] = True  # a parameter of mixed JSON types across a sweep
 
 
 def run(params: Params, seed: int) -> dict:

@@ -197,3 +197,17 @@ def test_local_workers_are_recycled(tmp_path, fake_command):
     assert (summary["status"] == "ok").all()
     # One worker process at a time, a fresh one every two runs: memory cannot creep.
     assert summary.groupby("worker").size().tolist() == [2, 2, 2]
+
+
+def test_a_parameter_of_mixed_types_is_stored_in_the_summary_as_text(tmp_path, fake_command):
+    # radio_line_of_sight is true, false or "data": Parquet cannot hold bool and str in one
+    # column, and the sweep used to end in a traceback after every run had finished
+    text = 'command = "fake"\nseeds = 1\n\n[grid]\nflag = [true, false, "both"]\n'
+    res = run_sweep(load_sweep(write(tmp_path, text)), tmp_path / "out", workers=1, progress=False)
+    assert res.statuses == {"ok": 3}
+    summary = load_summary(tmp_path / "out")
+    assert sorted(summary["param.flag"]) == ["both", "false", "true"]
+    assert (tmp_path / "out" / "summary.csv").read_text().count("both") >= 1
+    from marsbullet.cli.main import main
+
+    assert main(["report", str(tmp_path / "out"), "--no-figures"]) == 0  # groups by param.flag
