@@ -450,7 +450,7 @@ def terrain_verdicts(records: list[dict[str, Any]], robots: tuple[int, ...]) -> 
     if len(seeds) >= 2:
         out.append(
             paired_verdict(
-                "T4 less data at risk, requests by range",
+                "T4 less data at risk (requests by range)",
                 diff(seeds, "mean_unique", "data", base_radios=True),
                 diff(seeds, "mean_unique", True),
                 description="T3 with requests needing range only (left) vs line of sight "
