@@ -188,6 +188,9 @@ def unique_data_figure(
             ax.set_xlabel("brain step")
             if j == 0:
                 ax.set_ylabel("mean unique data per robot")
+            # a lone rendezvous robot never meets anyone (its data grows to ~25,000): a log
+            # axis above 10 keeps the teams' tens to hundreds readable beside it
+            ax.set_yscale("symlog", linthresh=10.0)
             ax.grid(alpha=0.3)
             ax.legend(fontsize=8)
     fig.suptitle(
