@@ -8,7 +8,8 @@ an internal name.
 
 Value syntax (also shown in every run command's ``--help``):
 
-* numbers and words as usual; bools as ``--x`` / ``--no-x``;
+* numbers and words as usual; bools as ``--x`` / ``--no-x``; a bool that may also be a word
+  (``bool | Literal[...]``) as ``--x``, ``--x WORD`` or ``--no-x``;
 * ``none`` for an optional field (``X | None``) sets it to None, e.g. ``--long-range none``;
 * tuples: ``A,B,...`` (``--hazard-costs 1,2,4,8``), sizes also ``WxH`` (``--size 48x48``);
 * lists of tuples: ``X,Y;X,Y`` (``--waypoints "14,10;14,13"``);
@@ -63,6 +64,21 @@ def _unwrap_optional(annotation: Any) -> tuple[Any, bool]:
         if len(args) < len(get_args(annotation)) and len(args) == 1:
             return args[0], True
     return annotation, False
+
+
+def _bool_words(tp: Any) -> tuple[str, ...]:
+    """The words of a ``bool | Literal["word", ...]`` field (``radio_line_of_sight``: true,
+    false or "data"), or () for any other type."""
+    if get_origin(tp) not in (Union, types.UnionType) or bool not in get_args(tp):
+        return ()
+    words: list[str] = []
+    for arg in get_args(tp):
+        if arg is bool:
+            continue
+        if get_origin(arg) is not Literal or not all(isinstance(w, str) for w in get_args(arg)):
+            return ()
+        words += get_args(arg)
+    return tuple(words)
 
 
 def _is_model(tp: Any) -> bool:
@@ -135,6 +151,14 @@ def parse_value(annotation: Any, text: str) -> Any:
     stripped = text.strip()
     if optional and stripped.lower() in NONE_WORDS and tp is not str:
         return None
+    if _bool_words(tp):
+        if stripped in _bool_words(tp):
+            return stripped
+        try:
+            return _scalar(bool, stripped)
+        except ValueError:
+            words = ", ".join(("true", "false", *_bool_words(tp)))
+            raise ValueError(f"expected one of {words}, got {stripped!r}") from None
     origin = get_origin(tp)
     structured = origin in (list, tuple, dict) or _is_model(tp)
     if structured and stripped[:1] in ("[", "{"):
@@ -174,6 +198,8 @@ def _metavar(name: str, info: FieldInfo) -> str | None:
     origin = get_origin(tp)
     if origin is Literal:
         return "{" + ",".join(str(a) for a in get_args(tp)) + "}"
+    if _bool_words(tp):
+        return "{" + ",".join(("true", "false", *_bool_words(tp))) + "}"
     if tp is int:
         return "N"
     if tp is float:
@@ -310,11 +336,23 @@ def add_params_arguments(
         metavar = _metavar(name, info)
         help_text = _help(name, info, metavar)
         tp, _ = _unwrap_optional(info.annotation)
+        flag = flag_of(name)
         if tp is bool:
-            flag = flag_of(name)
             group.add_argument(
                 flag, "--no-" + flag[2:], action=_Bool, field_name=name, help=help_text
             )
+        elif _bool_words(tp):  # --x (true), --x WORD, --no-x (false)
+            group.add_argument(
+                flag,
+                nargs="?",
+                const="true",
+                action=_Field,
+                field_name=name,
+                annotation=info.annotation,
+                metavar=metavar,
+                help=help_text,
+            )
+            group.add_argument("--no-" + flag[2:], action=_Bool, field_name=name, help="= false")
         else:
             group.add_argument(
                 flag_of(name),

@@ -166,3 +166,26 @@ def test_bad_input_exits_2_naming_the_option(argv, flag, capfd):
     lines = [line for line in err.strip().splitlines() if line.strip()]
     assert len(lines) == 1 and flag in lines[0], err
     assert "--Params" not in err and "--vertex-spacing" not in err
+
+
+@pytest.mark.parametrize(
+    "argv, value",
+    [
+        ([], True),
+        (["--radio-line-of-sight"], True),
+        (["--radio-line-of-sight", "data"], "data"),
+        (["--radio-line-of-sight", "false"], False),
+        (["--no-radio-line-of-sight"], False),
+    ],
+)
+def test_a_bool_that_may_be_a_word_takes_both_spellings(argv, value, capfd):
+    # radio_line_of_sight is true, false or "data": --x, --x WORD and --no-x all work
+    base = ["explore", "--map", "random", "--size", "16x16", "--robots", "2", "--json"]
+    assert main([*base, *argv]) == 0
+    assert strict_loads(capfd.readouterr().out)["params"]["radio_line_of_sight"] == value
+
+
+def test_a_bool_that_may_be_a_word_names_its_words_on_bad_input(capfd):
+    assert _exit(["explore", "--radio-line-of-sight", "bogus"]) == 2
+    err = capfd.readouterr().err
+    assert "--radio-line-of-sight" in err and "true, false, data" in err and "Traceback" not in err
