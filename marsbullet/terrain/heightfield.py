@@ -52,7 +52,7 @@ ROUGHNESS = (0.0, 0.0, 0.02, 0.04, 0.06)
 TEXTURE_BETA = 1.5  # spectral slope of the bump texture: rocks a few vertices across
 BLOCK_HEIGHT = 0.8  # [m] level-5 boulder block above the local relief
 BLOCK_JITTER = 0.2  # [m] extra, seeded, height variation on top of a block
-VERTEX_SPACING = 0.5  # [m] target spacing of height samples (REFERENCE: 0.2 m halves the rate)
+VERTEX_SPACING = 0.5  # [m] target spacing of height samples (0.2 m halves the step rate)
 RELIEF_PER_CELL = 1.5  # [m of relief per m of cell size] -> steepest noise slope ~10 deg
 # ... on a 100-cell map. The elevation noise is normalised to [0, 1] over the whole map, so its
 # steepest slope per cell grows as the map shrinks; relief scales with the map's side so a
