@@ -151,14 +151,15 @@ def parse_value(annotation: Any, text: str) -> Any:
     stripped = text.strip()
     if optional and stripped.lower() in NONE_WORDS and tp is not str:
         return None
-    if _bool_words(tp):
-        if stripped in _bool_words(tp):
+    words = _bool_words(tp)
+    if words:
+        if stripped in words:
             return stripped
         try:
             return _scalar(bool, stripped)
         except ValueError:
-            words = ", ".join(("true", "false", *_bool_words(tp)))
-            raise ValueError(f"expected one of {words}, got {stripped!r}") from None
+            accepted = ", ".join(("true", "false", *words))
+            raise ValueError(f"expected one of {accepted}, got {stripped!r}") from None
     origin = get_origin(tp)
     structured = origin in (list, tuple, dict) or _is_model(tp)
     if structured and stripped[:1] in ("[", "{"):
@@ -355,7 +356,7 @@ def add_params_arguments(
             group.add_argument("--no-" + flag[2:], action=_Bool, field_name=name, help="= false")
         else:
             group.add_argument(
-                flag_of(name),
+                flag,
                 action=_Field,
                 field_name=name,
                 annotation=info.annotation,

@@ -124,6 +124,19 @@ def _toml(value: Any) -> str:
     return json.dumps(value)  # JSON scalars and lists are valid TOML
 
 
+# Radios x strategy of the terrain sweep. "data": only the short-range data link needs line of
+# sight, requests go by range alone. Only rendezvous runs ask over the long-range link, so a base
+# run with "data" is the line-of-sight run itself: not run twice.
+TERRAIN_CASES = (
+    (True, "base"),
+    (True, "rendezvous"),
+    (False, "base"),
+    (False, "rendezvous"),
+    ("data", "rendezvous"),
+)
+RADIO_LABELS = {True: "line of sight", "data": "line of sight, data link only", False: "range only"}
+
+
 def sweep_texts(d: Design) -> dict[str, str]:
     """The three sweep files (TOML); ``experiments/validation/*.toml`` hold the full ones."""
     explore = (
@@ -154,18 +167,6 @@ def sweep_texts(d: Design) -> dict[str, str]:
         )
     return {"exploration": explore, "anomaly": anomaly, "terrain": terrain}
 
-
-# Radios x strategy of the terrain sweep. "data": only the short-range data link needs line of
-# sight, requests go by range alone. Only rendezvous runs ask over the long-range link, so a base
-# run with "data" is the line-of-sight run itself: not run twice.
-TERRAIN_CASES = (
-    (True, "base"),
-    (True, "rendezvous"),
-    (False, "base"),
-    (False, "rendezvous"),
-    ("data", "rendezvous"),
-)
-RADIO_LABELS = {True: "line of sight", "data": "line of sight, data link only", False: "range only"}
 
 STORE = {"terrain": "exploration"}  # sweep -> store folder under DIR/stores, when shared
 
@@ -430,22 +431,22 @@ def terrain_verdicts(records: list[dict[str, Any]], robots: tuple[int, ...]) -> 
 
     out = []
     seeds = seeds_with(*((los, st) for los in (False, True) for st in ("base", "rendezvous")))
-    for finding, metric, how, what in (
-        ("T1 fewer moves per cell", "moves_per_cell", "min", "moves per cell, smallest"),
-        ("T2 finishes sooner", "steps", "mean", "steps, mean"),
-        ("T3 less data at risk", "mean_unique", "mean", "time-mean unique data, mean"),
-    ):
-        if len(seeds) >= 2:
-            out.append(
-                paired_verdict(
-                    finding,
-                    diff(seeds, metric, False),
-                    diff(seeds, metric, True),
-                    how=how,
-                    description=f"base minus rendezvous {what} over counts",
-                    labels=("range only", "line of sight"),
-                )
+    if len(seeds) >= 2:
+        out += [
+            paired_verdict(
+                finding,
+                diff(seeds, metric, False),
+                diff(seeds, metric, True),
+                how=how,
+                description=f"base minus rendezvous {what} over counts",
+                labels=("range only", "line of sight"),
             )
+            for finding, metric, how, what in (
+                ("T1 fewer moves per cell", "moves_per_cell", "min", "moves per cell, smallest"),
+                ("T2 finishes sooner", "steps", "mean", "steps, mean"),
+                ("T3 less data at risk", "mean_unique", "mean", "time-mean unique data, mean"),
+            )
+        ]
     seeds = seeds_with((True, "base"), (True, "rendezvous"), ("data", "rendezvous"))
     if len(seeds) >= 2:
         out.append(
