@@ -34,17 +34,28 @@ def _fd_pointed_at(fd: int, target: int) -> Iterator[None]:
 
 def quiet_native_output() -> None:
     """For a worker process: drop what native code prints on fd 1 from now on (the worker's
-    results travel through the pool, never through its stdout)."""
+    results travel through the pool, never through its stdout); see :func:`pybullet_import`."""
     os.environ[QUIET_NATIVE_ENV] = "1"
+    with contextlib.suppress(Exception):
+        sys.stdout.flush()
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(devnull, 1)
+    os.close(devnull)
+
+
+@contextlib.contextmanager
+def pybullet_import() -> Iterator[None]:
+    """Around ``import pybullet``: its build banner (stderr) goes nowhere in a quiet worker, so
+    only processes that build a world pay for the import and none prints the banner into a
+    sweep's progress bar. Elsewhere it stays on stderr, and fd 1 is kept clean for --json."""
+    if os.environ.get(QUIET_NATIVE_ENV) != "1":
+        with c_stdout_to_stderr():
+            yield
+        return
     devnull = os.open(os.devnull, os.O_WRONLY)
     try:
-        with contextlib.suppress(Exception):
-            sys.stdout.flush()
-        os.dup2(devnull, 1)
-        # PyBullet prints its build banner on stderr when first imported: import it now, with
-        # fd 2 pointing nowhere for that moment only (tracebacks and warnings keep their stderr)
-        with _fd_pointed_at(2, devnull), contextlib.suppress(ImportError):
-            import pybullet  # noqa: F401  (a grid-only install still runs its sweeps)
+        with _fd_pointed_at(2, devnull):
+            yield
     finally:
         os.close(devnull)
 

@@ -40,8 +40,9 @@ class ReplayScene:
 
     def __init__(self, trace: Trace, size: tuple[int, int] = (320, 240), camera: str = "chase"):
         from marsbullet.core.stdio import c_stdout_to_stderr as _stdout_to_stderr
+        from marsbullet.core.stdio import pybullet_import
 
-        with _stdout_to_stderr():  # pybullet prints its build time on stdout (--json)
+        with pybullet_import():  # its build banner: stderr, or nowhere in a sweep worker
             import pybullet
             from pybullet_utils.bullet_client import BulletClient
 

@@ -21,8 +21,12 @@ from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
-import pybullet
-from pybullet_utils.bullet_client import BulletClient
+
+from marsbullet.core.stdio import pybullet_import
+
+with pybullet_import():  # its build banner: stderr, or nowhere in a sweep worker
+    import pybullet
+    from pybullet_utils.bullet_client import BulletClient
 
 from marsbullet.bodies.physics.checks import check_spawn, default_urdf
 from marsbullet.bodies.physics.config import PhysicsConfig
