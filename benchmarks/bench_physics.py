@@ -6,6 +6,8 @@
     python benchmarks/bench_physics.py --memory         # peak RSS per scene + leak check
     python benchmarks/bench_physics.py --breakdown      # overhead per feature, 5 rovers
     python benchmarks/bench_physics.py --knobs          # speed AND accuracy per physics knob
+    python benchmarks/bench_physics.py --guards         # the accuracy guards per lever (issue 18)
+    python benchmarks/bench_physics.py --quick-study DIR  # a --quick study vs its reference
     python benchmarks/bench_physics.py --json           # everything as one JSON object
 
 Scene: the canonical 100x100 rugged map at 1 m cells, rovers spawned around the cleared
@@ -41,7 +43,13 @@ from marsbullet.bodies.physics import (
     PhysicsConfig,
     PhysicsWorld,
 )
-from marsbullet.bodies.physics.trials import hazard_trials
+from marsbullet.bodies.physics.trials import (
+    hazard_trials,
+    parked_drift,
+    sloped_park_cell,
+    straight_drive,
+    turn_on_the_spot,
+)
 from marsbullet.core.seeding import Streams
 from marsbullet.fields import DustDevil, make_field
 from marsbullet.terrain.heightfield import HeightfieldConfig
@@ -383,6 +391,188 @@ def straight_drive_error(cfg: PhysicsConfig) -> float:
         return round(100 * (math.dist(r.pose.xy, s.xy) - expected) / expected, 2)
 
 
+# --- accuracy guards: what the studies need (docs/physics.md, "Accuracy guards") -------------
+# Each against the reference physics (dt 1/60, hull wheels, 50 solver iterations, full
+# fidelity) on the same scenes. Fixed before any lever was measured against them.
+GUARD_SUCCESS_LANES = 1  # hazard trials: successes within one lane of 16, at every level
+GUARD_SPEED = 0.02  # mean crossing speed within 2 % of the reference's, at every level
+GUARD_TILT_DEG = 2.0  # mean peak tilt within 2 degrees, at every level
+GUARD_STRAIGHT = 0.02  # straight drive within 2 % of v*T
+GUARD_TURN_DEG = 2.0  # a 90-degree turn on the spot within 2 degrees of the commanded heading
+GUARD_DRIFT_M, GUARD_DRIFT_DEG = 0.01, 0.5  # a parked rover over 60 s
+
+
+def guard_variants() -> list[tuple[str, PhysicsConfig]]:
+    def cfg(**kw) -> PhysicsConfig:
+        return PhysicsConfig(**kw)
+
+    adaptive = {"fidelity": "adaptive", "kinematic_level": 3}
+    return [
+        ("reference: dt 1/60, 50 it, full", cfg(physics_dt=1 / 60, solver_iterations=50)),
+        ("old defaults: dt 1/40, 10 it, full", cfg(fidelity="full", solver_iterations=10)),
+        ("dt 1/40, 50 it, full", cfg(fidelity="full", solver_iterations=50)),
+        ("dt 1/40, 10 it, adaptive L1", cfg(solver_iterations=10, fidelity="adaptive")),
+        ("dt 1/40, 10 it, adaptive L3", cfg(solver_iterations=10, **adaptive)),
+        ("dt 1/40, 50 it, adaptive L3", cfg(solver_iterations=50, **adaptive)),
+        (
+            "dt 1/30, 50 it, adaptive L3",
+            cfg(physics_dt=1 / 30, control_period=0.1, solver_iterations=50, **adaptive),
+        ),
+    ]
+
+
+def exploration_slice_rt(cfg: PhysicsConfig, steps: int = 150) -> float:
+    """Sim / CPU seconds of the first ``steps`` brain ticks of the 48 x 48 rendezvous run (3
+    rovers, seed 0): the issue's speed scene, cut short so every lever can be timed."""
+    import marsbullet.missions.exploration as mission
+
+    mission.PHYSICS_CONFIG = cfg  # the mission's physics settings for this process
+    try:
+        t0 = time.process_time()
+        record = mission.run(
+            mission.Params(
+                map="random",
+                size=(48, 48),
+                robots=3,
+                strategy="rendezvous",
+                connection_time=100,
+                body="physics",
+                fidelity=cfg.fidelity,
+                max_steps=steps,
+            ),
+            0,
+        )
+        return record["sim_time"] / (time.process_time() - t0)
+    finally:
+        mission.PHYSICS_CONFIG = None
+
+
+def guard_row(name: str, cfg: PhysicsConfig, ref: dict | None) -> dict:
+    """Every guard for one variant; ``ref`` is the reference row (None: this is it)."""
+    ex = HeightfieldConfig.exploration()
+    terrain = load_map("rugged")
+    hz = hazard_table(cfg, ex, band=6, quiet=True)
+    drift_m, drift_deg = parked_drift(terrain, sloped_park_cell(terrain, ex), cfg, ex)
+    row = {
+        "variant": name,
+        "hazard": [
+            (round(r["success_rate"] * r["trials"]), r["mean_speed"], r["peak_tilt_deg"])
+            for r in hz
+        ],
+        "straight_err_pct": round(straight_drive(cfg), 2),
+        "turn_err_deg": round(turn_on_the_spot(cfg), 2),
+        "park_drift_mm": round(1000 * drift_m, 2),
+        "park_drift_deg": round(drift_deg, 3),
+    }
+    fails = []
+    if ref is not None:
+        for level, (mine, theirs) in enumerate(zip(row["hazard"], ref["hazard"], strict=True), 1):
+            if abs(mine[0] - theirs[0]) > GUARD_SUCCESS_LANES:
+                fails.append(f"L{level} success {mine[0]} vs {theirs[0]}")
+            if theirs[1] > 0 and abs(mine[1] - theirs[1]) > GUARD_SPEED * theirs[1]:
+                fails.append(f"L{level} speed {mine[1]} vs {theirs[1]}")
+            if abs(mine[2] - theirs[2]) > GUARD_TILT_DEG:
+                fails.append(f"L{level} tilt {mine[2]} vs {theirs[2]}")
+    if abs(row["straight_err_pct"]) > 100 * GUARD_STRAIGHT:
+        fails.append(f"straight {row['straight_err_pct']} %")
+    if abs(row["turn_err_deg"]) > GUARD_TURN_DEG:
+        fails.append(f"turn {row['turn_err_deg']} deg")
+    if drift_m > GUARD_DRIFT_M or drift_deg > GUARD_DRIFT_DEG:
+        fails.append(f"park {row['park_drift_mm']} mm / {row['park_drift_deg']} deg")
+    row["fails"] = fails
+    row["passes"] = not fails
+    return row
+
+
+def guards_table(args) -> list[dict]:
+    """Speed (3 rovers looping on the exploration map, sim / CPU, interleaved medians) and the
+    accuracy guards per lever."""
+    variants = guard_variants()
+    if args.only:
+        variants = [
+            v for v in variants if v[0].startswith("reference") or any(o in v[0] for o in args.only)
+        ]
+    rts: dict[str, list[float]] = {name: [] for name, _ in variants}
+    for _ in range(args.repeats):  # interleaved, so machine load hits all variants alike
+        for name, cfg in variants:
+            rts[name].append(exploration_slice_rt(cfg))
+    rows, ref = [], None
+    for name, cfg in variants:
+        row = guard_row(name, cfg, ref)
+        if ref is None:
+            ref = row
+        row["rt_48x48_slice"] = round(statistics.median(rts[name]), 1)
+        rows.append(row)
+        hz = "  ".join(
+            f"L{i + 1} {n}/{v:.3f}/{t:4.1f}" for i, (n, v, t) in enumerate(row["hazard"])
+        )
+        verdict = "PASS" if row["passes"] else "FAIL: " + "; ".join(row["fails"])
+        log(
+            f"{name:>44}: {row['rt_48x48_slice']:6.1f}x  "
+            f"straight {row['straight_err_pct']:+.2f} %  "
+            f"turn {row['turn_err_deg']:+.2f} deg  park {row['park_drift_mm']} mm/"
+            f"{row['park_drift_deg']} deg  {hz}  {verdict}"
+        )
+    return rows
+
+
+def quick_study_guard(out_dir: str) -> dict:
+    """The --quick validation design's guard: every paired physics moves-per-cell and
+    finish-time (steps) mean, per (strategy, robots), within the 95 % t-interval of the
+    committed reference's seeds; verdicts listed side by side."""
+    import csv
+    from pathlib import Path
+
+    from scipy import stats
+
+    ref_dir = Path(__file__).resolve().parents[1] / "experiments/validation/reference_quick"
+
+    def groups(path: Path) -> dict:
+        out: dict = {}
+        with open(path) as fh:
+            for r in csv.DictReader(fh):
+                key = (r["strategy"], int(r["robots"]))
+                out.setdefault(key, []).append(r)
+        return out
+
+    def verdicts(path: Path) -> dict:
+        with open(path) as fh:
+            return {r["finding"]: r["verdict"] for r in csv.DictReader(fh)}
+
+    ref = groups(ref_dir / "exploration_pairs.csv")
+    new = groups(Path(out_dir) / "exploration_pairs.csv")
+    rows, ok = [], True
+    for key in sorted(ref):
+        for metric in ("physics_moves_per_cell", "physics_steps"):
+            a = [float(r[metric]) for r in ref[key]]
+            b = [float(r[metric]) for r in new.get(key, [])]
+            n = len(a)
+            half = stats.t.ppf(0.975, n - 1) * statistics.stdev(a) / math.sqrt(n)
+            mean_a, mean_b = statistics.mean(a), statistics.mean(b) if b else math.nan
+            inside = abs(mean_b - mean_a) <= half
+            ok &= inside
+            rows.append(
+                {
+                    "strategy": key[0],
+                    "robots": key[1],
+                    "metric": metric,
+                    "reference_mean": round(mean_a, 4),
+                    "ci_half_width": round(half, 4),
+                    "new_mean": round(mean_b, 4),
+                    "inside": inside,
+                }
+            )
+            log(
+                f"{key[0]:>10} x{key[1]} {metric:>22}: ref {mean_a:.4f} +- {half:.4f}, "
+                f"new {mean_b:.4f} {'ok' if inside else 'OUTSIDE'}"
+            )
+    v_ref = verdicts(ref_dir / "verdicts.csv")
+    v_new = verdicts(Path(out_dir) / "verdicts.csv")
+    changed = {f: (v_ref[f], v_new.get(f)) for f in v_ref if v_ref[f] != v_new.get(f)}
+    log(f"quick-study guard: {'PASS' if ok else 'FAIL'}; verdicts changed: {changed or 'none'}")
+    return {"rows": rows, "passes": ok, "verdicts_changed": changed}
+
+
 def _current_rss_mb() -> float:
     with open("/proc/self/status") as status:
         for line in status:
@@ -457,6 +647,8 @@ def main(argv: list[str] | None = None) -> None:
     p.add_argument("--memory-child", nargs=3, help=argparse.SUPPRESS)
     p.add_argument("--knobs", action="store_true", help="speed and accuracy per physics knob")
     p.add_argument("--only", nargs="+", help="--knobs: only variants whose name contains these")
+    p.add_argument("--guards", action="store_true", help="accuracy guards and speed per lever")
+    p.add_argument("--quick-study", metavar="DIR", help="a reproduce validation --quick output")
     args = p.parse_args(argv)
     if args.memory_child:
         scene, n, renderer = args.memory_child
@@ -474,6 +666,10 @@ def main(argv: list[str] | None = None) -> None:
         out["hazard_table"] = hazard_table(config)
     elif args.knobs:
         out["knobs"] = knobs_table(args)
+    elif args.guards:
+        out["guards"] = guards_table(args)
+    elif args.quick_study:
+        out["quick_study"] = quick_study_guard(args.quick_study)
     elif args.breakdown:
         out["breakdown"] = breakdown_table(args, load_map("rugged"))
     elif args.memory:

@@ -120,6 +120,12 @@ class Params(StrictModel):
         'range (False: range only, as on the grid; "data": only the short-range data link '
         "does, requests over the long-range link need range only)",
     )
+    fidelity: Literal["full", "adaptive"] = Field(
+        "adaptive",
+        description="physics body: adaptive drives a rover kinematically on open ground away "
+        "from other rovers and simulates contacts everywhere else; full simulates contacts "
+        "always (docs/physics.md, Fidelity)",
+    )
     max_steps: int = Field(50_000, ge=1, le=100_000_000, description="step cap")
     record_every: int = Field(10, ge=1, description="sample the time series every N steps")
     faults: list[str] = Field(
@@ -300,11 +306,18 @@ def _run_episode(
     return record
 
 
+# Physics settings for the physics body (None: PhysicsConfig's defaults with the run's
+# fidelity); the speed benchmark sets it to time one lever at a time.
+PHYSICS_CONFIG = None
+
+
 def _run_physics(params, terrain, brain, hooks, seed) -> dict[str, Any]:
     """The same brain on PyBullet rovers (imports PyBullet only when asked for)."""
+    import dataclasses
     import resource
     import time
 
+    from marsbullet.bodies.physics.config import PhysicsConfig
     from marsbullet.bodies.physics.control import TIPPED
     from marsbullet.bodies.physics.exploration import PhysicsExplorationBody
     from marsbullet.bodies.physics.world import PhysicsWorld
@@ -312,7 +325,10 @@ def _run_physics(params, terrain, brain, hooks, seed) -> dict[str, Any]:
 
     t0 = time.perf_counter()
     with PhysicsWorld(
-        terrain, seed=seed, heightfield=HeightfieldConfig(cell_size=params.cell_size)
+        terrain,
+        dataclasses.replace(PHYSICS_CONFIG or PhysicsConfig(), fidelity=params.fidelity),
+        seed=seed,
+        heightfield=HeightfieldConfig(cell_size=params.cell_size),
     ) as world:
         body = PhysicsExplorationBody(
             world,
@@ -334,6 +350,8 @@ def _run_physics(params, terrain, brain, hooks, seed) -> dict[str, Any]:
                 "yielded_events": stats["yielded_events"],
                 "lost_unique_data": brain.lost_unique_data(),
                 "distance_driven": round(sum(r.distance for r in body.rovers), 3),
+                # share of the rovers' driving time moved kinematically (fidelity adaptive)
+                "kinematic_share": _kinematic_share(body.rovers),
                 "timing": {
                     "wall_s": round(time.perf_counter() - t0, 3),
                     # the process's peak so far (a sweep worker's over its earlier runs too:
@@ -345,6 +363,22 @@ def _run_physics(params, terrain, brain, hooks, seed) -> dict[str, Any]:
             }
         )
     return record
+
+
+def cost(params: dict[str, Any]) -> float:
+    """Relative run-time estimate for a sweep's longest-first order (not a prediction in
+    seconds): physics runs cost ~1000x grid runs per cell; on the full-scale rugged map the
+    base-station runs took ~2.4x the rendezvous runs, and each extra rover ~+15 %
+    (docs/physics.md, the full-scale table)."""
+    w, h = params.get("size") or (100, 100)
+    per_cell = 1000.0 if params.get("body") == "physics" else 1.0
+    strategy = 2.4 if params.get("strategy") == "base" else 1.0
+    return w * h * per_cell * strategy * (1.0 + 0.15 * (int(params.get("robots", 1)) - 1))
+
+
+def _kinematic_share(rovers) -> float:
+    driving = sum(r.kinematic_time + r.full_drive_time for r in rovers)
+    return round(sum(r.kinematic_time for r in rovers) / driving, 4) if driving else 0.0
 
 
 def summary(record: dict[str, Any]) -> str:

@@ -148,6 +148,7 @@ def _run_locked(
         if state.state != "missing":
             redone["failed" if state.state == "finished" else state.state] += 1
     result = SweepResult(root, len(sweep.tasks), len(sweep.tasks) - len(todo), dict(redone))
+    todo = longest_first(todo, sweep.module)
     if keep_traces:  # traces are outputs, not inputs: the run keys stay the same
         todo = [dataclasses.replace(t, trace_dir=str(root / "traces")) for t in todo]
 
@@ -219,6 +220,19 @@ def _run_locked(
         }
     )
     return result
+
+
+def longest_first(tasks: list[Task], module_path: str) -> list[Task]:
+    """Tasks ordered by the run command's cost estimate, longest first (``cost(params)``, if
+    the module has one): with the long runs started first, the workers finish together instead
+    of one worker running the longest run alone at the end (LPT scheduling). Ties keep the
+    sweep's order; records are keyed, so the order changes no result."""
+    import importlib
+
+    cost = getattr(importlib.import_module(module_path), "cost", None)
+    if cost is None:
+        return tasks
+    return sorted(tasks, key=lambda t: -cost(t.params))
 
 
 def _backend(

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Literal
 
 from marsbullet.core.errors import InputError
 
@@ -45,6 +46,11 @@ class PhysicsConfig:
     # Let Bullet put a parked (braked, at rest for 2 s) rover to sleep: it costs no contacts
     # or solver rows until it is commanded to drive again or something touches it.
     sleep_parked: bool = True
+    # "full": every rover is simulated with contacts all the time. "adaptive": a rover driving
+    # forward on ground of hazard level <= kinematic_level, with no other body near, is moved
+    # kinematically along its path (kinematic.py; docs/physics.md "Fidelity").
+    fidelity: Literal["full", "adaptive"] = "full"
+    kinematic_level: int = 1
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.physics_dt) and 0 < self.physics_dt <= 0.1):
@@ -64,6 +70,10 @@ class PhysicsConfig:
             raise InputError("substeps", "must be an integer in 1..100")
         if self.contact_erp is not None and not 0.0 < self.contact_erp <= 1.0:
             raise InputError("contact_erp", f"must be in (0, 1], got {self.contact_erp}")
+        if self.fidelity not in ("full", "adaptive"):
+            raise InputError("fidelity", f"must be full or adaptive, got {self.fidelity!r}")
+        if not (isinstance(self.kinematic_level, int) and 1 <= self.kinematic_level <= 4):
+            raise InputError("kinematic_level", "must be a hazard level in 1..4")
         if not (math.isfinite(self.gravity) and self.gravity > 0):
             raise InputError("gravity", "must be a positive number of m/s^2")
 

@@ -25,11 +25,19 @@ from marsbullet.bodies.physics.control import (
     PurePursuit,
     Watchdog,
 )
-from marsbullet.bodies.physics.frames import Pose, rotate, tilt_of, yaw_of
+from marsbullet.bodies.physics.frames import Pose, rotate, tilt_of, wrap_angle, yaw_of
+from marsbullet.bodies.physics.kinematic import (
+    BELLY_MARGIN,
+    FULL_HOLD,
+    belly_clearance,
+    terrain_pose,
+)
+from marsbullet.bodies.physics.radio import BODY_GROUP
 from marsbullet.bodies.physics.sensors import MillSensor, Odometry
 from marsbullet.bodies.physics.urdf import RoverModel
 
 FALL_DEPTH = 0.5  # [m] below the terrain surface = fell through it (tunnelling)
+_ZERO = (0.0, 0.0, 0.0)
 
 
 class Rover:
@@ -76,6 +84,17 @@ class Rover:
         self._last_wheels: tuple[float, float] | str | None = None
         self.pose = self._read_pose()
         self.odometry.reset(self.pose)
+        # fidelity "adaptive" (kinematic.py): driven kinematically while this is True
+        self.kinematic = False
+        self.kinematic_time = 0.0  # [s] of simulated time driven kinematically
+        self.full_drive_time = 0.0  # [s] driving (status driving) with full physics
+        self._full_since = -math.inf  # [s] when full physics last took over
+        self._next_pose: Pose | None = None  # the kinematic pose at the end of this period
+        self._slope = 0.0  # rise over run along the heading under the kinematic pose
+        self._set_joint = c.resetJointState
+        self._reset_base = c.resetBasePositionAndOrientation
+        self._reset_velocity = c.resetBaseVelocity
+        self._links = list(range(-1, c.getNumJoints(body)))
 
     # ------------------------------------------------------------------ commands
     def follow(self, waypoints: Sequence[Sequence[float]]) -> None:
@@ -103,7 +122,10 @@ class Rover:
             self.status = IDLE
 
     # ------------------------------------------------------------------ stepping
-    def before_step(self, dt: float) -> None:
+    def before_step(self, dt: float, ground_ok: int = 0) -> None:
+        """Controller -> wheel motors for the coming control period. ``ground_ok`` (fidelity
+        "adaptive"): no other body near and the ground benign, 1 smooth (level 1), 2 rougher,
+        so a rover driving forward along its path may be moved kinematically instead."""
         if self.status == DRIVING and self._manual is not None:
             v, w = self._manual
         elif self.status == DRIVING:
@@ -113,6 +135,13 @@ class Rover:
         else:
             v = w = 0.0
         left, right = self.drive.wheel_speeds(v, w, dt)
+        if ground_ok and v > 0.0 and self.status == DRIVING and self._manual is None:
+            if (
+                self.kinematic or self.world.time - self._full_since >= FULL_HOLD
+            ) and self._kinematic_step(dt, rough=ground_ok == 2):
+                return
+        if self.kinematic:
+            self._to_full(left, right)
         if left == right == 0.0 and self.status != DRIVING:
             self._brake()
             return
@@ -150,7 +179,13 @@ class Rover:
 
     def after_step(self, t: float) -> None:
         last = self.pose
-        self.pose = pose = self._read_pose()
+        if self.kinematic:
+            self.pose = pose = self._next_pose
+            self.kinematic_time += self.world.config.control_period
+        else:
+            self.pose = pose = self._read_pose()
+            if self.status == DRIVING:
+                self.full_drive_time += self.world.config.control_period
         self.distance += math.hypot(pose.x - last.x, pose.y - last.y)
         self.odometry.update(pose)
         if self.status != TIPPED:
@@ -168,6 +203,80 @@ class Rover:
             self.status, self.fault = STUCK, "left the map"
         elif self.watchdog.tipped(t, pose.tilt):
             self.status, self.fault = TIPPED, f"tilt {math.degrees(pose.tilt):.0f} deg"
+
+    # ------------------------------------------------------------------ kinematic driving
+    def _kinematic_step(self, dt: float, rough: bool) -> bool:
+        """Advance the pose one control period at the rate-limited (v, omega), on the terrain,
+        and keep the sleeping PyBullet body there (so nothing can drive into a stale ghost).
+        False, with nothing changed, where the chassis would come near a rock (checked on
+        ``rough`` ground; level-1 relief has no rocks): the contact dynamics decide there."""
+        p, v, w = self.pose, self.drive.v, self.drive.w
+        heading = p.yaw + 0.5 * w * dt
+        run = v * dt / math.sqrt(1.0 + self._slope * self._slope)  # v is along the surface
+        x = p.x + run * math.cos(heading)
+        y = p.y + run * math.sin(heading)
+        yaw = wrap_angle(p.yaw + w * dt)
+        m = self.model
+        height = self.world.heightfield.height_xy
+        z, q, tilt, slope = terrain_pose(height, m.supports, x, y, yaw, m.wheel_radius)
+        if rough and belly_clearance(height, m.belly, x, y, z, q) < BELLY_MARGIN:
+            return False
+        if not self.kinematic:
+            self._to_kinematic()
+        self._q, self._slope = q, slope
+        self._next_pose = Pose(x, y, z, yaw, tilt)
+        ox, oy, oz = rotate(q, self._com)
+        self._reset_base(self.body, (x + ox, y + oy, z + oz), q)
+        self._reset_velocity(self.body, _ZERO, _ZERO)  # gravity must not build up a fall
+        return True
+
+    def _to_kinematic(self) -> None:
+        """Hand over to kinematic driving: motors off, the body at rest, out of every collision
+        and asleep, so it costs no contacts and (almost) no solver work. PyBullet's sleeping
+        alone does not do it: a sleeping rover on the terrain keeps its contacts (measured)."""
+        c, pb = self.world.client, self.world.pb
+        self._set_motors(
+            self.body,
+            self._wheels,
+            self._velocity_control,
+            targetVelocities=[0.0] * len(self._wheels),
+            forces=[0.0] * len(self._wheels),
+        )
+        c.resetBaseVelocity(self.body, [0.0, 0.0, 0.0], [0.0, 0.0, 0.0])
+        for joint in self._wheels:
+            self._set_joint(self.body, joint, c.getJointState(self.body, joint)[0], 0.0)
+        for link in self._links:
+            c.setCollisionFilterGroupMask(self.body, link, 0, 0)
+        c.changeDynamics(self.body, -1, activationState=pb.ACTIVATION_STATE_ENABLE_SLEEPING)
+        c.changeDynamics(self.body, -1, activationState=pb.ACTIVATION_STATE_SLEEP)
+        c.changeDynamics(self.body, -1, activationState=pb.ACTIVATION_STATE_DISABLE_WAKEUP)
+        self.kinematic = True
+        self._last_wheels = None
+
+    def _to_full(self, left: float, right: float) -> None:
+        """Hand back to full physics at the kinematic pose, moving as it was: base velocity
+        along the heading and the wheels spinning at the commanded rates."""
+        c, pb = self.world.client, self.world.pb
+        p, v = self.pose, self.drive.v
+        run = v / math.sqrt(1.0 + self._slope * self._slope)
+        c.resetBaseVelocity(
+            self.body,
+            [run * math.cos(p.yaw), run * math.sin(p.yaw), run * self._slope],
+            [0.0, 0.0, self.drive.w],
+        )
+        n = self._n_left
+        for k, joint in enumerate(self._wheels):
+            angle = c.getJointState(self.body, joint)[0]
+            self._set_joint(self.body, joint, angle, left if k < n else right)
+        for link in self._links:
+            c.setCollisionFilterGroupMask(self.body, link, BODY_GROUP, -1)
+        c.changeDynamics(self.body, -1, activationState=pb.ACTIVATION_STATE_ENABLE_WAKEUP)
+        if not self._can_sleep:
+            c.changeDynamics(self.body, -1, activationState=pb.ACTIVATION_STATE_DISABLE_SLEEPING)
+        c.changeDynamics(self.body, -1, activationState=pb.ACTIVATION_STATE_WAKE_UP)
+        self.kinematic = False
+        self._full_since = self.world.time
+        self._last_wheels = None  # re-send the motors (their forces were zeroed)
 
     # ------------------------------------------------------------------ geometry
     def _read_pose(self) -> Pose:

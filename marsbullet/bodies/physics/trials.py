@@ -8,10 +8,13 @@ arrives within ``time_factor`` x the nominal time. Used by the tests and by
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from marsbullet.bodies.physics.config import PhysicsConfig
 from marsbullet.bodies.physics.control import ARRIVED, DRIVING, DriveLimits
+from marsbullet.bodies.physics.frames import wrap_angle
 from marsbullet.bodies.physics.world import PhysicsWorld
 from marsbullet.terrain.heightfield import HeightfieldConfig
 from marsbullet.terrain.maps import TerrainMap
@@ -79,3 +82,88 @@ def hazard_trials(
             "max_x_reached": [round(r.pose.x, 3) for r, _ in rovers],
             "band_end_x": band_x,
         }
+
+
+# --- closed-form driving guards (benchmarks/bench_physics.py --guards) ----------------------
+def straight_drive(config: PhysicsConfig | None = None, seconds: float = 10.0) -> float:
+    """Signed error [%] of a straight drive at 0.2 m/s on flat ground against v*T (less the
+    distance the acceleration ramp costs)."""
+    from marsbullet.terrain.maps import generate_flat
+
+    v = 0.2
+    with PhysicsWorld(generate_flat(30, 20), config) as world:
+        rover = world.add_rover((5, 10))
+        world.settle(1.0)
+        start = rover.pose
+        rover.follow([(start.x + 100.0, start.y)])  # far ahead: cruises the whole time
+        world.run(seconds)
+        expected = v * seconds - v**2 / (2 * rover.limits.max_accel)
+        return 100.0 * (math.dist(rover.pose.xy, start.xy) - expected) / expected
+
+
+def turn_on_the_spot(config: PhysicsConfig | None = None, angle: float = math.pi / 2) -> float:
+    """Error [deg] of a turn on the spot: the rover turns at 0.5 rad/s for ``angle`` and stops;
+    the error is its final heading change less the heading its (rate-limited) commands
+    integrate to."""
+    from marsbullet.terrain.maps import generate_flat
+
+    with PhysicsWorld(generate_flat(20, 20), config) as world:
+        rover = world.add_rover((10, 10))
+        world.settle(1.0)
+        yaw0, commanded = rover.pose.yaw, 0.0
+        dt = world.config.control_period
+        rover.command(0.0, 0.5)
+        for _ in range(round(angle / 0.5 / dt)):
+            world.step()
+            commanded += rover.drive.w * dt
+        rover.stop()
+        for _ in range(round(3.0 / dt)):  # the rate limiter ramps down, then the brake holds
+            world.step()
+            commanded += rover.drive.w * dt
+        turned = wrap_angle(rover.pose.yaw - yaw0)
+        return math.degrees(turned - commanded)
+
+
+def parked_drift(
+    terrain: TerrainMap,
+    cell: tuple[int, int],
+    config: PhysicsConfig | None = None,
+    heightfield: HeightfieldConfig | None = None,
+    seconds: float = 60.0,
+) -> tuple[float, float]:
+    """(drift [m], heading change [deg]) of a rover parked after driving two cells along +x
+    from ``cell``: measured from 2 s after it arrived (the brake engaged) over ``seconds``."""
+    with PhysicsWorld(terrain, config, seed=0, heightfield=heightfield) as world:
+        rover = world.add_rover(cell)
+        world.settle(1.0)
+        rover.follow(world.cells_to_world([(cell[0] + 1, cell[1]), (cell[0] + 2, cell[1])]))
+        world.run(120.0, until=lambda w: rover.status != DRIVING)
+        if rover.status != ARRIVED:
+            raise RuntimeError(f"parked-drift drive ended {rover.status} ({rover.fault})")
+        world.run(2.0)
+        a = rover.pose
+        world.run(seconds)
+        b = rover.pose
+        return math.dist(a.xy, b.xy), abs(math.degrees(wrap_angle(b.yaw - a.yaw)))
+
+
+def sloped_park_cell(terrain: TerrainMap, heightfield: HeightfieldConfig) -> tuple[int, int]:
+    """The level-1 cell with the steepest relief whose 5 x 3 block (the drive and its margin)
+    is all level 1: a parked rover there is held by its brake on the slope, not by flat ground."""
+    from marsbullet.terrain.heightfield import build_heightfield
+
+    hf = build_heightfield(terrain, heightfield)
+    z = hf.cell_centre_heights
+    gy, gx = np.gradient(z)
+    slope = np.hypot(gx, gy)
+    h, w = terrain.shape
+    best, best_slope = None, -1.0
+    for y in range(1, h - 1):
+        for x in range(1, w - 4):
+            if (terrain.hazard[y - 1 : y + 2, x - 1 : x + 4] == 1).all() and slope[
+                y, x
+            ] > best_slope:
+                best, best_slope = (x, y), float(slope[y, x])
+    if best is None:
+        raise ValueError(f"{terrain.name}: no level-1 block for the parked-drift guard")
+    return best

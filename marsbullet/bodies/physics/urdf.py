@@ -43,6 +43,12 @@ class RoverModel:
     mill_offset: tuple[float, float, float]  # field_mill frame in the base frame [m]
     antenna_offset: tuple[float, float, float]  # antenna frame in the base frame [m]
     mass: float  # [kg] sum of link masses
+    # base-frame (x, y) of every ground support: wheel axles and sphere casters (the kinematic
+    # driving mode rests the rover on the terrain under these)
+    supports: tuple[tuple[float, float], ...] = ()
+    # base-frame (x, y, z) points on the underside of the base link's collision boxes (3 x 3
+    # per box): the belly-clearance check of kinematic driving
+    belly: tuple[tuple[float, float, float], ...] = ()
 
     @property
     def left(self) -> tuple[str, ...]:
@@ -169,6 +175,24 @@ def read_rover_urdf(path: str | Path) -> RoverModel:
         if m is None or float(m.get("value", "0")) <= 0:
             raise InputError(FIELD, f"link {name!r} needs an <inertial> with positive mass")
         mass += float(m.get("value"))
+    supports = [(w.xyz[0], w.xyz[1]) for w in wheels]
+    for name, j in by_child.items():
+        sphere = links[name].find("collision/geometry/sphere")
+        if sphere is None or j.get("type") != "fixed" or name in ("field_mill", "antenna"):
+            continue
+        at = _fixed_offset(name, by_child, base)
+        (cx, cy, _), _ = _origin(links[name].find("collision"))
+        supports.append((at[0] + cx, at[1] + cy))
+    belly = []
+    for col in links[base].findall("collision"):
+        box = col.find("geometry/box")
+        if box is None:
+            continue
+        (ox, oy, oz), _ = _origin(col)
+        sx, sy, sz = _floats(box.get("size"), 3, "box size")
+        for fx in (-0.5, 0.0, 0.5):
+            for fy in (-0.5, 0.0, 0.5):
+                belly.append((ox + fx * sx, oy + fy * sy, oz - 0.5 * sz))
     return RoverModel(
         path=p.resolve(),
         name=root.get("name", p.stem),
@@ -180,4 +204,6 @@ def read_rover_urdf(path: str | Path) -> RoverModel:
         mill_offset=_fixed_offset("field_mill", by_child, base),
         antenna_offset=_fixed_offset("antenna", by_child, base),
         mass=mass,
+        supports=tuple(supports),
+        belly=tuple(belly),
     )

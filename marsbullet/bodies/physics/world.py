@@ -32,6 +32,7 @@ from marsbullet.bodies.physics.checks import check_spawn, default_urdf
 from marsbullet.bodies.physics.config import PhysicsConfig
 from marsbullet.bodies.physics.control import DriveLimits, FollowerGains
 from marsbullet.bodies.physics.frames import rotate, yaw_quat
+from marsbullet.bodies.physics.kinematic import NEAR_GAP, BenignGround, footprint_radius
 from marsbullet.bodies.physics.radio import (
     BODY_GROUP,
     TERRAIN_GROUP,
@@ -110,6 +111,9 @@ class PhysicsWorld:
         self._step_physics = c.stepSimulation  # bound once: BulletClient wraps per attribute
         self._ray_batch = c.rayTestBatch
         self.terrain_body = self._make_terrain()
+        self._benign: dict[
+            float, tuple[BenignGround, BenignGround]
+        ] = {}  # per footprint radius (fidelity adaptive)
 
     # ------------------------------------------------------------------ terrain
     def _make_terrain(self) -> int:
@@ -239,8 +243,13 @@ class PhysicsWorld:
     def step(self) -> None:
         """Advance one control period: controllers -> physics steps -> sensors and radios."""
         dt = self.config.control_period
-        for rover in self.rovers:
-            rover.before_step(dt)
+        if self.config.fidelity == "adaptive":
+            ok = self._kinematic_allowed()
+            for rover, allowed in zip(self.rovers, ok, strict=True):
+                rover.before_step(dt, allowed)
+        else:
+            for rover in self.rovers:
+                rover.before_step(dt)
         self._physics_steps()
         self.steps += 1
         self.time = self.steps * dt  # no float drift over long runs
@@ -249,6 +258,41 @@ class PhysicsWorld:
         self._sample_mills(self.time)
         self._mills.flush()
         self._advance_transfers(dt)
+
+    def _kinematic_allowed(self) -> list[int]:
+        """Per rover: 0 where it must be simulated in full (another rover or a station within
+        NEAR_GAP, or rough ground under its footprint), 1 on smooth level-1 ground, 2 on
+        rougher ground up to ``kinematic_level`` (kinematic.py)."""
+        poses = [r.pose for r in self.rovers]
+        others = [(p.x, p.y) for p in poses] + [s.antenna_position()[:2] for s in self.stations]
+        gap2 = NEAR_GAP * NEAR_GAP
+        out = []
+        for i, (rover, p) in enumerate(zip(self.rovers, poses, strict=True)):
+            near = False
+            for j, (ox, oy) in enumerate(others):
+                if j != i and (ox - p.x) ** 2 + (oy - p.y) ** 2 < gap2:
+                    near = True
+                    break
+            if near:
+                out.append(0)
+                continue
+            smooth, benign = self._benign_for(rover)
+            out.append(1 if smooth.clear(p.x, p.y) else 2 if benign.clear(p.x, p.y) else 0)
+        return out
+
+    def _benign_for(self, rover: Rover) -> tuple[BenignGround, BenignGround]:
+        """(level-1 ground, ground up to kinematic_level) for this rover's footprint."""
+        m = rover.model
+        radius = footprint_radius(m.supports, m.wheel_radius) + self.heightfield.spacing
+        grounds = self._benign.get(radius)
+        if grounds is None:
+            hazard, s = self.terrain.hazard, self.frame.cell_size
+            grounds = (
+                BenignGround(hazard, s, 1, radius),
+                BenignGround(hazard, s, self.config.kinematic_level, radius),
+            )
+            self._benign[radius] = grounds
+        return grounds
 
     def _physics_steps(self) -> None:
         """The control period's physics steps, pausing where a field-mill sample falls due
