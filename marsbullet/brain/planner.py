@@ -1,22 +1,26 @@
 """Route planning for the brain: one interface, two engines.
 
 With unit hazard costs (the default: one move = one tick whatever the terrain) every query is a
-compiled BFS (:mod:`marsbullet.brain.kernels`); with weighted hazard costs it falls back to the
-heap-based A*/Dijkstra of :class:`marsbullet.brain.gridgraph.GridGraph`. Masks are flat
-(index y * W + x); returned paths include the start cell.
+BFS of the chosen kernel backend (:mod:`marsbullet.brain.kernels`: compiled or numpy, the same
+answers); with weighted hazard costs it falls back to the heap-based A*/Dijkstra of
+:class:`marsbullet.brain.gridgraph.GridGraph`. Masks are flat (index y * W + x); returned paths
+include the start cell.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from marsbullet.brain import kernels
 from marsbullet.brain.gridgraph import GridGraph, path_to
+from marsbullet.brain.kernels import Backend, load
 
 
 class Planner:
-    def __init__(self, shape: tuple[int, int], step_cost: np.ndarray) -> None:
+    def __init__(
+        self, shape: tuple[int, int], step_cost: np.ndarray, kernels: Backend = "numba"
+    ) -> None:
         self.shape = shape
+        self._k = load(kernels)
         self.height, self.width = shape
         finite = step_cost[np.isfinite(step_cost)]
         self.unit = bool(finite.size == 0 or np.all(finite == 1.0))
@@ -34,7 +38,7 @@ class Planner:
     def _bfs(self, start: int, safe: np.ndarray, targets: np.ndarray, stop: bool = True) -> int:
         """Run one BFS into the work buffers; returns the number of hits."""
         self._g += 1
-        return kernels.bfs(
+        return self._k.bfs(
             safe,
             targets,
             self.width,
@@ -69,7 +73,7 @@ class Planner:
         targets = self._none.copy()
         targets[goal] = True
         self._bfs(start, safe, targets)
-        return kernels.backtrack(self._parent, goal).tolist() if self._visited(goal) else None
+        return self._k.backtrack(self._parent, goal).tolist() if self._visited(goal) else None
 
     def nearest(
         self, start: int, safe: np.ndarray, targets: np.ndarray, rng: np.random.Generator
@@ -83,7 +87,7 @@ class Planner:
             return None
         goal = ties[int(rng.integers(len(ties)))] if len(ties) > 1 else ties[0]
         if self.unit:
-            return kernels.backtrack(self._parent, goal).tolist()
+            return self._k.backtrack(self._parent, goal).tolist()
         return path_to(parent_map, goal)
 
     def reachable(self, start: int, safe: np.ndarray) -> np.ndarray:
@@ -93,11 +97,11 @@ class Planner:
 
     def frontier(self, known: np.ndarray, safe: np.ndarray) -> np.ndarray:
         """Unknown cells bordering known safe cells."""
-        return kernels.frontier(known, safe, self.width, self.height)
+        return self._k.frontier(known, safe, self.width, self.height)
 
     def best_meeting(self, start: int, safe: np.ndarray, offers: dict[int, float]) -> int | None:
         """Offered cell minimising max(own moves, offered cost) over ``safe`` cells (moves)."""
         cost = np.full(safe.size, np.inf)
         cost[list(offers)] = list(offers.values())
-        cell = int(kernels.meeting_bfs(safe, cost, self.width, self.height, start))
+        cell = int(self._k.meeting_bfs(safe, cost, self.width, self.height, start))
         return None if cell < 0 else cell

@@ -16,6 +16,7 @@ from pydantic import Field, ValidationInfo, field_validator
 
 from marsbullet.bodies.grid.exploration import GridExplorationBody
 from marsbullet.brain.exploration.mission import ExplorationBrain, ExplorationConfig
+from marsbullet.brain.kernels import Backend
 from marsbullet.brain.planner import Planner
 from marsbullet.core.config import StrictModel
 from marsbullet.core.errors import InputError
@@ -38,6 +39,12 @@ from marsbullet.terrain.maps import (
 # bracket the calibrated Table I setting (docs/exploration.md): at 400 the base station's moves per
 # cell seen match Table I within 0.07 for 1-5 robots.
 CONNECTION_TIMES = {"min": 100.0, "max": 400.0}
+
+# The brain's kernel backend per body: the one place it is chosen. Both give identical records.
+# The grid body needs the compiled kernels' speed (tens of thousands of ticks a second); a
+# physics run plans a few thousand times in minutes of stepSimulation, so it takes the numpy
+# ones and never loads numba's LLVM (~110 MB of RSS; docs/physics.md, issue 18).
+KERNELS: dict[str, Backend] = {"grid": "numba", "physics": "numpy"}
 
 
 class Params(StrictModel):
@@ -230,9 +237,10 @@ def run(params: Params, seed: int, hooks: Sequence[Hook] = ()) -> dict[str, Any]
     )
     cell_values = 1 + streams.rng("data_gain").integers(0, 4, size=h * w)  # 1 + randint(0, 3)
     rngs = [streams.rng("frontier", k) for k in range(params.robots)]
-    accessible = Planner(passable.shape, costs).reachable(start, passable.reshape(-1))
+    kernels = KERNELS[params.body]
+    accessible = Planner(passable.shape, costs, kernels).reachable(start, passable.reshape(-1))
     brain = ExplorationBrain(
-        passable, costs, params.robots, start, config, cell_values, rngs, accessible
+        passable, costs, params.robots, start, config, cell_values, rngs, accessible, kernels
     )
     if params.faults:
         hooks = [*hooks, FaultHook(parse_faults(params.faults), streams, params.robots)]

@@ -1,15 +1,23 @@
 import numpy as np
+import pytest
 
-from marsbullet.brain import kernels
 from marsbullet.brain.exploration.knowledge import DataLedger, MapKnowledge
+from marsbullet.brain.kernels import BACKENDS, load
+
+
+@pytest.fixture(params=BACKENDS)
+def kernels(request):
+    """Every ledger test runs on both kernel backends."""
+    return request.param
 
 
 class Team:
     """A ledger, one knowledge map per robot and the team's coverage, as the brain holds them."""
 
-    def __init__(self, values, n_robots, passable=None):
+    def __init__(self, values, n_robots, kernels, passable=None):
         n = len(values)
-        self.ledger = DataLedger(np.asarray(values), n_robots)
+        self._observe = load(kernels).observe
+        self.ledger = DataLedger(np.asarray(values), n_robots, kernels)
         self.maps = [MapKnowledge(n) for _ in range(n_robots)]
         self.passable = np.ones(n, bool) if passable is None else np.asarray(passable)
         self.seen = np.zeros(n, bool)
@@ -17,7 +25,7 @@ class Team:
 
     def see(self, robot, cells):
         k = self.maps[robot]
-        return kernels.observe(
+        return self._observe(
             np.asarray(cells, dtype=np.int64),
             self.passable,
             k.known,
@@ -30,8 +38,8 @@ class Team:
         )
 
 
-def test_unique_data_counts_exactly():
-    team = Team([1, 2, 3, 4, 1, 2], n_robots=3)
+def test_unique_data_counts_exactly(kernels):
+    team = Team([1, 2, 3, 4, 1, 2], 3, kernels)
     led = team.ledger
     assert team.see(0, [0, 1, 2]) == (6, 3)
     assert team.see(1, [2, 3]) == (7, 1)  # cell 2 is new to robot 1, not to the team
@@ -48,8 +56,8 @@ def test_unique_data_counts_exactly():
     assert led.held_by(None) == 2
 
 
-def test_knowledge_learn_and_merge():
-    team = Team([1, 1, 1, 1], n_robots=2, passable=[True, False, True, True])
+def test_knowledge_learn_and_merge(kernels):
+    team = Team([1, 1, 1, 1], 2, kernels, passable=[True, False, True, True])
     a, b = team.maps
     team.see(0, [0, 1])
     team.see(0, [1, 2])

@@ -7,7 +7,14 @@ import pytest
 
 from marsbullet.brain.exploration.frontier import plan_to_frontier
 from marsbullet.brain.gridgraph import GridGraph
+from marsbullet.brain.kernels import BACKENDS
 from marsbullet.brain.planner import Planner
+
+
+@pytest.fixture(params=BACKENDS)
+def kernels(request):
+    """Every planner test runs on both kernel backends."""
+    return request.param
 
 
 def grid(text: str) -> np.ndarray:
@@ -40,17 +47,17 @@ def test_astar_goes_around_the_wall_with_the_fewest_moves():
     assert len(g.astar(idx(2, 2, w), idx(4, 2, w))) - 1 == 2  # along the pocket's top row
 
 
-def test_no_corner_cutting_between_two_obstacles():
+def test_no_corner_cutting_between_two_obstacles(kernels):
     m = grid("""
         .#
         #.
     """)
     g = GridGraph(m)
     assert g.astar(0, 3) is None  # the diagonal squeezes between two blocked corners
-    assert Planner(m.shape, np.ones(4)).route(0, 3, m.reshape(-1)) is None
+    assert Planner(m.shape, np.ones(4), kernels).route(0, 3, m.reshape(-1)) is None
 
 
-def test_bfs_kernel_and_astar_agree_on_random_maps():
+def test_bfs_kernel_and_astar_agree_on_random_maps(kernels):
     rng = np.random.default_rng(0)
     for _ in range(30):
         m = rng.random((17, 23)) > 0.3
@@ -58,7 +65,7 @@ def test_bfs_kernel_and_astar_agree_on_random_maps():
         cells = np.flatnonzero(flat)
         a, b = (int(c) for c in rng.choice(cells, 2, replace=False))
         ref = GridGraph(m).astar(a, b)
-        got = Planner(m.shape, np.ones(m.size)).route(a, b, flat)
+        got = Planner(m.shape, np.ones(m.size), kernels).route(a, b, flat)
         assert (ref is None) == (got is None)
         if ref is not None:
             assert len(got) == len(ref)  # same (optimal) number of moves
@@ -67,20 +74,20 @@ def test_bfs_kernel_and_astar_agree_on_random_maps():
                 assert q in {j for j, _ in GridGraph(m).neighbours(p)}
 
 
-def test_weighted_costs_prefer_safer_route():
+def test_weighted_costs_prefer_safer_route(kernels):
     # straight route through the middle row crosses expensive cells; A* detours one row up
     m = np.ones((3, 5), dtype=bool)
     cost = np.ones(15)
     cost[[6, 7, 8]] = 10.0  # middle of row y=1
-    planner = Planner(m.shape, cost)
+    planner = Planner(m.shape, cost, kernels)
     assert not planner.unit
     path = planner.route(5, 9, m.reshape(-1))
     assert not set(path) & {6, 7, 8}
 
 
-def test_frontier_set_and_nearest_frontier():
+def test_frontier_set_and_nearest_frontier(kernels):
     m = np.ones((5, 5), dtype=bool)
-    planner = Planner(m.shape, np.ones(25))
+    planner = Planner(m.shape, np.ones(25), kernels)
     known = np.zeros(25, dtype=bool)
     known[[12, 13]] = True  # (2,2) and (3,2) known and safe
     safe = known.copy()
@@ -100,7 +107,7 @@ def test_frontier_set_and_nearest_frontier():
     assert path[-1] in expected and all(safe[c] for c in path[:-1])
 
 
-def test_unreachable_pocket_is_not_accessible():
+def test_unreachable_pocket_is_not_accessible(kernels):
     m = grid("""
         .......
         .###...
@@ -108,22 +115,22 @@ def test_unreachable_pocket_is_not_accessible():
         .###...
         .......
     """)
-    reach = Planner(m.shape, np.ones(m.size)).reachable(0, m.reshape(-1))
+    reach = Planner(m.shape, np.ones(m.size), kernels).reachable(0, m.reshape(-1))
     assert not reach[idx(2, 2, 7)]
     assert reach.sum() == m.sum() - 1
 
 
 @pytest.mark.parametrize("policy", ["nearest", "uniform"])
-def test_no_frontier_left_gives_none(policy):
+def test_no_frontier_left_gives_none(policy, kernels):
     m = np.ones((3, 3), dtype=bool)
     known = np.ones(9, dtype=bool)
-    planner = Planner(m.shape, np.ones(9))
+    planner = Planner(m.shape, np.ones(9), kernels)
     assert (
         plan_to_frontier(planner, 4, known, known.copy(), policy, np.random.default_rng(0)) is None
     )
 
 
-def test_weighted_engine_agrees_with_bfs_when_costs_are_uniform():
+def test_weighted_engine_agrees_with_bfs_when_costs_are_uniform(kernels):
     # costs of 2 everywhere: the heap-based engine must find the same nearest targets as BFS
     rng = np.random.default_rng(5)
     m = rng.random((15, 15)) > 0.25
@@ -131,7 +138,10 @@ def test_weighted_engine_agrees_with_bfs_when_costs_are_uniform():
     targets = np.zeros(m.size, dtype=bool)
     targets[rng.choice(np.flatnonzero(~flat), 6, replace=False)] = True
     start = int(np.flatnonzero(flat)[0])
-    unit, weighted = Planner(m.shape, np.ones(m.size)), Planner(m.shape, np.full(m.size, 2.0))
+    unit, weighted = (
+        Planner(m.shape, np.ones(m.size), kernels),
+        Planner(m.shape, np.full(m.size, 2.0), kernels),
+    )
     assert unit.unit and not weighted.unit
     a = unit.nearest(start, flat, targets, np.random.default_rng(0))
     b = weighted.nearest(start, flat, targets, np.random.default_rng(0))

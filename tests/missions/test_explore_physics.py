@@ -44,3 +44,27 @@ def test_hazard_costs_are_measured_on_the_physics_body_and_unit_on_the_grid():
     assert costs[:3] == (1.0, 1.0, 1.0) and 1.05 < costs[3] < 1.15  # level 4 risks a stall
     mine = (1.0, 2.0, 3.0, 4.0)
     assert _hazard_costs(Params(body="physics", physics_hazard_costs=mine)) == mine
+
+
+def test_a_physics_run_never_imports_numba():
+    # missions.exploration.KERNELS: the physics body plans with the numpy kernels, so its
+    # process never loads numba's LLVM (~110 MB of RSS); a grid run in the same way does.
+    import subprocess
+    import sys
+
+    code = (
+        "import sys\n"
+        "from marsbullet.missions.exploration import Params, run\n"
+        "run(Params(map='random', size=(12, 12), robots=2, body='{body}', max_steps=3), 0)\n"
+        "print('numba' in sys.modules, 'llvmlite' in sys.modules)\n"
+    )
+    out = {
+        body: subprocess.run(
+            [sys.executable, "-c", code.format(body=body)],
+            capture_output=True,
+            text=True,
+            check=True,
+        ).stdout.split()[-2:]
+        for body in ("physics", "grid")
+    }
+    assert out == {"physics": ["False", "False"], "grid": ["True", "True"]}

@@ -13,8 +13,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from marsbullet.brain import kernels
 from marsbullet.brain.exploration.body import BASE, BodyReport, Report
+from marsbullet.brain.kernels import load
 
 ENTERED = Report.ENTERED
 
@@ -45,6 +45,8 @@ class GridExplorationBody:
         dy, dx = np.mgrid[-r : r + 1, -r : r + 1]
         disk = dx**2 + dy**2 <= sensing_radius**2 + 1e-9
         self._dx, self._dy = dx[disk].astype(np.int64), dy[disk].astype(np.int64)
+        # the grid body is the fast path: always the compiled kernels (missions.exploration.KERNELS)
+        self._disk_cells = load("numba").disk_cells
 
     # ------------------------------------------------------------------ ExplorationBody
     def start(self) -> None:
@@ -88,7 +90,7 @@ class GridExplorationBody:
 
     def sensed(self, k: int) -> np.ndarray:
         """Flat indices of the cells within the sensing radius of robot k."""
-        return kernels.disk_cells(self.cells[k], self.width, self.height, self._dx, self._dy)
+        return self._disk_cells(self.cells[k], self.width, self.height, self._dx, self._dy)
 
     def _dist(self, a: int, b: int) -> float:
         # inline, not position(): the brain asks for links thousands of times a run

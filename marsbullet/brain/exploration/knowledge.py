@@ -3,7 +3,7 @@
 * :class:`MapKnowledge` — one robot's map: which cells it has seen (itself or via exchanges) and the
   hazard it learnt there. Planning only ever uses known cells.
 
-Seeing cells updates both at once, in the compiled :func:`marsbullet.brain.kernels.observe`
+Seeing cells updates both at once, in the kernel ``observe`` (:mod:`marsbullet.brain.kernels`)
 (it runs at every cell a robot enters).
 * :class:`DataLedger` — per-cell holders as a bitmask (bit k = robot k, the top bit = base
   station), so "unique data" (held by exactly one robot and not by the base) is exact at every
@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from marsbullet.brain import kernels
+from marsbullet.brain.kernels import Backend, load
 
 
 class MapKnowledge:
@@ -39,9 +39,10 @@ class DataLedger:
     hold the same data (and the count of unique data is well defined).
     """
 
-    def __init__(self, values: np.ndarray, n_robots: int) -> None:
+    def __init__(self, values: np.ndarray, n_robots: int, kernels: Backend = "numba") -> None:
         if not 1 <= n_robots <= 15:
             raise ValueError("the ledger supports 1..15 robots")
+        self._unique_data = load(kernels).unique_data
         self.values = values.astype(np.int64)
         self.n_robots = n_robots
         self.base_bit = np.uint16(1 << 15)
@@ -65,11 +66,11 @@ class DataLedger:
 
     def unique_per_robot(self) -> np.ndarray:
         """(n_robots,) data held by that robot alone (not by another robot or the base)."""
-        return kernels.unique_data(self.holders, self.values, self.n_robots, self.base_bit)[0]
+        return self._unique_data(self.holders, self.values, self.n_robots, self.base_bit)[0]
 
     def unique_and_base(self) -> tuple[np.ndarray, int]:
         """:meth:`unique_per_robot` and :meth:`held_by` (the base) in one pass."""
-        unique, base = kernels.unique_data(self.holders, self.values, self.n_robots, self.base_bit)
+        unique, base = self._unique_data(self.holders, self.values, self.n_robots, self.base_bit)
         return unique, int(base)
 
     def drop(self, robot: int) -> np.ndarray:

@@ -27,11 +27,11 @@ from typing import Any, Literal
 
 import numpy as np
 
-from marsbullet.brain import kernels
 from marsbullet.brain.events import BASE, Event, EventKind
 from marsbullet.brain.exploration.body import LinkOracle
 from marsbullet.brain.exploration.frontier import FrontierPolicy, plan_to_frontier
 from marsbullet.brain.exploration.knowledge import DataLedger, MapKnowledge
+from marsbullet.brain.kernels import Backend, load
 from marsbullet.brain.planner import Planner
 
 Strategy = Literal["base", "rendezvous", "none"]
@@ -133,7 +133,10 @@ class Counters:
 
 
 class ExplorationBrain:
-    """Decision logic for ``n_robots`` robots on a map with true passability ``passable``."""
+    """Decision logic for ``n_robots`` robots on a map with true passability ``passable``.
+
+    ``kernels`` picks the planner's kernel backend (:mod:`marsbullet.brain.kernels`); both give
+    the same decisions, they differ in speed and in whether the process loads numba."""
 
     def __init__(
         self,
@@ -145,16 +148,18 @@ class ExplorationBrain:
         cell_values: np.ndarray,
         rngs: list[np.random.Generator],
         accessible: np.ndarray | None = None,
+        kernels: Backend = "numba",
     ) -> None:
         self.shape = passable.shape
         self.passable = passable.reshape(-1)
-        self.planner = Planner(passable.shape, step_cost.reshape(-1))
+        self.planner = Planner(passable.shape, step_cost.reshape(-1), kernels)
+        self._observe = load(kernels).observe
         self.config = config
         self.start = start
         n = self.passable.size
         self.robots = [RobotState(k, MapKnowledge(n), rngs[k]) for k in range(n_robots)]
         self.base = MapKnowledge(n)  # the base station's map (base strategy)
-        self.ledger = DataLedger(cell_values, n_robots)
+        self.ledger = DataLedger(cell_values, n_robots, kernels)
         self.team_seen = np.zeros(n, dtype=bool)
         self.counters = Counters()
         # Cells that count for completion (reachable from the start); default: every cell.
@@ -472,7 +477,7 @@ class ExplorationBrain:
         """Robot k sees ``sensed``: learn hazards, gain data for cells new to it."""
         r = self.robots[k]
         led = self.ledger
-        gained, new_accessible = kernels.observe(
+        gained, new_accessible = self._observe(
             sensed,
             self.passable,
             r.knowledge.known,

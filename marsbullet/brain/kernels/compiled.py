@@ -1,4 +1,4 @@
-"""Compiled (numba) breadth-first searches: the planner's hot path.
+"""Compiled (numba) breadth-first searches: the planner's hot path (backend ``"numba"``).
 
 On the grid body every move, straight or diagonal, takes one tick, so with unit hazard costs the
 cheapest route is the one with the fewest moves and BFS is exact. A 5-robot run plans thousands
