@@ -2,7 +2,7 @@
 
 * ``"numba"`` — :mod:`.compiled`, numba-compiled loops: microseconds per plan. The grid body
   runs tens of thousands of ticks a second and uses it.
-* ``"numpy"`` — :mod:`.vectorised`, numpy and scipy's compiled BFS: ~1 ms per plan, but the
+* ``"numpy"`` — :mod:`.vectorised`, numpy, a BFS level at a time: ~0.1-1 ms per plan, but the
   process never loads numba and its LLVM (~110 MB of RSS). Physics runs use it: they plan a few
   thousand times during minutes of ``stepSimulation``.
 

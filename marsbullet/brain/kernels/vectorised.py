@@ -1,4 +1,4 @@
-"""The planner's kernels in numpy and scipy: same results as :mod:`.compiled`, no numba.
+"""The planner's kernels in numpy: same results as :mod:`.compiled`, without numba.
 
 Loading numba's LLVM costs a process ~110 MB of RSS. The grid body runs tens of thousands of
 ticks a second and needs the compiled kernels; a physics run plans a few thousand times in
@@ -8,10 +8,10 @@ the same hits in the same order, the same parents, the same tie-breaks —
 so a run record does not depend on the backend (tests/brain/test_kernels.py checks it on
 random maps).
 
-BFS is scipy's ``breadth_first_order`` (compiled C) on a CSR graph built per search from the
-masks: each row lists its neighbours in the move order of :func:`.compiled._neighbour`, and
-scipy scans a row in storage order and marks a node when it first discovers it, as the
-compiled BFS does; so the visit order and every parent are the same.
+BFS goes a level at a time: a level's cells are found in the compiled loop's order (frontier
+cell by frontier cell, move by move, a cell to the first that reaches it), so the visit order,
+every parent and every hit are the same, and it stops where the compiled loop stops. Numpy
+only: scipy.sparse.csgraph would add ~10-30 MB of imports to the process.
 """
 
 from __future__ import annotations
@@ -19,8 +19,6 @@ from __future__ import annotations
 from functools import lru_cache
 
 import numpy as np
-from scipy.sparse import csr_matrix
-from scipy.sparse.csgraph import breadth_first_order
 
 # Move order 0-3 straight, 4-7 diagonal: the same as compiled._DX/_DY.
 _DX = np.array([1, -1, 0, 0, 1, -1, 1, -1], dtype=np.int64)
@@ -28,92 +26,93 @@ _DY = np.array([0, 0, 1, -1, 1, 1, -1, -1], dtype=np.int64)
 
 
 @lru_cache(maxsize=4)
-def _grid(width: int, height: int) -> tuple[np.ndarray, np.ndarray]:
-    """Flat offset of each move, and a ones array long enough for any graph's edge weights."""
-    offset = (_DY * width + _DX).astype(np.int32)
-    return offset, np.ones(8 * width * height)
+def _moves(width: int, height: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(n, 8) arrays: the cell each move reaches and the two cells a diagonal passes.
 
-
-def _padded(mask: np.ndarray, width: int, height: int) -> np.ndarray:
-    """``mask`` as (height + 2, width + 2) with a False border: off-map is never ok."""
-    out = np.zeros((height + 2, width + 2), dtype=bool)
-    out[1:-1, 1:-1] = mask.reshape(height, width)
-    return out
-
-
-def _order(
-    expand: np.ndarray, enter: np.ndarray, ok: np.ndarray, width: int, height: int, start: int
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """BFS from ``start``, expanding ``expand`` cells (and the start), entering ``enter`` cells;
-    a diagonal needs both cells it passes ``ok`` (the rules of ``compiled._neighbour``).
-
-    Returns (visit order, parent of each visited cell in that order, depth in that order)."""
+    Index ``n`` is a sentinel: an off-map move reaches it (never enterable), and a straight
+    move "passes" it (always clear), so one gather tests every rule of ``_neighbour``."""
     n = width * height
-    offset, ones = _grid(width, height)
-    ok_p, enter_p = _padded(ok, width, height), _padded(enter, width, height)
-    rows = expand.reshape(height, width).copy()
-    rows.flat[start] = True
-    # edge[y, x, k]: move k from (x, y) is allowed; shifted slices of the padded masks
-    edge = np.empty((height, width, 8), dtype=bool)
-    for k, (dx, dy) in enumerate(zip(_DX.tolist(), _DY.tolist(), strict=True)):
-        allowed = enter_p[1 + dy : 1 + dy + height, 1 + dx : 1 + dx + width]
-        if k >= 4:
-            allowed = (
-                allowed & ok_p[1:-1, 1 + dx : 1 + dx + width] & ok_p[1 + dy : 1 + dy + height, 1:-1]
-            )
-        np.logical_and(rows, allowed, out=edge[:, :, k])
-    flat = np.flatnonzero(edge)  # row-major: each cell's moves stay in move order
-    indices = ((flat >> 3) + offset[flat & 7]).astype(np.int32)
-    indptr = np.zeros(n + 1, dtype=np.int32)
-    np.cumsum(np.bincount(flat >> 3, minlength=n), out=indptr[1:])
-    graph = csr_matrix((ones[: indices.size], indices, indptr), shape=(n, n))
-    order, pred = breadth_first_order(graph, start, directed=True, return_predecessors=True)
-    order = order.astype(np.int64)
-    parent = pred[order].astype(np.int64)
-    parent[0] = -1
-    # Depth: BFS appends children in their parents' order, so the parents' positions in the
-    # order never decrease and level d + 1 starts at the first cell whose parent is at level d + 1.
-    pos = np.empty(n, dtype=np.int64)
-    pos[order] = np.arange(order.size)
-    up = pos[parent[1:]]
-    starts = [0, 1]
-    while starts[-1] < order.size:
-        starts.append(1 + int(np.searchsorted(up, starts[-1])))
-    depth = np.repeat(np.arange(len(starts) - 1), np.diff(starts))
-    return order, parent, depth
+    i = np.arange(n, dtype=np.int64)[:, None]
+    x, y = i % width, i // width
+    nx, ny = x + _DX, y + _DY
+    on_map = (nx >= 0) & (nx < width) & (ny >= 0) & (ny < height)
+    to = np.where(on_map, ny * width + nx, n)
+    diagonal = np.arange(8) >= 4
+    pass_a = np.where(on_map & diagonal, y * width + nx, n)
+    pass_b = np.where(on_map & diagonal, ny * width + x, n)
+    return to, pass_a, pass_b
+
+
+def _level(
+    frontier: np.ndarray, enter_x: np.ndarray, ok_x: np.ndarray, seen: np.ndarray, moves
+) -> tuple[np.ndarray, np.ndarray]:
+    """One BFS level: the cells first entered from ``frontier`` (in the compiled loop's order:
+    frontier cell by frontier cell, move by move; a cell goes to the first that reaches it),
+    and their parents. Marks them in ``seen``."""
+    to, pass_a, pass_b = moves
+    reach = to[frontier]
+    allowed = enter_x[reach] & ok_x[pass_a[frontier]] & ok_x[pass_b[frontier]]
+    rows, cols = np.nonzero(allowed)  # row-major: the discovery order
+    cells = reach[rows, cols]
+    fresh = ~seen[cells]
+    cells, rows = cells[fresh], rows[fresh]
+    _, first = np.unique(cells, return_index=True)
+    first.sort()
+    cells = cells[first]
+    seen[cells] = True
+    return cells, frontier[rows[first]]
+
+
+def _start(ok: np.ndarray, enter: np.ndarray, width: int, height: int, start: int):
+    n = width * height
+    ok_x = np.append(ok, True)  # the sentinel passes every straight move
+    enter_x = np.append(enter, False)  # and is never entered
+    seen = np.zeros(n + 1, dtype=bool)
+    seen[start] = True
+    return ok_x, enter_x, seen, _moves(width, height), np.array([start], dtype=np.int64)
 
 
 def bfs(ok, targets, width, height, start, stop_at_targets, gen, g, parent, dist, queue, hits):
-    """:func:`.compiled.bfs`: the same buffers filled for the same visited cells, the same hits
-    in the same order; ``queue`` gets the visit order."""
+    """:func:`.compiled.bfs`, a level at a time: the same buffers filled for the same visited
+    cells, the same hits in the same order."""
     ok = np.asarray(ok, dtype=bool)
     targets = np.asarray(targets, dtype=bool)
-    order, par, depth = _order(ok & ~targets, ok | targets, ok, width, height, start)
-    is_hit = targets[order]
-    is_hit[0] = False  # the start is never entered, so never a hit
-    keep = slice(None)
-    if stop_at_targets and is_hit.any():
-        best = depth[np.argmax(is_hit)]
-        is_hit &= depth == best
-        keep = slice(None, int(np.searchsorted(depth, best, side="right")))
-    order, par, depth = order[keep], par[keep], depth[keep]
-    gen[order] = g
-    dist[order] = depth
-    parent[order] = par
-    queue[: order.size] = order
-    found = order[is_hit[keep]]
-    hits[: found.size] = found
-    return int(found.size)
+    ok_x, enter_x, seen, moves, frontier = _start(ok, ok | targets, width, height, start)
+    gen[start], dist[start], parent[start], queue[0] = g, 0, -1, start
+    tail, nhits, depth = 1, 0, 0
+    while frontier.size:
+        cells, parents = _level(frontier, enter_x, ok_x, seen, moves)
+        depth += 1
+        gen[cells], dist[cells], parent[cells] = g, depth, parents
+        queue[tail : tail + cells.size] = cells
+        tail += cells.size
+        is_target = targets[cells]
+        found = cells[is_target]
+        hits[nhits : nhits + found.size] = found
+        nhits += found.size
+        if stop_at_targets and found.size:
+            break  # every target at this depth is in: the compiled loop stops here too
+        frontier = cells[~is_target]  # targets are entered, not expanded
+    return nhits
 
 
 def meeting_bfs(ok, offer_cost, width, height, start):
     """:func:`.compiled.meeting_bfs`: the first cell in BFS order with the lowest score."""
     ok = np.asarray(ok, dtype=bool)
-    order, _, depth = _order(ok, ok, ok, width, height, start)
-    score = np.maximum(depth.astype(np.float64), offer_cost[order])
-    score[0] = offer_cost[start]  # the start scores its offer alone, as in the compiled one
-    k = int(np.argmin(score))  # first of the ties: the compiled loop only takes a strict <
-    return int(order[k]) if score[k] < np.inf else -1
+    ok_x, enter_x, seen, moves, frontier = _start(ok, ok, width, height, start)
+    best = float(offer_cost[start]) if offer_cost[start] < np.inf else np.inf
+    best_cell = start if best < np.inf else -1
+    depth = 0
+    while frontier.size and depth + 1 < best:
+        cells, _ = _level(frontier, enter_x, ok_x, seen, moves)
+        depth += 1
+        if cells.size:
+            score = np.maximum(float(depth), offer_cost[cells])
+            k = int(np.argmin(score))  # the first of the ties: the compiled loop takes a strict <
+            if score[k] < best:
+                best, best_cell = float(score[k]), int(cells[k])
+        frontier = cells
+    return best_cell
 
 
 def frontier(known, safe, width, height):
