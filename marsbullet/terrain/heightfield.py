@@ -40,7 +40,6 @@ from dataclasses import dataclass
 from functools import cached_property
 
 import numpy as np
-from scipy.ndimage import map_coordinates
 
 from marsbullet.core.errors import InputError
 from marsbullet.core.seeding import Streams
@@ -261,8 +260,33 @@ class Heightfield:
         """Bilinear terrain height [m] under world points (..., 2); clamped at the edges."""
         p = np.asarray(xy, dtype=np.float64) / self.spacing - 0.5
         coords = np.stack([p[..., 1].ravel(), p[..., 0].ravel()])
-        z = map_coordinates(self.heights, coords, order=1, mode="nearest")
+        z = interp_linear(self.heights, coords[0], coords[1])
         return z.reshape(p.shape[:-1])
+
+
+def interp_linear(data: np.ndarray, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
+    """``scipy.ndimage.map_coordinates(data, [rows, cols], order=1, mode="nearest")``, bit for bit.
+
+    Numpy only: scipy.ndimage costs a physics process ~26 MB of RSS in imports (issue 18).
+    Scipy's arithmetic: per axis the weights ``w0 = 1 - frac`` and ``w1 = 1 - w0`` of the
+    unclamped coordinate, the two sample indices clamped to the grid ("nearest"), and the four
+    terms ``(value * w_row) * w_col`` summed in scipy's order from 0.0 — so an edge value comes
+    out as ``v * w0 + v * w1``, not exactly ``v``, as in scipy (tests/terrain/test_interp.py
+    compares them bit for bit on random grids, inside and outside)."""
+    rows, cols = np.asarray(rows, dtype=np.float64), np.asarray(cols, dtype=np.float64)
+
+    def axis(cc: np.ndarray, n: int):
+        floor = np.floor(cc)
+        lo = floor.astype(np.intp)
+        w0 = 1.0 - (cc - floor)
+        return lo.clip(0, n - 1), (lo + 1).clip(0, n - 1), w0, 1.0 - w0
+
+    r0, r1, wr0, wr1 = axis(rows, data.shape[0])
+    c0, c1, wc0, wc1 = axis(cols, data.shape[1])
+    t = 0.0 + data[r0, c0] * wr0 * wc0
+    t = t + data[r0, c1] * wr0 * wc1
+    t = t + data[r1, c0] * wr1 * wc0
+    return t + data[r1, c1] * wr1 * wc1
 
 
 def _bilinear(h, i: int, j: int, fu: float, fv: float) -> float:
@@ -281,9 +305,7 @@ def build_heightfield(terrain: TerrainMap, config: HeightfieldConfig | None = No
     u = (np.arange(w_cells * k) + 0.5) / k - 0.5
     v = (np.arange(h_cells * k) + 0.5) / k - 0.5
     vv, uu = np.meshgrid(v, u, indexing="ij")
-    elevation = map_coordinates(
-        np.asarray(terrain.elevation, np.float64), [vv, uu], order=1, mode="nearest"
-    )
+    elevation = interp_linear(np.asarray(terrain.elevation, np.float64), vv, uu)
     # Each vertex lies strictly inside cell (i // k, j // k).
     hazard = np.repeat(np.repeat(terrain.hazard, k, axis=0), k, axis=1)
     seed = int(terrain.meta.get("seed", 0)) if isinstance(terrain.meta, dict) else 0

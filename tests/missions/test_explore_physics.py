@@ -48,7 +48,8 @@ def test_hazard_costs_are_measured_on_the_physics_body_and_unit_on_the_grid():
 
 def test_a_physics_run_never_imports_numba():
     # missions.exploration.KERNELS: the physics body plans with the numpy kernels, so its
-    # process never loads numba's LLVM (~110 MB of RSS); a grid run in the same way does.
+    # process never loads numba's LLVM (~110 MB of RSS); a grid run does. Nor scipy: the
+    # heightfield interpolates with numpy (~26 MB of imports saved).
     import subprocess
     import sys
 
@@ -56,7 +57,7 @@ def test_a_physics_run_never_imports_numba():
         "import sys\n"
         "from marsbullet.missions.exploration import Params, run\n"
         "run(Params(map='random', size=(12, 12), robots=2, body='{body}', max_steps=3), 0)\n"
-        "print('numba' in sys.modules, 'llvmlite' in sys.modules)\n"
+        "print(*(m in sys.modules for m in ('numba', 'llvmlite', 'scipy')))\n"
     )
     out = {
         body: subprocess.run(
@@ -64,7 +65,8 @@ def test_a_physics_run_never_imports_numba():
             capture_output=True,
             text=True,
             check=True,
-        ).stdout.split()[-2:]
+        ).stdout.split()[-3:]
         for body in ("physics", "grid")
     }
-    assert out == {"physics": ["False", "False"], "grid": ["True", "True"]}
+    assert out["physics"] == ["False", "False", "False"]
+    assert out["grid"][:2] == ["True", "True"]

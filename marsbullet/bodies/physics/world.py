@@ -121,7 +121,16 @@ class PhysicsWorld:
             numHeightfieldRows=hf.rows,
             numHeightfieldColumns=hf.columns,
         )
-        body = c.createMultiBody(0, shape, basePosition=hf.body_position())
+        visual = -1  # PyBullet's default: the heightfield's own triangle mesh, for the renderer
+        if not self.config.renderer and not self.config.gui:
+            # Without a renderer nothing draws the terrain, but createMultiBody still copies
+            # the heightfield's render mesh (~50 MB at 160k vertices) into the body's link,
+            # because a link without a visual shape falls back to its collision geometry.
+            # A tiny visual shape stops the copy; it never collides (docs/physics.md, memory).
+            visual = c.createVisualShape(pybullet.GEOM_SPHERE, radius=1e-3)
+        body = c.createMultiBody(
+            0, shape, baseVisualShapeIndex=visual, basePosition=hf.body_position()
+        )
         c.changeDynamics(body, -1, lateralFriction=self.config.terrain_friction)
         c.setCollisionFilterGroupMask(body, -1, TERRAIN_GROUP, -1)
         return body
