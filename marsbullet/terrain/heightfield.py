@@ -195,9 +195,12 @@ class Heightfield:
         """PyBullet ``numHeightfieldColumns``: vertex count along y."""
         return self.heights.shape[0]
 
-    def pybullet_data(self) -> list[float]:
-        """The flat list PyBullet reads as ``i + j*numRows``."""
-        return self.heights.ravel(order="C").tolist()
+    def pybullet_data(self) -> np.ndarray:
+        """The flat heights PyBullet reads as ``i + j*numRows``.
+
+        A float64 array, not a list: PyBullet reads either as the same doubles (then floats),
+        and the list's 160k Python floats cost ~5 MB at the run's peak (docs/physics.md)."""
+        return self.heights.ravel(order="C")
 
     def body_position(self) -> tuple[float, float, float]:
         """Where to put the heightfield body so vertex (i, j) lands at its world position."""
