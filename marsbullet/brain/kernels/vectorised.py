@@ -72,7 +72,20 @@ def _start(ok: np.ndarray, enter: np.ndarray, width: int, height: int, start: in
     return ok_x, enter_x, seen, _moves(width, height), np.array([start], dtype=np.int64)
 
 
-def bfs(ok, targets, width, height, start, stop_at_targets, gen, g, parent, dist, queue, hits):
+def bfs(
+    ok: np.ndarray,
+    targets: np.ndarray,
+    width: int,
+    height: int,
+    start: int,
+    stop_at_targets: bool,
+    gen: np.ndarray,
+    g: int,
+    parent: np.ndarray,
+    dist: np.ndarray,
+    queue: np.ndarray,
+    hits: np.ndarray,
+) -> int:
     """:func:`.compiled.bfs`, a level at a time: the same buffers filled for the same visited
     cells, the same hits in the same order."""
     ok = np.asarray(ok, dtype=bool)
@@ -96,7 +109,7 @@ def bfs(ok, targets, width, height, start, stop_at_targets, gen, g, parent, dist
     return nhits
 
 
-def meeting_bfs(ok, offer_cost, width, height, start):
+def meeting_bfs(ok: np.ndarray, offer_cost: np.ndarray, width: int, height: int, start: int) -> int:
     """:func:`.compiled.meeting_bfs`: the first cell in BFS order with the lowest score."""
     ok = np.asarray(ok, dtype=bool)
     ok_x, enter_x, seen, moves, frontier = _start(ok, ok, width, height, start)
@@ -115,7 +128,7 @@ def meeting_bfs(ok, offer_cost, width, height, start):
     return best_cell
 
 
-def frontier(known, safe, width, height):
+def frontier(known: np.ndarray, safe: np.ndarray, width: int, height: int) -> np.ndarray:
     """:func:`.compiled.frontier`: unknown cells 8-adjacent to a known safe cell."""
     s = np.zeros((height + 2, width + 2), dtype=bool)
     s[1:-1, 1:-1] = np.asarray(safe, dtype=bool).reshape(height, width)
@@ -125,7 +138,7 @@ def frontier(known, safe, width, height):
     return near.reshape(-1) & ~np.asarray(known, dtype=bool)
 
 
-def backtrack(parent, goal):
+def backtrack(parent: np.ndarray, goal: int) -> np.ndarray:
     """:func:`.compiled.backtrack`: path start -> goal (a path is ~100 cells: a Python loop)."""
     path = [int(goal)]
     i = parent[goal]
@@ -135,7 +148,7 @@ def backtrack(parent, goal):
     return np.array(path[::-1], dtype=np.int64)
 
 
-def disk_cells(cell, width, height, dx, dy):
+def disk_cells(cell: int, width: int, height: int, dx: np.ndarray, dy: np.ndarray) -> np.ndarray:
     """:func:`.compiled.disk_cells`: cells at offsets (dx, dy) from ``cell`` on the map."""
     x = cell % width + dx
     y = cell // width + dy
@@ -143,7 +156,17 @@ def disk_cells(cell, width, height, dx, dy):
     return (y * width + x)[on].astype(np.int64)
 
 
-def observe(cells, passable, known, safe, holders, bit, values, team_seen, accessible):
+def observe(
+    cells: np.ndarray,
+    passable: np.ndarray,
+    known: np.ndarray,
+    safe: np.ndarray,
+    holders: np.ndarray,
+    bit: np.uint16,
+    values: np.ndarray,
+    team_seen: np.ndarray,
+    accessible: np.ndarray,
+) -> tuple[int, int]:
     """:func:`.compiled.observe`: learn ``cells``, take their data, update the team's coverage."""
     new = np.unique(cells[~known[cells]])  # unique: a repeated cell counts once, as in the loop
     known[new] = True
@@ -154,7 +177,9 @@ def observe(cells, passable, known, safe, holders, bit, values, team_seen, acces
     return int(values[new].sum()), int(np.count_nonzero(accessible[first]))
 
 
-def unique_data(holders, values, n_robots, base_bit):
+def unique_data(
+    holders: np.ndarray, values: np.ndarray, n_robots: int, base_bit: np.uint16
+) -> tuple[np.ndarray, int]:
     """:func:`.compiled.unique_data`: data held by one robot alone, and the base's data."""
     h = holders.astype(np.int64)
     base = int(values[(h & int(base_bit)) != 0].sum())
