@@ -34,6 +34,14 @@ def test_physics_body_explores_the_map_with_the_same_brain(small_map):
     again = run(Params(**params), 0)
     assert _strip_timing(again) == _strip_timing(rec)
     assert np.isfinite(rec["movement_per_cell"])
+    assert 0.2 < rec["kinematic_share"] <= 1.0  # fidelity adaptive, the default
+
+
+def test_full_fidelity_is_a_parameter_and_drives_nothing_kinematically(small_map):
+    params = dict(map=small_map, strategy="base", robots=1, connection_time=30, body="physics")
+    rec = run(Params(**params, fidelity="full"), 0)
+    assert rec["params"]["fidelity"] == "full" and rec["kinematic_share"] == 0.0
+    assert rec["completed"]
 
 
 def test_hazard_costs_are_measured_on_the_physics_body_and_unit_on_the_grid():

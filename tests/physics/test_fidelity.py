@@ -1,5 +1,6 @@
 """Fidelity "adaptive": kinematic driving on benign ground, full physics elsewhere."""
 
+import itertools
 import math
 
 import numpy as np
@@ -105,7 +106,7 @@ def test_rough_ground_hands_over_to_full_physics_and_back_without_a_jump():
     rover, modes, _ = drive_across(hazard, ADAPTIVE)
     assert rover.status == "arrived"
     kinds = [k for k, _ in modes]
-    switches = sum(a != b for a, b in zip(kinds, kinds[1:], strict=False))
+    switches = sum(a != b for a, b in itertools.pairwise(kinds))
     assert kinds[0] is True and switches >= 2  # kinematic, full over the band, kinematic again
     on_band = [k for k, x in modes if 9.0 <= x <= 11.0]  # 1 m cells
     assert on_band and not any(on_band)

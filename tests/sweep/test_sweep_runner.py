@@ -211,3 +211,23 @@ def test_a_parameter_of_mixed_types_is_stored_in_the_summary_as_text(tmp_path, f
     from marsbullet.cli.main import main
 
     assert main(["report", str(tmp_path / "out"), "--no-figures"]) == 0  # groups by param.flag
+
+
+def test_the_longest_runs_start_first():
+    from marsbullet.sweep.runner import longest_first
+    from marsbullet.sweep.spec import Task
+
+    def task(key, **params):
+        return Task(key, "explore", "marsbullet.missions.exploration", params, 0)
+
+    tasks = [
+        task("grid", body="grid", strategy="base", robots=1),
+        task("rdv5", body="physics", strategy="rendezvous", robots=5),
+        task("base1", body="physics", strategy="base", robots=1),
+        task("rdv1", body="physics", strategy="rendezvous", robots=1),
+        task("rdv1-again", body="physics", strategy="rendezvous", robots=1),
+    ]
+    order = [t.key for t in longest_first(tasks, "marsbullet.missions.exploration")]
+    assert order == ["base1", "rdv5", "rdv1", "rdv1-again", "grid"]  # ties keep sweep order
+    # a command without a cost estimate keeps the sweep's order
+    assert longest_first(tasks, "marsbullet.missions.drive") == tasks

@@ -13,6 +13,7 @@ import math
 from dataclasses import dataclass
 from typing import Literal
 
+from marsbullet.bodies.physics.kinematic import KINEMATIC_LEVEL
 from marsbullet.core.errors import InputError
 
 MARS_GRAVITY = 3.711  # [m/s^2] ESA fact sheet
@@ -50,7 +51,7 @@ class PhysicsConfig:
     # forward on ground of hazard level <= kinematic_level, with no other body near, is moved
     # kinematically along its path (kinematic.py; docs/physics.md "Fidelity").
     fidelity: Literal["full", "adaptive"] = "full"
-    kinematic_level: int = 1
+    kinematic_level: int = KINEMATIC_LEVEL
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.physics_dt) and 0 < self.physics_dt <= 0.1):

@@ -1,14 +1,16 @@
 """Kinematic driving on benign ground: the physics world's ``fidelity = "adaptive"``.
 
 A rover driving forward along its path on open ground (hazard level <= ``kinematic_level``,
-level 1 by default: relief only, crossed 16 of 16 at full speed in the hazard trials) with no
-other body within ``NEAR_GAP`` does not need contact dynamics: its pose is advanced along the
-path at the controller's rate-limited (v, omega), with its height and attitude from the terrain
-under its support points (wheels and caster). Everywhere else - rough ground, near another
-rover or a station, turning on the spot, any manoeuvre the supervisor commands directly
+3 by default: levels 1-3 are crossed 16 of 16 at full speed in the hazard trials, and the
+kinematic crossings match the physics ones within 1 % of speed and 0.3 degrees of peak tilt)
+with no other body within ``NEAR_GAP`` does not need contact dynamics: its pose is advanced
+along the path at the controller's rate-limited (v, omega), with its height and attitude from
+the terrain under its support points (wheels and caster). Everywhere else - rough ground, near
+another rover or a station, turning on the spot, any manoeuvre the supervisor commands directly
 (backing out, backing off) - it is simulated in full. The state is handed over both ways: on
-entry the PyBullet body is put to sleep (it costs no contacts and no solver rows), on exit it
-is woken at the kinematic pose with the matching base and wheel velocities.
+entry the PyBullet body is taken out of collision and put to sleep (it costs no contacts and
+almost no solver work), on exit it is woken at the kinematic pose with the matching base and
+wheel velocities.
 
 No PyBullet here: the ground test and the terrain pose are plain arithmetic on heights, tested
 without a world (docs/physics.md, "Fidelity").
@@ -23,7 +25,7 @@ import numpy as np
 
 from marsbullet.bodies.physics.frames import Quat, rotate
 
-KINEMATIC_LEVEL = 1  # highest hazard level driven kinematically (relief only, no bumps)
+KINEMATIC_LEVEL = 3  # default highest hazard level driven kinematically (level 4 can strand)
 # [m] another rover or a station this close: full physics. Two footprints (2 x 0.38 m) plus a
 # second of closing at 2 x 0.2 m/s: no contact can begin while either is kinematic, and the
 # supervisor's traffic rules (yield at 1.2 m) act on full-physics rovers.
