@@ -86,6 +86,14 @@ class Planner:
             return kernels.backtrack(self._parent, goal).tolist()
         return path_to(parent_map, goal)
 
+    def targets_by_moves(
+        self, start: int, safe: np.ndarray, targets: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Every ``targets`` cell reachable over ``safe`` (entered, not crossed) and its moves
+        from ``start``, fewest moves first (BFS order, whatever the step costs)."""
+        hits = self._hits[: self._bfs(start, safe, targets, stop=False)].copy()
+        return hits, self._dist[hits].copy()
+
     def reachable(self, start: int, safe: np.ndarray) -> np.ndarray:
         """Flat mask of cells reachable from ``start``."""
         self._bfs(start, safe, self._none, stop=False)

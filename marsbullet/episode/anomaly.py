@@ -51,6 +51,9 @@ class AnomalyEpisode:
         self.time = 0.0  # [s] at the end of the last step
         self.step = -1  # 0-based index of the last step run
         self.predictions: list[Prediction] = []
+        # moves a policy ordered for the next tick, by robot (marsbullet.envs); others decide
+        self.orders: dict[int, tuple[int, int]] = {}
+        self.field: Any = None  # the ground truth, for hooks that score (the brain never sees it)
         self._events: list[Event] = []
 
     def start(self) -> None:
@@ -65,9 +68,13 @@ class AnomalyEpisode:
     def tick(self, tick: int) -> None:
         team, body = self.team, self.body
         step = tick - 1
+        orders, self.orders = self.orders, {}
         for i in range(body.n_robots):
-            x, y = body.location(i)
-            body.command(i, team.decide(i, x, y, body.allowed_moves(i), self.policy_rngs[i]))
+            move = orders.get(i)
+            if move is None:  # the team's own policy (a run command: always)
+                x, y = body.location(i)
+                move = team.decide(i, x, y, body.allowed_moves(i), self.policy_rngs[i])
+            body.command(i, move)
         self.time = body.advance()
         self._observe(step)
         self.step = step

@@ -49,6 +49,8 @@ class ExplorationEpisode:
         brain, body = self.brain, self.body
         command, plan, position = body.command, brain.path, body.position  # hot path: bound once
         brain.begin_tick(tick)
+        if brain.has_orders:  # a policy's (marsbullet.envs); never in a run command
+            brain.carry_out_orders(self.links)
         for _ in range(body.substeps_per_tick):
             for k in brain.active_robots():
                 command(k, plan(k, position(k)))

@@ -78,37 +78,86 @@ def _bound(hooks: Sequence[Hook], name: str) -> list:
     return [getattr(h, name) for h in hooks if getattr(type(h), name, base) is not base]
 
 
-def run_episode(episode: Episode, hooks: Iterable[Hook] = (), max_ticks: int = 10**9) -> Outcome:
-    """Run ``episode`` until its mission terminates or ``max_ticks`` ticks have run."""
-    if max_ticks < 0:
-        raise ValueError(f"max_ticks must be >= 0, got {max_ticks}")
-    hooks = list(hooks)
-    on_start, before, after, on_event, on_end = (_bound(hooks, n) for n in HOOK_NAMES)
-    episode.start()
-    for fn in on_start:
-        fn(episode)
-    drain, step, decide = episode.drain_events, episode.tick, episode.termination
-    _dispatch(episode, drain(), on_event)
-    tick = 0
-    termination = decide()
-    while termination is None:
-        if tick >= max_ticks:
-            termination = Termination.MAX_TICKS
-            break
-        for fn in before:
+class EpisodeRun:
+    """The episode loop, one tick at a time: :func:`run_episode` and the learning environments
+    (:mod:`marsbullet.envs`) both drive it, so there is one loop, whoever steps it.
+
+    ``start()`` puts the robots in place and calls ``on_start``; each ``step()`` runs one tick
+    with its hooks; once the mission terminates or the budget runs out the run ends
+    (``on_end`` is called once) and :attr:`outcome` is set. Both return whether the run goes on.
+    """
+
+    def __init__(self, episode: Episode, hooks: Iterable[Hook] = (), max_ticks: int = 10**9):
+        if max_ticks < 0:
+            raise ValueError(f"max_ticks must be >= 0, got {max_ticks}")
+        self.episode = episode
+        self.hooks = list(hooks)
+        self.max_ticks = max_ticks
+        self.tick = 0  # ticks run so far
+        self.termination: Termination | None = None
+        self.outcome: Outcome | None = None
+        self._started = False
+        on_start, before, after, on_event, on_end = (_bound(self.hooks, n) for n in HOOK_NAMES)
+        self._on_start, self._before, self._after = on_start, before, after
+        self._on_event, self._on_end = on_event, on_end
+
+    @property
+    def running(self) -> bool:
+        """Started and not yet ended."""
+        return self._started and self.outcome is None
+
+    def start(self) -> bool:
+        if self._started:
+            raise RuntimeError("the episode run has already started")
+        self._started = True
+        episode = self.episode
+        episode.start()
+        for fn in self._on_start:
+            fn(episode)
+        # bound once, after on_start (as the loop always did): step() is the grid's hot path
+        self._drain, self._tick = episode.drain_events, episode.tick
+        self._decide = episode.termination
+        _dispatch(episode, self._drain(), self._on_event)
+        return self._go_on(self._decide())
+
+    def step(self) -> bool:
+        """Run one tick; False once the run has ended (then ``outcome`` is set)."""
+        if self.outcome is not None or not self._started:
+            raise RuntimeError("step() on an episode run that is not running")
+        episode, tick = self.episode, self.tick
+        for fn in self._before:
             fn(episode, tick)
         tick += 1
-        step(tick)
-        events = drain()
+        self.tick = tick
+        self._tick(tick)
+        events = self._drain()
         if events:
-            _dispatch(episode, events, on_event)
-        for fn in after:
+            _dispatch(episode, events, self._on_event)
+        for fn in self._after:
             fn(episode, tick)
-        termination = decide()
-    outcome = Outcome(termination, tick)
-    for fn in on_end:
-        fn(episode, outcome)
-    return outcome
+        return self._go_on(self._decide())
+
+    def _go_on(self, termination: Termination | None) -> bool:
+        if termination is None:
+            if self.tick < self.max_ticks:
+                return True
+            termination = Termination.MAX_TICKS
+        self.termination = termination
+        self.outcome = outcome = Outcome(termination, self.tick)
+        for fn in self._on_end:
+            fn(self.episode, outcome)
+        return False
+
+
+def run_episode(episode: Episode, hooks: Iterable[Hook] = (), max_ticks: int = 10**9) -> Outcome:
+    """Run ``episode`` until its mission terminates or ``max_ticks`` ticks have run."""
+    run = EpisodeRun(episode, hooks, max_ticks)
+    going = run.start()
+    step = run.step
+    while going:
+        going = step()
+    assert run.outcome is not None
+    return run.outcome
 
 
 def _dispatch(episode: Episode, events: list[Event], on_event: list) -> None:

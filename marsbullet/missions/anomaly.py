@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from contextlib import ExitStack
 from typing import Any, Literal
 
 import numpy as np
@@ -27,7 +28,7 @@ from marsbullet.brain.anomaly import AnomalyTeam, GradientPolicy, make_estimator
 from marsbullet.core.config import StrictModel
 from marsbullet.core.errors import InputError
 from marsbullet.core.seeding import Streams
-from marsbullet.episode import Hook, run_episode
+from marsbullet.episode import Hook, Outcome
 from marsbullet.episode.anomaly import (
     SCORE_KEYS,
     AnomalyEpisode,
@@ -43,6 +44,7 @@ from marsbullet.fields import (
     FieldMill,
     make_field,
 )
+from marsbullet.missions.prepared import PreparedRun, run_prepared
 
 __all__ = ["SCORE_KEYS", "Params", "run", "score_step", "start_cells"]
 
@@ -324,6 +326,11 @@ def check(params: Params, maps=None) -> None:
 
 
 def run(params: Params, seed: int, hooks: Sequence[Hook] = ()) -> dict[str, Any]:
+    return run_prepared(prepare(params, seed, hooks))
+
+
+def prepare(params: Params, seed: int, hooks: Sequence[Hook] = ()) -> PreparedRun:
+    """Field, team, body and hooks of one run, ready for the episode loop."""
     terrain, p = _terrain(params)
     _check_terrain(p, terrain)
     streams = Streams(seed)
@@ -332,31 +339,77 @@ def run(params: Params, seed: int, hooks: Sequence[Hook] = ()) -> dict[str, Any]
     starts = start_cells(p.robots, p.width, p.height, p.start_radius)
     if terrain is not None:
         starts = nearest_passable(starts, terrain.passable)
-    extra: dict[str, Any] = {}
+    resources = ExitStack()
     if p.body == "physics":
-        return _run_physics(p, terrain, field, devils, starts, streams, seed, hooks)
-    mills = []
-    for i in range(p.robots):
-        off = float(streams.rng("mill", i).uniform(-p.mill_offset, p.mill_offset))
-        mills.append(FieldMill(p.mill_sigma, off, p.mill_gain, p.mill_range))
-    body = GridAnomalyBody(
-        p.width,
-        p.height,
-        starts,
-        field,
-        mills,
-        [streams.rng("sensor", i) for i in range(p.robots)],
-        cell_size=p.cell_size,
-        step_seconds=p.step_seconds,
-        passable=None if terrain is None else terrain.passable,
+        body, extra = _physics_body(p, terrain, field, seed, starts, resources)
+    else:
+        mills = []
+        for i in range(p.robots):
+            off = float(streams.rng("mill", i).uniform(-p.mill_offset, p.mill_offset))
+            mills.append(FieldMill(p.mill_sigma, off, p.mill_gain, p.mill_range))
+        body = GridAnomalyBody(
+            p.width,
+            p.height,
+            starts,
+            field,
+            mills,
+            [streams.rng("sensor", i) for i in range(p.robots)],
+            cell_size=p.cell_size,
+            step_seconds=p.step_seconds,
+            passable=None if terrain is None else terrain.passable,
+        )
+        grid_extra = (
+            {}
+            if terrain is None
+            else {"map_name": terrain.name, "sim_time": round_value(body.step_seconds * p.steps)}
+        )
+
+        def extra() -> dict[str, Any]:
+            return grid_extra
+
+    policy_rngs = [streams.rng("policy", i) for i in range(p.robots)]
+    estimator = _estimator(p)
+    comparable = estimator.strength_model == (
+        "inverse_square" if p.field == "paper" else "image_charge"
     )
-    if terrain is not None:
-        extra = {"map_name": terrain.name, "sim_time": round_value(body.step_seconds * p.steps)}
-    return _run_body(p, body, field, devils, starts, streams, seed, hooks, extra)
+    team = AnomalyTeam(
+        p.robots,
+        GradientPolicy(p.p_random, p.deviation_deg),
+        estimator,
+        p.share,
+        cell_size=p.cell_size,
+        grad_radius=p.grad_radius,
+    )
+    episode = AnomalyEpisode(team, body, policy_rngs, p.steps)
+    episode.field = field  # ground truth, for hooks that score (never read by the brain)
+    recorder = AnomalyRecorder(field, comparable, tracks=p.record_tracks)
+    events = EventLog()
+
+    def record(outcome: Outcome) -> dict[str, Any]:
+        scores = recorder.record()
+        series = scores.pop("series")
+        return {
+            "command": "anomaly",
+            "seed": seed,
+            "params": p.model_dump(mode="json"),
+            "termination": outcome.termination.value,
+            "steps": outcome.ticks,
+            "strength_units": STRENGTH_UNITS[p.field],
+            "strength_comparable": comparable,
+            "devils": [_devil_json(d) for d in devils],
+            "starts": [list(c) for c in starts],
+            **scores,
+            "series": series,
+            "events": events.to_json(),
+            **extra(),
+        }
+
+    return PreparedRun(episode, [recorder, events, *hooks], p.steps, recorder, record, resources)
 
 
-def _run_physics(p, terrain, field, devils, starts, streams, seed, hooks) -> dict[str, Any]:
-    """The same team on PyBullet rovers (imports PyBullet only when asked for)."""
+def _physics_body(p, terrain, field, seed, starts, resources: ExitStack):
+    """The same team on PyBullet rovers (imports PyBullet only when asked for): the body and
+    the physics figures the record adds (read while the world is open)."""
     import time
 
     from marsbullet.bodies.physics.anomaly import PhysicsAnomalyBody, ShiftedClock
@@ -378,66 +431,31 @@ def _run_physics(p, terrain, field, devils, starts, streams, seed, hooks) -> dic
     world_field = ShiftedClock(field, settle)  # mission t = 0 after settling, as on the grid
     config = PhysicsConfig(renderer=False)
     hf = HeightfieldConfig(cell_size=p.cell_size)
-    with PhysicsWorld(terrain, config, seed=seed, heightfield=hf, field=world_field) as world:
-        body = PhysicsAnomalyBody(
-            world,
-            starts,
-            terrain.passable,
-            spec,
-            readings=p.readings,
-            max_speed=p.max_speed,
-            step_timeout=p.step_timeout,
-            settle=settle,
-        )
-        record = _run_body(p, body, field, devils, starts, streams, seed, hooks, {})
-        record.update(
-            {
-                "map_name": terrain.name,
-                "sim_time": round_value(body.sim_time),
-                "distance_driven": round_value(body.distance_driven()),
-                "failed_moves": dict(body.failed_moves),
-                "tipped": sum(r.status == "tipped" for r in body.rovers),
-            }
-        )
-    record["timing"] = {"wall_s": round(time.perf_counter() - wall0, 3)}
-    return record
-
-
-def _run_body(p, body, field, devils, starts, streams, seed, hooks, extra) -> dict[str, Any]:
-    policy_rngs = [streams.rng("policy", i) for i in range(p.robots)]
-    estimator = _estimator(p)
-    comparable = estimator.strength_model == (
-        "inverse_square" if p.field == "paper" else "image_charge"
+    world = resources.enter_context(
+        PhysicsWorld(terrain, config, seed=seed, heightfield=hf, field=world_field)
     )
-    team = AnomalyTeam(
-        p.robots,
-        GradientPolicy(p.p_random, p.deviation_deg),
-        estimator,
-        p.share,
-        cell_size=p.cell_size,
-        grad_radius=p.grad_radius,
+    body = PhysicsAnomalyBody(
+        world,
+        starts,
+        terrain.passable,
+        spec,
+        readings=p.readings,
+        max_speed=p.max_speed,
+        step_timeout=p.step_timeout,
+        settle=settle,
     )
-    episode = AnomalyEpisode(team, body, policy_rngs, p.steps)
-    recorder = AnomalyRecorder(field, comparable, tracks=p.record_tracks)
-    events = EventLog()
-    outcome = run_episode(episode, [recorder, events, *hooks], max_ticks=p.steps)
-    scores = recorder.record()
-    series = scores.pop("series")
-    return {
-        "command": "anomaly",
-        "seed": seed,
-        "params": p.model_dump(mode="json"),
-        "termination": outcome.termination.value,
-        "steps": outcome.ticks,
-        "strength_units": STRENGTH_UNITS[p.field],
-        "strength_comparable": comparable,
-        "devils": [_devil_json(d) for d in devils],
-        "starts": [list(c) for c in starts],
-        **scores,
-        "series": series,
-        "events": events.to_json(),
-        **extra,
-    }
+
+    def extra() -> dict[str, Any]:
+        return {
+            "map_name": terrain.name,
+            "sim_time": round_value(body.sim_time),
+            "distance_driven": round_value(body.distance_driven()),
+            "failed_moves": dict(body.failed_moves),
+            "tipped": sum(r.status == "tipped" for r in body.rovers),
+            "timing": {"wall_s": round(time.perf_counter() - wall0, 3)},
+        }
+
+    return body, extra
 
 
 def summary(record: dict[str, Any]) -> str:

@@ -9,22 +9,24 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from contextlib import ExitStack
 from typing import Any, Literal
 
 import numpy as np
 from pydantic import Field, ValidationInfo, field_validator
 
 from marsbullet.bodies.grid.exploration import GridExplorationBody
-from marsbullet.brain.exploration.mission import ExplorationBrain, ExplorationConfig
+from marsbullet.brain.exploration.mission import ExplorationBrain, ExplorationConfig, Goals
 from marsbullet.brain.planner import Planner
 from marsbullet.core.config import StrictModel
 from marsbullet.core.errors import InputError
 from marsbullet.core.seeding import Streams
-from marsbullet.episode import Hook, run_episode
+from marsbullet.episode import Hook, Outcome
 from marsbullet.episode.exploration import ExplorationEpisode, ExplorationRecorder
 from marsbullet.episode.hooks import EventLog
 from marsbullet.faults.hooks import FaultHook
 from marsbullet.faults.spec import parse_faults
+from marsbullet.missions.prepared import PreparedRun, run_prepared
 from marsbullet.terrain.maps import (
     IMPASSABLE,
     MAX_SIDE,
@@ -207,6 +209,16 @@ def check(params: Params, maps: MapCache | None = None) -> None:
 
 
 def run(params: Params, seed: int, hooks: Sequence[Hook] = ()) -> dict[str, Any]:
+    return run_prepared(prepare(params, seed, hooks))
+
+
+def prepare(
+    params: Params, seed: int, hooks: Sequence[Hook] = (), goals: Goals = "brain"
+) -> PreparedRun:
+    """Terrain, brain, body and hooks of one run, ready for the episode loop.
+
+    ``goals="policy"``: the brain plans no exploration trip by itself; a policy orders them
+    (the learning environments, :mod:`marsbullet.envs`). Everything else is the same run."""
     streams = Streams(seed)
     terrain = build_terrain(params, streams)
     check_terrain(params, terrain)
@@ -227,6 +239,7 @@ def run(params: Params, seed: int, hooks: Sequence[Hook] = ()) -> dict[str, Any]
         frontier=params.frontier,
         replan=params.replan,
         meeting_pair=params.body == "physics",  # a rover fills a cell: meet on two cells
+        goals=goals,
     )
     cell_values = 1 + streams.rng("data_gain").integers(0, 4, size=h * w)  # 1 + randint(0, 3)
     rngs = [streams.rng("frontier", k) for k in range(params.robots)]
@@ -234,8 +247,10 @@ def run(params: Params, seed: int, hooks: Sequence[Hook] = ()) -> dict[str, Any]
     brain = ExplorationBrain(
         passable, costs, params.robots, start, config, cell_values, rngs, accessible
     )
+    hooks = list(hooks)
     if params.faults:
         hooks = [*hooks, FaultHook(parse_faults(params.faults), streams, params.robots)]
+    resources = ExitStack()
     if params.body == "grid":
         body = GridExplorationBody(
             (h, w),
@@ -245,19 +260,34 @@ def run(params: Params, seed: int, hooks: Sequence[Hook] = ()) -> dict[str, Any]
             params.short_range,
             _finite_or_none(params.long_range),
         )
-        record = _run_episode(params, brain, body, hooks, terrain)
+        extra = None
     else:
-        record = _run_physics(params, terrain, brain, hooks, seed)
-    metric = "moves_per_cell_per_robot" if params.metric == "per_robot" else "moves_per_cell_total"
-    return {
-        "command": "explore",
-        "seed": seed,
-        "params": params.model_dump(mode="json"),
-        "map_name": terrain.name,
-        "movement_per_cell": record[metric],
-        **record,
-        **_fault_record(params, brain, hooks),
-    }
+        body, extra = _physics_body(params, terrain, brain, seed, resources)
+    episode = ExplorationEpisode(brain, body, terrain)
+    recorder = ExplorationRecorder(params.record_every)
+    events = EventLog()
+
+    def record(outcome: Outcome) -> dict[str, Any]:
+        rec = recorder.record(episode)
+        rec["events"] = events.to_json()
+        if extra is not None:
+            rec.update(extra())
+        metric = (
+            "moves_per_cell_per_robot" if params.metric == "per_robot" else "moves_per_cell_total"
+        )
+        return {
+            "command": "explore",
+            "seed": seed,
+            "params": params.model_dump(mode="json"),
+            "map_name": terrain.name,
+            "movement_per_cell": rec[metric],
+            **rec,
+            **_fault_record(params, brain, hooks),
+        }
+
+    return PreparedRun(
+        episode, [recorder, events, *hooks], params.max_steps, recorder, record, resources
+    )
 
 
 def _fault_record(params: Params, brain: ExplorationBrain, hooks: Sequence[Hook]) -> dict:
@@ -287,21 +317,9 @@ def _finite_or_none(value: float | None) -> float | None:
     return None if value is None or not math.isfinite(value) else value
 
 
-def _run_episode(
-    params: Params, brain, body, hooks: Sequence[Hook], terrain=None
-) -> dict[str, Any]:
-    """The one loop, with the recorder and the event log as hooks."""
-    episode = ExplorationEpisode(brain, body, terrain)
-    recorder = ExplorationRecorder(params.record_every)
-    events = EventLog()
-    run_episode(episode, [recorder, events, *hooks], max_ticks=params.max_steps)
-    record = recorder.record(episode)
-    record["events"] = events.to_json()
-    return record
-
-
-def _run_physics(params, terrain, brain, hooks, seed) -> dict[str, Any]:
-    """The same brain on PyBullet rovers (imports PyBullet only when asked for)."""
+def _physics_body(params, terrain, brain, seed, resources: ExitStack):
+    """The same brain on PyBullet rovers (imports PyBullet only when asked for): the body, and
+    the physics figures the record adds (read while the world is open)."""
     import resource
     import time
 
@@ -311,40 +329,38 @@ def _run_physics(params, terrain, brain, hooks, seed) -> dict[str, Any]:
     from marsbullet.terrain.heightfield import HeightfieldConfig
 
     t0 = time.perf_counter()
-    with PhysicsWorld(
-        terrain, seed=seed, heightfield=HeightfieldConfig(cell_size=params.cell_size)
-    ) as world:
-        body = PhysicsExplorationBody(
-            world,
-            params.robots,
-            terrain.start_cell(),
-            params.sensing_radius,
-            params.short_range,
-            _finite_or_none(params.long_range),
-            params.line_of_sight,
-            params.radio_line_of_sight,
-        )
-        record = _run_episode(params, brain, body, hooks, terrain)
+    world = resources.enter_context(
+        PhysicsWorld(terrain, seed=seed, heightfield=HeightfieldConfig(cell_size=params.cell_size))
+    )
+    body = PhysicsExplorationBody(
+        world,
+        params.robots,
+        terrain.start_cell(),
+        params.sensing_radius,
+        params.short_range,
+        _finite_or_none(params.long_range),
+        params.line_of_sight,
+        params.radio_line_of_sight,
+    )
+
+    def extra() -> dict[str, Any]:
         stats = brain.stats()
-        record.update(
-            {
-                "sim_time": round(world.time, 3),
-                "tipped": sum(r.status == TIPPED for r in body.rovers),
-                "blocked_events": stats["blocked_events"],
-                "yielded_events": stats["yielded_events"],
-                "lost_unique_data": brain.lost_unique_data(),
-                "distance_driven": round(sum(r.distance for r in body.rovers), 3),
-                "timing": {
-                    "wall_s": round(time.perf_counter() - t0, 3),
-                    # the process's peak so far (a sweep worker's over its earlier runs too:
-                    # --max-tasks-per-child 1 gives one run's own)
-                    "peak_rss_mb": round(
-                        resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, 1
-                    ),
-                },
-            }
-        )
-    return record
+        return {
+            "sim_time": round(world.time, 3),
+            "tipped": sum(r.status == TIPPED for r in body.rovers),
+            "blocked_events": stats["blocked_events"],
+            "yielded_events": stats["yielded_events"],
+            "lost_unique_data": brain.lost_unique_data(),
+            "distance_driven": round(sum(r.distance for r in body.rovers), 3),
+            "timing": {
+                "wall_s": round(time.perf_counter() - t0, 3),
+                # the process's peak so far (a sweep worker's over its earlier runs too:
+                # --max-tasks-per-child 1 gives one run's own)
+                "peak_rss_mb": round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, 1),
+            },
+        }
+
+    return body, extra
 
 
 def summary(record: dict[str, Any]) -> str:

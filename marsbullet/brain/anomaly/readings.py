@@ -30,6 +30,10 @@ class ReadingLog:
             self._cache = np.array(self._rows, dtype=float).reshape(-1, 5)
         return self._cache
 
+    def last(self, n: int) -> np.ndarray:
+        """(<= n, 4) the last ``n`` readings as x, y, t, value (oldest first)."""
+        return self._array()[-n:, :4] if self._rows else np.zeros((0, 4))
+
     @property
     def positions(self) -> np.ndarray:
         """(N, 2) reading positions [m]."""

@@ -46,6 +46,15 @@ class AnomalyTeam:
         gradient = self.robots[robot].grads.gradient_at(x, y)
         return self.policy.choose(gradient, allowed, rng)
 
+    def gradient(self, robot: int, x: float, y: float) -> np.ndarray | None:
+        """Robot ``robot``'s gradient estimate [V/m per m] at (x, y) [m], if it has one."""
+        return self.robots[robot].grads.gradient_at(x, y)
+
+    def recent_readings(self, robot: int, n: int) -> np.ndarray:
+        """(<= n, 4) robot ``robot``'s last ``n`` readings as x [m], y [m], t [s], value [V/m],
+        oldest first."""
+        return self.robots[robot].log.last(n)
+
     def observe(self, robot: int, x: float, y: float, t: float, value: float, step: int) -> None:
         self.robots[robot].observe(x, y, t, value, step)
 

@@ -35,7 +35,19 @@ from marsbullet.brain.exploration.knowledge import DataLedger, MapKnowledge
 from marsbullet.brain.planner import Planner
 
 Strategy = Literal["base", "rendezvous", "none"]
-__all__ = ["BASE", "ExplorationBrain", "ExplorationConfig", "LinkOracle", "Mode", "RobotView"]
+# Who picks an exploring robot's next trip: the brain itself (every run command), or a policy
+# that orders it (the learning environments, marsbullet.envs) — the protocol stays the brain's.
+Goals = Literal["brain", "policy"]
+__all__ = [
+    "BASE",
+    "ExplorationBrain",
+    "ExplorationConfig",
+    "Goals",
+    "LinkOracle",
+    "Mode",
+    "Order",
+    "RobotView",
+]
 
 
 class Mode(Enum):
@@ -80,6 +92,19 @@ class ExplorationConfig:
     # never drive onto one cell (a body where robots fill a cell: physics). The grid keeps the
     # paper's single meeting cell.
     meeting_pair: bool = False
+    # "policy": an exploring robot with no plan waits for an order (:meth:`ExplorationBrain.order`)
+    # instead of planning a trip itself.
+    goals: Goals = "brain"
+
+
+class Order(Enum):
+    """What a policy can ask of an exploring robot; carried out at the start of the next tick."""
+
+    NEAREST = "nearest"  # a trip to the nearest frontier cell (ties: the robot's own stream)
+    GOAL = "goal"  # a trip to a given frontier cell
+    OWN = "own"  # a trip of the brain's own choosing (its frontier policy), if it has none
+    BASE = "base"  # drive to the base station for a transfer (base strategy)
+    MEETING = "meeting"  # request a rendezvous now (rendezvous strategy)
 
 
 @dataclass(frozen=True)
@@ -119,6 +144,8 @@ class RobotState:
     avoid: np.ndarray | None = None  # mask of the cells left out now (None: none ever)
     yields: int = 0  # yields since the robot last entered a cell
     no_plan: bool = False  # its last look for a frontier found none it can reach
+    cells_found: int = 0  # accessible cells it was the first of the team to see
+    delivered: int = 0  # data only it held, handed over in exchanges
 
 
 @dataclass
@@ -175,6 +202,8 @@ class ExplorationBrain:
         self.stranded: list[int] = []  # robots found stranded, in order
         self._to_halt: list[int] = []  # robots the brain took out, for the body to stop
         self.moves_at_first_loss: int | None = None  # team moves when the first robot was lost
+        self._plans_trips = config.goals == "brain"
+        self._orders: dict[int, tuple[Order, int]] = {}  # a policy's, for the next tick
 
     # ------------------------------------------------------------------ queries
 
@@ -287,21 +316,118 @@ class ExplorationBrain:
     # ------------------------------------------------------------------ body interface
 
     def path(self, k: int, position: int) -> deque:
-        """Cells robot k should drive next (plans a new exploration trip if it has none)."""
+        """Cells robot k should drive next (plans a new exploration trip if it has none, unless
+        a policy orders its trips)."""
         r = self.robots[k]
-        if not r.path and r.mode is Mode.EXPLORE:
-            known, safe = r.knowledge.known, self._safe(r, position)
-            if r.avoid is not None:  # a left-out unknown cell is no target either
-                known = known | r.avoid
-            plan = plan_to_frontier(
-                self.planner, position, known, safe, self.config.frontier, r.rng
-            )
-            r.no_plan = not plan
-            if plan:
-                r.path.extend(plan)
-                r.target = plan[-1]
-                r.trips += 1
+        if not r.path and r.mode is Mode.EXPLORE and self._plans_trips:
+            self._plan_trip(r, position, self.config.frontier)
         return r.path
+
+    def _plan_trip(self, r: RobotState, position: int, policy: FrontierPolicy) -> None:
+        known, safe = r.knowledge.known, self._safe(r, position)
+        if r.avoid is not None:  # a left-out unknown cell is no target either
+            known = known | r.avoid
+        plan = plan_to_frontier(self.planner, position, known, safe, policy, r.rng)
+        self._start_trip(r, plan)
+
+    def _start_trip(self, r: RobotState, plan: list[int] | None) -> None:
+        r.no_plan = not plan
+        if plan:
+            r.path.extend(plan)
+            r.target = plan[-1]
+            r.trips += 1
+
+    # ------------------------------------------------------------------ a policy's orders
+
+    def order(self, k: int, order: Order, cell: int = -1) -> None:
+        """Robot k is to carry out ``order`` at the start of the next tick (``cell``: the
+        frontier cell of :attr:`Order.GOAL`). Only an exploring robot takes orders; the
+        protocol (thresholds, partners declining, exchanges) stays the brain's."""
+        if self.robots[k].mode is not Mode.EXPLORE:
+            raise ValueError(f"robot {k} is in mode {self.robots[k].mode.value}, not exploring")
+        self._orders[k] = (order, cell)
+
+    @property
+    def has_orders(self) -> bool:
+        return bool(self._orders)
+
+    def carry_out_orders(self, links: LinkOracle) -> None:
+        """The orders given since the last tick, robot by robot (called as a tick begins)."""
+        orders, self._orders = self._orders, {}
+        tick = self._now
+        for k, (order, cell) in sorted(orders.items()):
+            r = self.robots[k]
+            if r.mode is not Mode.EXPLORE:
+                continue
+            here = links.position(k)
+            if order is Order.BASE:
+                self._go_to_base(r, links, tick)
+            elif order is Order.MEETING:
+                self._request_rendezvous(r, tick, links)
+            elif order is Order.OWN:
+                if not r.path:
+                    self._plan_trip(r, here, self.config.frontier)
+            else:
+                r.path.clear()
+                if order is Order.NEAREST:
+                    self._plan_trip(r, here, "nearest")
+                else:
+                    route = self.planner.route_into(here, cell, self._safe(r, here))
+                    self._start_trip(r, None if route is None else route[1:] or None)
+
+    def frontier_targets(
+        self, k: int, position: int, n: int, spread: int
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Up to ``n`` frontier cells robot k can reach over its known safe cells, nearest
+        first (moves), each at least ``spread`` cells (Chebyshev) from those before it: the
+        cells and their moves from ``position``."""
+        r = self.robots[k]
+        known = r.knowledge.known if r.avoid is None else r.knowledge.known | r.avoid
+        cells, moves = self.planner.targets_by_moves(position, self._safe(r, position), ~known)
+        if cells.size == 0:
+            return cells, moves
+        w = self.shape[1]
+        xs, ys = cells % w, cells // w
+        keep = np.ones(cells.size, dtype=bool)
+        chosen = []
+        while len(chosen) < n:
+            left = np.flatnonzero(keep)
+            if left.size == 0:
+                break
+            i = int(left[0])
+            chosen.append(i)
+            keep &= np.maximum(np.abs(xs - xs[i]), np.abs(ys - ys[i])) >= spread
+        return cells[chosen], moves[chosen]
+
+    def counters_of(self, k: int) -> tuple[int, int, int]:
+        """Robot k's moves, accessible cells it was first to see, unique data it handed over."""
+        r = self.robots[k]
+        return r.moves, r.cells_found, r.delivered
+
+    def can_request(self, k: int) -> bool:
+        """Whether robot k may request a rendezvous now (exploring, not waiting to retry)."""
+        r = self.robots[k]
+        return r.mode is Mode.EXPLORE and self._tick + 1 >= r.retry_at  # the next tick
+
+    def has_plan(self, k: int) -> bool:
+        return bool(self.robots[k].path)
+
+    def plan_length(self, k: int) -> int:
+        return len(self.robots[k].path)
+
+    def obstacle_mask(self, k: int) -> np.ndarray:
+        """(cells,) the impassable cells robot k knows of."""
+        kn = self.robots[k].knowledge
+        return kn.known & ~kn.safe
+
+    def held_values(self, k: int) -> np.ndarray:
+        """(cells,) the data value of each cell whose data robot k holds (0 elsewhere)."""
+        led = self.ledger
+        return np.where((led.holders & led.bit(k)) != 0, led.values, 0)
+
+    def unique_data(self) -> np.ndarray:
+        """(robots,) data each robot alone holds (at risk should it be lost)."""
+        return self.ledger.unique_per_robot()
 
     def entered(self, k: int, cell: int, sensed: np.ndarray) -> None:
         """Robot k moved into ``cell`` and sees ``sensed`` (flat indices) from there."""
@@ -484,6 +610,7 @@ class ExplorationBrain:
             self.accessible,
         )
         self.accessible_seen += new_accessible
+        r.cells_found += new_accessible
         if r.mode is Mode.EXPLORE:  # travelling to a transfer is not exploring
             r.new_data += gained
 
@@ -616,6 +743,10 @@ class ExplorationBrain:
         self.counters.exchanges += 1
         self._last_progress = self._tick
         self._event(EventKind.EXCHANGE, r.rid, BASE if p is None else p.rid)
+        unique = self.ledger.unique_per_robot()  # what each held alone is safe after this
+        r.delivered += int(unique[r.rid])
+        if p is not None:
+            p.delivered += int(unique[p.rid])
         if p is None:
             self.ledger.exchange(r.rid, None)
             r.knowledge.merge(self.base)
