@@ -76,6 +76,71 @@ def bfs(ok, targets, width, height, start, stop_at_targets, gen, g, parent, dist
 
 
 @njit(cache=True)
+def spread_targets(ok, targets, width, height, start, n, spread, reach, gen, g, dist, queue, out):
+    """Up to ``n`` ``targets`` cells (entered, never expanded) reachable from ``start`` over
+    ``ok`` cells, fewest moves first, each at least ``spread`` cells (Chebyshev) from those
+    taken before it, at most ``reach`` moves more than the nearest: written to ``out`` as
+    (cell, moves) rows; returns how many. A BFS that stops early (a learning env asks at every
+    decision); the work buffers are the planner's, with generation stamps as in :func:`bfs`."""
+    head = 0
+    tail = 1
+    queue[0] = start
+    gen[start] = g
+    dist[start] = 0
+    taken = 0
+    limit = width * height  # moves: set at the first hit
+    while head < tail and taken < n:
+        i = queue[head]
+        head += 1
+        if dist[i] >= limit:
+            break
+        for k in range(8):
+            j = _neighbour(i, k, ok, width, height)
+            if j < 0 or gen[j] == g or not (ok[j] or targets[j]):
+                continue
+            gen[j] = g
+            dist[j] = dist[i] + 1
+            if targets[j]:
+                if taken == 0:
+                    limit = dist[j] + reach
+                far = True
+                for t in range(taken):
+                    c = out[t, 0]
+                    if max(abs(c % width - j % width), abs(c // width - j // width)) < spread:
+                        far = False
+                        break
+                if far and taken < n:
+                    out[taken, 0] = j
+                    out[taken, 1] = dist[j]
+                    taken += 1
+                continue
+            queue[tail] = j
+            tail += 1
+    return taken
+
+
+@njit(cache=True)
+def local_view(known, safe, holders, values, bit, width, height, x, y, r, out):
+    """Robot-centred (2r+1)^2 crops into ``out`` (4, 2r+1, 2r+1): known, known impassable,
+    (channel 2 left alone), data held (value / 4); outside the map counts as a known wall."""
+    s = 2 * r + 1
+    for cy in range(s):
+        my = y - r + cy
+        for cx in range(s):
+            mx = x - r + cx
+            if mx < 0 or my < 0 or mx >= width or my >= height:
+                out[0, cy, cx] = 1.0
+                out[1, cy, cx] = 1.0
+                out[3, cy, cx] = 0.0
+                continue
+            i = my * width + mx
+            kn = known[i]
+            out[0, cy, cx] = 1.0 if kn else 0.0
+            out[1, cy, cx] = 1.0 if (kn and not safe[i]) else 0.0
+            out[3, cy, cx] = 0.25 * values[i] if (holders[i] & bit) != 0 else 0.0
+
+
+@njit(cache=True)
 def meeting_bfs(ok, offer_cost, width, height, start):
     """The offered cell minimising max(moves from ``start``, offer_cost); -1 if none reachable.
 

@@ -86,13 +86,19 @@ class Planner:
             return kernels.backtrack(self._parent, goal).tolist()
         return path_to(parent_map, goal)
 
-    def targets_by_moves(
-        self, start: int, safe: np.ndarray, targets: np.ndarray
-    ) -> tuple[np.ndarray, np.ndarray]:
-        """Every ``targets`` cell reachable over ``safe`` (entered, not crossed) and its moves
-        from ``start``, fewest moves first (BFS order, whatever the step costs)."""
-        hits = self._hits[: self._bfs(start, safe, targets, stop=False)].copy()
-        return hits, self._dist[hits].copy()
+    def spread_targets(
+        self, start: int, safe: np.ndarray, targets: np.ndarray, n: int, spread: int, reach: int
+    ) -> np.ndarray:
+        """(<= n, 2) ``targets`` cells reachable over ``safe`` (entered, not crossed) and their
+        moves, nearest first, each ``spread`` cells from those before, within ``reach`` moves
+        more than the nearest (moves whatever the step costs): :func:`kernels.spread_targets`."""
+        self._g += 1
+        out = np.empty((n, 2), dtype=np.int64)
+        got = kernels.spread_targets(
+            safe, targets, self.width, self.height, start, n, spread, reach,
+            self._gen, self._g, self._dist, self._queue, out,
+        )  # fmt: skip
+        return out[:got]
 
     def reachable(self, start: int, safe: np.ndarray) -> np.ndarray:
         """Flat mask of cells reachable from ``start``."""

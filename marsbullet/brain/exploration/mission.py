@@ -376,28 +376,16 @@ class ExplorationBrain:
                     self._start_trip(r, None if route is None else route[1:] or None)
 
     def frontier_targets(
-        self, k: int, position: int, n: int, spread: int
-    ) -> tuple[np.ndarray, np.ndarray]:
-        """Up to ``n`` frontier cells robot k can reach over its known safe cells, nearest
-        first (moves), each at least ``spread`` cells (Chebyshev) from those before it: the
-        cells and their moves from ``position``."""
+        self, k: int, position: int, n: int, spread: int, reach: int
+    ) -> np.ndarray:
+        """(<= n, 2) frontier cells robot k can reach over its known safe cells and their
+        moves from ``position``, nearest first, each at least ``spread`` cells (Chebyshev) from
+        those before it, within ``reach`` moves more than the nearest."""
         r = self.robots[k]
         known = r.knowledge.known if r.avoid is None else r.knowledge.known | r.avoid
-        cells, moves = self.planner.targets_by_moves(position, self._safe(r, position), ~known)
-        if cells.size == 0:
-            return cells, moves
-        w = self.shape[1]
-        xs, ys = cells % w, cells // w
-        keep = np.ones(cells.size, dtype=bool)
-        chosen = []
-        while len(chosen) < n:
-            left = np.flatnonzero(keep)
-            if left.size == 0:
-                break
-            i = int(left[0])
-            chosen.append(i)
-            keep &= np.maximum(np.abs(xs - xs[i]), np.abs(ys - ys[i])) >= spread
-        return cells[chosen], moves[chosen]
+        return self.planner.spread_targets(
+            position, self._safe(r, position), ~known, n, spread, reach
+        )
 
     def counters_of(self, k: int) -> tuple[int, int, int]:
         """Robot k's moves, accessible cells it was first to see, unique data it handed over."""
@@ -415,15 +403,19 @@ class ExplorationBrain:
     def plan_length(self, k: int) -> int:
         return len(self.robots[k].path)
 
-    def obstacle_mask(self, k: int) -> np.ndarray:
-        """(cells,) the impassable cells robot k knows of."""
-        kn = self.robots[k].knowledge
-        return kn.known & ~kn.safe
+    def new_data(self, k: int) -> int:
+        """Data robot k gained since its last transfer (compared with ``connection_time``)."""
+        return self.robots[k].new_data
 
-    def held_values(self, k: int) -> np.ndarray:
-        """(cells,) the data value of each cell whose data robot k holds (0 elsewhere)."""
-        led = self.ledger
-        return np.where((led.holders & led.bit(k)) != 0, led.values, 0)
+    def local_view(self, k: int, x: int, y: int, r: int, out: np.ndarray) -> None:
+        """Robot k's map about (x, y) into ``out`` (4, 2r+1, 2r+1): channel 0 the cells it
+        knows, 1 the impassable ones it knows, 3 the data it holds (cell value / 4); channel 2
+        is left to the caller. Outside the map counts as a known wall."""
+        kn, led = self.robots[k].knowledge, self.ledger
+        h, w = self.shape
+        kernels.local_view(
+            kn.known, kn.safe, led.holders, led.values, led.bit(k), w, h, x, y, r, out
+        )
 
     def unique_data(self) -> np.ndarray:
         """(robots,) data each robot alone holds (at risk should it be lost)."""

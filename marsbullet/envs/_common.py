@@ -1,0 +1,114 @@
+"""What both missions' environments share: the episode they step, bad-input errors, rendering."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping, Sequence
+from typing import Any
+
+import numpy as np
+
+from marsbullet.episode import EpisodeRun, Hook
+from marsbullet.missions.prepared import PreparedRun
+
+
+class ActionError(ValueError):
+    """An action the environment cannot carry out; the message names the agent and action."""
+
+
+def check_action(
+    agent: str, action: Any, live: Sequence[str], mask: np.ndarray | None, meaning: Callable
+) -> int:
+    """``action`` as an int, or :class:`ActionError` naming ``agent`` and ``action``."""
+    if agent not in live:
+        raise ActionError(
+            f"action {action!r} for agent {agent!r}, which is not in agents "
+            f"(agents now: {', '.join(live) or 'none'})"
+        )
+    try:
+        a = int(action)
+    except (TypeError, ValueError):
+        raise ActionError(f"action {action!r} for agent {agent!r} is not an integer") from None
+    if a != action or mask is None or not 0 <= a < mask.size:
+        n = 0 if mask is None else mask.size
+        raise ActionError(f"action {action!r} for agent {agent!r} is outside 0..{n - 1}")
+    if not mask[a]:
+        allowed = [f"{i} ({meaning(i)})" for i in np.flatnonzero(mask)]
+        raise ActionError(
+            f"action {a} ({meaning(a)}) for agent {agent!r} is masked out; allowed now: "
+            + ", ".join(allowed)
+        )
+    return a
+
+
+def next_seed(seed: int | None, last: int | None) -> int:
+    """The run seed of a reset: the one given; else the last one + 1; else fresh entropy."""
+    if seed is not None:
+        return int(seed)
+    if last is not None:
+        return last + 1
+    return int(np.random.SeedSequence().entropy % (2**31))
+
+
+class EpisodeDriver:
+    """One prepared run and the episode loop over it, for an environment to step."""
+
+    def __init__(self, prepared: PreparedRun, render: bool) -> None:
+        self.prepared = prepared
+        self.trace = None
+        if render:
+            from marsbullet.video.trace import TraceWriter
+
+            self.trace = TraceWriter()
+            prepared.hooks.append(self.trace)
+        self.loop: EpisodeRun = prepared.loop()
+        self.record: dict[str, Any] | None = None
+
+    @property
+    def episode(self) -> Any:
+        return self.prepared.episode
+
+    def step(self) -> bool:
+        going = self.loop.step()
+        if not going:
+            self._end()
+        return going
+
+    def start(self) -> bool:
+        going = self.loop.start()
+        if not going:
+            self._end()
+        return going
+
+    def _end(self) -> None:
+        assert self.loop.outcome is not None
+        self.record = self.prepared.record(self.loop.outcome)
+
+    def frame(self, size: tuple[int, int]) -> np.ndarray:
+        """The top view (H, W, 3) uint8 of the run so far (the video renderer's)."""
+        from marsbullet.video.top import TopView
+        from marsbullet.video.trace import Trace
+
+        tw = self.trace
+        assert tw is not None
+        header = dict(tw.header)
+        header.setdefault("ticks", self.loop.tick)
+        header.setdefault("termination", "running")
+        trace = Trace(header, tw.arrays())
+        view = TopView(trace, size)
+        return view.frame(float(trace["time"][-1]))
+
+    def close(self) -> None:
+        self.prepared.close()
+
+
+def agent_names(n: int) -> list[str]:
+    return [f"rover_{k}" for k in range(n)]
+
+
+def split_kwargs(kwargs: Mapping[str, Any], own: Sequence[str]) -> tuple[dict, dict]:
+    """(the environment's own keyword arguments, the mission's Params fields)."""
+    mine = {k: v for k, v in kwargs.items() if k in own}
+    return mine, {k: v for k, v in kwargs.items() if k not in own}
+
+
+__all__ = ["ActionError", "EpisodeDriver", "Hook", "agent_names", "check_action", "next_seed"]
