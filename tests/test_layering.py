@@ -88,6 +88,21 @@ def _hits(found: set[str], forbidden: tuple[str, ...]) -> list[str]:
             ),
         ),
         ("marsbullet.report", ("marsbullet.missions", "marsbullet.bodies", "marsbullet.studies")),
+        # the learning environments sit on top: the simulation never needs their extra
+        *(
+            (root, ("marsbullet.envs", "pettingzoo", "gymnasium"))
+            for root in (
+                "marsbullet.core",
+                "marsbullet.terrain",
+                "marsbullet.brain",
+                "marsbullet.episode",
+                "marsbullet.bodies",
+                "marsbullet.missions",
+                "marsbullet.sweep",
+                "marsbullet.report",
+                "marsbullet.cli",
+            )
+        ),
     ],
 )
 def test_package_does_not_import(root, forbidden):
@@ -98,3 +113,10 @@ def test_the_walk_sees_lazy_and_transitive_imports():
     # missions.exploration imports PyBullet only inside a function, through bodies.physics
     found = imports_of("marsbullet.missions")
     assert "pybullet" in found and "marsbullet.bodies.physics.world" in found
+
+
+def test_envs_wrap_a_missions_prepared_run_and_build_no_body_themselves():
+    # direct imports only: through the missions an env does reach the bodies
+    for path in (PACKAGE / "envs").glob("*.py"):
+        name = f"marsbullet.envs.{path.stem}".removesuffix(".__init__")
+        assert _hits(set(direct_imports(name)), ("pybullet", "marsbullet.bodies")) == [], name
