@@ -1,0 +1,108 @@
+"""Evaluate the trained policy against the brain's base station and rendezvous, and against
+the random policy, on both bodies, through the sweep runner.
+
+    python experiments/learning/evaluate.py [--workers 2] [--bodies grid,physics] [--arms ...]
+
+Writes output/results.csv (one row per run: body, arm, seed, metrics; rows of other bodies or
+arms from earlier calls are kept, so ``--bodies physics --arms random`` can run apart). The grid
+runs use EVAL_SEEDS (maps the policy never trained on); the physics runs use the first
+PHYSICS_SEEDS of them, so every physics run has its grid pair. Then report.py makes the table
+and the figure.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import os
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import settings
+
+from marsbullet.runs import EXTRA_COMMANDS_ENV
+from marsbullet.sweep import map_runs
+from marsbullet.sweep.spec import RunSpec
+
+POLICY_FILE = settings.OUT / "policy.json"
+# label -> (run command, extra params)
+ARMS = {
+    "base station": ("explore", {"strategy": "base"}),
+    "rendezvous": ("explore", {"strategy": "rendezvous"}),
+    "trained": ("explore-policy", {"policy": str(POLICY_FILE)}),
+    "random": ("explore-policy", {"policy": "random"}),
+}
+FIELDS = (
+    "body",
+    "arm",
+    "seed",
+    "completed",
+    "steps",
+    "moves",
+    "movement_per_cell",
+    "data_at_risk",
+    "exchanges",
+)
+
+
+def specs(body: str, seeds: tuple[int, ...]) -> list[tuple[str, RunSpec]]:
+    env = {k: list(v) if isinstance(v, tuple) else v for k, v in settings.ENV.items()}
+    out = []
+    for arm, (command, extra) in ARMS.items():
+        for seed in seeds:
+            params = {**env, **extra, "body": body}
+            out.append((arm, RunSpec(command, params, seed)))
+    return out
+
+
+def row(body: str, arm: str, rec: dict) -> dict:
+    return {
+        "body": body,
+        "arm": arm,
+        "seed": rec["seed"],
+        "completed": rec["completed"],
+        "steps": rec["steps"],
+        "moves": rec["moves"],
+        "movement_per_cell": round(rec["movement_per_cell"], 6),
+        # the paper's risk figure: unique data (held by one robot only), time mean
+        "data_at_risk": round(float(np.mean(rec["mean_unique_data"])), 6),
+        "exchanges": rec["exchanges"],
+    }
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--bodies", default="grid,physics")
+    parser.add_argument("--arms", default=",".join(ARMS), help="comma-separated labels")
+    args = parser.parse_args()
+    arms = args.arms.split(",")
+    if "trained" in arms and not POLICY_FILE.exists():
+        raise SystemExit(f"{POLICY_FILE} is missing: run train.py first")
+    # the policy run command, for this process and the sweep's workers
+    os.environ[EXTRA_COMMANDS_ENV] = "explore-policy=marsbullet.envs.policies"
+    # rows of earlier calls (other bodies or arms) are kept: the physics arms can run apart
+    results = settings.OUT / "results.csv"
+    old = list(csv.DictReader(results.open())) if results.exists() else []
+    rows = [r for r in old if not (r["body"] in args.bodies.split(",") and r["arm"] in arms)]
+    seeds_of = {"grid": settings.EVAL_SEEDS, "physics": settings.PHYSICS_SEEDS}
+    for body in args.bodies.split(","):
+        t0 = time.perf_counter()
+        labelled = [(a, s) for a, s in specs(body, seeds_of[body]) if a in arms]
+        records = map_runs([s for _, s in labelled], workers=args.workers, desc=body)
+        rows += [row(body, arm, rec) for (arm, _), rec in zip(labelled, records, strict=True)]
+        print(f"{body}: {len(records)} runs in {time.perf_counter() - t0:.0f} s", file=sys.stderr)
+    order = {a: i for i, a in enumerate(ARMS)}
+    rows.sort(key=lambda r: (r["body"] != "grid", order[r["arm"]], int(r["seed"])))
+    with open(results, "w", newline="") as fh:
+        writer = csv.DictWriter(fh, fieldnames=FIELDS)
+        writer.writeheader()
+        writer.writerows(rows)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,152 @@
+"""The learning example's table and figure, from output/results.csv and output/policy.json.
+
+    python experiments/learning/report.py
+
+Writes output/table.md (included in docs/learning.md) and output/figure.png. Intervals are
+95 % t-intervals over seeds; differences are paired by seed (same map, same body).
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import sys
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+import numpy as np
+from scipy import stats
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import settings
+
+ARMS = ("base station", "rendezvous", "trained", "random")
+METRICS = (
+    ("movement_per_cell", "moves per cell seen (per robot)"),
+    ("data_at_risk", "data at risk"),
+)
+
+
+def ci(values: list[float]) -> tuple[float, float]:
+    """Mean and the half-width of its 95 % t-interval."""
+    v = np.asarray(values, float)
+    if v.size < 2:
+        return float(v.mean()), float("nan")
+    return float(v.mean()), float(stats.t.ppf(0.975, v.size - 1) * v.std(ddof=1) / np.sqrt(v.size))
+
+
+def main() -> None:
+    rows = list(csv.DictReader((settings.OUT / "results.csv").open()))
+    runs: dict[tuple[str, str], dict[int, dict]] = {}
+    for r in rows:
+        runs.setdefault((r["body"], r["arm"]), {})[int(r["seed"])] = r
+    policy = json.loads((settings.OUT / "policy.json").read_text())
+    bodies = [b for b in ("grid", "physics") if any(k[0] == b for k in runs)]
+    lines = [
+        "| body | arm | runs | completed | moves per cell seen | data at risk | exchanges |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for body in bodies:
+        for arm in ARMS:
+            got = runs.get((body, arm))
+            if not got:
+                continue
+            vals = list(got.values())
+            cells = [f"| {body} | {arm} | {len(vals)} |"]
+            cells.append(f" {sum(v['completed'] == 'True' for v in vals)}/{len(vals)} |")
+            for key, _ in METRICS:
+                m, h = ci([float(v[key]) for v in vals])
+                cells.append(
+                    f" {m:.3f} ± {h:.3f} |"
+                    if key == "movement_per_cell"
+                    else f" {m:.1f} ± {h:.1f} |"
+                )
+            m, _ = ci([float(v["exchanges"]) for v in vals])
+            cells.append(f" {m:.1f} |")
+            lines.append("".join(cells))
+    lines.append("")
+    lines.append("Paired differences (same seed and body), mean ± 95 % interval:")
+    lines.append("")
+    lines.append("| body | comparison | moves per cell seen | data at risk | seeds |")
+    lines.append("|---|---|---|---|---|")
+    for body in bodies:
+        for a, b in (("trained", "random"), ("trained", "rendezvous"), ("trained", "base station")):
+            ra, rb = runs.get((body, a), {}), runs.get((body, b), {})
+            seeds = sorted(set(ra) & set(rb))
+            if not seeds:
+                continue
+            cells = [f"| {body} | {a} − {b} |"]
+            for key, _ in METRICS:
+                m, h = ci([float(ra[s][key]) - float(rb[s][key]) for s in seeds])
+                cells.append(
+                    f" {m:+.3f} ± {h:.3f} |"
+                    if key == "movement_per_cell"
+                    else f" {m:+.1f} ± {h:.1f} |"
+                )
+            cells.append(f" {len(seeds)} |")
+            lines.append("".join(cells))
+    if "physics" in bodies:
+        lines.append("")
+        lines.append("Physics vs grid, same seeds (physics − grid), mean ± 95 % interval:")
+        lines.append("")
+        lines.append("| arm | moves per cell seen | data at risk | seeds |")
+        lines.append("|---|---|---|---|")
+        for arm in ARMS:
+            rp, rg = runs.get(("physics", arm), {}), runs.get(("grid", arm), {})
+            seeds = sorted(set(rp) & set(rg))
+            if not seeds:
+                continue
+            cells = [f"| {arm} |"]
+            for key, _ in METRICS:
+                m, h = ci([float(rp[s][key]) - float(rg[s][key]) for s in seeds])
+                cells.append(
+                    f" {m:+.3f} ± {h:.3f} |"
+                    if key == "movement_per_cell"
+                    else f" {m:+.1f} ± {h:.1f} |"
+                )
+            cells.append(f" {len(seeds)} |")
+            lines.append("".join(cells))
+    lines.append("")
+    lines.append(
+        f"Training: CMA-ES, {policy['generations']} generations × {policy['popsize']}, "
+        f"{policy['evaluations']} candidate evaluations on {len(policy['train_seeds'])} maps, "
+        f"{policy['wall_s'] / 60:.1f} min wall with {policy['workers']} workers; return "
+        f"{policy['start_return']:.1f} (start: the nearest-frontier brain) → "
+        f"{policy['train_return']:.1f}."
+    )
+    (settings.OUT / "table.md").write_text("\n".join(lines) + "\n")
+    print("\n".join(lines))
+
+    fig, axes = plt.subplots(1, 2, figsize=(10, 4))
+    width = 0.8 / max(1, len(bodies))
+    for ax, (key, label) in zip(axes, METRICS, strict=True):
+        for j, body in enumerate(bodies):
+            means, errs, xs = [], [], []
+            for i, arm in enumerate(ARMS):
+                got = runs.get((body, arm))
+                if not got:
+                    continue
+                m, h = ci([float(v[key]) for v in got.values()])
+                means.append(m)
+                errs.append(0 if np.isnan(h) else h)
+                xs.append(i + (j - (len(bodies) - 1) / 2) * width)
+            ax.bar(xs, means, width, yerr=errs, capsize=3, label=f"{body} body")
+        ax.set_xticks(range(len(ARMS)), ARMS)
+        ax.set_ylabel(label)
+        ax.grid(axis="y", alpha=0.3)
+    axes[0].legend()
+    env = settings.ENV
+    fig.suptitle(
+        f"Exploration, {env['robots']} rovers, generated {env['size'][0]}x{env['size'][1]} maps: "
+        "trained policy vs the brain's protocols and a random policy (95 % intervals)",
+        fontsize=9,
+    )
+    fig.tight_layout()
+    fig.savefig(settings.OUT / "figure.png", dpi=110)
+
+
+if __name__ == "__main__":
+    main()
