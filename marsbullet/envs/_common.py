@@ -2,12 +2,12 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
 
-from marsbullet.episode import EpisodeRun, Hook
+from marsbullet.episode import EpisodeRun
 from marsbullet.missions.prepared import PreparedRun
 
 
@@ -105,10 +105,4 @@ def agent_names(n: int) -> list[str]:
     return [f"rover_{k}" for k in range(n)]
 
 
-def split_kwargs(kwargs: Mapping[str, Any], own: Sequence[str]) -> tuple[dict, dict]:
-    """(the environment's own keyword arguments, the mission's Params fields)."""
-    mine = {k: v for k, v in kwargs.items() if k in own}
-    return mine, {k: v for k, v in kwargs.items() if k not in own}
-
-
-__all__ = ["ActionError", "EpisodeDriver", "Hook", "agent_names", "check_action", "next_seed"]
+__all__ = ["ActionError", "EpisodeDriver", "agent_names", "check_action", "next_seed"]

@@ -42,6 +42,8 @@ class AnomalyEnv(ParallelEnv):
     in cells (error before − error after; with no team prediction the error counts as the
     map's diagonal), so an episode's return is (diagonal − final error) / cell size.
 
+    An agent left out of ``actions`` moves by the team's own gradient-following policy.
+
     **Termination**: every agent after ``steps`` steps (the mission's length). No truncation.
 
     Keyword arguments: every field of :class:`marsbullet.missions.anomaly.Params`

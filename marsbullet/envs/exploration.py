@@ -71,12 +71,17 @@ class ExplorationEnv(ParallelEnv):
     to see + ``reward_data`` x data units only it held that it handed over in exchanges −
     ``move_cost`` x its moves.
 
+    An agent left out of ``actions`` keeps its plan. On the physics body a tick is several
+    control periods: a rover whose trip ends within a tick waits for the tick's end for its
+    next goal (the brain, planning itself, would start the next trip at once).
+
     **Termination**: every agent when the mission completes (every accessible cell seen) or
     stalls; an agent alone when its rover is lost or stranded (it leaves ``agents``).
     **Truncation**: every agent at ``max_steps`` ticks.
 
     Keyword arguments: every field of :class:`marsbullet.missions.exploration.Params`
-    (``body="grid" | "physics"``, ``robots``, ``strategy``, ...), and the env's own below.
+    (``body="grid" | "physics"``, ``robots``, ``strategy``, ...), and the env's own below;
+    ``hooks`` serve every episode (pass fresh ones per reset if they keep state).
     """
 
     metadata: ClassVar[dict[str, Any]] = {
