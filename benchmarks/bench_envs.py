@@ -8,6 +8,8 @@ nearest-frontier policy, which gives the same run record (checked here too). Rep
 medians over ``--repeats`` seeds: the brain's time per tick, the env's time per tick, and the
 env's overhead per env step (env time − the ticks it ran at the brain's rate) over the brain's
 tick time. Target: overhead per env step <= 2x the brain's own tick time (5 agents).
+Times are this process's CPU time (``time.process_time``): on a shared machine wall time
+mostly measures the neighbours; the wall-clock ratio is printed too.
 The anomaly env is timed the same way (one env step is one tick there).
 """
 
@@ -33,17 +35,17 @@ def nearest_policy(env: ExplorationEnv, obs: dict) -> dict:
 
 
 def explore_once(kw: dict, seed: int) -> dict:
-    t0 = time.perf_counter()
+    w0, t0 = time.perf_counter(), time.process_time()
     ref = exploration.run(exploration.Params(**kw), seed)
-    t_brain = time.perf_counter() - t0
+    t_brain, w_brain = time.process_time() - t0, time.perf_counter() - w0
     env = ExplorationEnv(**kw)
-    t0 = time.perf_counter()
+    w0, t0 = time.perf_counter(), time.process_time()
     obs, _ = env.reset(seed=seed)
     steps = 0
     while env.agents:
         obs, *_ = env.step(nearest_policy(env, obs))
         steps += 1
-    t_env = time.perf_counter() - t0
+    t_env, w_env = time.process_time() - t0, time.perf_counter() - w0
     same = json.dumps(env.record()) == json.dumps(ref)
     env.close()
     ticks = ref["steps"]
@@ -54,16 +56,17 @@ def explore_once(kw: dict, seed: int) -> dict:
         "brain_tick_ms": 1e3 * tick,
         "env_tick_ms": 1e3 * t_env / ticks,
         "overhead_per_step_in_ticks": (t_env - t_brain) / steps / tick,
+        "wall_ratio": w_env / w_brain,
         "same_record": same,
     }
 
 
 def anomaly_once(kw: dict, seed: int) -> dict:
-    t0 = time.perf_counter()
+    t0 = time.process_time()
     ref = anomaly.run(anomaly.Params(**kw), seed)
-    t_brain = time.perf_counter() - t0
+    t_brain = time.process_time() - t0
     env = AnomalyEnv(**kw)
-    t0 = time.perf_counter()
+    t0 = time.process_time()
     obs, _ = env.reset(seed=seed)
     k = 0
     while env.agents:
@@ -73,7 +76,7 @@ def anomaly_once(kw: dict, seed: int) -> dict:
             acts[a] = allowed[k % len(allowed)]
         k += 1
         obs, *_ = env.step(acts)
-    t_env = time.perf_counter() - t0
+    t_env = time.process_time() - t0
     env.close()
     tick = t_brain / ref["steps"]
     return {
@@ -93,9 +96,9 @@ def main() -> None:
     explore_once({**kw, "map": "random", "size": (20, 20)}, 0)  # compile the kernels
     rows = [explore_once(kw, seed) for seed in range(args.repeats)]
     med = {k: statistics.median(r[k] for r in rows) for k in rows[0] if k != "same_record"}
-    print(f"exploration env, {args.robots} agents, {args.strategy}, rugged 100x100 grid body, ")
-    print(f"medians over {args.repeats} seeds (same record as the run command in every run: ")
-    print(f"{all(r['same_record'] for r in rows)})")
+    print(f"exploration env, {args.robots} agents, {args.strategy}, rugged 100x100 grid body,")
+    same = all(r["same_record"] for r in rows)
+    print(f"CPU times, medians over {args.repeats} seeds (same record as the run command: {same})")
     print("| figure | median | min | max |")
     print("|---|---|---|---|")
     for key, value in med.items():

@@ -1,13 +1,13 @@
 """Evaluate the trained policy against the brain's base station and rendezvous, and against
 the random policy, on both bodies, through the sweep runner.
 
-    python experiments/learning/evaluate.py [--workers 2] [--bodies grid,physics] [--arms ...]
+    python experiments/learning/evaluate.py [--workers 2] [--runs TASK:BODY,...] [--arms ...]
 
-Writes output/results.csv (one row per run: body, arm, seed, metrics; rows of other bodies or
-arms from earlier calls are kept, so ``--bodies physics --arms random`` can run apart). The grid
-runs use EVAL_SEEDS (maps the policy never trained on); the physics runs use the first
-PHYSICS_SEEDS of them, so every physics run has its grid pair. Then report.py makes the table
-and the figure.
+Writes output/results.csv (one row per run: task, body, arm, seed, metrics; rows of other runs
+from earlier calls are kept, so ``--runs 12x12:physics --arms random`` can run apart). Task
+"20x20": the training map size on the grid, EVAL_SEEDS (maps the policy never trained on). Task
+"12x12": smaller maps on both bodies with the same PAIRED_SEEDS, so every physics run has its
+grid pair. Then report.py makes the table and the figure.
 """
 
 from __future__ import annotations
@@ -37,6 +37,7 @@ ARMS = {
     "random": ("explore-policy", {"policy": "random"}),
 }
 FIELDS = (
+    "task",
     "body",
     "arm",
     "seed",
@@ -49,8 +50,17 @@ FIELDS = (
 )
 
 
-def specs(body: str, seeds: tuple[int, ...]) -> list[tuple[str, RunSpec]]:
-    env = {k: list(v) if isinstance(v, tuple) else v for k, v in settings.ENV.items()}
+# task -> (env settings, seeds, bodies): the training-size maps on the grid, and smaller maps
+# run on both bodies with the same seeds (paired)
+TASKS = {
+    "20x20": (settings.ENV, settings.EVAL_SEEDS, ("grid",)),
+    "12x12": (settings.PAIRED_ENV, settings.PAIRED_SEEDS, ("grid", "physics")),
+}
+
+
+def specs(task: str, body: str) -> list[tuple[str, RunSpec]]:
+    env_settings, seeds, _ = TASKS[task]
+    env = {k: list(v) if isinstance(v, tuple) else v for k, v in env_settings.items()}
     out = []
     for arm, (command, extra) in ARMS.items():
         for seed in seeds:
@@ -59,8 +69,9 @@ def specs(body: str, seeds: tuple[int, ...]) -> list[tuple[str, RunSpec]]:
     return out
 
 
-def row(body: str, arm: str, rec: dict) -> dict:
+def row(task: str, body: str, arm: str, rec: dict) -> dict:
     return {
+        "task": task,
         "body": body,
         "arm": arm,
         "seed": rec["seed"],
@@ -77,7 +88,7 @@ def row(body: str, arm: str, rec: dict) -> dict:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--workers", type=int, default=2)
-    parser.add_argument("--bodies", default="grid,physics")
+    parser.add_argument("--runs", default="20x20:grid,12x12:grid,12x12:physics")
     parser.add_argument("--arms", default=",".join(ARMS), help="comma-separated labels")
     args = parser.parse_args()
     arms = args.arms.split(",")
@@ -88,16 +99,17 @@ def main() -> None:
     # rows of earlier calls (other bodies or arms) are kept: the physics arms can run apart
     results = settings.OUT / "results.csv"
     old = list(csv.DictReader(results.open())) if results.exists() else []
-    rows = [r for r in old if not (r["body"] in args.bodies.split(",") and r["arm"] in arms)]
-    seeds_of = {"grid": settings.EVAL_SEEDS, "physics": settings.PHYSICS_SEEDS}
-    for body in args.bodies.split(","):
+    runs = [tuple(item.split(":")) for item in args.runs.split(",")]
+    rows = [r for r in old if not ((r["task"], r["body"]) in runs and r["arm"] in arms)]
+    for task, body in runs:
         t0 = time.perf_counter()
-        labelled = [(a, s) for a, s in specs(body, seeds_of[body]) if a in arms]
+        labelled = [(a, s) for a, s in specs(task, body) if a in arms]
         records = map_runs([s for _, s in labelled], workers=args.workers, desc=body)
-        rows += [row(body, arm, rec) for (arm, _), rec in zip(labelled, records, strict=True)]
-        print(f"{body}: {len(records)} runs in {time.perf_counter() - t0:.0f} s", file=sys.stderr)
+        rows += [row(task, body, arm, rec) for (arm, _), rec in zip(labelled, records, strict=True)]
+        took = time.perf_counter() - t0
+        print(f"{task} {body}: {len(records)} runs in {took:.0f} s", file=sys.stderr)
     order = {a: i for i, a in enumerate(ARMS)}
-    rows.sort(key=lambda r: (r["body"] != "grid", order[r["arm"]], int(r["seed"])))
+    rows.sort(key=lambda r: (r["task"], r["body"], order[r["arm"]], int(r["seed"])))
     with open(results, "w", newline="") as fh:
         writer = csv.DictWriter(fh, fieldnames=FIELDS)
         writer.writeheader()

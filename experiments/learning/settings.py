@@ -19,7 +19,10 @@ ENV = {
 }
 TRAIN_SEEDS = tuple(range(1000, 1006))  # training maps; the evaluation uses others
 EVAL_SEEDS = tuple(range(10))
-PHYSICS_SEEDS = tuple(range(3))  # paired with the same grid seeds
+# The paired grid-vs-physics task: smaller maps, since a physics tick is ~100 control periods
+# of three rovers (a 20x20 map takes minutes per run on the physics body, 12x12 about one).
+PAIRED_ENV = {**ENV, "size": (12, 12), "connection_time": 20.0, "max_steps": 600}
+PAIRED_SEEDS = tuple(range(3))
 GENERATIONS = 40
 POPSIZE = 10
 SIGMA0 = 0.5

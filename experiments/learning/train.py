@@ -1,11 +1,13 @@
 """Train a LinearPolicy for the exploration env on the grid body with CMA-ES (``cma``).
 
     pip install '.[learn]'
-    python experiments/learning/train.py [--generations 30] [--workers 2]
+    python experiments/learning/train.py [--generations 40] [--budget-min 18] [--workers 2]
 
 Writes output/policy.json (the weights, the settings, the wall time) and output/training.csv
-(one row per generation). The objective is the env's own return (docs/learning.md): the sum
-over agents and steps of the rewards, averaged over the training maps.
+(one row per generation). Training stops after ``--generations`` or once ``--budget-min``
+minutes of wall time have passed (the issue's budget: 20 minutes on 2 cores). The objective is
+the env's own return (docs/learning.md): the sum over agents and steps of the rewards, averaged
+over the training maps.
 """
 
 from __future__ import annotations
@@ -13,6 +15,7 @@ from __future__ import annotations
 import argparse
 import csv
 import json
+import resource
 import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
@@ -42,6 +45,7 @@ def main() -> None:
     parser.add_argument("--generations", type=int, default=settings.GENERATIONS)
     parser.add_argument("--popsize", type=int, default=settings.POPSIZE)
     parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--budget-min", type=float, default=18.0)
     args = parser.parse_args()
     settings.OUT.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
@@ -53,7 +57,7 @@ def main() -> None:
     rows = []
     x0_return = mean_return(list(settings.X0))
     with ProcessPoolExecutor(args.workers) as pool:
-        while not es.stop():
+        while not es.stop() and time.perf_counter() - t0 < 60 * args.budget_min:
             xs = es.ask()
             rets = list(pool.map(mean_return, [list(map(float, x)) for x in xs]))
             es.tell(xs, [-r for r in rets])  # cma minimises
@@ -77,6 +81,12 @@ def main() -> None:
         best = list(map(float, es.result.xbest))
         best_return = mean_return(best)
     wall = time.perf_counter() - t0
+    # CPU seconds of this process and its (finished) workers: the machine is shared
+    cpu = sum(
+        getattr(resource.getrusage(who), f)
+        for who in (resource.RUSAGE_SELF, resource.RUSAGE_CHILDREN)
+        for f in ("ru_utime", "ru_stime")
+    )
     with open(settings.OUT / "training.csv", "w", newline="") as fh:
         writer = csv.DictWriter(fh, fieldnames=list(rows[0]))
         writer.writeheader()
@@ -92,10 +102,12 @@ def main() -> None:
         "evaluations": es.countevals,
         "workers": args.workers,
         "wall_s": round(wall, 1),
+        "cpu_s": round(cpu, 1),
+        "budget_min": args.budget_min,
         "cma_version": cma.__version__,
     }
     (settings.OUT / "policy.json").write_text(json.dumps(out, indent=2) + "\n")
-    print(json.dumps({k: out[k] for k in ("train_return", "start_return", "wall_s")}))
+    print(json.dumps({k: out[k] for k in ("train_return", "start_return", "wall_s", "cpu_s")}))
 
 
 if __name__ == "__main__":
