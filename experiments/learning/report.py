@@ -40,13 +40,15 @@ def ci(values: list[float]) -> tuple[float, float]:
 
 def main() -> None:
     rows = list(csv.DictReader((settings.OUT / "results.csv").open()))
+    # "body" below is a (task, body) group: "20x20 grid", "12x12 grid", "12x12 physics"
     runs: dict[tuple[str, str], dict[int, dict]] = {}
     for r in rows:
-        runs.setdefault((r["body"], r["arm"]), {})[int(r["seed"])] = r
+        runs.setdefault((f"{r['task']} {r['body']}", r["arm"]), {})[int(r["seed"])] = r
     policy = json.loads((settings.OUT / "policy.json").read_text())
-    bodies = [b for b in ("grid", "physics") if any(k[0] == b for k in runs)]
+    groups = ("20x20 grid", "12x12 grid", "12x12 physics")
+    bodies = [b for b in groups if any(k[0] == b for k in runs)]
     lines = [
-        "| body | arm | runs | completed | moves per cell seen | data at risk | exchanges |",
+        "| maps, body | arm | runs | completed | moves per cell seen | data at risk | exchanges |",
         "|---|---|---|---|---|---|---|",
     ]
     for body in bodies:
@@ -70,7 +72,7 @@ def main() -> None:
     lines.append("")
     lines.append("Paired differences (same seed and body), mean ± 95 % interval:")
     lines.append("")
-    lines.append("| body | comparison | moves per cell seen | data at risk | seeds |")
+    lines.append("| maps, body | comparison | moves per cell seen | data at risk | seeds |")
     lines.append("|---|---|---|---|---|")
     for body in bodies:
         for a, b in (("trained", "random"), ("trained", "rendezvous"), ("trained", "base station")):
@@ -88,14 +90,16 @@ def main() -> None:
                 )
             cells.append(f" {len(seeds)} |")
             lines.append("".join(cells))
-    if "physics" in bodies:
+    if "12x12 physics" in bodies:
         lines.append("")
-        lines.append("Physics vs grid, same seeds (physics − grid), mean ± 95 % interval:")
+        lines.append(
+            "12x12 maps, physics vs grid, same seeds (physics − grid), mean ± 95 % interval:"
+        )
         lines.append("")
         lines.append("| arm | moves per cell seen | data at risk | seeds |")
         lines.append("|---|---|---|---|")
         for arm in ARMS:
-            rp, rg = runs.get(("physics", arm), {}), runs.get(("grid", arm), {})
+            rp, rg = runs.get(("12x12 physics", arm), {}), runs.get(("12x12 grid", arm), {})
             seeds = sorted(set(rp) & set(rg))
             if not seeds:
                 continue
@@ -138,10 +142,9 @@ def main() -> None:
         ax.set_ylabel(label)
         ax.grid(axis="y", alpha=0.3)
     axes[0].legend()
-    env = settings.ENV
     fig.suptitle(
-        f"Exploration, {env['robots']} rovers, generated {env['size'][0]}x{env['size'][1]} maps: "
-        "trained policy vs the brain's protocols and a random policy (95 % intervals)",
+        f"Exploration, {settings.ENV['robots']} rovers on generated maps: the policy trained on "
+        "the grid vs the brain's protocols and a random policy (95 % intervals over seeds)",
         fontsize=9,
     )
     fig.tight_layout()
