@@ -123,3 +123,29 @@ def test_a_whole_run_is_identical_on_either_backend(monkeypatch, strategy):
 def test_unknown_backend_is_refused():
     with pytest.raises(ValueError, match="unknown kernel backend"):
         load("fortran")  # type: ignore[arg-type]
+
+
+def _spread(k, ok, targets, w, h, start, n, spread, reach):
+    size = w * h
+    gen = np.full(size, 3, dtype=np.int64)
+    dist, queue = np.full(size, -7, dtype=np.int64), np.empty(size, dtype=np.int64)
+    out = np.full((n, 2), -9, dtype=np.int64)
+    got = k.spread_targets(ok, targets, w, h, start, n, spread, reach, gen, 4, dist, queue, out)
+    seen = gen == 4
+    return got, out[:got].tolist(), seen.tolist(), dist[seen].tolist()
+
+
+def test_spread_targets_and_local_view_are_identical():
+    for rng, w, h, ok, targets, start in _maps(7, 200):
+        for n, spread, reach in ((4, 4, 14), (2, 1, 0), (6, 3, 5)):
+            ref = _spread(COMPILED, ok, targets, w, h, start, n, spread, reach)
+            assert _spread(VECTORISED, ok, targets, w, h, start, n, spread, reach) == ref
+        holders = rng.integers(0, 8, size=w * h).astype(np.int64)
+        values = rng.integers(0, 5, size=w * h).astype(np.float64)
+        x, y, r = int(rng.integers(-2, w + 2)), int(rng.integers(-2, h + 2)), 3
+        views = []
+        for k in (COMPILED, VECTORISED):
+            out = np.full((4, 2 * r + 1, 2 * r + 1), 0.5)
+            k.local_view(targets, ok, holders, values, 2, w, h, x, y, r, out)
+            views.append(out)
+        np.testing.assert_array_equal(views[1], views[0])

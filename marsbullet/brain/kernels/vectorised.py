@@ -190,3 +190,99 @@ def unique_data(
     unique = np.zeros(n_robots, dtype=np.int64)
     np.add.at(unique, robot[mine], vals[mine])
     return unique, base
+
+
+# --- the learning envs' kernels: plain Python loops, the compiled ones' arithmetic line for
+# line (a learning env asks once per decision, not per search step, so speed matters less) ----
+def _neighbour(i: int, k: int, ok: np.ndarray, width: int, height: int) -> int:
+    x, y = i % width, i // width
+    nx, ny = x + int(_DX[k]), y + int(_DY[k])
+    if nx < 0 or nx >= width or ny < 0 or ny >= height:
+        return -1
+    if k >= 4 and not (ok[y * width + nx] and ok[ny * width + x]):
+        return -1
+    return ny * width + nx
+
+
+def spread_targets(
+    ok: np.ndarray,
+    targets: np.ndarray,
+    width: int,
+    height: int,
+    start: int,
+    n: int,
+    spread: int,
+    reach: int,
+    gen: np.ndarray,
+    g: int,
+    dist: np.ndarray,
+    queue: np.ndarray,
+    out: np.ndarray,
+) -> int:
+    """:func:`.compiled.spread_targets`: the same BFS, the same rows in ``out``."""
+    head, tail = 0, 1
+    queue[0] = start
+    gen[start] = g
+    dist[start] = 0
+    taken = 0
+    limit = width * height
+    while head < tail and taken < n:
+        i = int(queue[head])
+        head += 1
+        if dist[i] >= limit:
+            break
+        for k in range(8):
+            j = _neighbour(i, k, ok, width, height)
+            if j < 0 or gen[j] == g or not (ok[j] or targets[j]):
+                continue
+            gen[j] = g
+            dist[j] = dist[i] + 1
+            if targets[j]:
+                if taken == 0:
+                    limit = dist[j] + reach
+                far = all(
+                    max(
+                        abs(int(out[t, 0]) % width - j % width),
+                        abs(int(out[t, 0]) // width - j // width),
+                    )
+                    >= spread
+                    for t in range(taken)
+                )
+                if far and taken < n:
+                    out[taken, 0] = j
+                    out[taken, 1] = dist[j]
+                    taken += 1
+                continue
+            queue[tail] = j
+            tail += 1
+    return taken
+
+
+def local_view(
+    known: np.ndarray,
+    safe: np.ndarray,
+    holders: np.ndarray,
+    values: np.ndarray,
+    bit: int,
+    width: int,
+    height: int,
+    x: int,
+    y: int,
+    r: int,
+    out: np.ndarray,
+) -> None:
+    """:func:`.compiled.local_view` with numpy slices: the same crops."""
+    out[0], out[1], out[3] = 1.0, 1.0, 0.0  # outside the map: a known wall
+    x0, y0 = max(x - r, 0), max(y - r, 0)
+    x1, y1 = min(x + r + 1, width), min(y + r + 1, height)
+    if x0 >= x1 or y0 >= y1:
+        return
+    cells = (np.arange(y0, y1)[:, None] * width + np.arange(x0, x1)[None, :]).ravel()
+    kn = np.asarray(known)[cells].astype(bool)
+    sf = np.asarray(safe)[cells].astype(bool)
+    held = (np.asarray(holders)[cells] & bit) != 0
+    block = (slice(y0 - (y - r), y1 - (y - r)), slice(x0 - (x - r), x1 - (x - r)))
+    shape = (y1 - y0, x1 - x0)
+    out[0][block] = np.where(kn, 1.0, 0.0).reshape(shape)
+    out[1][block] = np.where(kn & ~sf, 1.0, 0.0).reshape(shape)
+    out[3][block] = np.where(held, 0.25 * np.asarray(values)[cells], 0.0).reshape(shape)
