@@ -587,8 +587,8 @@ def quick_study_guard(out_dir: str) -> dict:
             n = len(a)
             half = stats.t.ppf(0.975, n - 1) * statistics.stdev(a) / math.sqrt(n)
             mean_a, mean_b = statistics.mean(a), statistics.mean(b) if b else math.nan
-            inside = abs(mean_b - mean_a) <= half
-            ok &= inside
+            inside = bool(abs(mean_b - mean_a) <= half)
+            ok = ok and inside
             rows.append(
                 {
                     "strategy": key[0],
