@@ -9,10 +9,12 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import signal
 import sys
+import threading
 
 from marsbullet import __version__
-from marsbullet.core.errors import InputError
+from marsbullet.core.errors import EXIT_INPUT, InputError
 
 SUBCOMMANDS = ("explore", "anomaly", "reproduce", "sweep", "report", "drive", "render")
 #: Run commands: their flags come from their ``Params``, so building them imports the command's
@@ -59,7 +61,46 @@ def build_parser(argv: list[str] | None = None, full: bool = False) -> argparse.
     return parser
 
 
+class _Stderr:
+    """stderr that never raises: diagnostics must not end a command (a sweep's progress bar on
+    a closed or full stderr would otherwise kill it between two committed runs)."""
+
+    def __init__(self, stream: object) -> None:
+        self._stream = stream
+
+    def write(self, text: str) -> int:
+        try:
+            return self._stream.write(text)  # type: ignore[union-attr]
+        except (OSError, ValueError, AttributeError):
+            return len(text)
+
+    def flush(self) -> None:
+        try:
+            self._stream.flush()  # type: ignore[union-attr]
+        except (OSError, ValueError, AttributeError):
+            pass
+
+    def isatty(self) -> bool:
+        try:
+            return bool(self._stream.isatty())  # type: ignore[union-attr]
+        except (OSError, ValueError, AttributeError):
+            return False
+
+    def fileno(self) -> int:
+        return self._stream.fileno()  # type: ignore[union-attr]
+
+    def __getattr__(self, name: str) -> object:
+        return getattr(self._stream, name)
+
+
+def _on_sigterm(signum: int, frame: object) -> None:
+    # SIGTERM unwinds like Ctrl-C, so temporary output files are removed on the way out
+    raise KeyboardInterrupt
+
+
 def main(argv: list[str] | None = None) -> int:
+    if not isinstance(sys.stderr, _Stderr):
+        sys.stderr = _Stderr(sys.stderr)
     parser = build_parser(argv)
     try:
         args = parser.parse_args(argv)
@@ -69,6 +110,8 @@ def main(argv: list[str] | None = None) -> int:
     if not getattr(args, "handler", None):
         parser.print_help(sys.stderr)
         return 2
+    if args.command != "sweep" and threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGTERM, _on_sigterm)  # a sweep has its own shutdown (docs/sweeps.md)
     try:
         return int(args.handler(args) or 0)
     except InputError as exc:
@@ -77,6 +120,14 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         sys.stderr.write("interrupted\n")
         return 130
+    except OSError as exc:  # the environment, not the code: stdout closed or full, a disk, ...
+        where = f" ({exc.filename})" if getattr(exc, "filename", None) else ""
+        reason = exc.strerror or str(exc) or type(exc).__name__
+        sys.stderr.write(f"marsbullet {args.command}: error: {reason}{where}\n")
+        return EXIT_INPUT
+    finally:
+        if args.command != "sweep" and threading.current_thread() is threading.main_thread():
+            signal.signal(signal.SIGTERM, signal.SIG_DFL)
 
 
 if __name__ == "__main__":

@@ -34,7 +34,8 @@ from pydantic.fields import FieldInfo
 
 from marsbullet.cli.outputs import add_video_arguments, check_outputs, traced_run
 from marsbullet.core.config import validate
-from marsbullet.core.errors import InputError
+from marsbullet.core.errors import EXIT_PARTIAL, InputError
+from marsbullet.core.stdio import check_stdout
 from marsbullet.runs import check_seed, dumps, get_command
 
 SYNTAX = """\
@@ -448,11 +449,16 @@ class RunCLI:
             only_with_errors(model, params, flags)
             command.check(params)  # what the run checks before simulating (maps, --gui, ...)
             check_outputs(args)
-            record = traced_run(command.module.run, params, args.seed, args)
+            check_stdout()  # a closed or full stdout would lose the record after the run
+            done = traced_run(command.module.run, params, args.seed, args)
         except InputError as exc:  # also what the run finds later, e.g. a malformed map file
             raise as_flag(exc, model, flags, self.internal) from None
+        record = done.record
         if args.json:
             sys.stdout.write(dumps(record) + "\n")
         else:
             sys.stdout.write(command.summary(record).rstrip() + "\n")
-        return 0
+        sys.stdout.flush()
+        for line in done.failures:  # the record is out; say what is missing, in one line each
+            sys.stderr.write(f"marsbullet {self.name}: error: {line} (the run finished)\n")
+        return EXIT_PARTIAL if done.failures else 0

@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 import sys
 
+from marsbullet.core.errors import EXIT_PARTIAL
+
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser(
@@ -80,4 +82,9 @@ def _handle(args: argparse.Namespace) -> int:
         keep_traces=args.keep_traces,
     )
     sys.stderr.write(result.line() + "\n")
+    if result.partial:  # every run is committed; say once which output is missing
+        first, n = result.output_errors[0], len(result.output_errors)
+        more = f" (and {n - 1} more)" if n > 1 else ""
+        sys.stderr.write(f"marsbullet sweep: error: --keep-traces: {first}{more}\n")
+        return EXIT_PARTIAL
     return 0

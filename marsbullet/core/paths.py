@@ -1,13 +1,33 @@
-"""Output paths checked before any work: a folder that cannot be made or a file that cannot be
-written is an :class:`InputError` naming the option (``--out``, ``--trace``), not a traceback
-after the run."""
+"""Paths checked before any work, and files written so that nothing half-done is ever seen.
+
+* :func:`writable_dir`, :func:`writable_file`: an output that cannot be written (a folder that
+  cannot be made, a special file such as ``/dev/full`` or a FIFO, a full disk) is an
+  :class:`InputError` naming the option (``--out``, ``--trace``) before the run, not a traceback
+  after it.
+* :func:`temporary_name`, :func:`atomic_output`, :func:`atomic_write`: every output file is
+  written under a temporary name in its own folder (``.<name>.tmp-<pid><suffix>``) and renamed
+  over the final name only when complete. The temporary file is removed on every exit path but a
+  kill; :func:`clean_stale` removes what a killed process (a pid no longer alive) left behind.
+* :func:`regular_input`: an input path that must be a regular file (a FIFO would block for ever,
+  a device never ends), refused with a message that says what it is.
+"""
 
 from __future__ import annotations
 
+import contextlib
 import os
+import re
+import stat
+from collections.abc import Iterator
 from pathlib import Path
 
 from marsbullet.core.errors import InputError
+
+#: Free space an output's folder must have before a run starts [bytes]: the size class of a trace
+#: or a video (both well under this for the runs the limits allow; see docs/video.md).
+MIN_FREE = 16 * 1024**2
+
+_TMP = re.compile(r"^\..+\.tmp-(\d+)(\.[^.]*)?$")
 
 
 def _reason(exc: OSError) -> str:
@@ -20,6 +40,18 @@ def _blocking_file(path: Path) -> Path | None:
         if p.exists():
             return None if p.is_dir() else p
     return None
+
+
+def _kind(mode: int) -> str:
+    if stat.S_ISFIFO(mode):
+        return "a FIFO"
+    if stat.S_ISCHR(mode) or stat.S_ISBLK(mode):
+        return "a device"
+    if stat.S_ISSOCK(mode):
+        return "a socket"
+    if stat.S_ISDIR(mode):
+        return "a folder"
+    return "not a regular file"
 
 
 def _probe(folder: Path, flag: str) -> None:
@@ -36,9 +68,24 @@ def _probe(folder: Path, flag: str) -> None:
         pass
 
 
-def writable_dir(path: str | os.PathLike[str], flag: str) -> Path:
-    """Make sure folder ``path`` exists (creating it) and can be written; InputError naming
-    ``flag`` otherwise."""
+def _check_free(folder: Path, flag: str, need: int) -> None:
+    try:
+        st = os.statvfs(folder)
+    except OSError:
+        return  # no statvfs here: the write itself will tell
+    free = st.f_bavail * st.f_frsize
+    if free < need:
+        raise InputError(
+            flag,
+            f"{folder} has {free / 1024**2:.1f} MB free; at least {need / 1024**2:.0f} MB needed",
+        )
+
+
+def writable_dir(path: str | os.PathLike[str], flag: str, min_free: int = 0) -> Path:
+    """Make sure folder ``path`` exists (creating it), can be written and has ``min_free`` bytes
+    free; InputError naming ``flag`` otherwise."""
+    if str(path).strip() == "":
+        raise InputError(flag, "expected a folder name, got an empty string")
     p = Path(path)
     if p.exists() and not p.is_dir():
         raise InputError(flag, f"{p} exists and is not a folder")
@@ -50,16 +97,132 @@ def writable_dir(path: str | os.PathLike[str], flag: str) -> Path:
     except OSError as exc:
         raise InputError(flag, f"cannot create {p}: {_reason(exc)}") from None
     _probe(p, flag)
+    if min_free:
+        _check_free(p, flag, min_free)
     return p
 
 
-def writable_file(path: str | os.PathLike[str], flag: str) -> Path:
-    """Make sure file ``path`` can be written (its folder is created); InputError naming
-    ``flag`` otherwise. The file itself is not created."""
-    p = Path(path)
+def writable_file(path: str | os.PathLike[str], flag: str, min_free: int = MIN_FREE) -> Path:
+    """Make sure file ``path`` can be written: not a folder or a special file (``/dev/full``, a
+    FIFO), its folder created, writable and with ``min_free`` bytes free; InputError naming
+    ``flag`` otherwise. The file itself is not created, and stale temporary files of killed
+    writers in its folder are removed."""
     if str(path).strip() == "":
-        raise InputError(flag, "expected a file name")
-    if p.is_dir():
+        raise InputError(flag, "expected a file name, got an empty string")
+    p = Path(path)
+    try:
+        mode = p.stat().st_mode
+    except FileNotFoundError:
+        mode = None
+    except OSError as exc:
+        raise InputError(flag, f"cannot use {p}: {_reason(exc)}") from None
+    if mode is not None and stat.S_ISDIR(mode):
         raise InputError(flag, f"{p} is a folder, not a file")
-    writable_dir(p.parent if str(p.parent) else Path("."), flag)
+    if mode is not None and not stat.S_ISREG(mode):
+        raise InputError(flag, f"{p} is {_kind(mode)}: give a regular file name")
+    folder = p.parent if str(p.parent) else Path(".")
+    writable_dir(folder, flag, min_free)
+    clean_stale(folder)
     return p
+
+
+def regular_input(path: str | os.PathLike[str], flag: str, what: str = "file") -> Path:
+    """``path`` exists and is a regular file (InputError naming ``flag``, saying what it is
+    instead: missing, a folder, a FIFO, a device)."""
+    p = Path(path)
+    try:
+        mode = p.stat().st_mode
+    except FileNotFoundError:
+        raise InputError(flag, f"{what} not found: {path}") from None
+    except OSError as exc:
+        raise InputError(flag, f"cannot read {path}: {_reason(exc)}") from None
+    if not stat.S_ISREG(mode):
+        raise InputError(flag, f"{path} is {_kind(mode)}, not a {what}")
+    return p
+
+
+# -- temporary names ---------------------------------------------------------------------------
+
+
+def temporary_name(path: str | os.PathLike[str]) -> Path:
+    """Where ``path`` is written before it is complete: ``.<name>.tmp-<pid><suffix>`` in the same
+    folder (same file system, so the rename is atomic; the suffix kept for tools that read it)."""
+    p = Path(path)
+    return p.with_name(f".{p.name}.tmp-{os.getpid()}{p.suffix}")
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True  # someone else's live process
+    return True
+
+
+def clean_stale(folder: str | os.PathLike[str], everyone: bool = False) -> int:
+    """Remove temporary files (:func:`temporary_name`) in ``folder`` left by writers that were
+    killed: those whose pid is not alive (``everyone``: all of them, for a folder this process
+    holds locked). Returns how many were removed."""
+    removed = 0
+    try:
+        entries = list(os.scandir(folder))
+    except OSError:
+        return 0
+    for entry in entries:
+        m = _TMP.match(entry.name)
+        if not m or not entry.is_file(follow_symlinks=False):
+            continue
+        pid = int(m.group(1))
+        if everyone or (pid != os.getpid() and not _alive(pid)):
+            with contextlib.suppress(OSError):
+                os.unlink(entry.path)
+                removed += 1
+    return removed
+
+
+def _fsync_dir(folder: Path) -> None:
+    fd = os.open(folder, os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
+@contextlib.contextmanager
+def atomic_output(
+    path: str | os.PathLike[str], sync: bool = False, sync_dir: bool | None = None
+) -> Iterator[Path]:
+    """Yield a temporary path to write ``path``'s content to; on success it is renamed over
+    ``path`` (``sync``: the file fsynced first; ``sync_dir``, default ``sync``: the folder after,
+    making the rename durable), on any error or exception it is removed, so ``path`` holds either
+    its old content or the whole new one."""
+    final = Path(path)
+    tmp = temporary_name(final)
+    try:
+        yield tmp
+        if sync:
+            fd = os.open(tmp, os.O_RDONLY)
+            try:
+                os.fsync(fd)
+            finally:
+                os.close(fd)
+        os.replace(tmp, final)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            tmp.unlink()
+        raise
+    if sync if sync_dir is None else sync_dir:
+        _fsync_dir(final.parent)
+
+
+def atomic_write(
+    path: str | os.PathLike[str], data: bytes, sync: bool = True, sync_dir: bool = True
+) -> None:
+    """Write ``data`` to ``path`` so that readers see the old file or the whole new one
+    (``sync``: the file fsynced; ``sync_dir``: the rename made durable too)."""
+    final = Path(path)
+    final.parent.mkdir(parents=True, exist_ok=True)
+    with atomic_output(final, sync=sync, sync_dir=sync and sync_dir) as tmp, open(tmp, "wb") as fh:
+        fh.write(data)

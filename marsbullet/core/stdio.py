@@ -69,3 +69,27 @@ def c_stdout_to_stderr() -> Iterator[None]:
         return
     with _fd_pointed_at(1, 2):  # fd 1: the C-level stdout, whatever sys.stdout has become
         yield
+
+
+def _is_dev_full(st: os.stat_result) -> bool:
+    import stat
+
+    return stat.S_ISCHR(st.st_mode) and st.st_rdev == os.makedev(1, 7)
+
+
+def check_stdout(fd: int = 1, name: str = "stdout") -> None:
+    """Before a run: its result can be printed on ``fd`` (open for writing, not ``/dev/full``);
+    InputError naming ``name`` otherwise, so a run is never computed only to be lost."""
+    import fcntl
+
+    from marsbullet.core.errors import InputError
+
+    try:
+        st = os.fstat(fd)
+        flags = fcntl.fcntl(fd, fcntl.F_GETFL)
+    except OSError:
+        raise InputError(name, "is closed: the result could not be printed") from None
+    if flags & os.O_ACCMODE == os.O_RDONLY:
+        raise InputError(name, "is not open for writing: the result could not be printed")
+    if _is_dev_full(st):
+        raise InputError(name, "is /dev/full: the result could not be printed")

@@ -64,19 +64,30 @@ class Outcome:
     elapsed_s: float
     cpu_s: float
     worker: str
+    #: an output of a finished run that could not be written (its kept trace): the run is still
+    #: ``ok`` and its record kept; the sweep exits "partial" (docs/sweeps.md)
+    output_error: str | None = None
 
 
 def _worker_id() -> str:
     return f"{socket.gethostname()}:{os.getpid()}"
 
 
-def _run_module(task: Task) -> dict[str, Any]:
+def _run_module(task: Task) -> tuple[dict[str, Any], str | None]:
+    """The run's record, and why its trace could not be kept (None if it was, or none asked)."""
     if task.trace_dir is None:
-        return run_module(task.module, task.params, task.seed)
+        return run_module(task.module, task.params, task.seed), None
     from marsbullet.video.trace import TraceWriter  # only sweeps that keep traces pay for it
 
-    writer = TraceWriter(Path(task.trace_dir) / f"{task.key}.npz")
-    return run_module(task.module, task.params, task.seed, hooks=[writer])
+    writer = TraceWriter()  # saved after the run: a trace that cannot be written loses no run
+    record = run_module(task.module, task.params, task.seed, hooks=[writer])
+    path = Path(task.trace_dir) / f"{task.key}.npz"
+    try:
+        writer.save(path)
+    except Exception as exc:
+        reason = getattr(exc, "strerror", None) or str(exc).strip() or type(exc).__name__
+        return record, f"trace not written to {path}: {reason}"
+    return record, None
 
 
 def _with_alarm(fn: Callable[[], T], timeout: float) -> T:
@@ -156,8 +167,9 @@ def execute_task(task: Task, timeout: float | None = None, hard_exit: bool = Tru
     wall, cpu = time.perf_counter(), time.process_time()
     record: dict[str, Any] | None = None
     error: str | None = None
+    output_error: str | None = None
     try:
-        record = call_with_deadline(lambda: _run_module(task), timeout, hard_exit)
+        record, output_error = call_with_deadline(lambda: _run_module(task), timeout, hard_exit)
         status = "ok"
     except RunTimeout as exc:
         status, error = "timeout", str(exc)
@@ -171,6 +183,7 @@ def execute_task(task: Task, timeout: float | None = None, hard_exit: bool = Tru
         elapsed_s=time.perf_counter() - wall,
         cpu_s=time.process_time() - cpu,
         worker=_worker_id(),
+        output_error=output_error,
     )
 
 
@@ -178,4 +191,4 @@ def execute_raising(
     task: Task, timeout: float | None = None, hard_exit: bool = True
 ) -> dict[str, Any]:
     """Run ``task`` and return its record; a failing run raises (``map_runs`` semantics)."""
-    return call_with_deadline(lambda: _run_module(task), timeout, hard_exit)
+    return call_with_deadline(lambda: _run_module(task), timeout, hard_exit)[0]

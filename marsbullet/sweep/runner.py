@@ -21,7 +21,7 @@ from pathlib import Path
 from tqdm import tqdm
 
 from marsbullet.core.errors import InputError
-from marsbullet.core.paths import writable_dir
+from marsbullet.core.paths import MIN_FREE, writable_dir
 from marsbullet.sweep.backends import BACKENDS, run_dask, run_inline, run_local
 from marsbullet.sweep.execute import Outcome
 from marsbullet.sweep.spec import Task
@@ -39,6 +39,12 @@ class SweepResult:
     redone: dict[str, int]  # state before -> count (partial, corrupt, failed)
     statuses: Counter = field(default_factory=Counter)  # of the runs done now
     elapsed_s: float = 0.0
+    output_errors: list[str] = field(default_factory=list)  # finished runs missing an output
+
+    @property
+    def partial(self) -> bool:
+        """Every run is kept but some output (a kept trace) could not be written."""
+        return bool(self.output_errors)
 
     @property
     def ran(self) -> int:
@@ -48,6 +54,8 @@ class SweepResult:
         parts = [f"{self.total} runs", f"{self.skipped} already done", f"{self.ran} run now"]
         parts += [f"{n} {s}" for s, n in sorted(self.statuses.items())]
         parts += [f"{n} {s} redone" for s, n in sorted(self.redone.items()) if n]
+        if self.output_errors:
+            parts.append(f"{len(self.output_errors)} traces not written")
         return f"{self.out}: " + ", ".join(parts) + f" ({self.elapsed_s:.1f} s)"
 
 
@@ -100,6 +108,8 @@ def run_sweep(
     root = Path(out)
     _check_out(root)
     writable_dir(root, "--out")
+    if keep_traces:  # before any run: a trace folder that cannot be made would lose every trace
+        writable_dir(root / "traces", "--keep-traces", MIN_FREE)
     store = ResultStore(root)
     lock = store.lock()
     try:
@@ -199,6 +209,8 @@ def _run_locked(
             store.write(task, outcome)
             rows[task.key] = summary_row(task, outcome)
             result.statuses[outcome.status] += 1
+            if outcome.output_error:
+                result.output_errors.append(outcome.output_error)
             bar.update()
             failed = result.ran - result.statuses["ok"]
             if failed:
@@ -214,6 +226,7 @@ def _run_locked(
             "pid": os.getpid(),
             "sweep": {"name": sweep.name, "sha256": digest},
             "statuses": dict(result.statuses),
+            "output_errors": len(result.output_errors),
             "skipped": result.skipped,
             "elapsed_s": round(result.elapsed_s, 3),
         }

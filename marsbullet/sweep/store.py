@@ -36,6 +36,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from marsbullet.core.errors import InputError
+from marsbullet.core.paths import atomic_write
 from marsbullet.sweep.execute import Outcome
 from marsbullet.sweep.spec import Task, canonical_json
 
@@ -47,30 +48,6 @@ JSON_COLUMNS_META = b"marsbullet.json_columns"
 
 
 # -- files -------------------------------------------------------------------------------------
-
-
-def atomic_write(path: Path, data: bytes, sync_dir: bool = True) -> None:
-    """Write ``data`` to ``path`` so that readers see the old file or the whole new one.
-
-    ``sync_dir`` also makes the rename itself durable (needed once per commit, not per file).
-    """
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
-    with open(tmp, "wb") as fh:
-        fh.write(data)
-        fh.flush()
-        os.fsync(fh.fileno())
-    os.replace(tmp, path)
-    if sync_dir:
-        _fsync_dir(path.parent)
-
-
-def _fsync_dir(folder: Path) -> None:
-    fd = os.open(folder, os.O_RDONLY)
-    try:
-        os.fsync(fd)
-    finally:
-        os.close(fd)
 
 
 def _sha256(data: bytes) -> str:
@@ -108,6 +85,8 @@ def run_row(task: Task, outcome: Outcome) -> dict[str, Any]:
         "cpu_s": outcome.cpu_s,
         "worker": outcome.worker,
     }
+    if outcome.output_error:  # only then: the layout of every other run stays as it was
+        row["output_error"] = outcome.output_error
     row.update(flatten(task.params, PARAM_PREFIX))
     for column, value in flatten(outcome.record or {}).items():
         # A record field named like an identity column is kept, under "record.".
@@ -165,6 +144,7 @@ def from_commit(commit: dict[str, Any]) -> tuple[Task, Outcome]:
         commit["elapsed_s"],
         commit["cpu_s"],
         commit["worker"],
+        commit.get("output_error"),
     )
     return task, outcome
 
@@ -242,9 +222,11 @@ class ResultStore:
     def clean_temporaries(self) -> int:
         """Remove temporary files a killed writer left behind (never a committed file)."""
         removed = 0
-        for tmp in self.root.glob("**/.*.tmp-*"):
-            tmp.unlink(missing_ok=True)
-            removed += 1
+        # older versions wrote traces as <key>.npz.part before the rename
+        for tmp in (*self.root.glob("**/.*.tmp-*"), *self.root.glob("traces/*.part")):
+            if tmp.is_file():
+                tmp.unlink(missing_ok=True)
+                removed += 1
         return removed
 
     # writing
@@ -272,6 +254,8 @@ class ResultStore:
             "record": outcome.record,
             "parquet_sha256": _sha256(data),
         }
+        if outcome.output_error:
+            commit["output_error"] = outcome.output_error
         commit["sha256"] = _sha256(canonical_json(commit).encode("utf-8"))
         atomic_write(self.json_path(task.key), (canonical_json(commit) + "\n").encode("utf-8"))
 

@@ -98,31 +98,59 @@ def make_renderer(trace: Trace, view: View, size: tuple[int, int], **kw) -> Call
     raise InputError("--view", f"must be one of {', '.join(VIEWS)}, got {view!r}")
 
 
+#: Containers that hold H.264 video, by file extension, as ffmpeg names them (``-f``): the format
+#: is resolved from the name before any run, and given to ffmpeg explicitly, so the temporary
+#: name the video is written under cannot change it.
+CONTAINERS = {".mp4": "mp4", ".m4v": "mp4", ".mov": "mov", ".mkv": "matroska"}
+
+
+def video_format(path: str | Path, flag: str = "--out") -> str:
+    """The ffmpeg container for video file ``path`` (InputError naming ``flag`` if the name
+    gives none ffmpeg can write H.264 to)."""
+    suffix = Path(path).suffix.lower()
+    if suffix not in CONTAINERS:
+        known = ", ".join(CONTAINERS)
+        raise InputError(flag, f"cannot tell a video format from {str(path)!r}: end it in {known}")
+    return CONTAINERS[suffix]
+
+
 def write_mp4(path: str | Path, frames: Iterator[np.ndarray], size: tuple[int, int], fps: float):
-    """Encode RGB frames of ``size`` (W, H, both even) to H.264/yuv420p MP4 at ``path``."""
+    """Encode RGB frames of ``size`` (W, H, both even) to H.264/yuv420p at ``path`` (its
+    container from the extension, :func:`video_format`).
+
+    The video is written under a temporary name and renamed only when ffmpeg has finished it: a
+    run that fails or is interrupted leaves no truncated file under the final name.
+    """
     import imageio_ffmpeg
 
+    from marsbullet.core.paths import atomic_output
+
     path = Path(path)
+    container = video_format(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    writer = imageio_ffmpeg.write_frames(
-        str(path),
-        size,
-        fps=fps,
-        codec="libx264",
-        pix_fmt_in="rgb24",
-        pix_fmt_out="yuv420p",
-        macro_block_size=1,
-        ffmpeg_log_level="error",
-        output_params=X264_PARAMS,
-    )
-    writer.send(None)  # start ffmpeg
-    n = 0
-    try:
-        for frame in frames:
-            writer.send(np.ascontiguousarray(frame))
-            n += 1
-    finally:
-        writer.close()
+    with atomic_output(path) as tmp:
+        # "file:" + an absolute path: ffmpeg never reads a name as a protocol or an option
+        writer = imageio_ffmpeg.write_frames(
+            "file:" + str(tmp.resolve()),
+            size,
+            fps=fps,
+            codec="libx264",
+            pix_fmt_in="rgb24",
+            pix_fmt_out="yuv420p",
+            macro_block_size=1,
+            ffmpeg_log_level="error",
+            output_params=[*X264_PARAMS, "-f", container],
+        )
+        writer.send(None)  # start ffmpeg
+        n = 0
+        try:
+            for frame in frames:
+                writer.send(np.ascontiguousarray(frame))
+                n += 1
+        finally:
+            writer.close()
+        if not tmp.is_file() or tmp.stat().st_size == 0:
+            raise OSError(f"ffmpeg wrote nothing to {path}")
     return n
 
 

@@ -42,6 +42,7 @@ from typing import Any
 import numpy as np
 
 from marsbullet.brain.events import BASE, Event, EventKind
+from marsbullet.core.paths import atomic_output
 from marsbullet.episode.loop import Episode, Hook, Outcome
 
 FORMAT = "marsbullet-trace"
@@ -316,10 +317,10 @@ def save_trace(path: str | Path, header: dict[str, Any], arrays: dict[str, np.nd
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     blob = np.frombuffer(json.dumps(header, sort_keys=True).encode(), np.uint8)
-    tmp = path.with_name(path.name + ".part")
-    with open(tmp, "wb") as f:  # an open file: np.savez would append ".npz" to other names
+    # Under a temporary name, renamed when complete: a run killed mid-write, or a disk that
+    # fills up, leaves no half trace under the final name (and no temporary file but after a kill).
+    with atomic_output(path) as tmp, open(tmp, "wb") as f:  # np.savez would append ".npz"
         np.savez_compressed(f, header=blob, **arrays)
-    tmp.replace(path)  # atomic: a run killed mid-write leaves no half trace
     return path
 
 
