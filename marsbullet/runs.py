@@ -30,6 +30,9 @@ from typing import Any
 
 from marsbullet.core.config import StrictModel, validate
 from marsbullet.core.errors import InputError
+from marsbullet.core.seeding import MAX_SEED, check_seed
+
+__all__ = ["MAX_SEED", "RunCommand", "check_seed", "dumps", "get_command", "run_module"]
 
 REGISTRY: dict[str, str] = {
     "explore": "marsbullet.missions.exploration",
@@ -52,13 +55,6 @@ def command_table() -> dict[str, str]:
             raise InputError(EXTRA_COMMANDS_ENV, f"expected name=package.module, got {item!r}")
         table[name.strip()] = module.strip()
     return table
-
-
-def check_seed(seed: Any, field: str = "seed") -> int:
-    """The one seed check: a non-negative integer (InputError naming ``field`` otherwise)."""
-    if not isinstance(seed, int) or isinstance(seed, bool) or seed < 0:
-        raise InputError(field, f"must be a non-negative integer, got {seed!r}")
-    return seed
 
 
 def load_module(path: str, name: str | None = None) -> ModuleType:

@@ -10,7 +10,7 @@ from __future__ import annotations
 import types
 from typing import Any, TypeVar, Union, get_args, get_origin
 
-from pydantic import BaseModel, ConfigDict, ValidationError
+from pydantic import BaseModel, ConfigDict, ValidationError, model_validator
 
 from marsbullet.core.errors import InputError
 
@@ -22,6 +22,15 @@ class StrictModel(BaseModel):
     and numbers are finite (NaN and infinity are errors: "unlimited" is spelt None)."""
 
     model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
+
+    @model_validator(mode="before")
+    @classmethod
+    def _bools_are_not_numbers(cls, data: Any) -> Any:
+        # The Python API too (``Params(robots=True)``), not only ``validate``: pydantic would
+        # take True as 1 robot.
+        if isinstance(data, dict):
+            _model_bools(cls, data)
+        return data
 
 
 def _numeric_bool(annotation: Any, value: Any, loc: str) -> None:

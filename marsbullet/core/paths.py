@@ -5,7 +5,7 @@
   :class:`InputError` naming the option (``--out``, ``--trace``) before the run, not a traceback
   after it.
 * :func:`temporary_name`, :func:`atomic_output`, :func:`atomic_write`: every output file is
-  written under a temporary name in its own folder (``.<name>.tmp-<pid><suffix>``) and renamed
+  written under a temporary name in its own folder (``.<name>.tmp-<pid>``) and renamed
   over the final name only when complete. The temporary file is removed on every exit path but a
   kill; :func:`clean_stale` removes what a killed process (a pid no longer alive) left behind.
 * :func:`regular_input`: an input path that must be a regular file (a FIFO would block for ever,
@@ -27,7 +27,7 @@ from marsbullet.core.errors import InputError
 #: or a video (both well under this for the runs the limits allow; see docs/video.md).
 MIN_FREE = 16 * 1024**2
 
-_TMP = re.compile(r"^\..+\.tmp-(\d+)(\.[^.]*)?$")
+_TMP = re.compile(r"^\..+\.tmp-(\d+)$")
 
 
 def _reason(exc: OSError) -> str:
@@ -145,10 +145,11 @@ def regular_input(path: str | os.PathLike[str], flag: str, what: str = "file") -
 
 
 def temporary_name(path: str | os.PathLike[str]) -> Path:
-    """Where ``path`` is written before it is complete: ``.<name>.tmp-<pid><suffix>`` in the same
-    folder (same file system, so the rename is atomic; the suffix kept for tools that read it)."""
+    """Where ``path`` is written before it is complete: ``.<name>.tmp-<pid>`` in the same folder
+    (same file system, so the rename is atomic). No extension of its own, so no reader looking
+    for ``*.json`` or ``*.npz`` ever takes it for a finished file."""
     p = Path(path)
-    return p.with_name(f".{p.name}.tmp-{os.getpid()}{p.suffix}")
+    return p.with_name(f".{p.name}.tmp-{os.getpid()}")
 
 
 def _alive(pid: int) -> bool:
@@ -226,3 +227,29 @@ def atomic_write(
     final.parent.mkdir(parents=True, exist_ok=True)
     with atomic_output(final, sync=sync, sync_dir=sync and sync_dir) as tmp, open(tmp, "wb") as fh:
         fh.write(data)
+
+
+# -- content ----------------------------------------------------------------------------------
+
+_DIGESTS: dict[tuple[str, int, int, int], str] = {}
+
+
+def file_sha256(path: str | os.PathLike[str], flag: str, what: str = "file") -> str:
+    """SHA-256 of the regular file at ``path``, read in chunks (bounded memory); the same file
+    unchanged (inode, size, mtime) is hashed once per process. InputError naming ``flag`` if it
+    is missing or not a regular file."""
+    import hashlib
+
+    p = regular_input(path, flag, what)
+    st = p.stat()
+    ident = (str(p.resolve()), st.st_ino, st.st_size, st.st_mtime_ns)
+    if ident not in _DIGESTS:
+        digest = hashlib.sha256()
+        try:
+            with open(p, "rb") as fh:
+                while chunk := fh.read(1 << 20):
+                    digest.update(chunk)
+        except OSError as exc:
+            raise InputError(flag, f"cannot read {path}: {_reason(exc)}") from None
+        _DIGESTS[ident] = digest.hexdigest()
+    return _DIGESTS[ident]

@@ -26,7 +26,7 @@ from marsbullet.bodies.grid.anomaly import GridAnomalyBody
 from marsbullet.brain.anomaly import AnomalyTeam, GradientPolicy, make_estimator
 from marsbullet.core.config import StrictModel
 from marsbullet.core.errors import InputError
-from marsbullet.core.seeding import Streams
+from marsbullet.core.seeding import Streams, check_seed
 from marsbullet.episode import Hook, run_episode
 from marsbullet.episode.anomaly import (
     SCORE_KEYS,
@@ -323,7 +323,16 @@ def check(params: Params, maps=None) -> None:
     _devils(p, Streams(0))
 
 
+def input_files(params: Params) -> dict[str, str]:
+    """Parameters naming input files (their content is part of a sweep's run key)."""
+    from marsbullet.terrain.maps import map_file
+
+    path = map_file(params.map)
+    return {} if path is None else {"map": path}
+
+
 def run(params: Params, seed: int, hooks: Sequence[Hook] = ()) -> dict[str, Any]:
+    seed = check_seed(seed)  # the Python API too: a bool is no seed, numpy ints become int
     terrain, p = _terrain(params)
     _check_terrain(p, terrain)
     streams = Streams(seed)

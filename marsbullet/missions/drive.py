@@ -162,7 +162,18 @@ class DriveEpisode:
         return (p.x, p.y, p.z, p.yaw)
 
 
+def input_files(params: Params) -> dict[str, str]:
+    """Parameters naming input files (their content is part of a sweep's run key)."""
+    from marsbullet.terrain.maps import map_file
+
+    files = {"map": map_file(params.map), "urdf": params.urdf}
+    return {name: path for name, path in files.items() if path is not None}
+
+
 def run(params: Params, seed: int, hooks: Sequence[Hook] = ()) -> dict[str, Any]:
+    from marsbullet.core.seeding import check_seed
+
+    seed = check_seed(seed)  # the Python API too: a bool is no seed, numpy ints become int
     terrain, model, config, hf = _prepare(params)
     from marsbullet.bodies.physics.control import DriveLimits
     from marsbullet.bodies.physics.world import PhysicsWorld

@@ -19,7 +19,7 @@ from marsbullet.brain.exploration.mission import ExplorationBrain, ExplorationCo
 from marsbullet.brain.planner import Planner
 from marsbullet.core.config import StrictModel
 from marsbullet.core.errors import InputError
-from marsbullet.core.seeding import Streams
+from marsbullet.core.seeding import Streams, check_seed
 from marsbullet.episode import Hook, run_episode
 from marsbullet.episode.exploration import ExplorationEpisode, ExplorationRecorder
 from marsbullet.episode.hooks import EventLog
@@ -32,6 +32,7 @@ from marsbullet.terrain.maps import (
     TerrainMap,
     generate_rugged,
     load_cached,
+    map_file,
 )
 
 # The paper compares a minimum and a maximum connectionTime without giving values. These two
@@ -206,7 +207,14 @@ def check(params: Params, maps: MapCache | None = None) -> None:
     check_terrain(params, build_terrain(params, Streams(0), maps))
 
 
+def input_files(params: Params) -> dict[str, str]:
+    """Parameters naming input files (their content is part of a sweep's run key)."""
+    path = map_file(params.map)
+    return {} if path is None else {"map": path}
+
+
 def run(params: Params, seed: int, hooks: Sequence[Hook] = ()) -> dict[str, Any]:
+    seed = check_seed(seed)  # the Python API too: a bool is no seed, numpy ints become int
     streams = Streams(seed)
     terrain = build_terrain(params, streams)
     check_terrain(params, terrain)

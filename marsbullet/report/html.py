@@ -124,7 +124,8 @@ def render_videos(
     trace); returns (video, key) pairs."""
     from marsbullet.video.render import render_trace
 
-    traces = sorted((root / "traces").glob("*.npz"))
+    # not a dotfile: a temporary name of a writer killed mid-trace
+    traces = sorted(p for p in (root / "traces").glob("*.npz") if not p.name.startswith("."))
     done = []
     for trace in traces:
         video = out / "videos" / f"{trace.stem}.mp4"

@@ -356,9 +356,12 @@ def build_report(
         raise InputError(str(root), "the store holds no finished runs")
     report = Report(Path(out) if out else root / "report", runs=len(summary))
     writable_dir(report.out, "--out")
-    damaged = len(ResultStore(root).keys()) - len(summary)
+    superseded = summary.attrs.get("superseded", 0)
+    damaged = len(ResultStore(root).keys()) - len(summary) - superseded
 
     index = [f"# Sweep report: {root}\n", f"{len(summary)} runs"]
+    if superseded:
+        index[-1] += f" ({superseded} older runs on since-changed input files left out)"
     if damaged:
         index[-1] += f" ({damaged} damaged run files skipped: re-run the sweep to recompute them)"
     index[-1] += ".\n"

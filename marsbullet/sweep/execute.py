@@ -73,8 +73,21 @@ def _worker_id() -> str:
     return f"{socket.gethostname()}:{os.getpid()}"
 
 
+def _check_content(task: Task) -> None:
+    """The input files are still what the run's key says (a map edited since the sweep began
+    would otherwise be stored under the old content's key)."""
+    if not task.content:
+        return
+    from marsbullet.core.paths import file_sha256
+
+    for name, digest in task.content.items():
+        if file_sha256(task.params[name], name) != digest:
+            raise ValueError(f"{name}: {task.params[name]} changed since the sweep started")
+
+
 def _run_module(task: Task) -> tuple[dict[str, Any], str | None]:
     """The run's record, and why its trace could not be kept (None if it was, or none asked)."""
+    _check_content(task)
     if task.trace_dir is None:
         return run_module(task.module, task.params, task.seed), None
     from marsbullet.video.trace import TraceWriter  # only sweeps that keep traces pay for it

@@ -45,6 +45,9 @@ class Task:
     params: dict[str, Any]
     seed: int
     trace_dir: str | None = None  # keep a trace of the run as <trace_dir>/<key>.npz
+    #: parameter -> SHA-256 of the file it names (a map given by path): part of the key, stored
+    #: in the commit record, and checked again by the worker before it runs
+    content: dict[str, str] = field(default_factory=dict)
 
 
 def canonical_json(value: Any, strict: bool = True) -> str:
@@ -57,10 +60,38 @@ def canonical_json(value: Any, strict: bool = True) -> str:
     return json.dumps(value, sort_keys=True, separators=(",", ":"), ensure_ascii=False)
 
 
-def run_key(command: str, params: dict[str, Any], seed: int) -> str:
-    """Deterministic store key: SHA-256 of command, canonical params and seed (32 hex digits)."""
-    payload = canonical_json({"v": KEY_VERSION, "command": command, "params": params, "seed": seed})
+def run_key(
+    command: str, params: dict[str, Any], seed: int, content: dict[str, str] | None = None
+) -> str:
+    """Deterministic store key: SHA-256 of command, canonical params, seed and the content hash
+    of every input file the params name (32 hex digits). Runs that name no file (canonical and
+    generated maps) have the key they always had."""
+    body: dict[str, Any] = {"v": KEY_VERSION, "command": command, "params": params, "seed": seed}
+    if content:
+        body["content"] = content
+    payload = canonical_json(body)
     return hashlib.sha256(payload.encode("utf-8")).hexdigest()[:32]
+
+
+def _plain_zero(value: Any) -> Any:
+    """-0.0 -> 0.0 everywhere: the same number is the same run (one key, one row)."""
+    if isinstance(value, float) and value == 0.0:
+        return 0.0
+    if isinstance(value, list):
+        return [_plain_zero(v) for v in value]
+    if isinstance(value, dict):
+        return {k: _plain_zero(v) for k, v in value.items()}
+    return value
+
+
+def input_content(module: ModuleType, params: Any) -> dict[str, str]:
+    """Parameter -> SHA-256 of each input file ``params`` name (the command's optional
+    ``input_files(params)``: a map by path, a URDF, ...)."""
+    from marsbullet.core.paths import file_sha256
+
+    fn = getattr(module, "input_files", None)
+    files = fn(params) if callable(fn) else {}
+    return {name: file_sha256(path, name) for name, path in sorted(files.items())}
 
 
 def resolve_command(name: str) -> tuple[str, ModuleType]:
@@ -71,17 +102,19 @@ def resolve_command(name: str) -> tuple[str, ModuleType]:
 
 def make_task(spec: RunSpec, module_path: str, module: ModuleType) -> Task:
     """Validate ``spec`` (InputError naming the field) and freeze it into a Task."""
-    check_seed(spec.seed)
+    seed = check_seed(spec.seed)
     model = validate(module.Params, dict(spec.params))
-    params = model.model_dump(mode="json")
+    params = _plain_zero(model.model_dump(mode="json"))
     if validate(module.Params, params) != model:  # workers rebuild Params from this dict
         raise InputError("params", f"{module_path}.Params does not survive a JSON round trip")
+    content = input_content(module, model)
     return Task(
-        key=run_key(spec.command, params, spec.seed),
+        key=run_key(spec.command, params, seed, content),
         command=spec.command,
         module=module_path,
         params=params,
-        seed=spec.seed,
+        seed=seed,
+        content=content,
     )
 
 

@@ -43,6 +43,8 @@ from marsbullet.sweep.spec import Task, canonical_json
 FORMAT = 1
 ID_COLUMNS = ("key", "command", "seed", "status", "error", "elapsed_s", "cpu_s", "worker")
 PARAM_PREFIX = "param."
+#: Columns holding the SHA-256 of each input file a run's parameters name (``content.map``).
+CONTENT_PREFIX = "content."
 #: Parquet schema metadata key listing columns stored as JSON text (values pyarrow cannot type).
 JSON_COLUMNS_META = b"marsbullet.json_columns"
 
@@ -87,6 +89,8 @@ def run_row(task: Task, outcome: Outcome) -> dict[str, Any]:
     }
     if outcome.output_error:  # only then: the layout of every other run stays as it was
         row["output_error"] = outcome.output_error
+    for name, digest in sorted(task.content.items()):  # the input files' content, when any
+        row[f"{CONTENT_PREFIX}{name}"] = digest
     row.update(flatten(task.params, PARAM_PREFIX))
     for column, value in flatten(outcome.record or {}).items():
         # A record field named like an identity column is kept, under "record.".
@@ -118,6 +122,38 @@ def table_bytes(table: pa.Table) -> bytes:
     return sink.getvalue()
 
 
+def parquet_row(data: bytes) -> dict[str, Any]:
+    """The one row of a run's Parquet file, JSON-text columns decoded."""
+    table = pq.read_table(io.BytesIO(data))
+    if table.num_rows != 1:
+        raise ValueError(f"Parquet file holds {table.num_rows} rows, not 1")
+    meta = table.schema.metadata or {}
+    as_json = set(json.loads(meta.get(JSON_COLUMNS_META, b"[]")))
+    row = table.to_pylist()[0]
+    return {k: json.loads(v) if k in as_json and isinstance(v, str) else v for k, v in row.items()}
+
+
+def _same(a: Any, b: Any) -> bool:
+    if isinstance(a, dict) and isinstance(b, dict):  # Arrow structs fill absent keys with None
+        return all(_same(a.get(k), b.get(k)) for k in a.keys() | b.keys())
+    if isinstance(a, (list, tuple)) and isinstance(b, (list, tuple)):
+        return len(a) == len(b) and all(_same(x, y) for x, y in zip(a, b, strict=True))
+    if isinstance(a, float) or isinstance(b, float):
+        return isinstance(a, (int, float)) and isinstance(b, (int, float)) and float(a) == float(b)
+    return a == b
+
+
+def row_mismatch(expected: dict[str, Any], stored: dict[str, Any]) -> str | None:
+    """The first column where a run's Parquet row differs from the row its commit record gives
+    (None if they agree): what the commit claims must be what the Parquet file holds."""
+    for name in sorted(expected.keys() | stored.keys()):
+        if name not in expected or name not in stored:
+            return name
+        if not _same(expected[name], stored[name]):
+            return name
+    return None
+
+
 def summary_row(task: Task, outcome: Outcome) -> dict[str, Any]:
     """The summary-table row of a run: scalar columns, every parameter, the error's last line."""
     row = {}
@@ -134,7 +170,12 @@ def summary_row(task: Task, outcome: Outcome) -> dict[str, Any]:
 def from_commit(commit: dict[str, Any]) -> tuple[Task, Outcome]:
     """The task and outcome a commit record describes."""
     task = Task(
-        commit["key"], commit["command"], commit["module"], commit["params"], commit["seed"]
+        commit["key"],
+        commit["command"],
+        commit["module"],
+        commit["params"],
+        commit["seed"],
+        content=commit.get("content") or {},
     )
     outcome = Outcome(
         commit["key"],
@@ -164,7 +205,8 @@ def versions() -> dict[str, str]:
 
 
 def now() -> str:
-    return _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")
+    # microseconds: which of two runs of one configuration is the later decides what is current
+    return _dt.datetime.now(_dt.UTC).isoformat(timespec="microseconds")
 
 
 # -- the store ---------------------------------------------------------------------------------
@@ -256,6 +298,8 @@ class ResultStore:
         }
         if outcome.output_error:
             commit["output_error"] = outcome.output_error
+        if task.content:
+            commit["content"] = task.content
         commit["sha256"] = _sha256(canonical_json(commit).encode("utf-8"))
         atomic_write(self.json_path(task.key), (canonical_json(commit) + "\n").encode("utf-8"))
 
@@ -280,6 +324,13 @@ class ResultStore:
             raise ValueError("Parquet file missing") from None
         if _sha256(data) != commit.get("parquet_sha256"):
             raise ValueError("Parquet checksum mismatch")
+        try:
+            task, outcome = from_commit(commit)
+            differs = row_mismatch(run_row(task, outcome), parquet_row(data))
+        except (KeyError, TypeError, ValueError, pa.ArrowException) as exc:
+            raise ValueError(f"commit record unusable: {exc}") from None
+        if differs:  # an edited commit record, its checksum recomputed: do not trust either
+            raise ValueError(f"commit record and Parquet row disagree on {differs!r}")
         return commit
 
     def state(self, key: str) -> RunState:
@@ -296,7 +347,8 @@ class ResultStore:
         """Keys of every run with a commit file in the store (sorted)."""
         if not self.runs_dir.is_dir():
             return []
-        return sorted(p.stem for p in self.runs_dir.glob("*/*.json"))
+        # never a dotfile: temporary names of writers (pathlib's "*" matches them)
+        return sorted(p.stem for p in self.runs_dir.glob("*/*.json") if not p.name.startswith("."))
 
     def commits(self, keys: Iterable[str] | None = None) -> Iterator[dict[str, Any]]:
         """Verified commit records (damaged ones are skipped; ``state`` says why)."""
@@ -343,8 +395,21 @@ class ResultStore:
 
     # tables
     def summary_rows(self, keys: Iterable[str] | None = None) -> list[dict[str, Any]]:
-        """Summary rows of the verified runs among ``keys`` (default: the whole store)."""
-        return [summary_row(*from_commit(commit)) for commit in self.commits(keys)]
+        """Summary rows of the verified runs among ``keys`` (default: the whole store); runs
+        superseded by a run of the same configuration on changed input files are left out."""
+        return current_rows(
+            [(summary_row(*from_commit(c)), c.get("finished_at", "")) for c in self.commits(keys)]
+        )[0]
+
+    def current_commits(self) -> tuple[list[dict[str, Any]], int]:
+        """Verified commit records of the store, the superseded ones left out (see
+        :func:`current_rows`), and how many were left out."""
+        commits = list(self.commits())
+        rows, dropped = current_rows(
+            [(summary_row(*from_commit(c)), c.get("finished_at", "")) for c in commits]
+        )
+        keep = {row["key"] for row in rows}
+        return [c for c in commits if c["key"] in keep], dropped
 
     def write_summary(self, known: dict[str, dict[str, Any]] | None = None) -> Path:
         """Rebuild ``summary.parquet`` and ``summary.csv`` from the committed runs.
@@ -355,8 +420,10 @@ class ResultStore:
         import pandas as pd
 
         known = known or {}
-        rows = list(known.values())
-        rows += self.summary_rows(k for k in self.keys() if k not in known)
+        entries = [(row, KNOWN) for row in known.values()]
+        for c in self.commits(k for k in self.keys() if k not in known):
+            entries.append((summary_row(*from_commit(c)), c.get("finished_at", "")))
+        rows, _ = current_rows(entries)
         frame = summary_frame(rows)
         if frame.empty:
             frame = pd.DataFrame(columns=list(ID_COLUMNS))
@@ -366,6 +433,29 @@ class ResultStore:
         atomic_write(self.root / "summary.parquet", sink.getvalue())
         atomic_write(self.root / "summary.csv", frame.to_csv(index=False).encode("utf-8"))
         return self.root / "summary.parquet"
+
+
+#: Rank of this session's own runs in :func:`current_rows`: above any ``finished_at``.
+KNOWN = "\uffff"
+
+
+def configuration(row: dict[str, Any]) -> tuple:
+    """What a summary row is a run of: command, seed and every parameter, input content aside."""
+    params = sorted((k, repr(v)) for k, v in row.items() if k.startswith(PARAM_PREFIX))
+    return (row["command"], row["seed"], tuple(params))
+
+
+def current_rows(entries: list[tuple[dict[str, Any], str]]) -> tuple[list[dict[str, Any]], int]:
+    """One row per configuration (:func:`configuration`): where a map file changed and the runs
+    on it were redone, the store holds both contents under one configuration; only the latest
+    (``rank``: this session's runs, else the newest ``finished_at``) is a current result. The
+    older ones stay on disk; returns the rows and how many were superseded."""
+    best: dict[tuple, tuple[dict[str, Any], str]] = {}
+    for row, rank in entries:
+        ident = configuration(row)
+        if ident not in best or rank > best[ident][1]:
+            best[ident] = (row, rank)
+    return [row for row, _ in best.values()], len(entries) - len(best)
 
 
 def summary_frame(rows: list[dict[str, Any]]):
@@ -405,7 +495,7 @@ def load_runs(root: str | os.PathLike[str], columns: list[str] | None = None):
 
     store = ResultStore(root)
     tables = []
-    for commit in store.commits():
+    for commit in store.current_commits()[0]:
         path = store.parquet_path(commit["key"])
         table = pq.read_table(path)
         if columns is not None:
@@ -433,5 +523,13 @@ def load_runs(root: str | os.PathLike[str], columns: list[str] | None = None):
 
 
 def load_summary(root: str | os.PathLike[str]):
-    """The summary table (one row per run, scalar columns) as a pandas DataFrame."""
-    return summary_frame(ResultStore(root).summary_rows())
+    """The summary table (one row per current run, scalar columns) as a pandas DataFrame;
+    ``frame.attrs["superseded"]``: runs left out because a later run replaced them."""
+    store = ResultStore(root)
+    commits = list(store.commits())
+    rows, dropped = current_rows(
+        [(summary_row(*from_commit(c)), c.get("finished_at", "")) for c in commits]
+    )
+    frame = summary_frame(rows)
+    frame.attrs["superseded"] = dropped
+    return frame

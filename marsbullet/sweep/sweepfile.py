@@ -40,6 +40,7 @@ from pathlib import Path
 from typing import Any
 
 from marsbullet.core.errors import InputError
+from marsbullet.core.seeding import MAX_SEED
 from marsbullet.sweep.spec import RunSpec, Task, canonical_json, make_task, resolve_command
 
 #: Most runs of one sweep file: each is a task in memory (and a pair of files in the store).
@@ -70,8 +71,8 @@ class Sweep:
 
 
 def _seeds(value: Any) -> tuple[int, ...]:
-    def ok(n: Any) -> bool:
-        return isinstance(n, int) and not isinstance(n, bool) and n >= 0
+    def ok(n: Any) -> bool:  # a store keeps seeds as signed 64-bit integers
+        return isinstance(n, int) and not isinstance(n, bool) and 0 <= n <= MAX_SEED
 
     if ok(value) and value > 0:
         if value > MAX_RUNS:
@@ -87,14 +88,16 @@ def _seeds(value: Any) -> tuple[int, ...]:
             raise InputError(f"seeds.{sorted(unknown)[0]}", "unknown key (expected start, count)")
         start, count = value.get("start", 0), value.get("count")
         if not ok(start):
-            raise InputError("seeds.start", "must be a non-negative integer")
+            raise InputError("seeds.start", "must be an integer in 0..2**63-1")
         if not ok(count) or count == 0:
             raise InputError("seeds.count", "must be a positive integer")
         if count > MAX_RUNS:
             raise InputError("seeds.count", f"{count} seeds: a sweep holds at most {MAX_RUNS} runs")
+        if start + count - 1 > MAX_SEED:
+            raise InputError("seeds.count", "the last seed would be above 2**63-1")
         return tuple(range(start, start + count))
     raise InputError(
-        "seeds", "expected a positive count, a list of non-negative integers, or {start, count}"
+        "seeds", "expected a positive count, a list of integers in 0..2**63-1, or {start, count}"
     )
 
 

@@ -235,6 +235,14 @@ def _load_npz(path: Path, field_name: str) -> TerrainMap:
     )
 
 
+def map_file(spec: str | None) -> str | None:
+    """The file a map spec names, or None for a canonical name, ``random`` or no map: a run's
+    store key holds the content of a map file, not only its name (docs/sweeps.md)."""
+    if spec is None or spec in (*CANONICAL, "random"):
+        return None
+    return spec
+
+
 class MapCache:
     """Maps loaded once per spelling (a sweep checks many parameter sets on the same maps); a
     map that failed to load fails the same way again without another read."""
