@@ -36,7 +36,11 @@ def register(sub: argparse._SubParsersAction) -> None:
         default="exploration",
         help="exploration | anomaly | risk (faults) | validation (grid vs physics)",
     )
-    p.add_argument("--out", type=Path, default=None, help="default results/<study>")
+    p.add_argument(
+        "--out",
+        default=None,
+        help="default results/<study>; a new or empty folder, or one of this study's own (resumed)",
+    )
     p.add_argument("--workers", type=int, default=2, help="local worker processes (default 2)")
     p.add_argument("--seeds", type=int, default=20, help="runs per configuration (default 20)")
     p.add_argument("--quick", action="store_true", help="3 seeds per configuration")
@@ -49,6 +53,57 @@ def register(sub: argparse._SubParsersAction) -> None:
         "running nothing",
     )
     p.set_defaults(handler=handle)
+
+
+#: Written into every folder ``reproduce`` writes to: which study it holds, so that a second
+#: ``reproduce`` of that study resumes there and nothing else is ever written over.
+MARKER = ".marsbullet-study"
+
+
+def _holds_study(out: Path, study: str) -> str | None:
+    """The study the folder ``out`` holds (its marker, or for folders written before markers
+    existed the sweep paths in its store's manifest), or None."""
+    import json
+
+    try:
+        return str(json.loads((out / MARKER).read_text(encoding="utf-8"))["study"])
+    except (OSError, ValueError, KeyError, TypeError):
+        pass
+    from marsbullet.sweep.store import ResultStore
+
+    for manifest in sorted(out.glob("store/**/manifest.jsonl")):
+        for entry in ResultStore(manifest.parent).manifest():
+            path = str((entry.get("sweep") or {}).get("path") or "")
+            for name in STUDIES:
+                if path.endswith(f"marsbullet reproduce {name}") or (
+                    name == "validation" and "/validation/" in f"/{path}"
+                ):
+                    return name
+    return None
+
+
+def claim_out(out: Path, study: str) -> Path:
+    """``out`` for ``study``: a new or empty folder, or one holding that study's own results
+    (then the study resumes there); InputError naming ``--out`` otherwise, so a user's own
+    files (``summary.json``, ``runs.csv``, ...) are never overwritten."""
+    import json
+
+    from marsbullet.core.paths import atomic_write
+
+    if out.is_dir() and any(out.iterdir()):
+        held = _holds_study(out, study)
+        if held is None:
+            raise InputError(
+                "--out",
+                f"{out} is not empty and holds no results of `marsbullet reproduce {study}`: "
+                "choose a new or empty folder",
+            )
+        if held != study:
+            raise InputError("--out", f"{out} holds the {held!r} study, not {study!r}")
+    out = writable_dir(out, "--out")
+    if not (out / MARKER).is_file():
+        atomic_write(out / MARKER, (json.dumps({"study": study}) + "\n").encode())
+    return out
 
 
 def handle(args: argparse.Namespace) -> int:
@@ -65,7 +120,9 @@ def handle(args: argparse.Namespace) -> int:
         raise InputError("--scheduler", "only the validation study takes a scheduler address")
     if args.report_only and args.study != "validation":
         raise InputError("--report-only", "only the validation study has a report-only mode")
-    out = writable_dir(args.out or Path("results") / args.study, "--out")
+    if args.out is not None and not args.out.strip():
+        raise InputError("--out", "expected a folder name, got an empty string")
+    out = claim_out(Path(args.out) if args.out else Path("results") / args.study, args.study)
     if args.study == "risk":
         from marsbullet.studies.risk import reproduce as risk
 

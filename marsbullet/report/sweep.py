@@ -351,6 +351,8 @@ def build_report(
         raise InputError(str(root), "not a marsbullet results store (no runs/ folder)")
     if pad not in PADS:
         raise InputError("--pad", f"expected one of {', '.join(PADS)}")
+    if out is not None and not str(out).strip():
+        raise InputError("--out", "expected a folder name, got an empty string")
     summary = load_summary(root)
     if summary.empty:
         raise InputError(str(root), "the store holds no finished runs")

@@ -124,7 +124,8 @@ def table_bytes(table: pa.Table) -> bytes:
 
 def parquet_row(data: bytes) -> dict[str, Any]:
     """The one row of a run's Parquet file, JSON-text columns decoded."""
-    table = pq.read_table(io.BytesIO(data))
+    # one tiny table: a single thread reads it several times faster than the thread pool
+    table = pq.ParquetFile(io.BytesIO(data)).read(use_threads=False)
     if table.num_rows != 1:
         raise ValueError(f"Parquet file holds {table.num_rows} rows, not 1")
     meta = table.schema.metadata or {}
