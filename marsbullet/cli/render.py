@@ -69,13 +69,23 @@ def render_from_args(trace, out: str, args: argparse.Namespace) -> int:
 def check_args(out: str, args: argparse.Namespace, flag: str = "--out") -> None:
     """Every option of a render, and that ``out`` can be written, before any work."""
     from marsbullet.core.paths import writable_file
-    from marsbullet.video.render import check_options
+    from marsbullet.video.render import check_options, video_format
 
     check_options(args.video_size, args.fps, args.speed)
+    video_format(out, flag)  # the container ffmpeg will write, from the name
     writable_file(out, flag)
 
 
 def handle(args: argparse.Namespace) -> int:
+    from marsbullet.core.errors import InputError
+    from marsbullet.video.trace import load_trace
+
     check_args(args.out, args)
-    render_from_args(args.trace, args.out, args)
+    trace = load_trace(args.trace)  # bounded and validated against the trace schema
+    try:
+        render_from_args(trace, args.out, args)
+    except (KeyError, IndexError, TypeError) as exc:
+        # what the schema does not pin down (a header value of the wrong kind): still the
+        # file's fault, said in one line
+        raise InputError("trace", f"{args.trace} cannot be rendered: {exc!r}") from None
     return 0

@@ -30,6 +30,8 @@ from marsbullet.fields.placement import DevilPlacement
 MAX_ROVERS = 50
 MAX_WAYPOINTS = 10_000
 MAX_SECONDS = 86_400.0  # one simulated day
+#: Most physics steps of one drive (settle + timeout): a simulated day at the default 60 Hz.
+MAX_PHYSICS_STEPS = 6_000_000
 
 #: What a placed devil leaves open: paper-field strength [V m] (E = S / r^2) and charge height.
 DEVIL_STRENGTH = 25_000.0
@@ -53,9 +55,11 @@ class Params(StrictModel):
         description="cells every rover drives through, X,Y;X,Y",
     )
     cell_size: float = PField(1.0, gt=0, le=100, description="metres per cell")
-    physics_dt: float = PField(1.0 / 60.0, gt=0, description="physics time step [s]")
+    physics_dt: float = PField(
+        1.0 / 60.0, ge=1e-3, le=0.1, description="physics time step [s], 0.001-0.1"
+    )
     control_period: float = PField(
-        6.0 / 60.0, gt=0, description="control period [s], a multiple of --physics-dt"
+        6.0 / 60.0, ge=1e-3, le=10.0, description="control period [s], a multiple of --physics-dt"
     )
     solver_iterations: int = PField(10, ge=1, le=1000, description="PyBullet solver iterations")
     max_speed: float = PField(0.2, gt=0, description="rover speed limit [m/s]")
@@ -105,6 +109,13 @@ def _prepare(params: Params, maps=None):
         gui=params.gui,
     )
     config.check_speed(params.max_speed, model.wheel_radius)
+    steps = (params.timeout + params.settle) / params.physics_dt
+    if steps > MAX_PHYSICS_STEPS:  # each step costs real time: refuse a run that would not end
+        raise InputError(
+            "physics_dt",
+            f"--timeout plus --settle at this step is {steps:.3g} physics steps "
+            f"(at most {MAX_PHYSICS_STEPS:.3g})",
+        )
     hf = HeightfieldConfig(cell_size=params.cell_size)
     check_size(terrain.shape, hf)
     for cell in params.starts:

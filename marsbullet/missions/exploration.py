@@ -35,6 +35,10 @@ from marsbullet.terrain.maps import (
     map_file,
 )
 
+#: Largest A* step cost of a hazard level: a path across the largest map stays far from float
+#: overflow (a cost that sums to infinity would make every cell unreachable, a false "stall").
+MAX_COST = 1e6
+
 # The paper compares a minimum and a maximum connectionTime without giving values. These two
 # bracket the calibrated Table I setting (docs/exploration.md): at 400 the base station's moves per
 # cell seen match Table I within 0.07 for 1-5 robots.
@@ -151,15 +155,15 @@ class Params(StrictModel):
     @field_validator("hazard_costs")
     @classmethod
     def _positive_costs(cls, value: tuple[float, ...]) -> tuple[float, ...]:
-        if min(value) <= 0:
-            raise ValueError("hazard costs must be positive")
+        if min(value) <= 0 or max(value) > MAX_COST:
+            raise ValueError(f"hazard costs must be in (0, {MAX_COST:g}]")
         return value
 
     @field_validator("physics_hazard_costs")
     @classmethod
     def _positive_physics_costs(cls, value):
-        if value is not None and min(value) <= 0:
-            raise ValueError("hazard costs must be positive")
+        if value is not None and (min(value) <= 0 or max(value) > MAX_COST):
+            raise ValueError(f"hazard costs must be in (0, {MAX_COST:g}]")
         return value
 
     @field_validator("size")

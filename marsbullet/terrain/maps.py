@@ -19,6 +19,7 @@ import numpy as np
 
 from marsbullet.core.assets import asset_path, assets_root
 from marsbullet.core.errors import InputError
+from marsbullet.core.paths import regular_input
 from marsbullet.core.seeding import Streams
 from marsbullet.terrain.noise import fractal_noise
 
@@ -134,26 +135,89 @@ def check_shape(shape: tuple[int, ...], field_name: str) -> None:
         )
 
 
-def _file_shape(path: Path) -> tuple[int, ...] | None:
-    """The hazard array's shape read from the file's header only (None if unknown)."""
+#: Largest array a map file may hold [bytes], read from its header before any data: a
+#: MAX_SIDE x MAX_SIDE float64 field. A compressed "bomb" is refused before it is inflated.
+MAX_ARRAY_BYTES = MAX_SIDE * MAX_SIDE * 8
+#: Largest ``meta`` entry of a .npz map [bytes] (a small JSON object).
+MAX_META_BYTES = 1 << 20
+NPZ_KEYS = ("hazard", "ruggedness", "elevation", "meta")
+
+
+def npy_header(fh, what: str, field_name: str) -> tuple[tuple[int, ...], np.dtype]:
+    """Shape and dtype from the header of the .npy stream ``fh`` (nothing else is read), with
+    the public readers of the numpy in use; InputError naming ``field_name`` if it has none."""
+    fmt = np.lib.format
+    try:
+        version = fmt.read_magic(fh)
+        if version == (1, 0):
+            shape, _, dtype = fmt.read_array_header_1_0(fh)
+        elif version == (2, 0):
+            shape, _, dtype = fmt.read_array_header_2_0(fh)
+        else:
+            raise ValueError(f"unsupported .npy version {version}")
+    except Exception as exc:  # numpy raises ValueError and others for a malformed header
+        raise InputError(field_name, f"{what} is not a NumPy array file: {exc}") from None
+    if dtype.hasobject:
+        raise InputError(field_name, f"{what} holds Python objects, not numbers")
+    return tuple(int(n) for n in shape), dtype
+
+
+def check_array_size(
+    shape: tuple[int, ...], dtype: np.dtype, what: str, field_name: str, limit: int
+) -> None:
+    """InputError naming ``field_name`` if an array of ``shape`` and ``dtype`` is over ``limit``
+    bytes (from a header, before the data is read)."""
+    size = int(np.prod(shape, dtype=object)) * dtype.itemsize
+    if size > limit:
+        raise InputError(
+            field_name,
+            f"{what} would be {size / 1024**2:.0f} MB in memory (at most {limit / 1024**2:.0f} MB)",
+        )
+
+
+def _check_file(path: Path, field_name: str) -> None:
+    """Every array of a map file checked from its header, before any is read: shape (at most
+    MAX_SIDE a side) and size in memory; the file's kind from its first bytes."""
     import zipfile
 
     suffix = path.suffix.lower()
-    try:
-        if suffix == ".npy":
-            with open(path, "rb") as fh:
-                version = np.lib.format.read_magic(fh)
-                return np.lib.format._read_array_header(fh, version)[0]
-        if suffix == ".npz":
-            with zipfile.ZipFile(path) as zf, zf.open("hazard.npy") as fh:
-                version = np.lib.format.read_magic(fh)
-                return np.lib.format._read_array_header(fh, version)[0]
-        from PIL import Image
+    if suffix == ".npy":
+        with open(path, "rb") as fh:
+            shape, dtype = npy_header(fh, path.name, field_name)
+        check_shape(shape, field_name)
+        check_array_size(shape, dtype, path.name, field_name, MAX_ARRAY_BYTES)
+        return
+    if suffix == ".npz":
+        try:
+            zf = zipfile.ZipFile(path)
+        except (zipfile.BadZipFile, OSError) as exc:
+            raise InputError(field_name, f"{path.name} is not a .npz (zip) file: {exc}") from None
+        with zf:
+            names = {n.removesuffix(".npy") for n in zf.namelist()}
+            if "hazard" not in names:
+                raise InputError(field_name, f"{path.name} has no 'hazard' array")
+            for key in NPZ_KEYS:
+                if key not in names:
+                    continue
+                try:
+                    with zf.open(f"{key}.npy") as fh:
+                        shape, dtype = npy_header(fh, f"{path.name}:{key}", field_name)
+                except (zipfile.BadZipFile, OSError, KeyError) as exc:
+                    raise InputError(field_name, f"cannot read {path.name}: {exc}") from None
+                if key == "meta":
+                    check_array_size(shape, dtype, f"{path.name}:meta", field_name, MAX_META_BYTES)
+                    continue
+                if key == "hazard":
+                    check_shape(shape, field_name)
+                check_array_size(shape, dtype, f"{path.name}:{key}", field_name, MAX_ARRAY_BYTES)
+        return
+    from PIL import Image, UnidentifiedImageError
 
-        with Image.open(path) as img:
-            return (img.height, img.width)
-    except Exception:  # unreadable header: the full read reports it
-        return None
+    try:
+        with Image.open(path) as img:  # reads the header only
+            check_shape((img.height, img.width), field_name)
+    except (UnidentifiedImageError, OSError, Image.DecompressionBombError) as exc:
+        raise InputError(field_name, f"cannot read {path.name} as an image: {exc}") from None
 
 
 def _check_hazard(hazard: np.ndarray, field_name: str) -> np.ndarray:
@@ -188,11 +252,8 @@ def load_map(spec: str, field_name: str = "map") -> TerrainMap:
         raise InputError(
             field_name, f"unknown map {spec!r}: use one of {names} or a .npz/.npy/.png file"
         )
-    if not path.is_file():
-        raise InputError(field_name, f"map file not found: {spec}")
-    shape = _file_shape(path)
-    if shape is not None:
-        check_shape(tuple(shape), field_name)
+    regular_input(path, field_name, "map file")  # a folder, FIFO or device says so
+    _check_file(path, field_name)  # sizes from the headers: nothing big is read before this
     suffix = path.suffix.lower()
     if suffix == ".npz":
         return _load_npz(path, field_name)
@@ -204,27 +265,62 @@ def load_map(spec: str, field_name: str = "map") -> TerrainMap:
         return _from_hazard(_check_hazard(np.asarray(arr), field_name), path.name)
     import cv2
 
-    img = cv2.imread(str(path), cv2.IMREAD_GRAYSCALE)
+    # At the image's own depth (8 or 16 bit), in grey: a 16-bit map keeps its levels.
+    img = cv2.imread(str(path), cv2.IMREAD_GRAYSCALE | cv2.IMREAD_ANYDEPTH)
     if img is None:
         raise InputError(field_name, f"cannot read {spec} as an image")
+    if img.dtype not in (np.uint8, np.uint16):
+        raise InputError(field_name, f"{spec}: expected an 8- or 16-bit image, got {img.dtype}")
     if img.min() >= 1 and img.max() <= 5:
         hazard = img
-    else:
-        hazard = 1 + np.minimum(img.astype(np.int32) * 5 // 256, 4)
+    else:  # five equal bands of the depth's range (the top one impassable)
+        levels = 1 << (8 * img.dtype.itemsize)
+        hazard = 1 + np.minimum(img.astype(np.int64) * 5 // levels, 4)
     return _from_hazard(_check_hazard(hazard, field_name), path.name)
+
+
+def _field01(data, key: str, name: str, field_name: str) -> np.ndarray | None:
+    """Optional continuous field ``key`` of a .npz map: finite numbers in [0, 1] (the physics
+    body scales them to heights; a NaN would leave a rover with no ground under it)."""
+    if key not in data:
+        return None
+    arr = np.asarray(data[key])
+    if not np.issubdtype(arr.dtype, np.number) or np.issubdtype(arr.dtype, np.complexfloating):
+        raise InputError(field_name, f"{name}: {key} must hold real numbers")
+    arr = arr.astype(np.float64)
+    if not np.isfinite(arr).all():
+        raise InputError(field_name, f"{name}: {key} holds NaN or infinite values")
+    if arr.size and (arr.min() < 0.0 or arr.max() > 1.0):
+        raise InputError(field_name, f"{name}: {key} must lie in [0, 1]")
+    return arr
+
+
+def _check_meta(meta: object, name: str, field_name: str) -> None:
+    """A map's metadata: a JSON object; its ``seed`` (of the heightfield's bump texture), if
+    any, a seed like any other."""
+    from marsbullet.core.seeding import check_seed
+
+    if not isinstance(meta, dict):
+        raise InputError(field_name, f"{name}: meta must be a JSON object")
+    if "seed" in meta:
+        try:
+            check_seed(meta["seed"])
+        except InputError as exc:
+            raise InputError(field_name, f"{name}: meta seed {exc.message}") from None
 
 
 def _load_npz(path: Path, field_name: str) -> TerrainMap:
     try:
         with np.load(path, allow_pickle=False) as data:
             hazard = _check_hazard(np.asarray(data["hazard"]), field_name)
-            rugged = np.asarray(data["ruggedness"], np.float64) if "ruggedness" in data else None
-            elev = np.asarray(data["elevation"], np.float64) if "elevation" in data else None
+            rugged = _field01(data, "ruggedness", path.name, field_name)
+            elev = _field01(data, "elevation", path.name, field_name)
             meta = json.loads(str(data["meta"])) if "meta" in data else {}
     except InputError:
         raise
     except Exception as exc:
         raise InputError(field_name, f"cannot read {path.name}: {exc}") from None
+    _check_meta(meta, path.name, field_name)
     base = _from_hazard(hazard, path.stem)
     return TerrainMap(
         hazard,

@@ -368,22 +368,192 @@ class Trace:
         return out
 
 
-def load_trace(path: str | Path) -> Trace:
-    """Read a trace written by :class:`TraceWriter`; raises InputError on other files."""
+#: Bounds on what a trace file may make us allocate, read from the headers before any data:
+#: all arrays together, and the JSON header. A full 2000x2000 physics run is far below both.
+MAX_TRACE_BYTES = 160 * 1024**2
+MAX_HEADER_BYTES = 1 << 20
+MAX_ROBOTS = 256
+MISSIONS = ("explore", "anomaly", "drive")
+
+
+def _bad(path: str | Path, why: str):
     from marsbullet.core.errors import InputError
 
+    return InputError("trace", f"{path} is not a valid marsbullet trace: {why}")
+
+
+def _read_members(path: str | Path) -> dict[str, np.ndarray]:
+    """Every array of the trace's zip, each checked from its .npy header first (shape, dtype,
+    total size), so a header claiming 10**9 robots is refused before anything is allocated."""
+    import zipfile
+
+    from marsbullet.core.errors import InputError
+    from marsbullet.terrain.maps import check_array_size, npy_header
+
     try:
-        with np.load(Path(path), allow_pickle=False) as data:
-            arrays = {k: data[k] for k in data.files}
-    except (OSError, ValueError) as exc:
-        raise InputError("trace", f"cannot read {path}: {exc}") from None
-    if "header" not in arrays:
-        raise InputError("trace", f"{path} is not a marsbullet trace (no header)")
-    header = json.loads(arrays.pop("header").tobytes().decode())
+        zf = zipfile.ZipFile(path)
+    except (zipfile.BadZipFile, OSError) as exc:
+        raise _bad(path, f"not a .npz (zip) file ({exc})") from None
+    arrays: dict[str, np.ndarray] = {}
+    with zf:
+        total = 0
+        members = [n for n in zf.namelist() if n.endswith(".npy")]
+        if "header.npy" not in members:
+            raise _bad(path, "no header")
+        try:
+            for name in members:
+                with zf.open(name) as fh:
+                    shape, dtype = npy_header(fh, f"{path}:{name}", "trace")
+                limit = MAX_HEADER_BYTES if name == "header.npy" else MAX_TRACE_BYTES - total
+                check_array_size(shape, dtype, f"{path}:{name}", "trace", limit)
+                total += int(np.prod(shape, dtype=object)) * dtype.itemsize
+            for name in members:
+                with zf.open(name) as fh:
+                    arrays[name.removesuffix(".npy")] = np.lib.format.read_array(
+                        fh, allow_pickle=False
+                    )
+        except InputError:
+            raise
+        except (zipfile.BadZipFile, OSError, EOFError, ValueError, zlib_error()) as exc:
+            raise _bad(path, f"damaged data ({type(exc).__name__}: {exc})") from None
+    return arrays
+
+
+def zlib_error() -> type[Exception]:
+    import zlib
+
+    return zlib.error
+
+
+def _header(path: str | Path, blob: np.ndarray) -> dict[str, Any]:
+    if blob.dtype != np.uint8 or blob.ndim != 1:
+        raise _bad(path, "the header is not JSON bytes")
+    try:
+        header = json.loads(blob.tobytes().decode("utf-8"))
+    except UnicodeDecodeError:
+        raise _bad(path, "the header is not UTF-8 text") from None
+    except (ValueError, RecursionError) as exc:
+        raise _bad(path, f"the header is not JSON ({exc})") from None
+    if not isinstance(header, dict):
+        raise _bad(path, "the header is not a JSON object")
+    return header
+
+
+def _want(path, header: dict[str, Any], key: str, check, what: str) -> Any:
+    value = header.get(key)
+    if not check(value):
+        raise _bad(path, f"header {key!r} must be {what}, got {value!r}"[:300])
+    return value
+
+
+def _is_int(v: Any) -> bool:
+    return isinstance(v, int) and not isinstance(v, bool)
+
+
+def _is_num(v: Any) -> bool:
+    return (isinstance(v, (int, float)) and not isinstance(v, bool)) and math.isfinite(v)
+
+
+def validate_trace(path: str | Path, header: dict[str, Any], arrays: dict[str, np.ndarray]) -> None:
+    """The schema a renderer relies on: header fields and their types, every array's dtype kind
+    and shape against (T samples, N robots, H x W cells), at least one sample, finite times,
+    and indices (modes, event kinds, robots, cells) in range. ``_bad`` InputError otherwise."""
+    from marsbullet.terrain.maps import MAX_SIDE
+
+    mission = _want(path, header, "mission", lambda v: v in MISSIONS, " or ".join(MISSIONS))
+    _want(path, header, "body", lambda v: v in ("grid", "physics"), "grid or physics")
+    n = _want(path, header, "n_robots", lambda v: _is_int(v) and 1 <= v <= MAX_ROBOTS,
+              f"an integer in 1..{MAX_ROBOTS}")  # fmt: skip
+    shape = _want(
+        path, header, "shape",
+        lambda v: isinstance(v, list) and len(v) == 2
+        and all(_is_int(x) and 1 <= x <= MAX_SIDE for x in v),
+        f"[H, W], each 1..{MAX_SIDE}",
+    )  # fmt: skip
+    _want(path, header, "units", lambda v: v in ("cell", "m"), "cell or m")
+    _want(path, header, "cell_size", lambda v: _is_num(v) and v > 0, "a positive number")
+    kinds = _want(path, header, "event_kinds",
+                  lambda v: isinstance(v, list) and all(k in EVENT_KINDS for k in v),
+                  "a list of event kinds")  # fmt: skip
+    modes = header.get("modes", list(MODES))
+    if mission == "anomaly":
+        _want(path, header, "field",
+              lambda v: isinstance(v, dict) and isinstance(v.get("devils"), list)
+              and all(isinstance(d, dict) for d in v["devils"]),
+              "an object with a list of devils")  # fmt: skip
+    h, w = shape
+
+    def arr(name: str, kind: str, dims: tuple[int | None, ...], optional: bool = False):
+        a = arrays.get(name)
+        if a is None:
+            if optional:
+                return None
+            raise _bad(path, f"no {name!r} array")
+        if a.dtype.kind not in kind or a.ndim != len(dims):
+            raise _bad(path, f"{name!r} is {a.dtype} with {a.ndim} axes")
+        for got, want in zip(a.shape, dims, strict=True):
+            if want is not None and got != want:
+                raise _bad(path, f"{name!r} has shape {a.shape}")
+        return a
+
+    ticks = arr("tick", "iu", (None,))
+    t = ticks.shape[0]
+    if t == 0:
+        raise _bad(path, "it holds no samples")
+    time = arr("time", "f", (t,))
+    if not np.isfinite(time).all():
+        raise _bad(path, "'time' holds NaN or infinite values")
+    arr("pos", "f", (t, n, 3))
+    arr("yaw", "f", (t, n))
+    arr("quat", "f", (t, n, 4), optional=True)
+    arr("hazard", "iu", (h, w))
+    arr("heights", "f", (h, w), optional=header["body"] != "physics")
+
+    def in_range(name: str, lo: int, hi: int) -> None:
+        a = arrays.get(name)
+        if a is not None and a.size and (a.min() < lo or a.max() >= hi):
+            raise _bad(path, f"{name!r} holds values outside {lo}..{hi - 1}")
+
+    ev = arr("ev_tick", "iu", (None,)).shape[0]
+    for name in ("ev_kind", "ev_robot", "ev_partner", "ev_cell"):
+        arr(name, "iu", (ev,))
+    arr("ev_value", "f", (ev,))
+    in_range("ev_kind", 0, len(kinds))
+    in_range("ev_robot", 0, n)
+    in_range("ev_partner", NO_PARTNER, n)
+    in_range("ev_cell", -1, h * w)
+    if mission == "explore":
+        for name, kind in (("mode", "iu"), ("target", "iu"), ("known", "iu")):
+            arr(name, kind, (t, n))
+        arr("unique", "f", (t,))
+        in_range("mode", 0, len(modes) if isinstance(modes, list) else len(MODES))
+        in_range("target", -1, h * w)
+        s = arr("seen_robot", "iu", (None,)).shape[0]
+        arr("seen_cell", "iu", (s,))
+        arr("seen_tick", "iu", (s,))
+        in_range("seen_robot", 0, n)
+        in_range("seen_cell", 0, h * w)
+    if mission == "anomaly":
+        arr("devil_pos", "f", (t, len(header["field"]["devils"]), 2))
+        arr("pred", "f", (t, n, 3))
+
+
+def load_trace(path: str | Path) -> Trace:
+    """Read a trace written by :class:`TraceWriter`, bounded and validated (sizes from the
+    headers before any data, then :func:`validate_trace`); InputError naming the trace for any
+    other file: a FIFO or device, a damaged zip, a header that is not UTF-8 JSON, ..."""
+    from marsbullet.core.errors import InputError
+    from marsbullet.core.paths import regular_input
+
+    regular_input(path, "trace", "trace file")
+    arrays = _read_members(path)
+    header = _header(path, arrays.pop("header"))
     if header.get("format") != FORMAT:
         raise InputError("trace", f"{path} is not a marsbullet trace")
-    if header.get("version", 0) > VERSION:
-        raise InputError("trace", f"{path} has trace version {header['version']} > {VERSION}")
+    version = header.get("version", 0)
+    if not _is_int(version) or version > VERSION:
+        raise InputError("trace", f"{path} has trace version {version!r} > {VERSION}")
+    validate_trace(path, header, arrays)
     return Trace(header, arrays)
 
 

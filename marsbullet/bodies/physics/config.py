@@ -22,6 +22,11 @@ CONTROL_PERIOD = 4.0 / 40.0  # [s] 10 Hz (MER-class rovers steer at ~8 Hz); mill
 # A body may move at most this share of the wheel radius per physics substep before contacts
 # risk tunnelling (so speed*dt/substeps is bounded at config time).
 TUNNEL_FRACTION = 0.25
+#: Finest physics step and control period [s]: 1 kHz, 4x PyBullet's own 240 Hz. Below it a run's
+#: cost grows without bound (a 1e-9 s step would never end) and buys no accuracy we use.
+MIN_PHYSICS_DT = 1e-3
+#: Longest control period [s]: a rover steered less often than this is not being controlled.
+MAX_CONTROL_PERIOD = 10.0
 
 
 @dataclass(frozen=True)
@@ -47,10 +52,19 @@ class PhysicsConfig:
     sleep_parked: bool = True
 
     def __post_init__(self) -> None:
-        if not (math.isfinite(self.physics_dt) and 0 < self.physics_dt <= 0.1):
-            raise InputError("physics_dt", f"must be in (0, 0.1] s, got {self.physics_dt}")
-        if not (math.isfinite(self.control_period) and self.control_period > 0):
-            raise InputError("control_period", f"must be positive, got {self.control_period}")
+        if not (math.isfinite(self.physics_dt) and MIN_PHYSICS_DT <= self.physics_dt <= 0.1):
+            raise InputError(
+                "physics_dt", f"must be in [{MIN_PHYSICS_DT:g}, 0.1] s, got {self.physics_dt}"
+            )
+        if not (
+            math.isfinite(self.control_period)
+            and MIN_PHYSICS_DT <= self.control_period <= MAX_CONTROL_PERIOD
+        ):
+            raise InputError(
+                "control_period",
+                f"must be in [{MIN_PHYSICS_DT:g}, {MAX_CONTROL_PERIOD:g}] s, "
+                f"got {self.control_period}",
+            )
         n = self.control_period / self.physics_dt
         if n < 1 - 1e-9 or abs(n - round(n)) > 1e-6 * max(1.0, n):
             raise InputError(
