@@ -8,7 +8,10 @@ become one line on stderr and exit status 2, never a traceback.
 from __future__ import annotations
 
 import argparse
+import contextlib
+import errno
 import importlib
+import os
 import signal
 import sys
 import threading
@@ -93,6 +96,14 @@ class _Stderr:
         return getattr(self._stream, name)
 
 
+class _ClosedStdout:
+    def write(self, text: str) -> int:
+        raise OSError(errno.EBADF, "stdout is closed")
+
+    def flush(self) -> None:
+        pass
+
+
 def _on_sigterm(signum: int, frame: object) -> None:
     # SIGTERM unwinds like Ctrl-C, so temporary output files are removed on the way out
     raise KeyboardInterrupt
@@ -101,6 +112,8 @@ def _on_sigterm(signum: int, frame: object) -> None:
 def main(argv: list[str] | None = None) -> int:
     if not isinstance(sys.stderr, _Stderr):
         sys.stderr = _Stderr(sys.stderr)
+    if sys.stdout is None:  # started with fd 1 closed: writes fail as OSError, said in one line
+        sys.stdout = _ClosedStdout()
     parser = build_parser(argv)
     try:
         args = parser.parse_args(argv)
@@ -113,7 +126,9 @@ def main(argv: list[str] | None = None) -> int:
     if args.command != "sweep" and threading.current_thread() is threading.main_thread():
         signal.signal(signal.SIGTERM, _on_sigterm)  # a sweep has its own shutdown (docs/sweeps.md)
     try:
-        return int(args.handler(args) or 0)
+        status = int(args.handler(args) or 0)
+        sys.stdout.flush()  # here, where a full stdout is one line, not at interpreter exit
+        return status
     except InputError as exc:
         sys.stderr.write(f"marsbullet {args.command}: error: {exc}\n")
         return exc.exit_status
@@ -124,6 +139,8 @@ def main(argv: list[str] | None = None) -> int:
         where = f" ({exc.filename})" if getattr(exc, "filename", None) else ""
         reason = exc.strerror or str(exc) or type(exc).__name__
         sys.stderr.write(f"marsbullet {args.command}: error: {reason}{where}\n")
+        with contextlib.suppress(OSError):  # nothing more may reach a broken stdout at exit
+            sys.stdout = open(os.devnull, "w")
         return EXIT_INPUT
     finally:
         if args.command != "sweep" and threading.current_thread() is threading.main_thread():

@@ -33,7 +33,7 @@ from pydantic import BaseModel
 from pydantic.fields import FieldInfo
 
 from marsbullet.cli.outputs import add_video_arguments, check_outputs, traced_run
-from marsbullet.core.config import validate
+from marsbullet.core.config import check_depth, validate
 from marsbullet.core.errors import EXIT_PARTIAL, InputError
 from marsbullet.core.stdio import check_stdout
 from marsbullet.runs import check_seed, dumps, get_command
@@ -137,10 +137,22 @@ def _parse_keyvalues(text: str) -> dict[str, Any]:
         if not sep or not key.strip():
             raise ValueError(f"expected key=value, got {part!r}")
         try:
-            out[key.strip()] = json.loads(value)
+            out[key.strip()] = _json(value)
         except ValueError:
             out[key.strip()] = value.strip()
     return out
+
+
+def _json(text: str) -> Any:
+    """JSON text, its nesting bounded before it is parsed (no RecursionError)."""
+    try:
+        check_depth(text, "value")
+    except InputError as exc:
+        raise ValueError(exc.message) from None
+    try:
+        return json.loads(text)
+    except (ValueError, RecursionError) as exc:
+        raise ValueError(f"not valid JSON: {exc}") from None
 
 
 def parse_value(annotation: Any, text: str) -> Any:
@@ -164,10 +176,7 @@ def parse_value(annotation: Any, text: str) -> Any:
     origin = get_origin(tp)
     structured = origin in (list, tuple, dict) or _is_model(tp)
     if structured and stripped[:1] in ("[", "{"):
-        try:
-            return json.loads(stripped)
-        except ValueError as exc:
-            raise ValueError(f"not valid JSON: {exc}") from None
+        return _json(stripped)
     if _is_model(tp):
         return _parse_keyvalues(stripped)
     if origin is tuple:
@@ -179,10 +188,7 @@ def parse_value(annotation: Any, text: str) -> Any:
     if origin is Literal:
         return stripped
     if origin is not None or structured:
-        try:
-            return json.loads(stripped)
-        except ValueError as exc:
-            raise ValueError(f"not valid JSON: {exc}") from None
+        return _json(stripped)
     return _scalar(tp, stripped)
 
 

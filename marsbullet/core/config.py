@@ -16,6 +16,34 @@ from marsbullet.core.errors import InputError
 
 M = TypeVar("M", bound=BaseModel)
 
+#: Deepest nesting of brackets a sweep file or a JSON value may have: our inputs need 4; parsers
+#: recurse per level, so a deeper text is refused before it is parsed (no RecursionError).
+MAX_DEPTH = 32
+
+
+def check_depth(text: str, field: str, limit: int = MAX_DEPTH) -> None:
+    """InputError naming ``field`` if ``text`` (TOML or JSON) nests ``[`` / ``{`` deeper than
+    ``limit``; brackets inside quoted strings do not count. One pass, no recursion."""
+    depth, quote, escaped = 0, "", False
+    for ch in text:
+        if quote:
+            if escaped:
+                escaped = False
+            elif ch == "\\" and quote == '"':
+                escaped = True
+            elif ch == quote:
+                quote = ""
+        elif ch in "\"'":
+            quote = ch
+        elif ch in "[{":
+            depth += 1
+            if depth > limit:
+                raise InputError(field, f"nested deeper than {limit} levels")
+        elif ch in "]}":
+            depth -= 1
+        elif ch == "\n":
+            quote = ""  # a TOML or JSON string never spans a line (outside triple quotes)
+
 
 class StrictModel(BaseModel):
     """Base for every parameter set: unknown keys are rejected, values are not coerced loosely,

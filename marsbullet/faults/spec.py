@@ -125,4 +125,12 @@ def parse_faults(
     links = [s.text for s in specs if s.kind in ("dropout", "burst")]
     if len(links) > 1:
         raise InputError(FIELD, f"at most one dropout or burst fault per run, got {links}")
+    lost: dict[int, str] = {}
+    for spec in specs:  # a robot is lost once: a second loss of it would be silently ignored
+        if spec.kind == "lose" and spec.robot >= 0:
+            if spec.robot in lost:
+                raise InputError(
+                    FIELD, f"robot {spec.robot} is lost twice ({lost[spec.robot]}, {spec.text})"
+                )
+            lost[spec.robot] = spec.text
     return specs

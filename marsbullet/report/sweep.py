@@ -26,6 +26,7 @@ from __future__ import annotations
 import math
 import os
 import re
+import sys
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -93,12 +94,21 @@ def markdown_table(frame: pd.DataFrame) -> str:
     return "\n".join(lines) + "\n"
 
 
+_WARNED: set[str] = set()
+
+
 def sweep_order(root: Path, command: str) -> list[str]:
     """Parameter names in the order the latest sweep file of ``command`` in the store gives them
     ([grid] first, then [[cases]], then [fixed]); empty if the copy cannot be read."""
     import tomllib
 
-    for entry in reversed(ResultStore(root).manifest()):
+    skipped: list[str] = []
+    entries = ResultStore(root).manifest(skipped)
+    for line in dict.fromkeys(skipped):  # once per report, not per command
+        if line not in _WARNED:
+            _WARNED.add(line)
+            sys.stderr.write(f"warning: {line}\n")
+    for entry in reversed(entries):
         sweep = entry.get("sweep", {})
         if entry.get("event") != "start" or sweep.get("command") != command:
             continue

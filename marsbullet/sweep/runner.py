@@ -105,6 +105,8 @@ def run_sweep(
         raise InputError("--workers", "0 (run in this process) is for the local backend only")
     timeout = timeout if timeout is not None else sweep.timeout
 
+    if not str(out).strip():
+        raise InputError("--out", "expected a folder name, got an empty string")
     root = Path(out)
     _check_out(root)
     writable_dir(root, "--out")
@@ -143,6 +145,7 @@ def _run_locked(
 ) -> SweepResult:
     root = store.root
     store.create()
+    store.check_layout()  # a folder where the store keeps a file: refused before any run
     store.clean_temporaries()
     t0 = time.perf_counter()
 

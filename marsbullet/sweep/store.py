@@ -262,6 +262,18 @@ class ResultStore:
             raise InputError("--out", f"another sweep is writing into {self.root}") from None
         return fh
 
+    def check_layout(self) -> None:
+        """Every fixed path of the store that exists is what the store puts there (a file or a
+        folder); InputError naming ``--out`` otherwise, before any run: a run could be
+        computed and then not be committed."""
+        files = (self.manifest_path, self.root / "summary.parquet", self.root / "summary.csv")
+        for path in files:
+            if path.exists() and not path.is_file():
+                raise InputError("--out", f"{path} should be a file: move it away")
+        for path in (self.runs_dir, self.root / "sweeps", self.root / "traces"):
+            if path.exists() and not path.is_dir():
+                raise InputError("--out", f"{path} should be a folder: move it away")
+
     def clean_temporaries(self) -> int:
         """Remove temporary files a killed writer left behind (never a committed file)."""
         removed = 0
@@ -335,6 +347,9 @@ class ResultStore:
         return commit
 
     def state(self, key: str) -> RunState:
+        for path in (self.json_path(key), self.parquet_path(key)):
+            if path.exists() and not path.is_file():  # could never be committed over
+                raise InputError("--out", f"{path} should be a file: move it away")
         if not self.json_path(key).exists():
             partial = self.parquet_path(key).exists()
             return RunState(key, "partial" if partial else "missing")
@@ -374,16 +389,27 @@ class ResultStore:
             fh.flush()
             os.fsync(fh.fileno())
 
-    def manifest(self) -> list[dict[str, Any]]:
-        """Manifest entries (a line cut short by a kill is skipped)."""
-        if not self.manifest_path.exists():
+    def manifest(self, warnings: list[str] | None = None) -> list[dict[str, Any]]:
+        """Manifest entries. A line that is not a JSON object is skipped; unless it is the last
+        line cut short by a kill, ``warnings`` gets a line naming it."""
+        if not self.manifest_path.is_file():
             return []
         entries = []
-        for line in self.manifest_path.read_text(encoding="utf-8").splitlines():
-            try:
-                entries.append(json.loads(line))
-            except ValueError:
+        data = self.manifest_path.read_bytes()
+        lines = data.split(b"\n")
+        for number, raw in enumerate(lines, start=1):
+            if not raw.strip():
                 continue
+            try:
+                entry = json.loads(raw.decode("utf-8"))
+            except (UnicodeDecodeError, ValueError, RecursionError) as exc:
+                entry, why = None, str(exc)
+            else:
+                why = "not a JSON object"
+            if isinstance(entry, dict):
+                entries.append(entry)
+            elif warnings is not None and not (number == len(lines) and not data.endswith(b"\n")):
+                warnings.append(f"{self.manifest_path} line {number} skipped: {why}"[:300])
         return entries
 
     def save_sweep_file(self, text: str) -> str:

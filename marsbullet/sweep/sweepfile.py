@@ -35,16 +35,20 @@ import hashlib
 import itertools
 import math
 import tomllib
+import unicodedata
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from marsbullet.core.config import check_depth
 from marsbullet.core.errors import InputError
 from marsbullet.core.seeding import MAX_SEED
 from marsbullet.sweep.spec import RunSpec, Task, canonical_json, make_task, resolve_command
 
 #: Most runs of one sweep file: each is a task in memory (and a pair of files in the store).
 MAX_RUNS = 100_000
+#: Largest sweep file [bytes]: the shipped ones are under 2 KB.
+MAX_FILE_BYTES = 4 * 1024**2
 
 TOP_LEVEL = ("name", "description", "command", "seeds", "timeout", "fixed", "grid", "cases")
 
@@ -110,9 +114,11 @@ def _table(doc: dict[str, Any], name: str) -> dict[str, Any]:
 
 def parse_sweep(text: str, path: str = "<sweep>") -> Sweep:
     """Parse and validate sweep-file ``text`` (InputError naming the offending key)."""
+    text = text.removeprefix("\ufeff")  # a UTF-8 byte-order mark, as some editors save
+    check_depth(text, path)  # tomllib recurses per level: refuse deep nesting before parsing
     try:
         doc = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
+    except (tomllib.TOMLDecodeError, RecursionError) as exc:
         raise InputError(path, f"not valid TOML: {exc}") from None
     for key in doc:
         if key not in TOP_LEVEL:
@@ -127,6 +133,9 @@ def parse_sweep(text: str, path: str = "<sweep>") -> Sweep:
     for key, value in (("name", name), ("description", description)):
         if not isinstance(value, str):
             raise InputError(key, "expected a string")
+        if any(unicodedata.category(c) in ("Cc", "Cf") for c in value if c not in "\n\t"):
+            # printed in progress bars and reports: no terminal escape codes
+            raise InputError(key, "holds control characters (e.g. terminal escape codes)")
     seeds = _seeds(doc.get("seeds", 1))
     timeout = doc.get("timeout")
     if timeout is not None and (
@@ -255,7 +264,11 @@ def _hashable(value: Any) -> Any:
 
 def load_sweep(path: str | Path) -> Sweep:
     """Read and validate the sweep file at ``path``."""
-    p = Path(path)
+    from marsbullet.core.paths import regular_input
+
+    p = regular_input(path, str(path), "sweep file")  # a FIFO would block the read for ever
+    if p.stat().st_size > MAX_FILE_BYTES:
+        raise InputError(str(path), f"a sweep file is at most {MAX_FILE_BYTES // 1024**2} MB")
     try:
         text = p.read_text(encoding="utf-8")
     except FileNotFoundError:
