@@ -8,16 +8,20 @@ fail within seconds.
 
 from __future__ import annotations
 
+import io
+import json
 import os
 import resource
 import subprocess
 import sys
+import zipfile
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from marsbullet.cli.main import main
+from marsbullet.sweep import load_sweep
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -48,6 +52,16 @@ SWEEPS = {
     "anomalymap": 'command = "anomaly"\n[fixed]\nmap = "{tmp}/blocked.npy"\n',
     "devilout": 'command = "anomaly"\n[fixed]\ndevil_list = [{{x = 5000.0, y = 3.0}}]\n',
     "ok": 'command = "explore"\n[fixed]\nmap = "random"\nsize = [16, 16]\n',
+    # issue 23
+    "deep": 'command = "explore"\n[fixed]\nstarts = ' + "[" * 5000 + "]" * 5000 + "\n",
+    "escape": 'name = "\\u001b[2J\\u001b[31mred"\ncommand = "explore"\n',
+    "bigseed": 'command = "explore"\nseeds = [9223372036854775808]\n',
+    "bigstart": 'command = "explore"\nseeds = {{start = 9223372036854775807, count = 2}}\n',
+    "minuszero": 'command = "anomaly"\n[grid]\nmoving = [0.0, -0.0]\n',
+    "costs": 'command = "explore"\n[fixed]\nhazard_costs = [1e308, 1.0, 1.0, 1.0]\n',
+    "losetwice": 'command = "explore"\n[fixed]\nfaults = ["lose:0@3", "lose:0@9"]\n',
+    "textmap": 'command = "explore"\n[fixed]\nmap = "{tmp}/text.npy"\n',
+    "bombmap": 'command = "explore"\n[fixed]\nmap = "{tmp}/bomb.npz"\n',
 }
 
 # (argv with {tmp} for the fixture folder, what stderr must name)
@@ -172,6 +186,77 @@ ROWS = [
     ("render {tmp}/trace.npz --out /proc/no/v.mp4", "--out"),
     ("render {tmp}/trace.npz --out {tmp}/file.txt/v.mp4", "--out"),
     ("render {tmp}/file.txt --out {tmp}/v.mp4", "trace"),
+    # issue 23: outputs proven writable before the run
+    ("explore --map random --size 16x16 --trace /dev/full", "--trace"),
+    ("explore --map random --size 16x16 --video /dev/full", "--video"),
+    ("explore --map random --size 16x16 --video {tmp}/v.avi", "--video"),
+    ("explore --map random --size 16x16 --video {tmp}/v", "--video"),
+    ("explore --map random --size 16x16 --trace {tmp}/fifo", "--trace"),
+    ("explore --map random --size 16x16 --video {tmp}/fifo.mp4", "--video"),
+    ("anomaly --steps 2 --video {tmp}/file.txt/v.mp4", "--video"),
+    ("drive --video {tmp}/v.webm", "--video"),
+    ("render {tmp}/trace.npz --out {tmp}/x.npz", "--out"),
+    ("render {tmp}/trace.npz --out /dev/full", "--out"),
+    ("sweep {tmp}/ok.toml --out {tmp}/kt --keep-traces", "--keep-traces"),
+    ("sweep {tmp}/ok.toml --out {tmp}/fs", "--out"),
+    ("sweep {tmp}/ok.toml --out {tmp}/fsrun", "--out"),
+    # issue 23: reproduce never writes over a user's files
+    ("reproduce anomaly --seeds 1 --out {tmp}/userfiles", "--out"),
+    ("reproduce --seeds 1 --out {tmp}/anomalyout", "--out"),
+    # issue 23: maps read bounded, and said what they are
+    ("explore --map {tmp}/text.npy", "--map"),
+    ("explore --map {tmp}/dir.npy", "--map"),
+    ("explore --map {tmp}/fifo.npy", "--map"),
+    ("explore --map {tmp}/bomb.npz", "--map"),
+    ("explore --map {tmp}/nan.npz --body physics", "--map"),
+    ("explore --map {tmp}/metaneg.npz --body physics", "--map"),
+    ("explore --map {tmp}/metatext.npz --body physics", "--map"),
+    ("explore --map {tmp}/metanull.npz --body physics", "--map"),
+    ("drive --map {tmp}/nan.npz", "--map"),
+    ("anomaly --map {tmp}/fifo.npy", "--map"),
+    # issue 23: non-finite or overflowing costs, physics steps without end, a robot lost twice
+    ("explore --hazard-costs 1e308,1,1,1", "--hazard-costs"),
+    ("explore --body physics --physics-hazard-costs 1,1e300,1,1", "--physics-hazard-costs"),
+    ("explore --fault lose:0@3 --fault lose:0@9", "--fault"),
+    ("drive --physics-dt 1e-9", "--physics-dt"),
+    ("drive --physics-dt 0.001 --control-period 0.001 --timeout 86400", "--physics-dt"),
+    ("drive --control-period 1e-9", "--control-period"),
+    ("drive --control-period 1000", "--control-period"),
+    ("explore --seed 9223372036854775808", "--seed"),
+    # issue 23: deep nesting
+    ("anomaly --devil-list " + "[" * 5000 + "]" * 5000, "--devil-list"),
+    ("anomaly --devil x=" + "[" * 5000, "--devil"),
+    # issue 23: every malformed trace
+    ("render {tmp}/tr_trunc.npz --out {tmp}/v.mp4", "trace"),
+    ("render {tmp}/tr_corrupt.npz --out {tmp}/v.mp4", "trace"),
+    ("render {tmp}/tr_notutf8.npz --out {tmp}/v.mp4", "trace"),
+    ("render {tmp}/tr_notjson.npz --out {tmp}/v.mp4", "trace"),
+    ("render {tmp}/tr_notobject.npz --out {tmp}/v.mp4", "trace"),
+    ("render {tmp}/tr_deep.npz --out {tmp}/v.mp4", "trace"),
+    ("render {tmp}/tr_nopos.npz --out {tmp}/v.mp4", "trace"),
+    ("render {tmp}/tr_noheader.npz --out {tmp}/v.mp4", "trace"),
+    ("render {tmp}/tr_zero.npz --out {tmp}/v.mp4", "trace"),
+    ("render {tmp}/tr_empty.npz --out {tmp}/v.mp4", "trace"),
+    ("render {tmp}/tr_robots.npz --out {tmp}/v.mp4", "trace"),
+    ("render {tmp}/tr_hugepos.npz --out {tmp}/v.mp4", "trace"),
+    ("render {tmp}/tr_badmode.npz --out {tmp}/v.mp4", "trace"),
+    ("render {tmp}/tr_badshape.npz --out {tmp}/v.mp4", "trace"),
+    ("render {tmp}/tr_nantime.npz --out {tmp}/v.mp4", "trace"),
+    ("render {tmp}/tr_pickle.npz --out {tmp}/v.mp4", "trace"),
+    ("render {tmp}/fifo.npz --out {tmp}/v.mp4", "trace"),
+    ("render {tmp} --out {tmp}/v.mp4", "trace"),
+    # issue 23: sweep files
+    ("sweep {tmp}/deep.toml --out {tmp}/s24", "deep.toml"),
+    ("sweep {tmp}/escape.toml --out {tmp}/s25", "name"),
+    ("sweep {tmp}/bigseed.toml --out {tmp}/s26", "seeds"),
+    ("sweep {tmp}/bigstart.toml --out {tmp}/s27", "seeds.count"),
+    ("sweep {tmp}/minuszero.toml --out {tmp}/s28", "grid"),
+    ("sweep {tmp}/costs.toml --out {tmp}/s29", "fixed.hazard_costs"),
+    ("sweep {tmp}/losetwice.toml --out {tmp}/s30", "fixed.faults"),
+    ("sweep {tmp}/textmap.toml --out {tmp}/s31", "fixed.map"),
+    ("sweep {tmp}/bombmap.toml --out {tmp}/s32", "fixed.map"),
+    ("sweep {tmp}/fifo --out {tmp}/s33", "fifo"),
+    ("sweep {tmp} --out {tmp}/s34", "sweep file"),
 ]
 
 
@@ -199,14 +284,111 @@ def tmp(tmp_path_factory) -> Path:
         (d / f"{name}.toml").write_text(text.format(tmp=d))
     argv = ["explore", "--map", "random", "--size", "12x12", "--trace", str(d / "trace.npz")]
     assert main(argv) == 0
+    make_issue_23_inputs(d)
     assert main(["sweep", str(d / "ok.toml"), "--out", str(d / "store"), "--workers", "0"]) == 0
     return d
+
+
+def _npy_header(shape: tuple[int, ...], descr: str) -> bytes:
+    buf = io.BytesIO()
+    np.lib.format.write_array_header_1_0(
+        buf, {"descr": descr, "fortran_order": False, "shape": shape}
+    )
+    return buf.getvalue()
+
+
+def write_bomb(path: Path) -> None:
+    """A ~1 MB .npz whose elevation inflates to ~920 MB: zeros compress 1000:1."""
+    with zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED) as zf:
+        with zf.open("hazard.npy", "w") as fh:
+            fh.write(_npy_header((100, 100), "|u1") + b"\x01" * 10_000)
+        with zf.open("elevation.npy", "w", force_zip64=True) as fh:
+            fh.write(_npy_header((11_000, 11_000), "<f8"))
+            zeros, size = b"\0" * (1 << 20), 11_000 * 11_000 * 8
+            for _ in range(size >> 20):
+                fh.write(zeros)
+            fh.write(zeros[: size % (1 << 20)])
+
+
+def _savez(path: Path, arrays: dict[str, np.ndarray]) -> None:
+    with open(path, "wb") as fh:
+        np.savez_compressed(fh, **arrays)
+
+
+def make_issue_23_inputs(d: Path) -> None:
+    """Maps, traces, folders and FIFOs that a careful user or a hostile input gives (issue 23)."""
+    (d / "text.npy").write_text("1 1 1\n1 1 1\n")
+    (d / "dir.npy").mkdir()
+    for fifo in ("fifo", "fifo.npy", "fifo.npz", "fifo.mp4"):
+        os.mkfifo(d / fifo)
+    write_bomb(d / "bomb.npz")
+    ones = np.ones((16, 16), np.uint8)
+    elevation = np.zeros((16, 16))
+    elevation[3, 3] = np.nan
+    np.savez(d / "nan.npz", hazard=ones, elevation=elevation)
+    for name, meta in (("metaneg", '{"seed": -1}'), ("metatext", '{"seed": "x"}'),
+                       ("metanull", '{"seed": null}')):  # fmt: skip
+        np.savez(d / f"{name}.npz", hazard=ones, meta=np.array(meta))
+    # traces: one good trace, broken every way a file can be
+    raw = (d / "trace.npz").read_bytes()
+    data = dict(np.load(d / "trace.npz"))
+    (d / "tr_trunc.npz").write_bytes(raw[: len(raw) // 2])
+    damaged = bytearray(raw)
+    damaged[len(raw) // 2 : len(raw) // 2 + 64] = b"\0" * 64
+    (d / "tr_corrupt.npz").write_bytes(bytes(damaged))
+    (d / "tr_empty.npz").write_bytes(b"")
+
+    def header(obj: object) -> np.ndarray:
+        return np.frombuffer(json.dumps(obj).encode(), np.uint8)
+
+    good = json.loads(data["header"].tobytes())
+    t = data["tick"].shape[0]
+    variants = {
+        "notutf8": {**data, "header": np.frombuffer(b"\xff\xfe{", np.uint8)},
+        "notjson": {**data, "header": np.frombuffer(b"{nope", np.uint8)},
+        "notobject": {**data, "header": header([1, 2])},
+        "deep": {**data, "header": np.frombuffer(b"[" * 100_000 + b"]" * 100_000, np.uint8)},
+        "nopos": {k: v for k, v in data.items() if k != "pos"},
+        "noheader": {k: v for k, v in data.items() if k != "header"},
+        "zero": {k: (v[:0] if v.ndim and v.shape[0] == t else v) for k, v in data.items()},
+        "robots": {**data, "header": header({**good, "n_robots": 10**9})},
+        "badmode": {**data, "mode": np.full_like(data["mode"], 100)},
+        "badshape": {**data, "pos": data["pos"][:, :, :2]},
+        "nantime": {**data, "time": np.full_like(data["time"], np.nan)},
+        "pickle": {**data, "pos": np.array([object()] * t, dtype=object)},
+    }
+    for name, arrays in variants.items():
+        if name == "pickle":
+            with open(d / f"tr_{name}.npz", "wb") as fh:
+                np.savez(fh, **arrays)
+        else:
+            _savez(d / f"tr_{name}.npz", arrays)
+    with zipfile.ZipFile(d / "tr_hugepos.npz", "w") as zf:
+        for name, value in data.items():
+            with zf.open(f"{name}.npy", "w") as fh:
+                if name == "pos":  # a header claiming 10**9 samples, and no data behind it
+                    fh.write(_npy_header((10**9, 3, 3), "<f4"))
+                else:
+                    np.lib.format.write_array(fh, value)
+    # stores with a file where a folder belongs, and the other way round
+    (d / "kt" / "runs").mkdir(parents=True)
+    (d / "kt" / "traces").write_text("not a folder\n")
+    (d / "fs" / "runs").mkdir(parents=True)
+    (d / "fs" / "manifest.jsonl").mkdir()
+    key = load_sweep(d / "ok.toml").tasks[0].key
+    (d / "fsrun" / "runs" / key[:2] / f"{key}.json").mkdir(parents=True)
+    # folders reproduce must not write into
+    (d / "userfiles").mkdir()
+    (d / "userfiles" / "summary.json").write_text('{"mine": true}\n')
+    (d / "anomalyout").mkdir()
+    (d / "anomalyout" / ".marsbullet-study").write_text('{"study": "anomaly"}\n')
 
 
 @pytest.mark.parametrize("row, option", ROWS, ids=[r for r, _ in ROWS])
 def test_bad_input_exits_2_naming_the_option(row, option, tmp, capfd, monkeypatch):
     monkeypatch.delenv("DISPLAY", raising=False)
     argv = [a.format(tmp=tmp) for a in row.split()]
+    user_files = sorted(p.name for p in (tmp / "userfiles").iterdir())
     capfd.readouterr()
     status = _exit(argv)
     err = capfd.readouterr().err
@@ -215,6 +397,8 @@ def test_bad_input_exits_2_naming_the_option(row, option, tmp, capfd, monkeypatc
     lines = [line for line in err.strip().splitlines() if line.strip()]
     assert len(lines) == 1 and option in lines[0], err
     assert "--Params" not in err and "vertex-spacing" not in err and "vertex_spacing" not in err
+    assert sorted(p.name for p in (tmp / "userfiles").iterdir()) == user_files
+    assert not list(tmp.glob("**/.*.tmp-*")) and not (tmp / "v.mp4").exists()
 
 
 def test_the_table_covers_every_command_and_the_sweep_file():
@@ -277,7 +461,51 @@ HEAVY = [
     ("render {tmp}/trace.npz --out {tmp}/h.mp4 --size 100000x100000", "--size"),
     ("render {tmp}/trace.npz --out {tmp}/h.mp4 --speed 1e-300", "--speed"),
     ("reproduce --seeds 100000000 --out {tmp}/h4", "--seeds"),
+    ("explore --map {tmp}/bomb.npz", "--map"),
+    ("sweep {tmp}/bombmap.toml --out {tmp}/h5", "fixed.map"),
+    ("render {tmp}/tr_hugepos.npz --out {tmp}/h.mp4", "trace"),
+    ("render {tmp}/fifo.npz --out {tmp}/h.mp4", "trace"),
+    ("explore --map {tmp}/fifo.npy", "--map"),
+    ("sweep {tmp}/fifo --out {tmp}/h6", "fifo"),
+    ("drive --physics-dt 1e-9", "--physics-dt"),
 ]
+
+#: Peak memory a refusal of an oversized input may take, interpreter and imports included.
+PEAK_MB = 300
+BOMBS = [
+    ("explore --map {tmp}/bomb.npz", "--map"),  # ~1 MB file, ~920 MB inflated
+    ("sweep {tmp}/bombmap.toml --out {tmp}/b1", "fixed.map"),
+    ("render {tmp}/tr_hugepos.npz --out {tmp}/b.mp4", "trace"),  # header: 10**9 samples
+    ("render {tmp}/tr_robots.npz --out {tmp}/b.mp4", "trace"),  # header: 10**9 robots
+]
+PEAK = """
+import resource, sys
+from marsbullet.cli.main import main
+status = main(sys.argv[2:])
+with open(sys.argv[1], "w") as fh:
+    fh.write(str(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss))
+sys.exit(status)
+"""
+
+
+@pytest.mark.parametrize("row, option", BOMBS, ids=[r for r, _ in BOMBS])
+def test_oversized_inputs_are_refused_in_bounded_peak_memory(row, option, tmp, tmp_path):
+    # The peak RSS of the refusing process itself (ru_maxrss of RUSAGE_SELF, KB on Linux),
+    # measured inside a fresh interpreter: inflating the bomb first would take ~1 GB.
+    argv = [a.format(tmp=tmp) for a in row.split()]
+    env = {**os.environ, "PYTHONPATH": str(ROOT), "OPENBLAS_NUM_THREADS": "1"}
+    peak_file = tmp_path / "peak"
+    proc = subprocess.run(
+        [sys.executable, "-c", PEAK, str(peak_file), *argv],
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=120,
+    )
+    assert proc.returncode == 2, proc.stderr
+    assert "Traceback" not in proc.stderr and option in proc.stderr
+    peak_mb = int(peak_file.read_text()) / 1024
+    assert peak_mb <= PEAK_MB, f"{row}: {peak_mb:.0f} MB"
 
 
 def _limit() -> None:
