@@ -478,20 +478,24 @@ BOMBS = [
     ("render {tmp}/tr_hugepos.npz --out {tmp}/b.mp4", "trace"),  # header: 10**9 samples
     ("render {tmp}/tr_robots.npz --out {tmp}/b.mp4", "trace"),  # header: 10**9 robots
 ]
+# VmHWM (this address space's peak RSS, KB), not ru_maxrss: Linux carries ru_maxrss over
+# execve, so a child of the big pytest process would report pytest's own peak.
 PEAK = """
-import resource, sys
+import sys
 from marsbullet.cli.main import main
 status = main(sys.argv[2:])
+hwm = [line for line in open("/proc/self/status") if line.startswith("VmHWM:")]
 with open(sys.argv[1], "w") as fh:
-    fh.write(str(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss))
+    fh.write(hwm[0].split()[1])
 sys.exit(status)
 """
 
 
+@pytest.mark.skipif(not Path("/proc/self/status").exists(), reason="needs Linux /proc")
 @pytest.mark.parametrize("row, option", BOMBS, ids=[r for r, _ in BOMBS])
 def test_oversized_inputs_are_refused_in_bounded_peak_memory(row, option, tmp, tmp_path):
-    # The peak RSS of the refusing process itself (ru_maxrss of RUSAGE_SELF, KB on Linux),
-    # measured inside a fresh interpreter: inflating the bomb first would take ~1 GB.
+    # The peak RSS of the refusing process itself, measured inside a fresh interpreter:
+    # inflating the bomb first would take ~1 GB.
     argv = [a.format(tmp=tmp) for a in row.split()]
     env = {**os.environ, "PYTHONPATH": str(ROOT), "OPENBLAS_NUM_THREADS": "1"}
     peak_file = tmp_path / "peak"
