@@ -149,9 +149,56 @@ def write_mp4(path: str | Path, frames: Iterator[np.ndarray], size: tuple[int, i
                 n += 1
         finally:
             writer.close()
-        if not tmp.is_file() or tmp.stat().st_size == 0:
-            raise OSError(f"ffmpeg wrote nothing to {path}")
+        check_complete(tmp, container, path)  # ffmpeg may stop early and still exit 0
     return n
+
+
+def _mp4_boxes(path: Path) -> list[bytes]:
+    """Top-level box types of an MP4/MOV file; ValueError if the sizes do not add up to the
+    file (a file cut short by a full disk)."""
+    size = path.stat().st_size
+    types, offset = [], 0
+    with open(path, "rb") as fh:
+        while offset < size:
+            fh.seek(offset)
+            head = fh.read(16)
+            if len(head) < 8:
+                raise ValueError("a box header is cut short")
+            box, kind = int.from_bytes(head[:4], "big"), head[4:8]
+            if box == 1 and len(head) == 16:
+                box = int.from_bytes(head[8:16], "big")
+            elif box == 0:
+                box = size - offset
+            if box < 8 or offset + box > size:
+                raise ValueError(f"box {kind!r} runs past the end of the file")
+            types.append(kind)
+            offset += box
+    return types
+
+
+def check_complete(tmp: Path, container: str, path: Path) -> None:
+    """OSError unless ``tmp`` is a whole video: for MP4/MOV every top-level box is complete and
+    both the media data and its index (``moov``) are there; other containers must decode."""
+    if not tmp.is_file() or tmp.stat().st_size == 0:
+        raise OSError(f"ffmpeg wrote nothing to {path}")
+    if container in ("mp4", "mov"):
+        try:
+            boxes = _mp4_boxes(tmp)
+        except ValueError as exc:
+            raise OSError(f"ffmpeg left {path} incomplete ({exc})") from None
+        if b"moov" not in boxes or b"mdat" not in boxes:
+            raise OSError(
+                f"ffmpeg left {path} incomplete (no {'moov' if b'moov' not in boxes else 'mdat'})"
+            )
+        return
+    import imageio_ffmpeg
+
+    try:
+        frames, _ = imageio_ffmpeg.count_frames_and_secs(str(tmp))
+    except (RuntimeError, OSError) as exc:
+        raise OSError(f"ffmpeg left {path} unreadable ({exc})") from None
+    if frames < 1:
+        raise OSError(f"ffmpeg left {path} without frames")
 
 
 def render_trace(
