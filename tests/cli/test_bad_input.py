@@ -536,3 +536,89 @@ def test_heavy_bad_input_fails_fast_in_bounded_memory(row, option, tmp):
     # Interpreter start and imports included; building the input first would take minutes.
     cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
     assert cpu < 8.0
+
+
+# -- issue 23: the Python API, streams, and inputs accepted on purpose -----------------------------
+
+
+def test_the_python_api_refuses_bools_and_takes_numpy_seeds_as_int():
+    from pydantic import ValidationError
+
+    from marsbullet.core.errors import InputError
+    from marsbullet.missions import exploration
+    from marsbullet.runs import dumps
+
+    with pytest.raises(ValidationError, match="robots"):
+        exploration.Params(robots=True)
+    params = exploration.Params(map="random", size=(12, 12))
+    with pytest.raises(InputError, match="seed"):
+        exploration.run(params, True)
+    with pytest.raises(InputError, match="seed"):
+        exploration.run(params, 2**63)
+    record = exploration.run(params, np.int64(3))
+    assert type(record["seed"]) is int and record == exploration.run(params, 3)
+    assert '"seed":3' in dumps(record)
+
+
+@pytest.mark.parametrize("redirect", ["closed", "full"])
+def test_a_closed_or_full_stdout_is_one_line_before_the_run(redirect, tmp_path):
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    argv = [sys.executable, "-m", "marsbullet.cli.main", "explore", "--map", "random",
+            "--size", "12x12", "--json"]  # fmt: skip
+    if redirect == "closed":
+        proc = subprocess.run(argv, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, env=env,
+                              text=True, preexec_fn=lambda: os.close(1))  # fmt: skip
+    else:
+        with open("/dev/full", "w") as full:
+            proc = subprocess.run(argv, stdout=full, stderr=subprocess.PIPE, env=env, text=True)
+    assert proc.returncode == 2
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and "stdout" in lines[0], proc.stderr
+
+
+def test_a_sweep_with_stderr_closed_still_completes(tmp, tmp_path):
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    argv = [sys.executable, "-m", "marsbullet.cli.main", "sweep", str(tmp / "ok.toml"),
+            "--out", str(tmp_path / "s"), "--workers", "0"]  # fmt: skip
+    proc = subprocess.run(argv, stdout=subprocess.PIPE, env=env, preexec_fn=lambda: os.close(2))
+    assert proc.returncode == 0
+    assert (tmp_path / "s" / "summary.csv").read_text().count("\n") == 2
+
+
+def test_a_broken_manifest_line_is_skipped_with_a_warning(tmp, tmp_path, capfd):
+    import shutil
+
+    store = tmp_path / "store"
+    shutil.copytree(tmp / "store", store)
+    with open(store / "manifest.jsonl", "a") as fh:
+        fh.write("[1, 2]\n{not json\n")
+    capfd.readouterr()
+    assert main(["report", str(store), "--no-figures"]) == 0
+    err = capfd.readouterr().err
+    assert "line 3 skipped" in err and "line 4 skipped" in err and "Traceback" not in err
+
+
+def test_a_bom_in_a_sweep_file_is_read_as_utf8(tmp_path):
+    path = tmp_path / "bom.toml"
+    path.write_bytes(b"\xef\xbb\xbf" + SWEEPS["ok"].encode())
+    assert len(load_sweep(path).tasks) == 1
+
+
+@pytest.mark.parametrize("argv", [["sweep", "{ok}", "--out", ""], ["reproduce", "--out", ""],
+                                  ["report", "{store}", "--out", ""]])  # fmt: skip
+def test_an_empty_out_is_refused(argv, tmp, capfd):
+    argv = [a.format(ok=tmp / "ok.toml", store=tmp / "store") for a in argv]
+    capfd.readouterr()
+    assert _exit(argv) == 2
+    err = capfd.readouterr().err
+    assert err.count("\n") == 1 and "--out" in err
+
+
+def test_reproduce_resumes_in_its_own_folder(tmp_path, capfd):
+    out = tmp_path / "r"
+    args = ["reproduce", "anomaly", "--seeds", "1", "--workers", "1", "--out", str(out)]
+    assert main(args) == 0
+    assert json.loads((out / ".marsbullet-study").read_text()) == {"study": "anomaly"}
+    assert main(args) == 0  # its own folder: allowed again
+    assert _exit(["reproduce", "--seeds", "1", "--out", str(out)]) == 2  # another study's
+    assert "holds the 'anomaly' study" in capfd.readouterr().err
