@@ -63,3 +63,31 @@ def test_bad_levels_and_unknown_name(tmp_path):
         load_map(str(tmp_path / "m.npy"))
     with pytest.raises(InputError, match="unknown map"):
         load_map("mountains")
+
+
+def test_a_16_bit_png_keeps_its_walls(tmp_path):
+    import cv2
+
+    # levels 1..5 stored directly at 16 bits, and a 16-bit range quantised into five bands:
+    # read at 8 bits (values / 256) every level became 1 and the walls vanished
+    direct = np.ones((8, 8), np.uint16)
+    direct[2, :] = 5
+    cv2.imwrite(str(tmp_path / "direct.png"), direct)
+    assert np.array_equal(load_map(str(tmp_path / "direct.png")).hazard, direct)
+    bands = np.full((8, 8), 1000, np.uint16)
+    bands[3, :] = 65535
+    cv2.imwrite(str(tmp_path / "bands.png"), bands)
+    hazard = load_map(str(tmp_path / "bands.png")).hazard
+    assert (hazard[3] == 5).all() and (np.delete(hazard, 3, axis=0) == 1).all()
+
+
+def test_a_map_header_is_read_with_this_numpy(tmp_path):
+    # the header check must work on the numpy in use (a private reader it called had gone, so
+    # the check silently passed and the whole file was read)
+    # The file is a header and no data: only a header check can say what size it claims.
+    with open(tmp_path / "big.npy", "wb") as fh:
+        np.lib.format.write_array_header_1_0(
+            fh, {"descr": "|u1", "fortran_order": False, "shape": (2001, 5)}
+        )
+    with pytest.raises(InputError, match="2000x2000"):
+        load_map(str(tmp_path / "big.npy"))
