@@ -614,11 +614,29 @@ def test_an_empty_out_is_refused(argv, tmp, capfd):
     assert err.count("\n") == 1 and "--out" in err
 
 
-def test_reproduce_resumes_in_its_own_folder(tmp_path, capfd):
+def test_reproduce_claims_new_folders_and_resumes_only_in_its_own(tmp_path):
+    # (a full reproduce resuming in its folder: tests/report/test_reproduce.py)
+    from marsbullet.cli.reproduce import claim_out
+    from marsbullet.core.errors import InputError
+
     out = tmp_path / "r"
-    args = ["reproduce", "anomaly", "--seeds", "1", "--workers", "1", "--out", str(out)]
-    assert main(args) == 0
+    claim_out(out, "anomaly")  # new: claimed
     assert json.loads((out / ".marsbullet-study").read_text()) == {"study": "anomaly"}
-    assert main(args) == 0  # its own folder: allowed again
-    assert _exit(["reproduce", "--seeds", "1", "--out", str(out)]) == 2  # another study's
-    assert "holds the 'anomaly' study" in capfd.readouterr().err
+    (out / "runs.csv").write_text("its own output\n")
+    assert claim_out(out, "anomaly") == out  # its own folder: resumed
+    with pytest.raises(InputError, match="holds the 'anomaly' study"):
+        claim_out(out, "exploration")
+    legacy = tmp_path / "legacy"  # results written before markers: known by their store
+    (legacy / "store").mkdir(parents=True)
+    entry = {"event": "start", "sweep": {"path": "marsbullet reproduce exploration"}}
+    (legacy / "store" / "manifest.jsonl").write_text(json.dumps(entry) + "\n")
+    assert claim_out(legacy, "exploration") == legacy
+    with pytest.raises(InputError, match="holds no results"):
+        claim_out(_user_folder(tmp_path), "anomaly")
+
+
+def _user_folder(tmp_path: Path) -> Path:
+    folder = tmp_path / "mine"
+    folder.mkdir()
+    (folder / "summary.json").write_text("{}\n")
+    return folder
