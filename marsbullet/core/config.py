@@ -10,11 +10,39 @@ from __future__ import annotations
 import types
 from typing import Any, TypeVar, Union, get_args, get_origin
 
-from pydantic import BaseModel, ConfigDict, ValidationError
+from pydantic import BaseModel, ConfigDict, ValidationError, model_validator
 
 from marsbullet.core.errors import InputError
 
 M = TypeVar("M", bound=BaseModel)
+
+#: Deepest nesting of brackets a sweep file or a JSON value may have: our inputs need 4; parsers
+#: recurse per level, so a deeper text is refused before it is parsed (no RecursionError).
+MAX_DEPTH = 32
+
+
+def check_depth(text: str, field: str, limit: int = MAX_DEPTH) -> None:
+    """InputError naming ``field`` if ``text`` (TOML or JSON) nests ``[`` / ``{`` deeper than
+    ``limit``; brackets inside quoted strings do not count. One pass, no recursion."""
+    depth, quote, escaped = 0, "", False
+    for ch in text:
+        if quote:
+            if escaped:
+                escaped = False
+            elif ch == "\\" and quote == '"':
+                escaped = True
+            elif ch == quote:
+                quote = ""
+        elif ch in "\"'":
+            quote = ch
+        elif ch in "[{":
+            depth += 1
+            if depth > limit:
+                raise InputError(field, f"nested deeper than {limit} levels")
+        elif ch in "]}":
+            depth -= 1
+        elif ch == "\n":
+            quote = ""  # a TOML or JSON string never spans a line (outside triple quotes)
 
 
 class StrictModel(BaseModel):
@@ -22,6 +50,15 @@ class StrictModel(BaseModel):
     and numbers are finite (NaN and infinity are errors: "unlimited" is spelt None)."""
 
     model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
+
+    @model_validator(mode="before")
+    @classmethod
+    def _bools_are_not_numbers(cls, data: Any) -> Any:
+        # The Python API too (``Params(robots=True)``), not only ``validate``: pydantic would
+        # take True as 1 robot.
+        if isinstance(data, dict):
+            _model_bools(cls, data)
+        return data
 
 
 def _numeric_bool(annotation: Any, value: Any, loc: str) -> None:

@@ -21,7 +21,7 @@ from marsbullet.brain.kernels import Backend
 from marsbullet.brain.planner import Planner
 from marsbullet.core.config import StrictModel
 from marsbullet.core.errors import InputError
-from marsbullet.core.seeding import Streams
+from marsbullet.core.seeding import Streams, check_seed
 from marsbullet.episode import Hook, Outcome
 from marsbullet.episode.exploration import ExplorationEpisode, ExplorationRecorder
 from marsbullet.episode.hooks import EventLog
@@ -35,7 +35,12 @@ from marsbullet.terrain.maps import (
     TerrainMap,
     generate_rugged,
     load_cached,
+    map_file,
 )
+
+#: Largest A* step cost of a hazard level: a path across the largest map stays far from float
+#: overflow (a cost that sums to infinity would make every cell unreachable, a false "stall").
+MAX_COST = 1e6
 
 # The paper compares a minimum and a maximum connectionTime without giving values. These two
 # bracket the calibrated Table I setting (docs/exploration.md): at 400 the base station's moves per
@@ -165,15 +170,15 @@ class Params(StrictModel):
     @field_validator("hazard_costs")
     @classmethod
     def _positive_costs(cls, value: tuple[float, ...]) -> tuple[float, ...]:
-        if min(value) <= 0:
-            raise ValueError("hazard costs must be positive")
+        if min(value) <= 0 or max(value) > MAX_COST:
+            raise ValueError(f"hazard costs must be in (0, {MAX_COST:g}]")
         return value
 
     @field_validator("physics_hazard_costs")
     @classmethod
     def _positive_physics_costs(cls, value):
-        if value is not None and min(value) <= 0:
-            raise ValueError("hazard costs must be positive")
+        if value is not None and (min(value) <= 0 or max(value) > MAX_COST):
+            raise ValueError(f"hazard costs must be in (0, {MAX_COST:g}]")
         return value
 
     @field_validator("size")
@@ -221,6 +226,12 @@ def check(params: Params, maps: MapCache | None = None) -> None:
     check_terrain(params, build_terrain(params, Streams(0), maps))
 
 
+def input_files(params: Params) -> dict[str, str]:
+    """Parameters naming input files (their content is part of a sweep's run key)."""
+    path = map_file(params.map)
+    return {} if path is None else {"map": path}
+
+
 def run(params: Params, seed: int, hooks: Sequence[Hook] = ()) -> dict[str, Any]:
     return run_prepared(prepare(params, seed, hooks))
 
@@ -232,6 +243,7 @@ def prepare(
 
     ``goals="policy"``: the brain plans no exploration trip by itself; a policy orders them
     (the learning environments, :mod:`marsbullet.envs`). Everything else is the same run."""
+    seed = check_seed(seed)  # the Python API too: a bool is no seed, numpy ints become int
     streams = Streams(seed)
     terrain = build_terrain(params, streams)
     check_terrain(params, terrain)

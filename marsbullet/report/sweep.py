@@ -26,6 +26,7 @@ from __future__ import annotations
 import math
 import os
 import re
+import sys
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -93,12 +94,21 @@ def markdown_table(frame: pd.DataFrame) -> str:
     return "\n".join(lines) + "\n"
 
 
+_WARNED: set[str] = set()
+
+
 def sweep_order(root: Path, command: str) -> list[str]:
     """Parameter names in the order the latest sweep file of ``command`` in the store gives them
     ([grid] first, then [[cases]], then [fixed]); empty if the copy cannot be read."""
     import tomllib
 
-    for entry in reversed(ResultStore(root).manifest()):
+    skipped: list[str] = []
+    entries = ResultStore(root).manifest(skipped)
+    for line in dict.fromkeys(skipped):  # once per report, not per command
+        if line not in _WARNED:
+            _WARNED.add(line)
+            sys.stderr.write(f"warning: {line}\n")
+    for entry in reversed(entries):
         sweep = entry.get("sweep", {})
         if entry.get("event") != "start" or sweep.get("command") != command:
             continue
@@ -351,14 +361,19 @@ def build_report(
         raise InputError(str(root), "not a marsbullet results store (no runs/ folder)")
     if pad not in PADS:
         raise InputError("--pad", f"expected one of {', '.join(PADS)}")
+    if out is not None and not str(out).strip():
+        raise InputError("--out", "expected a folder name, got an empty string")
     summary = load_summary(root)
     if summary.empty:
         raise InputError(str(root), "the store holds no finished runs")
     report = Report(Path(out) if out else root / "report", runs=len(summary))
     writable_dir(report.out, "--out")
-    damaged = len(ResultStore(root).keys()) - len(summary)
+    superseded = summary.attrs.get("superseded", 0)
+    damaged = len(ResultStore(root).keys()) - len(summary) - superseded
 
     index = [f"# Sweep report: {root}\n", f"{len(summary)} runs"]
+    if superseded:
+        index[-1] += f" ({superseded} older runs on since-changed input files left out)"
     if damaged:
         index[-1] += f" ({damaged} damaged run files skipped: re-run the sweep to recompute them)"
     index[-1] += ".\n"

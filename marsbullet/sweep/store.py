@@ -36,41 +36,20 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from marsbullet.core.errors import InputError
+from marsbullet.core.paths import atomic_write
 from marsbullet.sweep.execute import Outcome
 from marsbullet.sweep.spec import Task, canonical_json
 
 FORMAT = 1
 ID_COLUMNS = ("key", "command", "seed", "status", "error", "elapsed_s", "cpu_s", "worker")
 PARAM_PREFIX = "param."
+#: Columns holding the SHA-256 of each input file a run's parameters name (``content.map``).
+CONTENT_PREFIX = "content."
 #: Parquet schema metadata key listing columns stored as JSON text (values pyarrow cannot type).
 JSON_COLUMNS_META = b"marsbullet.json_columns"
 
 
 # -- files -------------------------------------------------------------------------------------
-
-
-def atomic_write(path: Path, data: bytes, sync_dir: bool = True) -> None:
-    """Write ``data`` to ``path`` so that readers see the old file or the whole new one.
-
-    ``sync_dir`` also makes the rename itself durable (needed once per commit, not per file).
-    """
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
-    with open(tmp, "wb") as fh:
-        fh.write(data)
-        fh.flush()
-        os.fsync(fh.fileno())
-    os.replace(tmp, path)
-    if sync_dir:
-        _fsync_dir(path.parent)
-
-
-def _fsync_dir(folder: Path) -> None:
-    fd = os.open(folder, os.O_RDONLY)
-    try:
-        os.fsync(fd)
-    finally:
-        os.close(fd)
 
 
 def _sha256(data: bytes) -> str:
@@ -108,6 +87,10 @@ def run_row(task: Task, outcome: Outcome) -> dict[str, Any]:
         "cpu_s": outcome.cpu_s,
         "worker": outcome.worker,
     }
+    if outcome.output_error:  # only then: the layout of every other run stays as it was
+        row["output_error"] = outcome.output_error
+    for name, digest in sorted(task.content.items()):  # the input files' content, when any
+        row[f"{CONTENT_PREFIX}{name}"] = digest
     row.update(flatten(task.params, PARAM_PREFIX))
     for column, value in flatten(outcome.record or {}).items():
         # A record field named like an identity column is kept, under "record.".
@@ -139,6 +122,39 @@ def table_bytes(table: pa.Table) -> bytes:
     return sink.getvalue()
 
 
+def parquet_row(data: bytes) -> dict[str, Any]:
+    """The one row of a run's Parquet file, JSON-text columns decoded."""
+    # one tiny table: a single thread reads it several times faster than the thread pool
+    table = pq.ParquetFile(io.BytesIO(data)).read(use_threads=False)
+    if table.num_rows != 1:
+        raise ValueError(f"Parquet file holds {table.num_rows} rows, not 1")
+    meta = table.schema.metadata or {}
+    as_json = set(json.loads(meta.get(JSON_COLUMNS_META, b"[]")))
+    row = table.to_pylist()[0]
+    return {k: json.loads(v) if k in as_json and isinstance(v, str) else v for k, v in row.items()}
+
+
+def _same(a: Any, b: Any) -> bool:
+    if isinstance(a, dict) and isinstance(b, dict):  # Arrow structs fill absent keys with None
+        return all(_same(a.get(k), b.get(k)) for k in a.keys() | b.keys())
+    if isinstance(a, (list, tuple)) and isinstance(b, (list, tuple)):
+        return len(a) == len(b) and all(_same(x, y) for x, y in zip(a, b, strict=True))
+    if isinstance(a, float) or isinstance(b, float):
+        return isinstance(a, (int, float)) and isinstance(b, (int, float)) and float(a) == float(b)
+    return a == b
+
+
+def row_mismatch(expected: dict[str, Any], stored: dict[str, Any]) -> str | None:
+    """The first column where a run's Parquet row differs from the row its commit record gives
+    (None if they agree): what the commit claims must be what the Parquet file holds."""
+    for name in sorted(expected.keys() | stored.keys()):
+        if name not in expected or name not in stored:
+            return name
+        if not _same(expected[name], stored[name]):
+            return name
+    return None
+
+
 def summary_row(task: Task, outcome: Outcome) -> dict[str, Any]:
     """The summary-table row of a run: scalar columns, every parameter, the error's last line."""
     row = {}
@@ -155,7 +171,12 @@ def summary_row(task: Task, outcome: Outcome) -> dict[str, Any]:
 def from_commit(commit: dict[str, Any]) -> tuple[Task, Outcome]:
     """The task and outcome a commit record describes."""
     task = Task(
-        commit["key"], commit["command"], commit["module"], commit["params"], commit["seed"]
+        commit["key"],
+        commit["command"],
+        commit["module"],
+        commit["params"],
+        commit["seed"],
+        content=commit.get("content") or {},
     )
     outcome = Outcome(
         commit["key"],
@@ -165,6 +186,7 @@ def from_commit(commit: dict[str, Any]) -> tuple[Task, Outcome]:
         commit["elapsed_s"],
         commit["cpu_s"],
         commit["worker"],
+        commit.get("output_error"),
     )
     return task, outcome
 
@@ -184,7 +206,8 @@ def versions() -> dict[str, str]:
 
 
 def now() -> str:
-    return _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")
+    # microseconds: which of two runs of one configuration is the later decides what is current
+    return _dt.datetime.now(_dt.UTC).isoformat(timespec="microseconds")
 
 
 # -- the store ---------------------------------------------------------------------------------
@@ -239,12 +262,26 @@ class ResultStore:
             raise InputError("--out", f"another sweep is writing into {self.root}") from None
         return fh
 
+    def check_layout(self) -> None:
+        """Every fixed path of the store that exists is what the store puts there (a file or a
+        folder); InputError naming ``--out`` otherwise, before any run: a run could be
+        computed and then not be committed."""
+        files = (self.manifest_path, self.root / "summary.parquet", self.root / "summary.csv")
+        for path in files:
+            if path.exists() and not path.is_file():
+                raise InputError("--out", f"{path} should be a file: move it away")
+        for path in (self.runs_dir, self.root / "sweeps", self.root / "traces"):
+            if path.exists() and not path.is_dir():
+                raise InputError("--out", f"{path} should be a folder: move it away")
+
     def clean_temporaries(self) -> int:
         """Remove temporary files a killed writer left behind (never a committed file)."""
         removed = 0
-        for tmp in self.root.glob("**/.*.tmp-*"):
-            tmp.unlink(missing_ok=True)
-            removed += 1
+        # older versions wrote traces as <key>.npz.part before the rename
+        for tmp in (*self.root.glob("**/.*.tmp-*"), *self.root.glob("traces/*.part")):
+            if tmp.is_file():
+                tmp.unlink(missing_ok=True)
+                removed += 1
         return removed
 
     # writing
@@ -272,6 +309,10 @@ class ResultStore:
             "record": outcome.record,
             "parquet_sha256": _sha256(data),
         }
+        if outcome.output_error:
+            commit["output_error"] = outcome.output_error
+        if task.content:
+            commit["content"] = task.content
         commit["sha256"] = _sha256(canonical_json(commit).encode("utf-8"))
         atomic_write(self.json_path(task.key), (canonical_json(commit) + "\n").encode("utf-8"))
 
@@ -296,9 +337,19 @@ class ResultStore:
             raise ValueError("Parquet file missing") from None
         if _sha256(data) != commit.get("parquet_sha256"):
             raise ValueError("Parquet checksum mismatch")
+        try:
+            task, outcome = from_commit(commit)
+            differs = row_mismatch(run_row(task, outcome), parquet_row(data))
+        except (KeyError, TypeError, ValueError, pa.ArrowException) as exc:
+            raise ValueError(f"commit record unusable: {exc}") from None
+        if differs:  # an edited commit record, its checksum recomputed: do not trust either
+            raise ValueError(f"commit record and Parquet row disagree on {differs!r}")
         return commit
 
     def state(self, key: str) -> RunState:
+        for path in (self.json_path(key), self.parquet_path(key)):
+            if path.exists() and not path.is_file():  # could never be committed over
+                raise InputError("--out", f"{path} should be a file: move it away")
         if not self.json_path(key).exists():
             partial = self.parquet_path(key).exists()
             return RunState(key, "partial" if partial else "missing")
@@ -312,7 +363,8 @@ class ResultStore:
         """Keys of every run with a commit file in the store (sorted)."""
         if not self.runs_dir.is_dir():
             return []
-        return sorted(p.stem for p in self.runs_dir.glob("*/*.json"))
+        # never a dotfile: temporary names of writers (pathlib's "*" matches them)
+        return sorted(p.stem for p in self.runs_dir.glob("*/*.json") if not p.name.startswith("."))
 
     def commits(self, keys: Iterable[str] | None = None) -> Iterator[dict[str, Any]]:
         """Verified commit records (damaged ones are skipped; ``state`` says why)."""
@@ -337,16 +389,27 @@ class ResultStore:
             fh.flush()
             os.fsync(fh.fileno())
 
-    def manifest(self) -> list[dict[str, Any]]:
-        """Manifest entries (a line cut short by a kill is skipped)."""
-        if not self.manifest_path.exists():
+    def manifest(self, warnings: list[str] | None = None) -> list[dict[str, Any]]:
+        """Manifest entries. A line that is not a JSON object is skipped; unless it is the last
+        line cut short by a kill, ``warnings`` gets a line naming it."""
+        if not self.manifest_path.is_file():
             return []
         entries = []
-        for line in self.manifest_path.read_text(encoding="utf-8").splitlines():
-            try:
-                entries.append(json.loads(line))
-            except ValueError:
+        data = self.manifest_path.read_bytes()
+        lines = data.split(b"\n")
+        for number, raw in enumerate(lines, start=1):
+            if not raw.strip():
                 continue
+            try:
+                entry = json.loads(raw.decode("utf-8"))
+            except (UnicodeDecodeError, ValueError, RecursionError) as exc:
+                entry, why = None, str(exc)
+            else:
+                why = "not a JSON object"
+            if isinstance(entry, dict):
+                entries.append(entry)
+            elif warnings is not None and not (number == len(lines) and not data.endswith(b"\n")):
+                warnings.append(f"{self.manifest_path} line {number} skipped: {why}"[:300])
         return entries
 
     def save_sweep_file(self, text: str) -> str:
@@ -359,8 +422,21 @@ class ResultStore:
 
     # tables
     def summary_rows(self, keys: Iterable[str] | None = None) -> list[dict[str, Any]]:
-        """Summary rows of the verified runs among ``keys`` (default: the whole store)."""
-        return [summary_row(*from_commit(commit)) for commit in self.commits(keys)]
+        """Summary rows of the verified runs among ``keys`` (default: the whole store); runs
+        superseded by a run of the same configuration on changed input files are left out."""
+        return current_rows(
+            [(summary_row(*from_commit(c)), c.get("finished_at", "")) for c in self.commits(keys)]
+        )[0]
+
+    def current_commits(self) -> tuple[list[dict[str, Any]], int]:
+        """Verified commit records of the store, the superseded ones left out (see
+        :func:`current_rows`), and how many were left out."""
+        commits = list(self.commits())
+        rows, dropped = current_rows(
+            [(summary_row(*from_commit(c)), c.get("finished_at", "")) for c in commits]
+        )
+        keep = {row["key"] for row in rows}
+        return [c for c in commits if c["key"] in keep], dropped
 
     def write_summary(self, known: dict[str, dict[str, Any]] | None = None) -> Path:
         """Rebuild ``summary.parquet`` and ``summary.csv`` from the committed runs.
@@ -371,8 +447,10 @@ class ResultStore:
         import pandas as pd
 
         known = known or {}
-        rows = list(known.values())
-        rows += self.summary_rows(k for k in self.keys() if k not in known)
+        entries = [(row, KNOWN) for row in known.values()]
+        for c in self.commits(k for k in self.keys() if k not in known):
+            entries.append((summary_row(*from_commit(c)), c.get("finished_at", "")))
+        rows, _ = current_rows(entries)
         frame = summary_frame(rows)
         if frame.empty:
             frame = pd.DataFrame(columns=list(ID_COLUMNS))
@@ -382,6 +460,29 @@ class ResultStore:
         atomic_write(self.root / "summary.parquet", sink.getvalue())
         atomic_write(self.root / "summary.csv", frame.to_csv(index=False).encode("utf-8"))
         return self.root / "summary.parquet"
+
+
+#: Rank of this session's own runs in :func:`current_rows`: above any ``finished_at``.
+KNOWN = "\uffff"
+
+
+def configuration(row: dict[str, Any]) -> tuple:
+    """What a summary row is a run of: command, seed and every parameter, input content aside."""
+    params = sorted((k, repr(v)) for k, v in row.items() if k.startswith(PARAM_PREFIX))
+    return (row["command"], row["seed"], tuple(params))
+
+
+def current_rows(entries: list[tuple[dict[str, Any], str]]) -> tuple[list[dict[str, Any]], int]:
+    """One row per configuration (:func:`configuration`): where a map file changed and the runs
+    on it were redone, the store holds both contents under one configuration; only the latest
+    (``rank``: this session's runs, else the newest ``finished_at``) is a current result. The
+    older ones stay on disk; returns the rows and how many were superseded."""
+    best: dict[tuple, tuple[dict[str, Any], str]] = {}
+    for row, rank in entries:
+        ident = configuration(row)
+        if ident not in best or rank > best[ident][1]:
+            best[ident] = (row, rank)
+    return [row for row, _ in best.values()], len(entries) - len(best)
 
 
 def summary_frame(rows: list[dict[str, Any]]):
@@ -421,7 +522,7 @@ def load_runs(root: str | os.PathLike[str], columns: list[str] | None = None):
 
     store = ResultStore(root)
     tables = []
-    for commit in store.commits():
+    for commit in store.current_commits()[0]:
         path = store.parquet_path(commit["key"])
         table = pq.read_table(path)
         if columns is not None:
@@ -449,5 +550,13 @@ def load_runs(root: str | os.PathLike[str], columns: list[str] | None = None):
 
 
 def load_summary(root: str | os.PathLike[str]):
-    """The summary table (one row per run, scalar columns) as a pandas DataFrame."""
-    return summary_frame(ResultStore(root).summary_rows())
+    """The summary table (one row per current run, scalar columns) as a pandas DataFrame;
+    ``frame.attrs["superseded"]``: runs left out because a later run replaced them."""
+    store = ResultStore(root)
+    commits = list(store.commits())
+    rows, dropped = current_rows(
+        [(summary_row(*from_commit(c)), c.get("finished_at", "")) for c in commits]
+    )
+    frame = summary_frame(rows)
+    frame.attrs["superseded"] = dropped
+    return frame

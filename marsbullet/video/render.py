@@ -98,32 +98,107 @@ def make_renderer(trace: Trace, view: View, size: tuple[int, int], **kw) -> Call
     raise InputError("--view", f"must be one of {', '.join(VIEWS)}, got {view!r}")
 
 
+#: Containers that hold H.264 video, by file extension, as ffmpeg names them (``-f``): the format
+#: is resolved from the name before any run, and given to ffmpeg explicitly, so the temporary
+#: name the video is written under cannot change it.
+CONTAINERS = {".mp4": "mp4", ".m4v": "mp4", ".mov": "mov", ".mkv": "matroska"}
+
+
+def video_format(path: str | Path, flag: str = "--out") -> str:
+    """The ffmpeg container for video file ``path`` (InputError naming ``flag`` if the name
+    gives none ffmpeg can write H.264 to)."""
+    suffix = Path(path).suffix.lower()
+    if suffix not in CONTAINERS:
+        known = ", ".join(CONTAINERS)
+        raise InputError(flag, f"cannot tell a video format from {str(path)!r}: end it in {known}")
+    return CONTAINERS[suffix]
+
+
 def write_mp4(path: str | Path, frames: Iterator[np.ndarray], size: tuple[int, int], fps: float):
-    """Encode RGB frames of ``size`` (W, H, both even) to H.264/yuv420p MP4 at ``path``."""
+    """Encode RGB frames of ``size`` (W, H, both even) to H.264/yuv420p at ``path`` (its
+    container from the extension, :func:`video_format`).
+
+    The video is written under a temporary name and renamed only when ffmpeg has finished it: a
+    run that fails or is interrupted leaves no truncated file under the final name.
+    """
     import imageio_ffmpeg
 
+    from marsbullet.core.paths import atomic_output
+
     path = Path(path)
+    container = video_format(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    writer = imageio_ffmpeg.write_frames(
-        str(path),
-        size,
-        fps=fps,
-        codec="libx264",
-        pix_fmt_in="rgb24",
-        pix_fmt_out="yuv420p",
-        macro_block_size=1,
-        ffmpeg_log_level="error",
-        output_params=X264_PARAMS,
-    )
-    writer.send(None)  # start ffmpeg
-    n = 0
-    try:
-        for frame in frames:
-            writer.send(np.ascontiguousarray(frame))
-            n += 1
-    finally:
-        writer.close()
+    with atomic_output(path) as tmp:
+        # "file:" + an absolute path: ffmpeg never reads a name as a protocol or an option
+        writer = imageio_ffmpeg.write_frames(
+            "file:" + str(tmp.resolve()),
+            size,
+            fps=fps,
+            codec="libx264",
+            pix_fmt_in="rgb24",
+            pix_fmt_out="yuv420p",
+            macro_block_size=1,
+            ffmpeg_log_level="error",
+            output_params=[*X264_PARAMS, "-f", container],
+        )
+        writer.send(None)  # start ffmpeg
+        n = 0
+        try:
+            for frame in frames:
+                writer.send(np.ascontiguousarray(frame))
+                n += 1
+        finally:
+            writer.close()
+        check_complete(tmp, container, path)  # ffmpeg may stop early and still exit 0
     return n
+
+
+def _mp4_boxes(path: Path) -> list[bytes]:
+    """Top-level box types of an MP4/MOV file; ValueError if the sizes do not add up to the
+    file (a file cut short by a full disk)."""
+    size = path.stat().st_size
+    types, offset = [], 0
+    with open(path, "rb") as fh:
+        while offset < size:
+            fh.seek(offset)
+            head = fh.read(16)
+            if len(head) < 8:
+                raise ValueError("a box header is cut short")
+            box, kind = int.from_bytes(head[:4], "big"), head[4:8]
+            if box == 1 and len(head) == 16:
+                box = int.from_bytes(head[8:16], "big")
+            elif box == 0:
+                box = size - offset
+            if box < 8 or offset + box > size:
+                raise ValueError(f"box {kind!r} runs past the end of the file")
+            types.append(kind)
+            offset += box
+    return types
+
+
+def check_complete(tmp: Path, container: str, path: Path) -> None:
+    """OSError unless ``tmp`` is a whole video: for MP4/MOV every top-level box is complete and
+    both the media data and its index (``moov``) are there; other containers must decode."""
+    if not tmp.is_file() or tmp.stat().st_size == 0:
+        raise OSError(f"ffmpeg wrote nothing to {path}")
+    if container in ("mp4", "mov"):
+        try:
+            boxes = _mp4_boxes(tmp)
+        except ValueError as exc:
+            raise OSError(f"ffmpeg left {path} incomplete ({exc})") from None
+        if b"moov" not in boxes or b"mdat" not in boxes:
+            raise OSError(
+                f"ffmpeg left {path} incomplete (no {'moov' if b'moov' not in boxes else 'mdat'})"
+            )
+        return
+    import imageio_ffmpeg
+
+    try:
+        frames, _ = imageio_ffmpeg.count_frames_and_secs(str(tmp))
+    except (RuntimeError, OSError) as exc:
+        raise OSError(f"ffmpeg left {path} unreadable ({exc})") from None
+    if frames < 1:
+        raise OSError(f"ffmpeg left {path} without frames")
 
 
 def render_trace(
