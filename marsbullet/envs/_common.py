@@ -106,3 +106,33 @@ def agent_names(n: int) -> list[str]:
 
 
 __all__ = ["ActionError", "EpisodeDriver", "agent_names", "check_action", "next_seed"]
+
+
+class DriverMethods:
+    """What both environments do with their :class:`EpisodeDriver` (``self._driver``, None
+    between episodes): the record, the loop, rendering and closing."""
+
+    _driver: EpisodeDriver | None
+    render_mode: str | None
+    render_size: tuple[int, int]
+
+    def record(self) -> dict[str, Any]:
+        """The run record of the episode just ended (the run command's layout)."""
+        if self._driver is None or self._driver.record is None:
+            raise RuntimeError("record() before the episode ended")
+        return self._driver.record
+
+    @property
+    def episode_run(self):
+        """The episode loop being stepped (its ``tick``, ``outcome``)."""
+        return None if self._driver is None else self._driver.loop
+
+    def render(self) -> np.ndarray | None:
+        if self.render_mode is None or self._driver is None:
+            return None
+        return self._driver.frame(self.render_size)
+
+    def close(self) -> None:
+        if self._driver is not None:
+            self._driver.close()
+            self._driver = None

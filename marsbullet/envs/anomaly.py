@@ -16,7 +16,14 @@ from gymnasium import spaces
 from pettingzoo import ParallelEnv
 
 from marsbullet.brain.anomaly import NEIGHBOURS
-from marsbullet.envs._common import ActionError, EpisodeDriver, agent_names, check_action, next_seed
+from marsbullet.envs._common import (
+    ActionError,
+    DriverMethods,
+    EpisodeDriver,
+    agent_names,
+    check_action,
+    next_seed,
+)
 from marsbullet.episode import Hook
 from marsbullet.missions import anomaly
 
@@ -24,7 +31,7 @@ N_STATE = 9
 READING_FEATURES = 4  # dx, dy, value, valid
 
 
-class AnomalyEnv(ParallelEnv):
+class AnomalyEnv(DriverMethods, ParallelEnv):
     """Dust-devil characterisation, one agent per rover (``rover_0`` ...); a step is a tick.
 
     **Action** ``Discrete(8)``: the neighbour move ``NEIGHBOURS[a]`` (E, NE, N, NW, W, SW, S,
@@ -199,26 +206,6 @@ class AnomalyEnv(ParallelEnv):
         loop = self._driver.loop if self._driver else None
         state[8] = 0.0 if loop is None else loop.tick / p.steps
         return {"own": own, "team": others, "state": state, "action_mask": self._mask(k)}
-
-    def record(self) -> dict[str, Any]:
-        """The run record of the episode just ended (the run command's layout)."""
-        if self._driver is None or self._driver.record is None:
-            raise RuntimeError("record() before the episode ended")
-        return self._driver.record
-
-    @property
-    def episode_run(self):
-        return None if self._driver is None else self._driver.loop
-
-    def render(self) -> np.ndarray | None:
-        if self.render_mode is None or self._driver is None:
-            return None
-        return self._driver.frame(self.render_size)
-
-    def close(self) -> None:
-        if self._driver is not None:
-            self._driver.close()
-            self._driver = None
 
 
 def parallel_env(**kwargs: Any) -> AnomalyEnv:

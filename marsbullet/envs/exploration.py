@@ -16,7 +16,14 @@ from gymnasium import spaces
 from pettingzoo import ParallelEnv
 
 from marsbullet.brain.exploration.mission import Mode, Order
-from marsbullet.envs._common import ActionError, EpisodeDriver, agent_names, check_action, next_seed
+from marsbullet.envs._common import (
+    ActionError,
+    DriverMethods,
+    EpisodeDriver,
+    agent_names,
+    check_action,
+    next_seed,
+)
 from marsbullet.episode import Hook, Termination
 from marsbullet.missions import exploration
 
@@ -42,7 +49,7 @@ class _Contacts(Hook):
             self.seen[b, a] = episode.body.position(a)
 
 
-class ExplorationEnv(ParallelEnv):
+class ExplorationEnv(DriverMethods, ParallelEnv):
     """Communication-constrained exploration, one agent per rover (``rover_0`` ...).
 
     **Step.** One env step carries out the agents' actions and runs the episode tick by tick
@@ -337,28 +344,6 @@ class ExplorationEnv(ParallelEnv):
         state = np.zeros(self._n_state, np.float32)
         state[: len(values)] = values
         return {"map": crop, "state": state, "action_mask": self._mask(k)}
-
-    # ------------------------------------------------------------------ the rest
-    def record(self) -> dict[str, Any]:
-        """The run record of the episode just ended (the run command's layout)."""
-        if self._driver is None or self._driver.record is None:
-            raise RuntimeError("record() before the episode ended")
-        return self._driver.record
-
-    @property
-    def episode_run(self):
-        """The episode loop being stepped (its ``tick``, ``outcome``)."""
-        return None if self._driver is None else self._driver.loop
-
-    def render(self) -> np.ndarray | None:
-        if self.render_mode is None or self._driver is None:
-            return None
-        return self._driver.frame(self.render_size)
-
-    def close(self) -> None:
-        if self._driver is not None:
-            self._driver.close()
-            self._driver = None
 
 
 def parallel_env(**kwargs: Any) -> ExplorationEnv:
