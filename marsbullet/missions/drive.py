@@ -18,6 +18,7 @@ from typing import Any
 
 from pydantic import Field as PField
 
+from marsbullet.bodies.physics.config import SOLVER_ITERATIONS
 from marsbullet.bodies.physics.control import DRIVING, STUCK, TIPPED
 from marsbullet.brain.events import Event, EventKind
 from marsbullet.core.config import StrictModel
@@ -61,7 +62,9 @@ class Params(StrictModel):
     control_period: float = PField(
         6.0 / 60.0, ge=1e-3, le=10.0, description="control period [s], a multiple of --physics-dt"
     )
-    solver_iterations: int = PField(10, ge=1, le=1000, description="PyBullet solver iterations")
+    solver_iterations: int = PField(
+        SOLVER_ITERATIONS, ge=1, le=1000, description="PyBullet solver iterations"
+    )
     max_speed: float = PField(0.2, gt=0, description="rover speed limit [m/s]")
     timeout: float = PField(
         600.0, gt=0, le=MAX_SECONDS, description="simulated seconds after settling"

@@ -15,7 +15,7 @@ from marsbullet.bodies.physics.kinematic import (
     fit_ground_plane,
     terrain_pose,
 )
-from marsbullet.bodies.physics.trials import straight_drive
+from marsbullet.bodies.physics.trials import straight_drive, turn_on_the_spot
 from marsbullet.core.errors import InputError
 
 ADAPTIVE = PhysicsConfig(fidelity="adaptive")
@@ -134,5 +134,9 @@ def test_adaptive_worlds_are_deterministic():
     assert drive_across(hazard, ADAPTIVE)[1] == first
 
 
-def test_straight_drive_guard_holds_for_the_adaptive_world():
-    assert abs(straight_drive(ADAPTIVE)) < 2.0  # percent of v*T
+def test_the_closed_form_guards_hold_on_the_default_physics():
+    assert abs(straight_drive(ADAPTIVE)) < 2.0  # percent of v*T, kinematic on flat ground
+    assert abs(straight_drive(PhysicsConfig())) < 2.0  # and simulated in full
+    assert abs(turn_on_the_spot(ADAPTIVE)) < 2.0  # degrees; a manual turn is always simulated
+    # 10 solver iterations (the default before issue 18) turn 5 % short of the command
+    assert turn_on_the_spot(PhysicsConfig(solver_iterations=10)) < -3.0

@@ -1,10 +1,10 @@
 """Physics settings, checked at construction (dm_control style).
 
-Defaults (measured on this machine, docs/physics.md "Knobs"): dt 1/40 s with 10 solver
-iterations is the largest step that keeps the closed-form driving tests, the straight drive
-(within 2 % of v*T) and the hazard-level table of dt 1/60, at ~1.5x its speed; a control
-period of 4 physics steps (10 Hz) keeps the Python side of a step small, and the world still
-samples the 20 Hz field mill exactly between control steps (0.05 s = 2 steps).
+Defaults (measured on this machine, docs/physics.md "Accuracy guards"): dt 1/40 s with 50
+solver iterations passes every accuracy guard against the dt 1/60 reference (hazard trials,
+straight drive, a 90-degree turn on the spot - which needs >= 45 iterations -, a parked
+rover); a control period of 4 physics steps (10 Hz) keeps the Python side of a step small,
+and the world still samples the 20 Hz field mill exactly between control steps (0.05 s = 2 steps).
 """
 
 from __future__ import annotations
@@ -18,7 +18,9 @@ from marsbullet.core.errors import InputError
 
 MARS_GRAVITY = 3.711  # [m/s^2] ESA fact sheet
 PHYSICS_DT = 1.0 / 40.0  # [s]
-SOLVER_ITERATIONS = 10
+SOLVER_ITERATIONS = (
+    50  # the 90-degree turn-on-the-spot guard needs >= 45 at dt 1/40 (docs/physics.md)
+)
 CONTACT_ERP = None  # [-] None: PyBullet's own (see PhysicsConfig.contact_erp)
 CONTROL_PERIOD = 4.0 / 40.0  # [s] 10 Hz (MER-class rovers steer at ~8 Hz); mills keep 20 Hz
 # A body may move at most this share of the wheel radius per physics substep before contacts
