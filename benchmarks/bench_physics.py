@@ -554,7 +554,7 @@ def write_guards_docs(json_path: str, chosen: str) -> None:
     docs.write_text(text[:a] + "\n" + guards_markdown(rows, chosen) + text[b:])
 
 
-def quick_study_guard(out_dir: str) -> dict:
+def quick_study_guard(out_dir: str, reference: str | None = None) -> dict:
     """The --quick validation design's guard: every paired physics moves-per-cell and
     finish-time (steps) mean, per (strategy, robots), within the 95 % t-interval of the
     committed reference's seeds; verdicts listed side by side."""
@@ -563,7 +563,11 @@ def quick_study_guard(out_dir: str) -> dict:
 
     from scipy import stats
 
-    ref_dir = Path(__file__).resolve().parents[1] / "experiments/validation/reference_quick"
+    ref_dir = (
+        Path(reference)
+        if reference
+        else (Path(__file__).resolve().parents[1] / "experiments/validation/reference_quick")
+    )
 
     def groups(path: Path) -> dict:
         out: dict = {}
@@ -686,7 +690,12 @@ def main(argv: list[str] | None = None) -> None:
     p.add_argument("--knobs", action="store_true", help="speed and accuracy per physics knob")
     p.add_argument("--only", nargs="+", help="--knobs: only variants whose name contains these")
     p.add_argument("--guards", action="store_true", help="accuracy guards and speed per lever")
-    p.add_argument("--quick-study", metavar="DIR", help="a reproduce validation --quick output")
+    p.add_argument(
+        "--quick-study",
+        nargs="+",
+        metavar="DIR",
+        help="a reproduce validation --quick output [and the reference to hold it to]",
+    )
     p.add_argument(
         "--guards-docs",
         nargs=2,
@@ -716,7 +725,7 @@ def main(argv: list[str] | None = None) -> None:
     elif args.guards:
         out["guards"] = guards_table(args)
     elif args.quick_study:
-        out["quick_study"] = quick_study_guard(args.quick_study)
+        out["quick_study"] = quick_study_guard(*args.quick_study[:2])
     elif args.breakdown:
         out["breakdown"] = breakdown_table(args, load_map("rugged"))
     elif args.memory:
