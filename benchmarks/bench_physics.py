@@ -260,7 +260,7 @@ def settings_table(args, terrain) -> list[dict]:
         full = statistics.median(
             measure_full(terrain, 5, cfg, None, args.seconds)[0] for _ in range(args.repeats)
         )
-        straight = straight_drive_error(cfg)
+        straight = round(straight_drive(cfg), 2)
         rows.append(
             {
                 "dt": round(dt, 5),
@@ -364,7 +364,7 @@ def knobs_table(args) -> list[dict]:
         row = {
             "knob": name,
             "rt_3_rovers": round(statistics.median(rts[name]), 1),
-            "straight_err_pct": straight_drive_error(cfg),
+            "straight_err_pct": round(straight_drive(cfg), 2),
             "hazard": [(r["success_rate"], r["mean_speed"], r["peak_tilt_deg"]) for r in table],
         }
         rows.append(row)
@@ -376,19 +376,6 @@ def knobs_table(args) -> list[dict]:
             f"straight {row['straight_err_pct']:+.2f} %  {hz}"
         )
     return rows
-
-
-def straight_drive_error(cfg: PhysicsConfig) -> float:
-    from marsbullet.terrain.maps import generate_flat
-
-    with PhysicsWorld(generate_flat(30, 20), cfg) as world:
-        r = world.add_rover((5, 10))
-        world.settle(1.0)
-        s = r.pose
-        r.command(0.2, 0.0)
-        world.run(10.0)
-        expected = 0.2 * 10 - 0.2**2 / (2 * r.limits.max_accel)
-        return round(100 * (math.dist(r.pose.xy, s.xy) - expected) / expected, 2)
 
 
 # --- accuracy guards: what the studies need (docs/physics.md, "Accuracy guards") -------------

@@ -2,7 +2,7 @@
 
 A rover driving forward along its path on open ground (hazard level <= ``kinematic_level``,
 3 by default: levels 1-3 are crossed 16 of 16 at full speed in the hazard trials, and the
-kinematic crossings match the physics ones within 1 % of speed and 0.3 degrees of peak tilt)
+kinematic crossings match the reference ones within 1 % of speed and 0.5 degrees of peak tilt)
 with no other body within ``NEAR_GAP`` does not need contact dynamics: its pose is advanced
 along the path at the controller's rate-limited (v, omega), with its height and attitude from
 the terrain under its support points (wheels and caster). Everywhere else - rough ground, near

@@ -90,6 +90,7 @@ class Rover:
         self.full_drive_time = 0.0  # [s] driving (status driving) with full physics
         self._full_since = -math.inf  # [s] when full physics last took over
         self._next_pose: Pose | None = None  # the kinematic pose at the end of this period
+        self._next_q = self._q
         self._slope = 0.0  # rise over run along the heading under the kinematic pose
         self._set_joint = c.resetJointState
         self._reset_base = c.resetBasePositionAndOrientation
@@ -180,7 +181,8 @@ class Rover:
     def after_step(self, t: float) -> None:
         last = self.pose
         if self.kinematic:
-            self.pose = pose = self._next_pose
+            pose = self._next_pose
+            self.pose, self._q = pose, self._next_q
             self.kinematic_time += self.world.config.control_period
         else:
             self.pose = pose = self._read_pose()
@@ -223,7 +225,8 @@ class Rover:
             return False
         if not self.kinematic:
             self._to_kinematic()
-        self._q, self._slope = q, slope
+        # pose and orientation take effect in after_step, with the simulated rovers'
+        self._next_q, self._slope = q, slope
         self._next_pose = Pose(x, y, z, yaw, tilt)
         ox, oy, oz = rotate(q, self._com)
         self._reset_base(self.body, (x + ox, y + oy, z + oz), q)
@@ -242,7 +245,7 @@ class Rover:
             targetVelocities=[0.0] * len(self._wheels),
             forces=[0.0] * len(self._wheels),
         )
-        c.resetBaseVelocity(self.body, [0.0, 0.0, 0.0], [0.0, 0.0, 0.0])
+        # the base is put at rest by every kinematic step; the wheels stop here
         for joint in self._wheels:
             self._set_joint(self.body, joint, c.getJointState(self.body, joint)[0], 0.0)
         for link in self._links:

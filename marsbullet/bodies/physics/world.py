@@ -114,6 +114,7 @@ class PhysicsWorld:
         self._benign: dict[
             float, tuple[BenignGround, BenignGround]
         ] = {}  # per footprint radius (fidelity adaptive)
+        self._benign_by_rover: dict[int, tuple[BenignGround, BenignGround]] = {}
 
     # ------------------------------------------------------------------ terrain
     def _make_terrain(self) -> int:
@@ -290,17 +291,21 @@ class PhysicsWorld:
         return out
 
     def _benign_for(self, rover: Rover) -> tuple[BenignGround, BenignGround]:
-        """(level-1 ground, ground up to kinematic_level) for this rover's footprint."""
-        m = rover.model
-        radius = footprint_radius(m.supports, m.wheel_radius) + self.heightfield.spacing
-        grounds = self._benign.get(radius)
+        """(level-1 ground, ground up to kinematic_level) for this rover's footprint: built once
+        per footprint radius, looked up by rover index every control period."""
+        grounds = self._benign_by_rover.get(rover.index)
         if grounds is None:
-            hazard, s = self.terrain.hazard, self.frame.cell_size
-            grounds = (
-                BenignGround(hazard, s, 1, radius),
-                BenignGround(hazard, s, self.config.kinematic_level, radius),
-            )
-            self._benign[radius] = grounds
+            m = rover.model
+            radius = footprint_radius(m.supports, m.wheel_radius) + self.heightfield.spacing
+            grounds = self._benign.get(radius)
+            if grounds is None:
+                hazard, s = self.terrain.hazard, self.frame.cell_size
+                grounds = (
+                    BenignGround(hazard, s, 1, radius),
+                    BenignGround(hazard, s, self.config.kinematic_level, radius),
+                )
+                self._benign[radius] = grounds
+            self._benign_by_rover[rover.index] = grounds
         return grounds
 
     def _physics_steps(self) -> None:
