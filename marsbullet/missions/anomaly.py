@@ -461,6 +461,7 @@ def _physics_body(p, terrain, field, seed, starts, resources: ExitStack):
             "distance_driven": round_value(body.distance_driven()),
             "failed_moves": dict(body.failed_moves),
             "tipped": sum(r.status == "tipped" for r in body.rovers),
+            "fell_through_terrain": sum(r.status == "fell_through_terrain" for r in body.rovers),
             "timing": {"wall_s": round(time.perf_counter() - wall0, 3)},
         }
 

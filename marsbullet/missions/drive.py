@@ -19,7 +19,7 @@ from typing import Any
 from pydantic import Field as PField
 
 from marsbullet.bodies.physics.config import SOLVER_ITERATIONS
-from marsbullet.bodies.physics.control import DRIVING, STUCK, TIPPED
+from marsbullet.bodies.physics.control import DRIVING, FELL, STUCK, TIPPED
 from marsbullet.brain.events import Event, EventKind
 from marsbullet.core.config import StrictModel
 from marsbullet.core.errors import InputError
@@ -160,7 +160,9 @@ class DriveEpisode:
         for i, rover in enumerate(self.rovers):
             if i not in self.finished and rover.status != DRIVING:
                 self.finished[i] = self.world.time - self.t0
-                kind = {TIPPED: EventKind.LOST, STUCK: EventKind.BLOCKED}.get(rover.status)
+                kind = {TIPPED: EventKind.LOST, FELL: EventKind.LOST, STUCK: EventKind.BLOCKED}.get(
+                    rover.status
+                )
                 if kind is not None:
                     self._events.append(Event(tick, kind, i))
 
@@ -221,6 +223,7 @@ def run(params: Params, seed: int, hooks: Sequence[Hook] = ()) -> dict[str, Any]
             rec["arrived"] = r.status == "arrived"
             rec["stuck"] = r.status == "stuck"
             rec["tipped"] = r.status == "tipped"
+            rec["fell_through_terrain"] = r.status == "fell_through_terrain"
             rec["timed_out"] = r.status == DRIVING
             if r.mill is not None and r.mill.readings:
                 last = r.mill.readings[-1]

@@ -17,6 +17,7 @@ from pydantic import Field, ValidationInfo, field_validator
 
 from marsbullet.bodies.grid.exploration import GridExplorationBody
 from marsbullet.brain.exploration.mission import ExplorationBrain, ExplorationConfig, Goals
+from marsbullet.brain.exploration.recorder import moves_metrics
 from marsbullet.brain.kernels import Backend
 from marsbullet.brain.planner import Planner
 from marsbullet.core.config import StrictModel
@@ -252,30 +253,6 @@ def prepare(
     start = sy * w + sx
     passable = terrain.passable
 
-    costs = np.ones(terrain.hazard.size)
-    flat_hazard = terrain.hazard.reshape(-1)
-    for level, c in enumerate(_hazard_costs(params), start=1):
-        costs[flat_hazard == level] = c
-    costs[flat_hazard == IMPASSABLE] = math.inf
-
-    config = ExplorationConfig(
-        strategy=params.strategy,
-        connection_time=params.connection_time,
-        frontier=params.frontier,
-        replan=params.replan,
-        meeting_pair=params.body == "physics",  # a rover fills a cell: meet on two cells
-        goals=goals,
-    )
-    cell_values = 1 + streams.rng("data_gain").integers(0, 4, size=h * w)  # 1 + randint(0, 3)
-    rngs = [streams.rng("frontier", k) for k in range(params.robots)]
-    kernels = KERNELS[params.body]
-    accessible = Planner(passable.shape, costs, kernels).reachable(start, passable.reshape(-1))
-    brain = ExplorationBrain(
-        passable, costs, params.robots, start, config, cell_values, rngs, accessible, kernels
-    )
-    hooks = list(hooks)
-    if params.faults:
-        hooks = [*hooks, FaultHook(parse_faults(params.faults), streams, params.robots)]
     resources = ExitStack()
     if params.body == "grid":
         body = GridExplorationBody(
@@ -288,7 +265,47 @@ def prepare(
         )
         extra = None
     else:
-        body, extra = _physics_body(params, terrain, brain, seed, resources)
+        body, extra = _physics_body(params, terrain, seed, resources)
+    # the body's own cost map (physics: its traversability), else the run's hazard costs
+    body_costs = body.cost_map()
+    keep_out = None
+    if body_costs is None:
+        costs = np.ones(terrain.hazard.size)
+        flat_hazard = terrain.hazard.reshape(-1)
+        for level, c in enumerate(params.hazard_costs, start=1):
+            costs[flat_hazard == level] = c
+        costs[flat_hazard == IMPASSABLE] = math.inf
+    else:
+        costs, keep_out = body_costs
+
+    config = ExplorationConfig(
+        strategy=params.strategy,
+        connection_time=params.connection_time,
+        frontier=params.frontier,
+        replan=params.replan,
+        meeting_pair=params.body == "physics",  # a rover fills a cell: meet on two cells
+        goals=goals,
+    )
+    cell_values = 1 + streams.rng("data_gain").integers(0, 4, size=h * w)  # 1 + randint(0, 3)
+    rngs = [streams.rng("frontier", k) for k in range(params.robots)]
+    kernels = KERNELS[params.body]
+    # accessible: the grid's (hazard 5 only), so both bodies count the same cells
+    accessible = Planner(passable.shape, costs, kernels).reachable(start, passable.reshape(-1))
+    brain = ExplorationBrain(
+        passable,
+        costs,
+        params.robots,
+        start,
+        config,
+        cell_values,
+        rngs,
+        accessible,
+        kernels,
+        keep_out=keep_out,
+    )
+    hooks = list(hooks)
+    if params.faults:
+        hooks = [*hooks, FaultHook(parse_faults(params.faults), streams, params.robots)]
     episode = ExplorationEpisode(brain, body, terrain)
     recorder = ExplorationRecorder(params.record_every)
     events = EventLog()
@@ -297,7 +314,7 @@ def prepare(
         rec = recorder.record(episode)
         rec["events"] = events.to_json()
         if extra is not None:
-            rec.update(extra())
+            rec.update(extra(brain))
         metric = (
             "moves_per_cell_per_robot" if params.metric == "per_robot" else "moves_per_cell_total"
         )
@@ -327,18 +344,6 @@ def _fault_record(params: Params, brain: ExplorationBrain, hooks: Sequence[Hook]
     }
 
 
-def _hazard_costs(params: Params) -> tuple[float, ...]:
-    """Planner cost per hazard level 1-4 for the body that runs: on the grid a move is a tick
-    whatever the level; on the physics body, the measured expected time per cell."""
-    if params.body == "grid":
-        return params.hazard_costs
-    if params.physics_hazard_costs is not None:
-        return params.physics_hazard_costs
-    from marsbullet.bodies.physics.traversability import hazard_costs
-
-    return hazard_costs()
-
-
 def _finite_or_none(value: float | None) -> float | None:
     return None if value is None or not math.isfinite(value) else value
 
@@ -348,15 +353,15 @@ def _finite_or_none(value: float | None) -> float | None:
 PHYSICS_CONFIG = None
 
 
-def _physics_body(params, terrain, brain, seed, resources: ExitStack):
+def _physics_body(params, terrain, seed, resources: ExitStack):
     """The same brain on PyBullet rovers (imports PyBullet only when asked for): the body, and
-    the physics figures the record adds (read while the world is open)."""
+    the physics figures the record adds given the brain (read while the world is open)."""
     import dataclasses
     import resource
     import time
 
     from marsbullet.bodies.physics.config import PhysicsConfig
-    from marsbullet.bodies.physics.control import TIPPED
+    from marsbullet.bodies.physics.control import FELL, TIPPED
     from marsbullet.bodies.physics.exploration import PhysicsExplorationBody
     from marsbullet.bodies.physics.world import PhysicsWorld
     from marsbullet.terrain.heightfield import HeightfieldConfig
@@ -379,13 +384,20 @@ def _physics_body(params, terrain, brain, seed, resources: ExitStack):
         _finite_or_none(params.long_range),
         params.line_of_sight,
         params.radio_line_of_sight,
+        params.physics_hazard_costs,
     )
 
-    def extra() -> dict[str, Any]:
+    def extra(brain: ExplorationBrain) -> dict[str, Any]:
         stats = brain.stats()
         return {
+            # a move is distance / cell size, as on the grid; the cell-boundary crossings the
+            # brain counted (wobble across an edge counts each time) are kept apart
+            **moves_metrics(brain, [round(m, 3) for m in body.moves()]),
+            "cell_crossings": sum(r.moves for r in brain.robots),
             "sim_time": round(world.time, 3),
             "tipped": sum(r.status == TIPPED for r in body.rovers),
+            "fell_through_terrain": sum(r.status == FELL for r in body.rovers),
+            "lost_rovers": body.losses(brain.stranded),
             "blocked_events": stats["blocked_events"],
             "yielded_events": stats["yielded_events"],
             "lost_unique_data": brain.lost_unique_data(),

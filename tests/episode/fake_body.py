@@ -85,6 +85,12 @@ class FakeExplorationBody:
         self._halted[k] = True
         self._next[k] = None
 
+    def cost_map(self) -> None:
+        return None  # the run's hazard-level costs: a grid move is a tick whatever the level
+
+    def moves(self) -> None:
+        return None  # a grid move is a cell entered: the brain's count
+
     def _dist(self, a: int, b: int) -> float:
         ca, cb = self.position(a), self.position(b)
         return math.hypot(ca % self.width - cb % self.width, ca // self.width - cb // self.width)

@@ -44,16 +44,6 @@ def test_full_fidelity_is_a_parameter_and_drives_nothing_kinematically(small_map
     assert rec["completed"]
 
 
-def test_hazard_costs_are_measured_on_the_physics_body_and_unit_on_the_grid():
-    from marsbullet.missions.exploration import _hazard_costs
-
-    assert _hazard_costs(Params()) == (1.0, 1.0, 1.0, 1.0)  # the grid: unchanged
-    costs = _hazard_costs(Params(body="physics"))
-    assert costs[:3] == (1.0, 1.0, 1.0) and 1.05 < costs[3] < 1.15  # level 4 risks a stall
-    mine = (1.0, 2.0, 3.0, 4.0)
-    assert _hazard_costs(Params(body="physics", physics_hazard_costs=mine)) == mine
-
-
 def test_a_physics_run_never_imports_numba():
     # missions.exploration.KERNELS: the physics body plans with the numpy kernels, so its
     # process never loads numba's LLVM (~110 MB of RSS); a grid run does. Nor scipy: the

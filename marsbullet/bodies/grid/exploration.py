@@ -70,6 +70,12 @@ class GridExplorationBody:
         self._halted[k] = True
         self._next[k] = None
 
+    def cost_map(self) -> None:
+        return None  # the run's hazard-level costs: a grid move is a tick whatever the level
+
+    def moves(self) -> None:
+        return None  # a grid move is a cell entered: the brain's count
+
     # ------------------------------------------------------------------ LinkOracle
     def position(self, k: int) -> int:
         return self.base_cell if k == BASE else self.cells[k]

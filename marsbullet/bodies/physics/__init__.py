@@ -19,6 +19,7 @@ from marsbullet.bodies.physics.config import MARS_GRAVITY, PhysicsConfig
 from marsbullet.bodies.physics.control import (
     ARRIVED,
     DRIVING,
+    FELL,
     IDLE,
     STATUSES,
     STUCK,
@@ -36,6 +37,7 @@ from marsbullet.bodies.physics.urdf import RoverModel, read_rover_urdf
 __all__ = [
     "ARRIVED",
     "DRIVING",
+    "FELL",
     "IDLE",
     "LONG_RANGE",
     "MARS_GRAVITY",

@@ -25,7 +25,16 @@ from typing import Literal
 
 import numpy as np
 
-from marsbullet.bodies.physics.control import DRIVING, STUCK, TIPPED, DriveLimits
+from marsbullet.bodies.physics.control import (
+    DRIVING,
+    FELL,
+    RECOVER_DISTANCE,
+    RECOVER_SPEED,
+    RECOVER_TIME,
+    STUCK,
+    TIPPED,
+    DriveLimits,
+)
 from marsbullet.bodies.physics.sensors import MillSpec
 from marsbullet.bodies.physics.world import PhysicsWorld
 from marsbullet.brain.anomaly.body import FieldReading
@@ -75,7 +84,14 @@ class PhysicsAnomalyBody:
         self.t0 = 0.0
         self._targets: list[tuple[int, int] | None] = [None] * self.n_robots
         self._pending: list[list[FieldReading]] = [[] for _ in range(self.n_robots)]
-        self.failed_moves = {"stuck": 0, "timed_out": 0, "tipped": 0, "missed_cell": 0}
+        self.failed_moves = {
+            "stuck": 0,
+            "timed_out": 0,
+            "tipped": 0,
+            "fell_through_terrain": 0,
+            "missed_cell": 0,
+            "recovered": 0,  # stuck moves after which the rover backed out along its track
+        }
 
     def _no_rover_collisions(self) -> None:
         c = self.world.client
@@ -143,18 +159,22 @@ class PhysicsAnomalyBody:
         rovers = [self.rovers[k] for k in driving]
         while any(r.status == DRIVING for r in rovers) and world.time < deadline - 1e-9:
             world.step()
+        stuck = [r for r in rovers if r.status == STUCK]
+        self._back_out(stuck)
         end = world.time
         for k in range(self.n_robots):
             target, self._targets[k] = self._targets[k], None
             rover = self.rovers[k]
             if target is not None:
-                if rover.status == DRIVING:
-                    self.failed_moves["timed_out"] += 1
-                elif rover.status == STUCK:
+                if rover in stuck:
                     self.failed_moves["stuck"] += 1
+                elif rover.status == DRIVING:
+                    self.failed_moves["timed_out"] += 1
                 elif rover.status == TIPPED:
                     self.failed_moves["tipped"] += 1
-                if rover.status != TIPPED:
+                elif rover.status == FELL:
+                    self.failed_moves["fell_through_terrain"] += 1
+                if not rover.out:
                     rover.stop()
             cell = rover.cell
             if self._passable(cell) or not self._passable(self.cells[k]):
@@ -163,6 +183,15 @@ class PhysicsAnomalyBody:
                 self.cells[k] = cell
             self._collect(k)
         return end - self.t0
+
+    def _back_out(self, stuck: list) -> None:
+        """Rovers stuck on the terrain (or stopped by the tilt limit) reverse along their own
+        track before the brain's next move, instead of re-driving from the same pose."""
+        backing = [r for r in stuck if r.recover(RECOVER_DISTANCE, RECOVER_SPEED, RECOVER_TIME)]
+        self.failed_moves["recovered"] += len(backing)
+        deadline = self.world.time + RECOVER_TIME
+        while any(r.status == DRIVING for r in backing) and self.world.time < deadline - 1e-9:
+            self.world.step()
 
     def readings(self, k: int) -> list[FieldReading]:
         out, self._pending[k] = self._pending[k], []

@@ -31,8 +31,18 @@ ARRIVAL_TOLERANCE = 0.2  # [m] distance to the final waypoint that counts as arr
 # --- watchdogs ------------------------------------------------------------------------------
 STUCK_TIME = 15.0  # [s] without STUCK_PROGRESS of progress along the path -> stuck
 STUCK_PROGRESS = 0.10  # [m]
-TIP_TILT = math.radians(45.0)  # [rad] tip-over slope
-TIP_HOLD = 0.5  # [s] tilt must persist this long (a wheel dropping off a bump is not a tip)
+# Stuck on the terrain (no progress) or stopped by the tilt limit: reverse out along the
+# rover's own track (Rover.recover) before driving on, as an operator would. A rover
+# high-centred on a level-4 rock or nosed into a boulder cannot turn on the spot or drive
+# forward, but backs out of it (measured on a stranded pose: forward 0.04 m, reverse 1.26 m).
+RECOVER_SPEED = 0.15  # [m/s]
+RECOVER_DISTANCE = 0.8  # [m] backed off, or
+RECOVER_TIME = 8.0  # [s] at most
+# Tipped = really over: the centre of mass beyond an edge of the support polygon (stability.py)
+# held this long (a wheel dropping off a bump is not a tip). Tilt fault protection stops a rover
+# whose margin about an edge fell below the reserve (stability.RESERVE) for TILT_HOLD.
+TIP_HOLD = 0.5  # [s]
+TILT_HOLD = 0.2  # [s] two control periods: one bump's jolt is not a fault
 
 
 class RoverStatus(StrEnum):
@@ -43,9 +53,11 @@ class RoverStatus(StrEnum):
     ARRIVED = "arrived"
     STUCK = "stuck"
     TIPPED = "tipped"
+    FELL = "fell_through_terrain"  # a simulation error (tunnelling), never counted as a tip
 
 
-IDLE, DRIVING, ARRIVED, STUCK, TIPPED = RoverStatus
+IDLE, DRIVING, ARRIVED, STUCK, TIPPED, FELL = RoverStatus
+LOST = (TIPPED, FELL)  # statuses of a rover out for good
 STATUSES = tuple(RoverStatus)
 
 
@@ -67,8 +79,8 @@ class FollowerGains:
     arrival_tolerance: float = ARRIVAL_TOLERANCE  # [m]
     stuck_time: float = STUCK_TIME  # [s]
     stuck_progress: float = STUCK_PROGRESS  # [m]
-    tip_tilt: float = TIP_TILT  # [rad]
     tip_hold: float = TIP_HOLD  # [s]
+    tilt_hold: float = TILT_HOLD  # [s]
 
 
 def _clip(x: float, lo: float, hi: float) -> float:
@@ -188,24 +200,35 @@ class PurePursuit:
 
 
 class Watchdog:
-    """Stuck (no path progress for ``stuck_time``) and tip-over (tilt held ``tip_hold``)."""
+    """Stuck (no path progress for ``stuck_time``); tipped (stability margin below zero held
+    ``tip_hold``) and the tilt limit (margin below the reserve held ``tilt_hold``)."""
 
     def __init__(self, gains: FollowerGains) -> None:
         self.g = gains
+        self.t_over: float | None = None
+        self.t_tilted: float | None = None
         self.reset(0.0, math.inf)
 
     def reset(self, t: float, remaining: float) -> None:
         self.best = remaining
         self.t_progress = t
-        self.t_tilted: float | None = None
 
-    def tipped(self, t: float, tilt: float) -> bool:
-        if tilt < self.g.tip_tilt:
+    def tipped(self, t: float, share: float) -> bool:
+        """``share``: the weakest edge's remaining share of its static tip angle."""
+        if share >= 0.0:
+            self.t_over = None
+            return False
+        if self.t_over is None:
+            self.t_over = t
+        return t - self.t_over >= self.g.tip_hold
+
+    def tilt_limit(self, t: float, share: float, reserve: float) -> bool:
+        if share >= reserve:
             self.t_tilted = None
             return False
         if self.t_tilted is None:
             self.t_tilted = t
-        return t - self.t_tilted >= self.g.tip_hold
+        return t - self.t_tilted >= self.g.tilt_hold
 
     def stuck(self, t: float, remaining: float) -> bool:
         if remaining < self.best - self.g.stuck_progress:

@@ -6,8 +6,13 @@ physically did:
 * brain path (cells) -> :meth:`Rover.follow` over the next few cell centres (pure pursuit);
 * the rover's real pose entering a new cell -> ``brain.entered`` with the cells in view of its
   real position (optionally only those in line of sight over the terrain);
-* stuck (no progress) -> ``brain.blocked`` (the brain retries the cell later); tipped over ->
-  ``brain.lost``: the robot, and the data only it held, are gone;
+* stuck (no progress, or the tilt fault protection stopped it) -> ``brain.blocked`` (the brain
+  retries the cell later), and the rover backs out along its own track; tipped over (or fell
+  through the terrain, a simulation error) -> ``brain.lost``: the robot, and the data only it
+  held, are gone, and the record says why (:meth:`PhysicsExplorationBody.losses`);
+* every manoeuvre the supervisor adds to the brain's path is hazard-checked before it is
+  driven: reversing and backing off follow the rover's own recorded track (ground it has
+  crossed), a passing side-shift only goes onto ground the traversability map allows;
 * another rover in the way is not a terrain fact -> ``brain.yielded``: the traffic rule in
   :meth:`PhysicsExplorationBody._traffic` (wait behind it, or pass it) and a rover stuck
   against another rover report YIELDED, never BLOCKED;
@@ -29,7 +34,15 @@ from typing import Literal
 
 import numpy as np
 
-from marsbullet.bodies.physics.control import ARRIVED, DRIVING, IDLE, STUCK, TIPPED
+from marsbullet.bodies.physics.control import (
+    ARRIVED,
+    DRIVING,
+    IDLE,
+    RECOVER_DISTANCE,
+    RECOVER_SPEED,
+    RECOVER_TIME,
+    STUCK,
+)
 from marsbullet.bodies.physics.radio import LONG_RANGE, SHORT_RANGE, RadioSpec
 from marsbullet.bodies.physics.world import PhysicsWorld
 from marsbullet.brain.exploration.body import BASE, BodyReport, Report
@@ -46,12 +59,8 @@ MAX_WAIT = 20.0  # [s] waiting longer than this (a circle of waiting rovers): pa
 BACK_GAP = 0.9  # a waiting rover closer than this backs off (room for the other to turn)
 BACK_SPEED = 0.1  # [m/s]
 BACK_TIME = 6.0  # [s] at most, then it holds
-# Stuck on the terrain (no progress): reverse out before driving on, as an operator would. A
-# rover high-centred on a level-4 rock or nosed into a boulder cannot turn on the spot or drive
-# forward, but backs out of it (measured on a stranded pose: forward 0.04 m, reverse 1.26 m).
-RECOVER_SPEED = 0.15  # [m/s]
-RECOVER_DISTANCE = 0.8  # [m] backed off, or
-RECOVER_TIME = 8.0  # [s] at most
+PASS_CHECK_STEP = 0.25  # [m] spacing of the points a passing side-shift is checked at
+TILT_SAMPLE = 0.5  # [s] spacing of the tilt history in a lost rover's record
 # Robots land on distinct cells of the cleared 5 x 5 landing site (a rover fills a cell).
 SPAWN_OFFSETS = [
     (dx, dy)
@@ -75,11 +84,14 @@ class PhysicsExplorationBody:
         long_range_cells: float | None,
         line_of_sight: bool = False,
         radio_line_of_sight: bool | Literal["data"] = True,
+        level_costs: Sequence[float] | None = None,
     ) -> None:
         if n_robots > len(SPAWN_OFFSETS):
             raise ValueError(f"at most {len(SPAWN_OFFSETS)} rovers fit on the landing site")
         self.world = world
         self.width = world.frame.width
+        # planner cost per hazard level 1-4 (None: the calibrated table, traversability.py)
+        self.level_costs = None if level_costs is None else tuple(level_costs)
         s = world.frame.cell_size
         self.sensing_radius = sensing_radius
         self.line_of_sight = line_of_sight
@@ -109,8 +121,10 @@ class PhysicsExplorationBody:
         # traffic state per rover: None (plain path), ("wait", other, since), ("pass", other, side)
         self._traffic: list[tuple | None] = [None] * n_robots
         self._plan: list[tuple[int, ...]] = [()] * n_robots  # the cells last commanded
-        # backing out after getting stuck: (world time started, x, y) or None
-        self._recover: list[tuple[float, float, float] | None] = [None] * n_robots
+        # backing out along its track after getting stuck: True while it does
+        self._recover = [False] * n_robots
+        # why each rover left the mission (losses()), filled when it does
+        self._lost: dict[int, dict] = {}
 
     def _pass_through_base(self) -> None:
         """Rovers do not collide with the base station's mast: on the grid the base shares its
@@ -161,7 +175,7 @@ class PhysicsExplorationBody:
             return
         ahead = tuple(itertools.islice(path, LOOKAHEAD_CELLS))
         self._plan[k] = ahead
-        if self._recover[k] is not None:
+        if self._recover[k]:
             return  # backing out: the new plan starts once it is done
         rover = self.rovers[k]
         state = self._traffic[k]
@@ -210,7 +224,8 @@ class PhysicsExplorationBody:
         for k, rover in enumerate(self.rovers):
             if self._halted[k]:
                 continue
-            if rover.status == TIPPED:
+            if rover.out:
+                self._lost[k] = self._loss(k, str(rover.status))
                 reports.append(BodyReport(Report.LOST, k, self.cells[k]))
                 continue
             cell = self._cell(k)
@@ -218,21 +233,23 @@ class PhysicsExplorationBody:
                 self.cells[k] = cell
                 reports.append(BodyReport(Report.ENTERED, k, cell))
             elif rover.status == STUCK:
-                near = self._nearest(k, CONTACT_GAP, ahead_only=False)
+                terrain = rover.fault == "tilt limit"  # the ground tilts it, whoever is near
+                near = None if terrain else self._nearest(k, CONTACT_GAP, ahead_only=False)
                 kind = Report.BLOCKED if near is None else Report.YIELDED
                 reports.append(BodyReport(kind, k, cell if near is None else self.cells[near]))
+                recovering = self._recover[k]
                 rover.stop()
+                self._recover[k] = False
                 self._sent[k] = None  # re-issue whatever the brain plans next
                 self._traffic[k] = None
-                if near is None:  # the terrain stopped it: back out first
-                    self._recover[k] = (self.world.time, rover.pose.x, rover.pose.y)
-                    rover.command(-RECOVER_SPEED, 0.0)
+                if near is None and not recovering:  # the terrain stopped it: back out first
+                    self._recover[k] = self._reverse(k, RECOVER_DISTANCE, RECOVER_SPEED)
                 elif k > near:
                     # two rovers pushing against each other: the higher id backs off and waits
                     self._sent[k] = tuple(itertools.islice(self._plan[k], LOOKAHEAD_CELLS))
                     self._traffic[k] = ("wait", near, self.world.time)
                 continue
-            if self._recover[k] is not None:
+            if self._recover[k]:
                 self._backing_out(k)
                 continue
             report = self._traffic_rule(k)
@@ -240,18 +257,20 @@ class PhysicsExplorationBody:
                 reports.append(report)
         return reports
 
+    def _reverse(self, k: int, distance: float, speed: float) -> bool:
+        """Start reversing rover k along its own track, unless a rover stands behind it."""
+        if self._nearest(k, YIELD_GAP, cone=AHEAD, rear=True) is not None:
+            return False
+        return self.rovers[k].recover(distance, speed, RECOVER_TIME)
+
     def _backing_out(self, k: int) -> None:
-        """Reverse until RECOVER_DISTANCE from where it got stuck (or RECOVER_TIME, or a rover
-        behind it), then drive the brain's current plan again."""
+        """Reverse along the track until RECOVER_DISTANCE (or RECOVER_TIME, or a rover behind
+        it), then drive the brain's current plan again."""
         rover = self.rovers[k]
-        t0, x0, y0 = self._recover[k]
-        backed = math.hypot(rover.pose.x - x0, rover.pose.y - y0)
         behind = self._nearest(k, YIELD_GAP, cone=AHEAD, rear=True) is not None
-        if backed < RECOVER_DISTANCE and self.world.time - t0 < RECOVER_TIME and not behind:
-            if rover.status != DRIVING:  # the stuck watchdog does not watch manual commands
-                rover.command(-RECOVER_SPEED, 0.0)
+        if rover.reversing and rover.status == DRIVING and not behind:
             return
-        self._recover[k] = None
+        self._recover[k] = False
         rover.stop()
         self._sent[k] = None
         self.command(k, self._plan[k])
@@ -260,13 +279,24 @@ class PhysicsExplorationBody:
         """Fault injection: the wheels stop for ``ticks`` brain ticks (a stuck motor); then the
         rover takes up whatever the brain plans. Not reported as blocked: the terrain is fine."""
         self._stalled_until[k] = self._substep + ticks * self.substeps_per_tick
-        self._recover[k] = None
+        self._recover[k] = False
         self.rovers[k].stop()
         self._sent[k] = None
 
+    def cost_map(self) -> tuple[np.ndarray, np.ndarray]:
+        """The rovers' traversability map per cell: expected crossing time, keep-out."""
+        trav = self.world.traversability
+        return trav.cell_costs(self.level_costs), trav.cell_keep_out.reshape(-1)
+
+    def moves(self) -> list[float]:
+        """Distance each rover drove, in cells: what a grid move is (the cell-boundary
+        crossings the brain counted are recorded as ``cell_crossings``)."""
+        s = self.world.frame.cell_size
+        return [r.distance / s for r in self.rovers]
+
     # ------------------------------------------------------------------ traffic
     def _active(self, j: int) -> bool:
-        return not self._halted[j] and self.rovers[j].status != TIPPED
+        return not self._halted[j] and not self.rovers[j].out
 
     def _ahead(self, k: int, j: int, cone: float = AHEAD) -> bool:
         """Rover j lies within ``cone`` of rover k's heading."""
@@ -333,8 +363,11 @@ class PhysicsExplorationBody:
                 self._follow(k, 0.0)
                 return None
             waited = self.world.time - since
-            if self._dist(k, j) < BACK_GAP and waited < BACK_TIME:
-                rover.command(-BACK_SPEED, 0.0)
+            if rover.reversing and rover.status == DRIVING:
+                pass  # backing off along its track (room for the other to turn)
+            elif self._dist(k, j) < BACK_GAP and waited < BACK_TIME:
+                if not self._reverse(k, BACK_GAP - self._dist(k, j) + 0.1, BACK_SPEED):
+                    rover.stop()  # no track behind it, or a rover there: hold
             else:
                 rover.stop()
             if self._moving(j) and waited < MAX_WAIT:
@@ -349,9 +382,37 @@ class PhysicsExplorationBody:
             rover.stop()
             return BodyReport(Report.YIELDED, k, self.cells[j])
         side = self._pass_side(k, j)
+        if side and not self._clear_to_pass(k, side):
+            # the side-shift would go onto ground the rover must not drive: wait instead
+            self._traffic[k] = ("wait", j, self.world.time)
+            rover.stop()
+            return BodyReport(Report.YIELDED, k, self.cells[j])
         self._traffic[k] = ("pass", j, side)
         self._follow(k, side)
         return BodyReport(Report.YIELDED, k, self.cells[j])
+
+    def _clear_to_pass(self, k: int, side: float) -> bool:
+        """The shifted path (``side`` metres to the right of the sent cells) keeps off
+        keep-out ground of the traversability map, checked every PASS_CHECK_STEP metres."""
+        ahead = self._sent[k] or ()
+        pts = self.world.cells_to_world([(c % self.width, c // self.width) for c in ahead])
+        rover = self.rovers[k]
+        keep_out = self.world.keep_out_at
+        px, py = rover.pose.x, rover.pose.y
+        ox = oy = 0.0  # shift of the previous point (the rover itself: none)
+        for x, y in pts:
+            dx, dy = x - px, y - py
+            norm = math.hypot(dx, dy) or 1.0
+            sx, sy = side * dy / norm, -side * dx / norm
+            n = max(1, math.ceil(norm / PASS_CHECK_STEP))
+            for i in range(1, n + 1):
+                f = i / n
+                qx = px + ox + f * (x + sx - px - ox)
+                qy = py + oy + f * (y + sy - py - oy)
+                if keep_out(qx, qy):
+                    return False
+            px, py, ox, oy = x, y, sx, sy
+        return True
 
     def _pass_side(self, k: int, j: int) -> float:
         """Lateral shift [m] (+: right) that keeps PASS_SEPARATION from rover j."""
@@ -363,9 +424,53 @@ class PhysicsExplorationBody:
 
     def halt(self, k: int) -> None:
         """The rover is out of the mission: wheels stop for good."""
+        if k not in self._lost:  # the brain took it out (stranded) or a fault did
+            self._lost[k] = self._loss(k, "halted")
         self._halted[k] = True
-        self._recover[k] = None
+        self._recover[k] = False
         self.rovers[k].stop()
+
+    # ------------------------------------------------------------------ lost rovers
+    def _manoeuvre(self, k: int) -> str:
+        rover, state = self.rovers[k], self._traffic[k]
+        if self._recover[k]:
+            return "recovering"
+        if state is not None and state[0] == "wait":
+            return "backing_off" if rover.reversing else "waiting"
+        if state is not None:
+            return "passing"
+        return "driving" if rover.status == DRIVING else "parked"
+
+    def _loss(self, k: int, cause: str) -> dict:
+        """What a lost rover was doing where: cause, cell, hazard level, manoeuvre, fault and
+        its tilt over the last seconds (every TILT_SAMPLE s, degrees)."""
+        rover = self.rovers[k]
+        x, y = rover.cell
+        terrain = self.world.terrain
+        inside = 0 <= x < self.width and 0 <= y < terrain.hazard.shape[0]
+        every = max(1, round(TILT_SAMPLE / self.world.config.control_period))
+        tilts = list(rover.tilt_history)[::-1][::every][::-1]
+        return {
+            "robot": k,
+            "cause": cause,
+            "time": round(self.world.time, 2),
+            "cell": [x, y],
+            "hazard": int(terrain.hazard[y, x]) if inside else None,
+            "manoeuvre": self._manoeuvre(k),
+            "fault": rover.fault,
+            "tilt_deg": [round(math.degrees(t), 1) for t in tilts],
+        }
+
+    def losses(self, stranded: Sequence[int]) -> list[dict]:
+        """Every rover out of the mission, with its cause: ``tipped``, ``fell_through_terrain``
+        (a simulation error, never a tip), ``stranded`` (the brain found it could not drive out
+        of where it stood), ``fault`` (taken out by an injected fault)."""
+        out = []
+        for k, entry in sorted(self._lost.items()):
+            if entry["cause"] == "halted":
+                entry = {**entry, "cause": "stranded" if k in stranded else "fault"}
+            out.append(entry)
+        return out
 
     def pose(self, k: int) -> tuple[float, float, float, float]:
         """(x, y, z, yaw) of rover k in world metres, for traces."""

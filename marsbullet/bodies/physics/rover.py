@@ -9,6 +9,7 @@ by name (:mod:`marsbullet.bodies.physics.urdf`), never by hard-coded index.
 from __future__ import annotations
 
 import math
+from collections import deque
 from collections.abc import Sequence
 
 import numpy as np
@@ -16,7 +17,9 @@ import numpy as np
 from marsbullet.bodies.physics.control import (
     ARRIVED,
     DRIVING,
+    FELL,
     IDLE,
+    LOST,
     STUCK,
     TIPPED,
     DiffDrive,
@@ -34,10 +37,15 @@ from marsbullet.bodies.physics.kinematic import (
 )
 from marsbullet.bodies.physics.radio import BODY_GROUP
 from marsbullet.bodies.physics.sensors import MillSensor, Odometry
+from marsbullet.bodies.physics.stability import RESERVE, support_edges, weakest
 from marsbullet.bodies.physics.urdf import RoverModel
 
 FALL_DEPTH = 0.5  # [m] below the terrain surface = fell through it (tunnelling)
 _ZERO = (0.0, 0.0, 0.0)
+# The rover's own track (breadcrumbs of ground it has crossed): recoveries reverse along it
+TRACK_STEP = 0.2  # [m] between breadcrumbs
+TRACK_LENGTH = 100  # breadcrumbs kept (20 m)
+TILT_HISTORY = 10.0  # [s] of tilt kept for the lost-rover record
 
 
 class Rover:
@@ -96,14 +104,49 @@ class Rover:
         self._reset_base = c.resetBasePositionAndOrientation
         self._reset_velocity = c.resetBaseVelocity
         self._links = list(range(-1, c.getNumJoints(body)))
+        # tip-over edges of the support polygon about the whole rover's centre of mass
+        self.edges = support_edges(model.supports, -model.wheel_radius, self._rover_com())
+        self.stability = 1.0  # weakest edge's remaining share of its static tip angle
+        self.track: deque[tuple[float, float]] = deque([self.pose.xy], maxlen=TRACK_LENGTH)
+        periods = max(1, round(TILT_HISTORY / world.config.control_period))
+        self.tilt_history: deque[float] = deque(maxlen=periods)  # [rad], one per period
+        self._reverse: PurePursuit | None = None  # reversing along the track (recover)
+        self._reverse_until = 0.0  # [s] world time a recovery gives up
+        self._reverse_floor = 0.0  # stability share below which a recovery stops
+
+    def _rover_com(self) -> tuple[float, float, float]:
+        """Centre of mass of all links in the URDF base frame (read once, at spawn)."""
+        c = self.world.client
+        com, q = self._get_pose(self.body)
+        ox, oy, oz = rotate(q, self._com)
+        origin = (com[0] - ox, com[1] - oy, com[2] - oz)
+        inv = (-q[0], -q[1], -q[2], q[3])
+        total, acc = 0.0, [0.0, 0.0, 0.0]
+        for link in self._links:
+            mass = c.getDynamicsInfo(self.body, link)[0]
+            pos = com if link < 0 else c.getLinkState(self.body, link)[0]
+            local = rotate(inv, tuple(p - o for p, o in zip(pos, origin, strict=True)))
+            total += mass
+            acc = [a + mass * v for a, v in zip(acc, local, strict=True)]
+        return (acc[0] / total, acc[1] / total, acc[2] / total)
+
+    @property
+    def out(self) -> bool:
+        """Out of the mission for good (tipped over, or fell through the terrain)."""
+        return self.status in LOST
+
+    @property
+    def reversing(self) -> bool:
+        return self._reverse is not None
 
     # ------------------------------------------------------------------ commands
     def follow(self, waypoints: Sequence[Sequence[float]]) -> None:
         """Drive through world-metre waypoints (x, y); status becomes ``driving``."""
-        if self.status == TIPPED:
+        if self.out:
             return
         pts = [tuple(map(float, p[:2])) for p in waypoints]
         self._manual = None
+        self._end_reverse()
         if not pts:
             self.stop()
             return
@@ -113,21 +156,85 @@ class Rover:
 
     def command(self, v: float, omega: float) -> None:
         """Direct (v [m/s], omega [rad/s]) command, still through the rate limits."""
-        if self.status != TIPPED:
+        if not self.out:
+            self._end_reverse()
             self._manual = (float(v), float(omega))
             self.status = DRIVING
 
     def stop(self) -> None:
         self._manual = None
-        if self.status != TIPPED:
+        self._end_reverse()
+        if not self.out:
             self.status = IDLE
+
+    def track_back(self, distance: float) -> list[tuple[float, float]]:
+        """Breadcrumbs of the rover's own track, newest first, covering up to ``distance`` m
+        behind it (empty when it has not driven yet)."""
+        pts, run = [], 0.0
+        last = self.pose.xy
+        for p in reversed(self.track):
+            step = math.hypot(p[0] - last[0], p[1] - last[1])
+            if step < 1e-6:
+                continue
+            if run + step > distance:
+                f = (distance - run) / step
+                pts.append((last[0] + f * (p[0] - last[0]), last[1] + f * (p[1] - last[1])))
+                break
+            pts.append(p)
+            run += step
+            last = p
+        return pts
+
+    def recover(self, distance: float, speed: float, timeout: float) -> bool:
+        """Reverse along the rover's own track (ground it has crossed, never blind) for up to
+        ``distance`` m at ``speed`` m/s, or ``timeout`` s; status ``driving`` until done, then
+        ``arrived`` (or ``stuck`` when even that fails). False: no track to reverse along."""
+        if self.out:
+            return False
+        pts = self.track_back(distance)
+        if not pts or math.dist(pts[-1], self.pose.xy) < 0.1:
+            return False
+        self._manual = None
+        self._reverse = PurePursuit(self.gains, speed)
+        self._reverse.set_path(self.pose.xy, pts)
+        self._reverse_until = self.world.time + timeout
+        # a recovery may start tilted (that is why it recovers): it stops only if it gets worse
+        self._reverse_floor = min(self.stability, RESERVE) - 0.1
+        self.watchdog.reset(self.world.time, self._reverse.remaining(self._flipped()))
+        self.status = DRIVING
+        return True
+
+    def _flipped(self) -> Pose:
+        p = self.pose
+        return p._replace(yaw=wrap_angle(p.yaw + math.pi))
+
+    def _end_reverse(self) -> None:
+        """Forget the breadcrumbs reversed over: a second recovery goes on further back."""
+        if self._reverse is None:
+            return
+        self._reverse = None
+        here = self.pose.xy
+        track = self.track
+        # walk back along the track while the crumb before is nearer: the ones passed go
+        while len(track) > 1 and math.dist(track[-2], here) <= math.dist(track[-1], here):
+            track.pop()
+        while len(track) > 1 and math.dist(track[-1], here) < TRACK_STEP:
+            track.pop()
+        if not self.track or math.dist(self.track[-1], here) >= TRACK_STEP:
+            self.track.append(here)
 
     # ------------------------------------------------------------------ stepping
     def before_step(self, dt: float, ground_ok: int = 0) -> None:
         """Controller -> wheel motors for the coming control period. ``ground_ok`` (fidelity
         "adaptive"): no other body near and the ground benign, 1 smooth (level 1), 2 rougher,
         so a rover driving forward along its path may be moved kinematically instead."""
-        if self.status == DRIVING and self._manual is not None:
+        if self.status == DRIVING and self._reverse is not None:
+            v, w, arrived = self._reverse.command(self._flipped())
+            v = -v  # the follower steers the tail along the track
+            if arrived or self.world.time >= self._reverse_until:
+                self.status, v, w = ARRIVED, 0.0, 0.0
+                self._end_reverse()
+        elif self.status == DRIVING and self._manual is not None:
             v, w = self._manual
         elif self.status == DRIVING:
             v, w, arrived = self.follower.command(self.pose)
@@ -190,21 +297,38 @@ class Rover:
                 self.full_drive_time += self.world.config.control_period
         self.distance += math.hypot(pose.x - last.x, pose.y - last.y)
         self.odometry.update(pose)
-        if self.status != TIPPED:
+        self.stability = weakest(self.edges, self._q)
+        self.tilt_history.append(pose.tilt)
+        if self._reverse is None:
+            crumb = self.track[-1]
+            if (pose.x - crumb[0]) ** 2 + (pose.y - crumb[1]) ** 2 >= TRACK_STEP * TRACK_STEP:
+                self.track.append(pose.xy)
+        if not self.out:
             self._check_faults(t, pose)
         if self.status == DRIVING and self._manual is None:
             # progress as of the controller's last look (one control period old: cheap)
-            if self.watchdog.stuck(t, self.follower.last_remaining):
+            follower = self._reverse or self.follower
+            if self.watchdog.stuck(t, follower.last_remaining):
                 self.status, self.fault = STUCK, "no progress"
+                self._end_reverse()
 
     def _check_faults(self, t: float, pose: Pose) -> None:
         ground = self.world.heightfield.height_xy(pose.x, pose.y)
         if pose.z < ground - FALL_DEPTH:
-            self.status, self.fault = TIPPED, "fell through the terrain"
+            self.status, self.fault = FELL, "fell through the terrain"
         elif not self.world.frame_contains(pose.xy):
             self.status, self.fault = STUCK, "left the map"
-        elif self.watchdog.tipped(t, pose.tilt):
-            self.status, self.fault = TIPPED, f"tilt {math.degrees(pose.tilt):.0f} deg"
+        elif self.watchdog.tipped(t, self.stability):
+            self.status, self.fault = TIPPED, f"tipped over at {math.degrees(pose.tilt):.0f} deg"
+        elif self._reverse is not None:
+            if self.stability < self._reverse_floor:  # reversing made it worse: stop there
+                self.status = ARRIVED
+                self._end_reverse()
+        elif self.watchdog.tilt_limit(t, self.stability, RESERVE) and self.status == DRIVING:
+            # tilt fault protection: stop before the margin is gone (the supervisor recovers
+            # along the track)
+            if self._manual is None:
+                self.status, self.fault = STUCK, "tilt limit"
 
     # ------------------------------------------------------------------ kinematic driving
     def _kinematic_step(self, dt: float, rough: bool) -> bool:
@@ -326,6 +450,7 @@ class Rover:
             "pose": {k: round(v, 6) for k, v in self.pose.as_dict().items()},
             "cell": list(self.cell),
             "distance": round(self.distance, 6),
+            "stability": round(self.stability, 4),
             "mill_samples": 0 if self.mill is None else len(self.mill.readings),
         }
 

@@ -159,6 +159,15 @@ class PhysicsWorld:
         w, h = self.frame.extent
         return 0.0 <= xy[0] < w and 0.0 <= xy[1] < h
 
+    @functools.cached_property
+    def traversability(self) -> _InterimTraversability:
+        return _InterimTraversability(self.terrain, self.frame.cell_size)
+
+    def keep_out_at(self, x: float, y: float) -> bool:
+        """World (x, y) lies on ground no rover may drive (off the map, or keep-out in the
+        traversability map); the supervisor checks its manoeuvres against it."""
+        return self.traversability.keep_out_at(x, y)
+
     def cells_to_world(self, cells) -> list[tuple[float, float]]:
         """Cell (x, y) pairs -> world centres, as a waypoint list for :meth:`Rover.follow`."""
         return [tuple(map(float, p)) for p in self.frame.cell_to_world(np.asarray(cells))]
@@ -454,3 +463,25 @@ class PhysicsWorld:
 
     def __del__(self) -> None:
         self.close()
+
+
+class _InterimTraversability:  # interim: replaced by marsbullet.terrain.traversability
+    def __init__(self, terrain, cell_size):
+        self.terrain, self.s = terrain, cell_size
+        self.cell_keep_out = ~terrain.passable
+
+    def cell_costs(self, level_costs=None):
+        from marsbullet.bodies.physics.traversability import hazard_costs
+
+        costs = np.full(self.terrain.hazard.size, math.inf)
+        flat = self.terrain.hazard.reshape(-1)
+        for level, c in enumerate(level_costs or hazard_costs(), start=1):
+            costs[flat == level] = c
+        return costs
+
+    def keep_out_at(self, x, y):
+        cx, cy = math.floor(x / self.s), math.floor(y / self.s)
+        h, w = self.terrain.hazard.shape
+        if not (0 <= cx < w and 0 <= cy < h):
+            return True
+        return bool(self.cell_keep_out[cy, cx])

@@ -79,3 +79,15 @@ class ExplorationBody(LinkOracle, Protocol):
     def halt(self, k: int) -> None:
         """Robot ``k`` is out of the mission: stop it for good (a fault, or after LOST)."""
         ...
+
+    def cost_map(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """(planner cost per cell, keep-out mask per cell) from the body's own traversability
+        (flat, ``inf`` cost on impassable cells), or None: the run's hazard-level costs (the
+        grid, where a move is one tick whatever the level)."""
+        ...
+
+    def moves(self) -> list[float] | None:
+        """Moves per robot as the body measured them, in cells (the physics body: distance
+        driven / cell size, what a grid move is); None: the cells the brain saw each robot
+        enter (the grid, where that is the same thing)."""
+        ...

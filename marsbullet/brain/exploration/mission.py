@@ -176,9 +176,16 @@ class ExplorationBrain:
         rngs: list[np.random.Generator],
         accessible: np.ndarray | None = None,
         kernels: Backend = "numba",
+        keep_out: np.ndarray | None = None,
     ) -> None:
         self.shape = passable.shape
+        # keep_out: cells the body's traversability map forbids (the physics body; the grid
+        # drives every passable cell). The robots learn them as obstacles when they see them;
+        # the accessible cells they cut off are counted apart, not towards completion.
+        self.keep_out = None if keep_out is None else keep_out.reshape(-1).astype(bool)
         self.passable = passable.reshape(-1)
+        if self.keep_out is not None:
+            self.passable = self.passable & ~self.keep_out
         self.planner = Planner(passable.shape, step_cost.reshape(-1), kernels)
         self._kernels = load(kernels)
         self._observe = self._kernels.observe
@@ -199,6 +206,12 @@ class ExplorationBrain:
         self.given_up = np.zeros(n, dtype=bool)
         self.unreachable = np.zeros(n, dtype=bool)
         self._n_given_up = 0
+        self._kept_out = np.zeros(n, dtype=bool)  # accessible cells cut off by keep-out
+        if self.keep_out is not None:
+            reach = self.planner.reachable(start, self.passable)
+            self._kept_out = self.accessible & ~reach
+            self.unreachable = self._kept_out.copy()
+        self._excludes = bool(self._kept_out.any())  # completion ignores some cells from now
         self._last_progress = 0  # tick of the last cell entered or exchange made
         self._tick = 0
         self.events: list[Event] = []  # drained by the episode loop every tick
@@ -299,7 +312,7 @@ class ExplorationBrain:
         """Every accessible cell the robots can still reach has been seen by some robot."""
         if self.accessible_seen >= self.accessible_total:
             return True
-        if not self._n_given_up:  # the grid body: never anything given up
+        if not (self._n_given_up or self._excludes):  # the grid body: nothing given up
             return False
         left = int(np.count_nonzero(self.unreachable & ~self.team_seen))
         return self.accessible_seen + left >= self.accessible_total
@@ -315,9 +328,15 @@ class ExplorationBrain:
     def unreachable_cells(self) -> dict[str, int]:
         """Accessible cells left out of completion: given up after repeated blocked reports,
         and those behind them (unreachable from the start without the given-up cells)."""
-        gave_up = int(np.count_nonzero(self.given_up & self.accessible))
-        total = int(np.count_nonzero(self.unreachable))
-        return {"blocked_after_retries": gave_up, "behind_blocked": total - gave_up}
+        kept = self._kept_out
+        gave_up = int(np.count_nonzero(self.given_up & self.accessible & ~kept))
+        total = int(np.count_nonzero(self.unreachable & ~kept))
+        out = {"blocked_after_retries": gave_up, "behind_blocked": total - gave_up}
+        if self.keep_out is not None:  # the physics body's traversability map
+            keep = int(np.count_nonzero(self.keep_out & self.accessible))
+            out["keep_out"] = keep
+            out["behind_keep_out"] = int(np.count_nonzero(kept)) - keep
+        return out
 
     # ------------------------------------------------------------------ body interface
 
