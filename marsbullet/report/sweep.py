@@ -337,6 +337,30 @@ def plot_series(
     return path
 
 
+def lost_rover_tables(commits: list[dict[str, Any]], by: list[str]) -> tuple[Any, Any] | None:
+    """Rovers lost in physics runs (records with ``lost_rovers``): counts per configuration and
+    cause, and per cause, manoeuvre and hazard level. None when no run records losses."""
+
+    rows, runs = [], 0
+    for commit in commits:
+        record = commit.get("record") or {}
+        if "lost_rovers" not in record:
+            continue
+        runs += 1
+        config = {_label(k): _fmt(commit["params"].get(_label(k))) for k in by}
+        for loss in record["lost_rovers"]:
+            rows.append({**config, **{k: loss.get(k) for k in ("cause", "manoeuvre", "hazard")}})
+    if not runs:
+        return None
+    if not rows:
+        return pd.DataFrame({"runs": [runs], "rovers lost": [0]}), None
+    frame = pd.DataFrame(rows)
+    labels = [_label(k) for k in by]
+    per_config = frame.groupby([*labels, "cause"]).size().rename("rovers").reset_index()
+    detail = frame.groupby(["cause", "manoeuvre", "hazard"]).size().rename("rovers")
+    return per_config, detail.reset_index()
+
+
 def _write(path: Path, text: str, report: Report) -> None:
     path.write_text(text, encoding="utf-8")
     report.files.append(path)
@@ -378,6 +402,7 @@ def build_report(
         index[-1] += f" ({damaged} damaged run files skipped: re-run the sweep to recompute them)"
     index[-1] += ".\n"
     series_runs = load_runs(root) if figures else None
+    commits = ResultStore(root).current_commits()[0]
     for command, frame in summary.groupby("command", sort=True):
         frame = frame.dropna(axis=1, how="all").reset_index(drop=True)
         report.commands.append(command)
@@ -401,6 +426,14 @@ def build_report(
                 "Fixed: " + ", ".join(f"`{_label(k)}`={_fmt(v)}" for k, v in fixed.items()) + "\n"
             )
         md.append("## Run status\n\n" + markdown_table(status))
+        lost = lost_rover_tables(
+            [c for c in commits if c["command"] == command and c["status"] == "ok"], swept
+        )
+        if lost is not None:
+            per_config, detail = lost
+            md.append("## Lost rovers (physics runs)\n\n" + markdown_table(per_config))
+            if detail is not None:
+                md.append("By cause, manoeuvre and hazard level:\n\n" + markdown_table(detail))
         by = [_label(s) for s in swept]
         for metric in metrics:
             part = table[table["metric"] == metric][[*by, "n", "mean", "std", "median"]]

@@ -18,7 +18,7 @@ from marsbullet.bodies.physics.frames import Pose, wrap_angle
 
 # --- limits (prototype rovers drive 0.1-0.3 m/s) ---------------------------------
 MAX_SPEED = 0.2  # [m/s]
-MAX_ACCEL = 0.5  # [m/s^2]
+MAX_ACCEL = 0.25  # [m/s^2] (stability.py: atan(a / g) on Mars is 3.9 deg of the reserve)
 MAX_TURN_RATE = 0.8  # [rad/s]
 MAX_TURN_ACCEL = 3.0  # [rad/s^2]
 # --- pure pursuit --------------------------------------------------------------------------
@@ -42,7 +42,7 @@ RECOVER_TIME = 8.0  # [s] at most
 # held this long (a wheel dropping off a bump is not a tip). Tilt fault protection stops a rover
 # whose margin about an edge fell below the reserve (stability.RESERVE) for TILT_HOLD.
 TIP_HOLD = 0.5  # [s]
-TILT_HOLD = 0.2  # [s] two control periods: one bump's jolt is not a fault
+TILT_HOLD = 0.1  # [s] one control period: at 0.2 m/s a longer hold lets the tilt grow by ~2 deg
 
 
 class RoverStatus(StrEnum):

@@ -112,7 +112,6 @@ class Rover:
         self.tilt_history: deque[float] = deque(maxlen=periods)  # [rad], one per period
         self._reverse: PurePursuit | None = None  # reversing along the track (recover)
         self._reverse_until = 0.0  # [s] world time a recovery gives up
-        self._reverse_floor = 0.0  # stability share below which a recovery stops
 
     def _rover_com(self) -> tuple[float, float, float]:
         """Centre of mass of all links in the URDF base frame (read once, at spawn)."""
@@ -198,8 +197,6 @@ class Rover:
         self._reverse = PurePursuit(self.gains, speed)
         self._reverse.set_path(self.pose.xy, pts)
         self._reverse_until = self.world.time + timeout
-        # a recovery may start tilted (that is why it recovers): it stops only if it gets worse
-        self._reverse_floor = min(self.stability, RESERVE) - 0.1
         self.watchdog.reset(self.world.time, self._reverse.remaining(self._flipped()))
         self.status = DRIVING
         return True
@@ -320,14 +317,10 @@ class Rover:
             self.status, self.fault = STUCK, "left the map"
         elif self.watchdog.tipped(t, self.stability):
             self.status, self.fault = TIPPED, f"tipped over at {math.degrees(pose.tilt):.0f} deg"
-        elif self._reverse is not None:
-            if self.stability < self._reverse_floor:  # reversing made it worse: stop there
-                self.status = ARRIVED
-                self._end_reverse()
         elif self.watchdog.tilt_limit(t, self.stability, RESERVE) and self.status == DRIVING:
             # tilt fault protection: stop before the margin is gone (the supervisor recovers
-            # along the track)
-            if self._manual is None:
+            # along the track, ground it has crossed: a recovery goes on however tilted)
+            if self._manual is None and self._reverse is None:
                 self.status, self.fault = STUCK, "tilt limit"
 
     # ------------------------------------------------------------------ kinematic driving
