@@ -28,8 +28,8 @@ def test_static_tip_angles_and_margins_follow_the_closed_form():
     assert margins(edges, yaw_quat(0.7)) == pytest.approx([math.radians(45.0)] * 4)
     # pitched nose-down by 10 deg: the front edge (x = +0.5) loses 10 deg, the rear gains 10
     m = margins(edges, _pitch(math.radians(10.0)))
-    front = [i for i, e in enumerate(edges) if e.ax == 0.5 and e.ux < 0][0]
-    rear = [i for i, e in enumerate(edges) if e.ax == -0.5 and e.ux > 0][0]
+    front = next(i for i, e in enumerate(edges) if e.ax == 0.5 and e.ux < 0)
+    rear = next(i for i, e in enumerate(edges) if e.ax == -0.5 and e.ux > 0)
     assert math.degrees(m[front]) == pytest.approx(35.0)
     assert math.degrees(m[rear]) == pytest.approx(55.0)
     # beyond the tip angle the margin is negative: over
