@@ -74,7 +74,9 @@ PAIR_COLUMNS = (
     ("physics: end", "physics_termination"),
     ("unreachable cells", "unreachable_cells"),
     ("stranded / lost rovers", None),
+    ("tipped", "tipped"),
     ("physics moves/cell", "physics_moves_per_cell"),
+    ("physics / grid moves", None),
     ("sim time [s]", "sim_time_s"),
     ("wall [s]", "wall_s"),
     ("peak RSS [MB]", "peak_rss_mb"),
@@ -93,8 +95,11 @@ def pairs_markdown(rows: Sequence[Mapping[str, Any]]) -> str:
                 cells.append(f"{r['grid_termination']}, {r['grid_moves_per_cell']}")
             elif h.startswith("stranded"):
                 cells.append(f"{r['stranded']} / {r['lost']}")
+            elif h.startswith("physics / grid"):
+                g, p = r["grid_moves_per_cell"], r["physics_moves_per_cell"]
+                cells.append(f"{p / g:.2f}" if g else "")
             else:
-                cells.append(str(r[key]))
+                cells.append(str(r.get(key, "")))
         body.append(cells)
     title = "### Exploration runs, paired by seed (grid | physics)"
     return markdown_table(title, [h for h, _ in PAIR_COLUMNS], body)

@@ -484,7 +484,13 @@ def exploration_pairs(records: list[dict[str, Any]]) -> list[dict[str, Any]]:
                 "unreachable_cells": ph["unreachable_cells"],
                 "stranded": len(ph.get("stranded_robots", [])),
                 "lost": len(ph.get("lost_robots", [])),
+                "tipped": ph.get("tipped"),
+                "fell_through_terrain": ph.get("fell_through_terrain"),
+                "keep_out_cells": ph.get("unreachable", {}).get("keep_out"),
                 "physics_moves_per_cell": round(float(ph["movement_per_cell"]), 3),
+                # moves on physics are distance / cell size; the cell-boundary crossings the
+                # brain counted, per move (wobble across cell edges counts every time)
+                "crossings_per_move": _ratio(ph.get("cell_crossings"), ph.get("moves", 0)),
                 "physics_steps": ph["steps"],
                 "sim_time_s": ph.get("sim_time"),
                 "wall_s": timing.get("wall_s"),
@@ -492,6 +498,10 @@ def exploration_pairs(records: list[dict[str, Any]]) -> list[dict[str, Any]]:
             }
         )
     return rows
+
+
+def _ratio(a: float | None, b: float) -> float | None:
+    return None if a is None or not b else round(float(a) / float(b), 3)
 
 
 # ---------------------------------------------------------------------- the whole study
