@@ -4,7 +4,8 @@ PyBullet reports every load failure as "Cannot load URDF file", so the things a 
 are checked here first and reported as :class:`InputError` naming what is wrong. The same
 parse gives the controller its geometry: wheel radius from the wheel links' collision
 cylinders, track width from the wheel joint origins, motor limits from the joint limits, and
-the fixed offsets of the ``field_mill`` and ``antenna`` sensor frames.
+the fixed offsets of the ``field_mill`` and ``antenna`` sensor frames, and the centre of mass
+(the stability margins of :mod:`marsbullet.terrain.traversability` need it).
 
 Naming contract: wheel joints are ``continuous``/``revolute`` joints whose names contain
 ``wheel`` and ``left`` or ``right``; sensor frames are links named ``field_mill`` and
@@ -13,6 +14,7 @@ Naming contract: wheel joints are ``continuous``/``revolute`` joints whose names
 
 from __future__ import annotations
 
+import math
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
@@ -49,6 +51,9 @@ class RoverModel:
     # base-frame (x, y, z) points on the underside of the base link's collision boxes (3 x 3
     # per box): the belly-clearance check of kinematic driving
     belly: tuple[tuple[float, float, float], ...] = ()
+    # base-frame (x, y, z) [m] of the whole rover's centre of mass: the mass-weighted inertial
+    # origins of every link, joints at zero (the tip-over angles need it)
+    com: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
     @property
     def left(self) -> tuple[str, ...]:
@@ -105,6 +110,72 @@ def _fixed_offset(name: str, joints: dict[str, ET.Element], root: str) -> tuple[
         if hops > 32:
             raise InputError(FIELD, "joint loop in URDF")
     return tuple(offset)
+
+
+Mat3 = tuple[tuple[float, float, float], ...]
+_IDENTITY: Mat3 = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
+
+
+def _rpy_matrix(rpy: tuple[float, ...]) -> Mat3:
+    """URDF fixed-axis roll-pitch-yaw: R = Rz(yaw) Ry(pitch) Rx(roll)."""
+    cr, sr = math.cos(rpy[0]), math.sin(rpy[0])
+    cp, sp = math.cos(rpy[1]), math.sin(rpy[1])
+    cy, sy = math.cos(rpy[2]), math.sin(rpy[2])
+    return (
+        (cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr),
+        (sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr),
+        (-sp, cp * sr, cp * cr),
+    )
+
+
+def _apply(m: Mat3, v: tuple[float, ...]) -> tuple[float, float, float]:
+    return (
+        m[0][0] * v[0] + m[0][1] * v[1] + m[0][2] * v[2],
+        m[1][0] * v[0] + m[1][1] * v[1] + m[1][2] * v[2],
+        m[2][0] * v[0] + m[2][1] * v[1] + m[2][2] * v[2],
+    )
+
+
+def _matmul(a: Mat3, b: Mat3) -> Mat3:
+    cols = [_apply(a, (b[0][k], b[1][k], b[2][k])) for k in range(3)]
+    return tuple(tuple(cols[k][i] for k in range(3)) for i in range(3))  # type: ignore[return-value]
+
+
+def _link_frame(
+    name: str, joints: dict[str, ET.Element], root: str
+) -> tuple[Mat3, tuple[float, float, float]]:
+    """Rotation and origin of link ``name`` in the root frame, every joint at zero."""
+    chain, link = [], name
+    while link != root:
+        j = joints[link]
+        chain.append(j)
+        link = j.find("parent").get("link")
+        if len(chain) > 32:
+            raise InputError(FIELD, "joint loop in URDF")
+    rot, pos = _IDENTITY, (0.0, 0.0, 0.0)
+    for j in reversed(chain):  # root first: child = parent * joint origin
+        xyz, rpy = _origin(j)
+        d = _apply(rot, xyz)
+        pos = (pos[0] + d[0], pos[1] + d[1], pos[2] + d[2])
+        rot = _matmul(rot, _rpy_matrix(rpy))
+    return rot, pos
+
+
+def _centre_of_mass(
+    links: dict[str, ET.Element], joints: dict[str, ET.Element], root: str
+) -> tuple[float, float, float]:
+    """Mass-weighted inertial origins of all links in the root frame (joints at zero)."""
+    total, acc = 0.0, [0.0, 0.0, 0.0]
+    for name, link in links.items():
+        inertial = link.find("inertial")
+        m = float(inertial.find("mass").get("value"))
+        rot, pos = _link_frame(name, joints, root)
+        local, _ = _origin(inertial)
+        at = _apply(rot, local)
+        for k in range(3):
+            acc[k] += m * (pos[k] + at[k])
+        total += m
+    return (acc[0] / total, acc[1] / total, acc[2] / total)
 
 
 def read_rover_urdf(path: str | Path) -> RoverModel:
@@ -206,4 +277,5 @@ def read_rover_urdf(path: str | Path) -> RoverModel:
         mass=mass,
         supports=tuple(supports),
         belly=tuple(belly),
+        com=_centre_of_mass(links, by_child, base),
     )
