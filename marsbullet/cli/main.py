@@ -19,7 +19,16 @@ import threading
 from marsbullet import __version__
 from marsbullet.core.errors import EXIT_INPUT, InputError
 
-SUBCOMMANDS = ("explore", "anomaly", "reproduce", "sweep", "report", "drive", "render")
+SUBCOMMANDS = (
+    "explore",
+    "anomaly",
+    "reproduce",
+    "sweep",
+    "report",
+    "drive",
+    "render",
+    "calibrate",
+)
 #: Run commands: their flags come from their ``Params``, so building them imports the command's
 #: module; only the subcommand being run (or asked for ``--help``) is built in full.
 RUN_SUBCOMMANDS = ("explore", "anomaly", "drive")

@@ -257,6 +257,13 @@ ROWS = [
     ("sweep {tmp}/bombmap.toml --out {tmp}/s32", "fixed.map"),
     ("sweep {tmp}/fifo --out {tmp}/s33", "fifo"),
     ("sweep {tmp} --out {tmp}/s34", "sweep file"),
+    # issue 19: the cost-table calibration checks its flags before any trial
+    ("calibrate --lanes 0", "--lanes"),
+    ("calibrate --lanes x", "--lanes"),
+    ("calibrate --lanes 100000", "--lanes"),
+    ("calibrate --out /dev/full", "--out"),
+    ("calibrate --out {tmp}", "--out"),
+    ("calibrate --out {tmp}/file.txt/table.json", "--out"),
 ]
 
 
@@ -403,7 +410,9 @@ def test_bad_input_exits_2_naming_the_option(row, option, tmp, capfd, monkeypatc
 
 def test_the_table_covers_every_command_and_the_sweep_file():
     commands = {row.split()[0] for row, _ in ROWS}
-    assert commands == {"explore", "anomaly", "drive", "sweep", "report", "reproduce", "render"}
+    assert commands == {
+        "explore", "anomaly", "drive", "sweep", "report", "reproduce", "render", "calibrate"
+    }  # fmt: skip
     assert sum(".toml --out {tmp}/s" in row and "/ok.toml" not in row for row, _ in ROWS) >= 20
     assert len(ROWS) >= 60
 
