@@ -1,0 +1,323 @@
+"""The traversability map and the tip-over margins against closed forms (docs/physics.md,
+"Traversability map")."""
+
+import math
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from marsbullet.bodies.physics.kinematic import footprint_radius
+from marsbullet.bodies.physics.urdf import read_rover_urdf
+from marsbullet.core.assets import asset_path
+from marsbullet.terrain.heightfield import GridFrame, HeightfieldConfig
+from marsbullet.terrain.maps import TerrainMap, load_map
+from marsbullet.terrain.traversability import (
+    MARGIN,
+    RoverLimits,
+    Stability,
+    TraversabilityMap,
+    analyse_heights,
+    patch_half_width,
+    stability_margins,
+    support_polygon,
+    tip_angles,
+)
+
+D = 0.5  # vertex spacing [m]
+CROSSING = ((1.0, 0.0), (1.0, 0.0), (1.2, 0.0), (1.0, 0.3))  # (time, risk) ticks, levels 1-4
+# limits the test shapes are measured against (the rover's own come from its URDF below)
+LIMITS = RoverLimits(footprint_radius=0.38, slope=math.radians(20.0), step=0.09, belly=0.08)
+
+
+def rover():
+    return read_rover_urdf(asset_path("urdf", "rover.urdf"))
+
+
+def grid(width: int, height: int, cell: float = 2.0) -> tuple[GridFrame, np.ndarray, np.ndarray]:
+    """Frame and world x, y of the vertices of a width x height map of 2 m cells at D."""
+    k = round(cell / D)
+    x = (np.arange(width * k) + 0.5) * D
+    y = (np.arange(height * k) + 0.5) * D
+    xx, yy = np.meshgrid(x, y)
+    return GridFrame(width, height, cell), xx, yy
+
+
+def quat(axis, angle):
+    """(x, y, z, w) rotation by ``angle`` about the unit ``axis``."""
+    s = math.sin(angle / 2)
+    return (axis[0] * s, axis[1] * s, axis[2] * s, math.cos(angle / 2))
+
+
+# --- per vertex: closed forms -----------------------------------------------------------------
+def test_a_flat_plane_has_no_slope_step_roughness_or_belly():
+    _, xx, _ = grid(5, 4)
+    f = analyse_heights(np.full(xx.shape, 1.7), D, 1)
+    for name in ("slope", "roughness", "step", "belly"):
+        assert f[name].shape == xx.shape
+        assert np.abs(f[name]).max() < 1e-12, name
+
+
+@pytest.mark.parametrize("deg, azimuth", [(10.0, 0.0), (25.0, 30.0), (5.0, 200.0)])
+def test_a_tilted_plane_has_its_slope_everywhere_and_no_roughness(deg, azimuth):
+    _, xx, yy = grid(5, 4)
+    g = math.tan(math.radians(deg))
+    a = math.radians(azimuth)
+    z = 3.0 + g * (math.cos(a) * xx + math.sin(a) * yy)
+    f = analyse_heights(z, D, 1)
+    assert np.allclose(f["slope"], math.radians(deg), atol=1e-12)  # border vertices too
+    for name in ("roughness", "step", "belly"):
+        assert np.abs(f[name]).max() < 1e-12, name
+
+
+def test_a_spike_flags_exactly_its_patch():
+    # a spike of h on flat ground: the 3 x 3 fit gives its own patch residuals 8h/9 and -h/9
+    # (step h, belly 8h/9), an edge neighbour's patch step h and a diagonal one's 5h/6
+    h = 0.1
+    frame, xx, _ = grid(3, 3)
+    z = np.zeros(xx.shape)
+    j0, i0 = 5, 6
+    z[j0, i0] = h
+    f = analyse_heights(z, D, 1)
+    dist = {(j - j0, i - i0) for j in range(12) for i in range(12)}
+    step = {(dj, di): f["step"][j0 + dj, i0 + di] for dj, di in dist}
+    for (dj, di), s in step.items():
+        if (dj, di) == (0, 0) or abs(dj) + abs(di) == 1:
+            assert s == pytest.approx(h, abs=1e-12)
+        elif max(abs(dj), abs(di)) == 1:
+            assert s == pytest.approx(5 * h / 6, abs=1e-12)
+        else:
+            assert abs(s) < 1e-12
+    assert f["belly"][j0, i0] == pytest.approx(8 * h / 9, abs=1e-12)
+    assert f["belly"][j0 + 1, i0] == pytest.approx(-h / 9, abs=1e-12)
+    assert f["roughness"][j0, i0] == pytest.approx(math.sqrt((64 + 8) / 81) * h / 3, abs=1e-12)
+    # step limit between 5h/6 and h: the spike and its 4 edge neighbours; belly limit under
+    # 8h/9: the spike alone (and the belly flag adds nothing to the step's)
+    limits = RoverLimits(0.38, math.radians(45.0), 0.9 * h, 0.85 * h)
+    m = TraversabilityMap.from_heights(z, frame, D, limits, crossing=CROSSING)
+    flagged = set(zip(*np.nonzero(m.vertex_keep_out), strict=True))
+    assert flagged == {(j0, i0), (j0 + 1, i0), (j0 - 1, i0), (j0, i0 + 1), (j0, i0 - 1)}
+    only_belly = RoverLimits(0.38, math.radians(45.0), 10.0, 0.85 * h)
+    m = TraversabilityMap.from_heights(z, frame, D, only_belly, crossing=CROSSING)
+    assert set(zip(*np.nonzero(m.vertex_keep_out), strict=True)) == {(j0, i0)}
+
+
+def test_the_patch_holds_the_footprint():
+    assert patch_half_width(0.38, 0.5) == 1  # the shipped rover: 3 x 3
+    assert patch_half_width(0.5, 0.5) == 1
+    assert patch_half_width(0.51, 0.5) == 2
+    assert patch_half_width(0.38, 0.2) == 2
+    assert patch_half_width(0.05, 0.5) == 1
+
+
+# --- per cell ---------------------------------------------------------------------------------
+def test_a_cell_is_judged_by_the_vertices_whose_patch_lies_inside_it():
+    # 3 x 2 cells of 4 x 4 vertices: a spike on the first vertex column of cell (1, 0) is seen
+    # by cell (1, 0)'s inner patches, not by cell (0, 0)'s, but the fine map flags the last
+    # vertex column of cell (0, 0) (a footprint centred there has a wheel on the spike)
+    frame, xx, _ = grid(3, 2)
+    z = np.zeros(xx.shape)
+    z[1, 4] = 0.2  # vertex row 1 of cell row 0, column 4 = first of cell x = 1
+    m = TraversabilityMap.from_heights(z, frame, D, LIMITS, crossing=CROSSING)
+    assert m.keep_out.tolist() == [[False, True, False], [False, False, False]]
+    assert m.cell_step[0, 1] == pytest.approx(0.2) and m.cell_step[0, 0] == 0.0
+    # the belly is measured under the inner footprints' centres: this peak is the fine map's
+    assert m.cell_belly[0, 1] == pytest.approx(0.0, abs=1e-12)
+    assert m.belly[1, 4] == pytest.approx(0.2 * 8 / 9) and m.vertex_keep_out[1, 4]
+    assert m.vertex_keep_out[1, 3] and not m.keep_out[0, 0]
+    assert m.keep_out_at(1.76, 0.75)  # vertex (3, 1)'s Voronoi cell, inside cell (0, 0)
+    assert not m.keep_out_at(1.0, 1.0)  # cell (0, 0)'s centre
+    assert m.cell_slope.shape == m.cell_roughness.shape == (2, 3)
+
+
+def test_keep_out_at_agrees_with_the_cell_map_at_every_cell_centre():
+    terrain = load_map("rugged")
+    sub = TerrainMap(
+        terrain.hazard[40:64, 30:60].copy(),
+        terrain.ruggedness[40:64, 30:60].copy(),
+        terrain.elevation[40:64, 30:60].copy(),
+        "rugged-part",
+        dict(terrain.meta),
+    )
+    m = TraversabilityMap.from_terrain(sub, HeightfieldConfig.exploration(), rover(), CROSSING)
+    assert m.keep_out.any() and not m.keep_out.all()
+    h, w = sub.shape
+    for y in range(h):
+        for x in range(w):
+            assert m.keep_out_at((x + 0.5) * 2.0, (y + 0.5) * 2.0) == m.keep_out[y, x]
+            if m.keep_out[y, x]:  # somewhere in a keep-out cell the fine map says so too
+                assert m.vertex_keep_out[4 * y : 4 * y + 4, 4 * x : 4 * x + 4].any()
+    for x, y in ((-0.01, 5.0), (5.0, -1.0), (2.0 * w, 5.0), (5.0, 2.0 * h + 3), (math.nan, 1.0)):
+        assert m.keep_out_at(x, y)  # off the map
+
+
+def test_hazard_5_is_always_keep_out_even_on_flat_ground():
+    frame, xx, _ = grid(4, 3)
+    hazard = np.ones((3, 4), np.uint8)
+    hazard[1, 2] = 5
+    hazard[0, 0] = 4
+    m = TraversabilityMap.from_heights(
+        np.zeros(xx.shape), frame, D, LIMITS, hazard=hazard, crossing=CROSSING
+    )
+    assert m.keep_out.tolist() == (hazard == 5).tolist()
+    for x, y in ((4.1, 2.1), (5.0, 3.0), (5.9, 3.9)):
+        assert m.keep_out_at(x, y)
+    costs = m.cell_costs()
+    assert costs.shape == (12,)
+    assert costs[1 * 4 + 2] == math.inf
+    assert costs[0] == pytest.approx(1.3)  # level 4 on flat: its time and its risk
+    assert costs[1] == pytest.approx(1.0)
+    assert m.share_kept_out() == {1: 0.0, 4: 0.0, 5: 1.0}
+
+
+def test_cost_is_the_crossing_time_along_the_surface_plus_the_risk():
+    frame, _, yy = grid(3, 3)
+    deg = 12.0
+    z = math.tan(math.radians(deg)) * yy
+    hazard = np.array([[1, 2, 3], [4, 1, 1], [3, 3, 3]], np.uint8)
+    m = TraversabilityMap.from_heights(z, frame, D, LIMITS, hazard=hazard, crossing=CROSSING)
+    stretch = 1.0 / math.cos(math.radians(deg))
+    want = [CROSSING[lv - 1][0] * stretch + CROSSING[lv - 1][1] for lv in hazard.ravel()]
+    assert np.allclose(m.cell_costs(), want)
+    steep = RoverLimits(0.38, math.radians(10.0), 1.0, 1.0)  # the 12 deg plane is too steep
+    m = TraversabilityMap.from_heights(z, frame, D, steep, hazard=hazard, crossing=CROSSING)
+    assert m.keep_out.all() and np.isinf(m.cell_costs()).all()
+
+
+def test_the_map_is_deterministic():
+    terrain = load_map("rugged")
+    cfg = HeightfieldConfig.exploration()
+    a = TraversabilityMap.from_terrain(terrain, cfg, rover(), CROSSING)
+    b = TraversabilityMap.from_terrain(terrain, cfg, rover(), CROSSING)
+    for name in ("slope", "step", "roughness", "belly", "vertex_keep_out", "keep_out"):
+        assert np.array_equal(getattr(a, name), getattr(b, name)), name
+    assert np.array_equal(a.cell_costs(), b.cell_costs())
+    assert a.slope.shape == (400, 400) and a.keep_out.shape == (100, 100)
+    # the calibration of docs/physics.md: levels 1-2 clear, level 3 nearly, level 5 all
+    share = a.share_kept_out()
+    assert share[1] == share[2] == 0.0 and share[3] < 0.05 and 0.05 < share[4] < 0.5
+    assert share[5] == 1.0
+
+
+def test_bad_heights_are_refused():
+    frame, xx, _ = grid(2, 2)
+    with pytest.raises(ValueError, match="heights"):
+        TraversabilityMap.from_heights(np.zeros((7, 8)), frame, D, LIMITS, crossing=CROSSING)
+    with pytest.raises(ValueError, match="crossing"):
+        TraversabilityMap.from_heights(np.zeros(xx.shape), frame, D, LIMITS, crossing=())
+    with pytest.raises(ValueError, match="heights"):
+        analyse_heights(np.zeros((2, 5)), D, 1)
+
+
+# --- limits from the URDF ---------------------------------------------------------------------
+def test_the_centre_of_mass_is_the_mass_weighted_link_origins():
+    m = rover()
+    # rover.urdf: chassis 18 kg at (-0.08, 0, 0.06), wheels 2 x 1.5 kg on the axle, caster
+    # 0.5 kg at (-0.28, 0, -0.05), mill 0.2 kg at (-0.25, 0, 0.41), antenna 0.1 kg at
+    # (0.05, 0.10, 0.26)
+    x = (18 * -0.08 + 0.5 * -0.28 + 0.2 * -0.25 + 0.1 * 0.05) / 21.8
+    y = 0.1 * 0.10 / 21.8
+    z = (18 * 0.06 + 0.5 * -0.05 + 0.2 * 0.41 + 0.1 * 0.26) / 21.8
+    assert m.com == pytest.approx((x, y, z), abs=1e-12)
+
+
+def test_the_centre_of_mass_follows_rotated_joints(tmp_path):
+    text = asset_path("urdf", "rover.urdf").read_text()
+    text = text.replace(
+        '<origin xyz="0.05 0.10 0.40"/>',
+        '<origin xyz="0.05 0.10 0.40" rpy="0 0 1.5707963267948966"/>',
+    ).replace(
+        '<origin xyz="0 0 -0.14"/>\n      <mass value="0.1"/>',
+        '<origin xyz="0.2 0 -0.14"/>\n      <mass value="0.1"/>',
+    )
+    path = tmp_path / "turned.urdf"
+    path.write_text(text)
+    a, b = rover().com, read_rover_urdf(path).com
+    # the antenna's inertial origin (0.2, 0, 0) turned 90 deg about z: + 0.2 m along y
+    assert b[0] == pytest.approx(a[0], abs=1e-12)
+    assert b[1] - a[1] == pytest.approx(0.1 * 0.2 / 21.8, abs=1e-12)
+    assert b[2] == pytest.approx(a[2], abs=1e-12)
+
+
+def test_the_shipped_rover_tips_nose_down_first():
+    m = rover()
+    edges = tip_angles(m)
+    cx, _, cz = m.com
+    height = cz + m.wheel_radius  # above the ground, one wheel radius below the base frame
+    by_dir = {tuple(round(c, 6) for c in e.direction): e for e in edges}
+    front = by_dir[(0.0, 1.0)]  # the axle, right to left wheel: the rover's inside behind it
+    assert front.angle == pytest.approx(math.atan(-cx / height), abs=1e-9)
+    assert math.degrees(front.angle) == pytest.approx(26.0, abs=0.1)
+    sides = [e for e in edges if e is not front]
+    assert len(sides) == 2 and all(37 < math.degrees(e.angle) < 42 for e in sides)
+    assert Stability(m).static_angle == front.angle
+    # nose up the centre of mass reaches the caster: its two edges reach 0 together at 53 deg
+    pitch = math.atan((cx + 0.28) / height)
+    assert math.degrees(pitch) == pytest.approx(53.3, abs=0.2)
+    up = stability_margins(m, quat((0.0, 1.0, 0.0), -pitch))
+    for e, margin in zip(edges, up, strict=True):
+        assert (abs(margin) < 0.01) if e is not front else margin > 1.0
+
+
+def test_limits_follow_from_the_urdf():
+    m = rover()
+    lim = RoverLimits.from_model(m, D)
+    assert lim.footprint_radius == pytest.approx(footprint_radius(m.supports, m.wheel_radius))
+    assert lim.clearance == pytest.approx(0.10)  # wheel radius + the underside at axle height
+    assert lim.belly == pytest.approx(MARGIN * 0.10)
+    assert lim.slope == pytest.approx(MARGIN * lim.static_stability)
+    assert math.degrees(lim.slope) == pytest.approx(17.3, abs=0.1)
+    assert lim.step == pytest.approx(D * math.tan(lim.slope))
+    fine = RoverLimits.from_model(m, 0.1)  # vertices closer than a wheel: the wheel's step
+    assert fine.step == pytest.approx(MARGIN * m.wheel_radius)
+    with pytest.raises(ValueError, match="margin"):
+        RoverLimits.from_model(m, D, margin=0.0)
+
+
+# --- stability margins ------------------------------------------------------------------------
+def square_rover(a: float = 0.3, com_z: float = 0.2, r: float = 0.1):
+    supports = ((a, a), (-a, a), (-a, -a), (a, -a))
+    return SimpleNamespace(supports=supports, wheel_radius=r, com=(0.0, 0.0, com_z))
+
+
+def test_tip_angles_of_a_square_by_hand():
+    m = square_rover()
+    st = Stability(m)
+    assert len(st.edges) == 4
+    for e in st.edges:
+        assert e.angle == pytest.approx(math.atan(0.3 / 0.3), abs=1e-12)  # 45 deg
+    assert support_polygon(m.supports) == [(-0.3, -0.3), (0.3, -0.3), (0.3, 0.3), (-0.3, 0.3)]
+    # an off-centre centre of mass: 0.1 m forward, 0.4 m above the ground
+    m = SimpleNamespace(supports=m.supports, wheel_radius=0.1, com=(0.1, 0.0, 0.3))
+    angles = {tuple(round(c) for c in e.direction): e.angle for e in Stability(m).edges}
+    assert angles[(0, 1)] == pytest.approx(math.atan(0.2 / 0.4))  # front edge, x = 0.3
+    assert angles[(0, -1)] == pytest.approx(math.atan(0.4 / 0.4))  # rear edge, x = -0.3
+    assert angles[(1, 0)] == pytest.approx(math.atan(0.3 / 0.4))  # sides
+    assert angles[(-1, 0)] == pytest.approx(math.atan(0.3 / 0.4))
+
+
+@pytest.mark.parametrize("model", [square_rover(), rover()], ids=["square", "rover.urdf"])
+def test_margins_flat_and_tilted_about_an_edge(model):
+    st = Stability(model)
+    static = [e.angle for e in st.edges]
+    assert st.margins_quat((0.0, 0.0, 0.0, 1.0)) == pytest.approx(static, abs=1e-12)
+    # yaw changes nothing; gravity's length neither
+    assert st.margins_quat(quat((0, 0, 1), 1.1)) == pytest.approx(static, abs=1e-12)
+    assert st.margins(0.0, 0.0, -3.711) == pytest.approx(static, abs=1e-12)
+    for k, e in enumerate(st.edges):
+        for theta in (0.1, 0.3, e.angle + 0.05):
+            q = quat((*e.direction, 0.0), theta)  # rolls the rover towards edge k
+            got = st.margins_quat(q)
+            assert got[k] == pytest.approx(static[k] - theta, abs=1e-12)
+            assert st.min_margin(q) == pytest.approx(min(got))
+            back = st.margins_quat(quat((*e.direction, 0.0), -theta))
+            assert back[k] == pytest.approx(static[k] + theta, abs=1e-12)
+        q = quat((*e.direction, 0.0), e.angle + 0.05)
+        assert st.margins_quat(q)[k] < 0  # over that edge
+
+
+def test_stability_margins_is_cached_per_model():
+    m = rover()
+    q = quat((1.0, 0.0, 0.0), 0.2)
+    assert stability_margins(m, q) == Stability(m).margins_quat(q)
+    assert tip_angles(m) is tip_angles(m)
