@@ -289,8 +289,12 @@ def prepare(
     cell_values = 1 + streams.rng("data_gain").integers(0, 4, size=h * w)  # 1 + randint(0, 3)
     rngs = [streams.rng("frontier", k) for k in range(params.robots)]
     kernels = KERNELS[params.body]
-    # accessible: the grid's (hazard 5 only), so both bodies count the same cells
-    accessible = Planner(passable.shape, costs, kernels).reachable(start, passable.reshape(-1))
+    # accessible: the grid's (hazard 5 only), so both bodies count the same cells (the physics
+    # body's keep-out cells are counted apart, ExplorationBrain.unreachable_cells)
+    open_ground = np.where(passable.reshape(-1), 1.0, math.inf)
+    accessible = Planner(passable.shape, open_ground, kernels).reachable(
+        start, passable.reshape(-1)
+    )
     brain = ExplorationBrain(
         passable,
         costs,

@@ -150,6 +150,12 @@ class Stability:
         """Smallest margin [rad] over the edges for orientation ``q`` (x, y, z, w)."""
         return min(self.margins_quat(q))
 
+    def weakest_share(self, q: Sequence[float]) -> float:
+        """Smallest remaining share of an edge's static angle for orientation ``q``: 1 upright
+        on level ground, 0 at the tipping point, negative beyond it (the tilt protection keeps
+        a share of every edge in reserve, so a rover weak nose-down is protected there)."""
+        return min(m / e.angle for m, e in zip(self.margins_quat(q), self.edges, strict=True))
+
 
 @lru_cache(maxsize=16)
 def stability(model: RoverModel) -> Stability:

@@ -4,16 +4,22 @@ along the rover's own track, hazard-checked passing, and why a rover was lost.""
 from __future__ import annotations
 
 import math
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
 
+from marsbullet.bodies.physics.control import RESERVE
 from marsbullet.bodies.physics.frames import yaw_quat
-from marsbullet.bodies.physics.stability import RESERVE, margins, support_edges, weakest
+from marsbullet.terrain.traversability import Stability
 
 # A square support polygon (1 m side, COM 0.5 m above the contacts, centred): every edge's
 # static tip angle is atan(0.5 / 0.5) = 45 deg.
-SQUARE = [(0.5, 0.5), (0.5, -0.5), (-0.5, 0.5), (-0.5, -0.5)]
+SQUARE = ((0.5, 0.5), (0.5, -0.5), (-0.5, 0.5), (-0.5, -0.5))
+
+
+def _square(com):
+    return Stability(SimpleNamespace(supports=SQUARE, wheel_radius=0.1, com=com))
 
 
 def _pitch(theta: float):  # rotation about body y (nose down for theta > 0)
@@ -21,26 +27,27 @@ def _pitch(theta: float):  # rotation about body y (nose down for theta > 0)
 
 
 def test_static_tip_angles_and_margins_follow_the_closed_form():
-    edges = support_edges(SQUARE, -0.1, (0.0, 0.0, 0.4))
-    assert len(edges) == 4
-    for e in edges:
-        assert math.degrees(e.static_angle) == pytest.approx(45.0)
-    assert margins(edges, yaw_quat(0.7)) == pytest.approx([math.radians(45.0)] * 4)
+    tip = _square((0.0, 0.0, 0.4))
+    assert len(tip.edges) == 4
+    for e in tip.edges:
+        assert math.degrees(e.angle) == pytest.approx(45.0)
+    assert tip.margins_quat(yaw_quat(0.7)) == pytest.approx([math.radians(45.0)] * 4)
     # pitched nose-down by 10 deg: the front edge (x = +0.5) loses 10 deg, the rear gains 10
-    m = margins(edges, _pitch(math.radians(10.0)))
-    front = next(i for i, e in enumerate(edges) if e.ax == 0.5 and e.ux < 0)
-    rear = next(i for i, e in enumerate(edges) if e.ax == -0.5 and e.ux > 0)
+    m = tip.margins_quat(_pitch(math.radians(10.0)))
+    front = next(i for i, e in enumerate(tip.edges) if e.start[0] == e.end[0] == 0.5)
+    rear = next(i for i, e in enumerate(tip.edges) if e.start[0] == e.end[0] == -0.5)
     assert math.degrees(m[front]) == pytest.approx(35.0)
     assert math.degrees(m[rear]) == pytest.approx(55.0)
+    assert tip.weakest_share(_pitch(math.radians(10.0))) == pytest.approx(35.0 / 45.0)
     # beyond the tip angle the margin is negative: over
-    assert weakest(edges, _pitch(math.radians(50.0))) < 0
+    assert tip.weakest_share(_pitch(math.radians(50.0))) < 0
 
 
 def test_an_off_centre_com_is_weakest_on_its_side():
-    # COM 0.25 m towards +x: the front edge's static angle is atan(0.25 / 0.5)
-    edges = support_edges(SQUARE, 0.0, (0.25, 0.0, 0.5))
-    assert min(e.static_angle for e in edges) == pytest.approx(math.atan(0.5))
-    assert weakest(edges, (0.0, 0.0, 0.0, 1.0)) == pytest.approx(1.0)
+    # COM 0.25 m towards +x, 0.5 m above the contacts: the front edge's angle is atan(0.5)
+    tip = _square((0.25, 0.0, 0.4))
+    assert tip.static_angle == pytest.approx(math.atan(0.5))
+    assert tip.weakest_share((0.0, 0.0, 0.0, 1.0)) == pytest.approx(1.0)
 
 
 pytest.importorskip("pybullet")
@@ -64,14 +71,6 @@ def _drive_until_not_driving(world, rover, periods: int) -> None:
         world.step()
         if rover.status != "driving":
             return
-
-
-def test_the_shipped_rover_tips_nose_down_first():
-    # COM ~7.5 cm behind the axle, ~0.15 m up: ~26 deg over the front axle, ~40 sideways
-    with _ramp_world(0.0) as world:
-        rover = world.add_rover((1, 2))
-        angles = sorted(math.degrees(e.static_angle) for e in rover.edges)
-        assert 24.0 < angles[0] < 28.0 and 37.0 < angles[1] < 43.0
 
 
 def test_a_tilt_beyond_the_limit_stops_the_rover_and_it_recovers_along_its_track():

@@ -18,7 +18,7 @@ from marsbullet.bodies.physics.frames import Pose, wrap_angle
 
 # --- limits (prototype rovers drive 0.1-0.3 m/s) ---------------------------------
 MAX_SPEED = 0.2  # [m/s]
-MAX_ACCEL = 0.25  # [m/s^2] (stability.py: atan(a / g) on Mars is 3.9 deg of the reserve)
+MAX_ACCEL = 0.25  # [m/s^2] (docs/physics.md: atan(a / g) on Mars is 3.9 deg of the reserve)
 MAX_TURN_RATE = 0.8  # [rad/s]
 MAX_TURN_ACCEL = 3.0  # [rad/s^2]
 # --- pure pursuit --------------------------------------------------------------------------
@@ -38,10 +38,14 @@ STUCK_PROGRESS = 0.10  # [m]
 RECOVER_SPEED = 0.15  # [m/s]
 RECOVER_DISTANCE = 0.8  # [m] backed off, or
 RECOVER_TIME = 8.0  # [s] at most
-# Tipped = really over: the centre of mass beyond an edge of the support polygon (stability.py)
-# held this long (a wheel dropping off a bump is not a tip). Tilt fault protection stops a rover
-# whose margin about an edge fell below the reserve (stability.RESERVE) for TILT_HOLD.
+# Tipped = really over: the centre of mass beyond an edge of the support polygon
+# (terrain.traversability.Stability) held this long (a wheel dropping off a bump is not a tip).
+# Tilt fault protection stops a rover whose margin about an edge fell below RESERVE of its
+# static angle for TILT_HOLD.
 TIP_HOLD = 0.5  # [s]
+# Share of each edge's static tip angle held in reserve: Curiosity stops at 30 deg of a ~45 deg
+# static stability (a third in reserve).
+RESERVE = 1.0 / 3.0
 TILT_HOLD = 0.1  # [s] one control period: at 0.2 m/s a longer hold lets the tilt grow by ~2 deg
 
 

@@ -27,6 +27,7 @@ meaning across bodies.
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import math
 from collections.abc import Sequence
@@ -286,7 +287,9 @@ class PhysicsExplorationBody:
     def cost_map(self) -> tuple[np.ndarray, np.ndarray]:
         """The rovers' traversability map per cell: expected crossing time, keep-out."""
         trav = self.world.traversability
-        return trav.cell_costs(self.level_costs), trav.cell_keep_out.reshape(-1)
+        if self.level_costs is not None:  # the run's own cost per level (no failure term)
+            trav = dataclasses.replace(trav, crossing=tuple((c, 0.0) for c in self.level_costs))
+        return trav.cell_costs(), trav.keep_out.reshape(-1)
 
     def moves(self) -> list[float]:
         """Distance each rover drove, in cells: what a grid move is (the cell-boundary

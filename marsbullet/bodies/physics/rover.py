@@ -20,6 +20,7 @@ from marsbullet.bodies.physics.control import (
     FELL,
     IDLE,
     LOST,
+    RESERVE,
     STUCK,
     TIPPED,
     DiffDrive,
@@ -37,8 +38,8 @@ from marsbullet.bodies.physics.kinematic import (
 )
 from marsbullet.bodies.physics.radio import BODY_GROUP
 from marsbullet.bodies.physics.sensors import MillSensor, Odometry
-from marsbullet.bodies.physics.stability import RESERVE, support_edges, weakest
 from marsbullet.bodies.physics.urdf import RoverModel
+from marsbullet.terrain.traversability import stability
 
 FALL_DEPTH = 0.5  # [m] below the terrain surface = fell through it (tunnelling)
 _ZERO = (0.0, 0.0, 0.0)
@@ -104,30 +105,14 @@ class Rover:
         self._reset_base = c.resetBasePositionAndOrientation
         self._reset_velocity = c.resetBaseVelocity
         self._links = list(range(-1, c.getNumJoints(body)))
-        # tip-over edges of the support polygon about the whole rover's centre of mass
-        self.edges = support_edges(model.supports, -model.wheel_radius, self._rover_com())
+        # tip-over edges of the support polygon about the rover's centre of mass (URDF)
+        self.tip = stability(model)
         self.stability = 1.0  # weakest edge's remaining share of its static tip angle
         self.track: deque[tuple[float, float]] = deque([self.pose.xy], maxlen=TRACK_LENGTH)
         periods = max(1, round(TILT_HISTORY / world.config.control_period))
         self.tilt_history: deque[float] = deque(maxlen=periods)  # [rad], one per period
         self._reverse: PurePursuit | None = None  # reversing along the track (recover)
         self._reverse_until = 0.0  # [s] world time a recovery gives up
-
-    def _rover_com(self) -> tuple[float, float, float]:
-        """Centre of mass of all links in the URDF base frame (read once, at spawn)."""
-        c = self.world.client
-        com, q = self._get_pose(self.body)
-        ox, oy, oz = rotate(q, self._com)
-        origin = (com[0] - ox, com[1] - oy, com[2] - oz)
-        inv = (-q[0], -q[1], -q[2], q[3])
-        total, acc = 0.0, [0.0, 0.0, 0.0]
-        for link in self._links:
-            mass = c.getDynamicsInfo(self.body, link)[0]
-            pos = com if link < 0 else c.getLinkState(self.body, link)[0]
-            local = rotate(inv, tuple(p - o for p, o in zip(pos, origin, strict=True)))
-            total += mass
-            acc = [a + mass * v for a, v in zip(acc, local, strict=True)]
-        return (acc[0] / total, acc[1] / total, acc[2] / total)
 
     @property
     def out(self) -> bool:
@@ -294,7 +279,7 @@ class Rover:
                 self.full_drive_time += self.world.config.control_period
         self.distance += math.hypot(pose.x - last.x, pose.y - last.y)
         self.odometry.update(pose)
-        self.stability = weakest(self.edges, self._q)
+        self.stability = self.tip.weakest_share(self._q)
         self.tilt_history.append(pose.tilt)
         if self._reverse is None:
             crumb = self.track[-1]

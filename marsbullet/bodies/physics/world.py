@@ -55,6 +55,7 @@ from marsbullet.core.seeding import Streams
 from marsbullet.core.stdio import c_stdout_to_stderr as _stdout_to_stderr
 from marsbullet.terrain.heightfield import Heightfield, HeightfieldConfig, build_heightfield
 from marsbullet.terrain.maps import TerrainMap
+from marsbullet.terrain.traversability import RoverLimits, TraversabilityMap
 
 DEFAULT_MILL = MillSpec()
 SPAWN_CLEARANCE = 0.03  # [m] wheels start this far above the ground hit by the spawn ray
@@ -160,8 +161,16 @@ class PhysicsWorld:
         return 0.0 <= xy[0] < w and 0.0 <= xy[1] < h
 
     @functools.cached_property
-    def traversability(self) -> _InterimTraversability:
-        return _InterimTraversability(self.terrain, self.frame.cell_size)
+    def traversability(self) -> TraversabilityMap:
+        """Slope, step, roughness and keep-out of this world's heightfield for its rovers'
+        footprint (the first rover's URDF, else the default one): the planner's cost map and
+        the supervisor's manoeuvre checks (docs/physics.md, "Traversability map")."""
+        model = self.rovers[0].model if self.rovers else read_rover_urdf(default_urdf())
+        hf = self.heightfield
+        limits = RoverLimits.from_model(model, hf.spacing)
+        return TraversabilityMap.from_heights(
+            hf.heights, hf.frame, hf.spacing, limits, self.terrain.hazard
+        )
 
     def keep_out_at(self, x: float, y: float) -> bool:
         """World (x, y) lies on ground no rover may drive (off the map, or keep-out in the
@@ -463,25 +472,3 @@ class PhysicsWorld:
 
     def __del__(self) -> None:
         self.close()
-
-
-class _InterimTraversability:  # interim: replaced by marsbullet.terrain.traversability
-    def __init__(self, terrain, cell_size):
-        self.terrain, self.s = terrain, cell_size
-        self.cell_keep_out = ~terrain.passable
-
-    def cell_costs(self, level_costs=None):
-        from marsbullet.bodies.physics.traversability import hazard_costs
-
-        costs = np.full(self.terrain.hazard.size, math.inf)
-        flat = self.terrain.hazard.reshape(-1)
-        for level, c in enumerate(level_costs or hazard_costs(), start=1):
-            costs[flat == level] = c
-        return costs
-
-    def keep_out_at(self, x, y):
-        cx, cy = math.floor(x / self.s), math.floor(y / self.s)
-        h, w = self.terrain.hazard.shape
-        if not (0 <= cx < w and 0 <= cy < h):
-            return True
-        return bool(self.cell_keep_out[cy, cx])
