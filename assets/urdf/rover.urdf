@@ -3,7 +3,7 @@
   marsbullet differential-drive rover: two driven wheels and a rear ball caster.
   Primitive collision shapes only (box, cylinders, sphere: cheaper to collide than meshes).
   Base frame = wheel axle centre, 0.10 m above flat ground at rest.
-  Wheel radius 0.10 m, track 0.45 m (between Sojourner and MER); mass 22.3 kg.
+  Wheel radius 0.10 m, track 0.45 m (between Sojourner and MER); mass 21.8 kg (the sum of the link masses).
   Inertias are solid-body formulas for the collision primitives:
     box  Ixx = m(b^2+c^2)/12 ...; cylinder about its axis m r^2/2, across m(3r^2+l^2)/12;
     sphere 2 m r^2 / 5.

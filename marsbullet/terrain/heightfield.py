@@ -12,7 +12,8 @@ level surface                                      measured (docs/physics.md)
 2     bumps, 2 cm standard deviation               gravel
 3     bumps, 4 cm s.d. (peaks ~12 cm)              rough: more heading corrections
 4     bumps, 6 cm s.d. (peaks ~18 cm, above the    very rough: the rover can high-centre on
-      0.10 m chassis clearance)                    a rock and get stuck (~1 crossing in 8)
+      0.10 m chassis clearance)                    a rock and get stuck (3 of 16 trial
+                                                   crossings of a 12 m band strand)
 5     boulder block 0.8 m (+ up to 0.2 m) high,    taller than the chassis and 8x the wheel
       walls >= 50 deg at 0.5 m vertex spacing      radius: a step no wheel climbs, steeper
                                                    than the 45 deg tip-over slope and higher

@@ -224,7 +224,7 @@ class Watchdog:
             return False
         if self.t_over is None:
             self.t_over = t
-        return t - self.t_over >= self.g.tip_hold
+        return t - self.t_over >= self.g.tip_hold - 1e-9  # times are step multiples
 
     def tilt_limit(self, t: float, share: float, reserve: float) -> bool:
         if share >= reserve:
@@ -232,7 +232,7 @@ class Watchdog:
             return False
         if self.t_tilted is None:
             self.t_tilted = t
-        return t - self.t_tilted >= self.g.tilt_hold
+        return t - self.t_tilted >= self.g.tilt_hold - 1e-9
 
     def stuck(self, t: float, remaining: float) -> bool:
         if remaining < self.best - self.g.stuck_progress:

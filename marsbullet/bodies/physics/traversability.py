@@ -178,7 +178,7 @@ def calibrate(lanes: int = 16, progress: Callable[[str], None] | None = None) ->
         "band_m": BAND * hf.cell_size,
         "time_factor": 3.0,
         "urdf": "rover.urdf",
-        "max_speed": DriveLimits().max_speed,
+        "drive_limits": dataclasses.asdict(DriveLimits()),
         "physics": physics,
         "heightfield": heightfield,
         "levels": {str(k): v for k, v in levels.items()},
