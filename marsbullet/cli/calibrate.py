@@ -26,6 +26,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "--out", default=None, metavar="FILE.json",
         help="where to write the table (default: the packaged assets/terrain/hazard_costs.json)",
     )  # fmt: skip
+    p.add_argument(
+        "--docs", default=None, metavar="FILE.md",
+        help="also rewrite the generated hazard-level table in this file (docs/physics.md)",
+    )  # fmt: skip
     p.set_defaults(handler=_handle)
 
 
@@ -33,14 +37,18 @@ def _handle(args: argparse.Namespace) -> int:
     from marsbullet.bodies.physics.traversability import (
         TABLE,
         calibrate,
+        check_docs,
         check_lanes,
         format_table,
+        write_docs,
         write_table,
     )
     from marsbullet.core.assets import assets_root
     from marsbullet.core.paths import writable_file
 
     check_lanes(args.lanes)
+    if args.docs is not None:
+        check_docs(args.docs)
     out = args.out if args.out is not None else assets_root() / "terrain" / TABLE
     writable_file(out, "--out", min_free=0)
 
@@ -52,4 +60,7 @@ def _handle(args: argparse.Namespace) -> int:
     sys.stdout.write(format_table(table) + "\n")
     write_table(table, out)
     sys.stderr.write(f"{out}: written\n")
+    if args.docs is not None:
+        write_docs(table, args.docs)
+        sys.stderr.write(f"{args.docs}: table rewritten\n")
     return 0

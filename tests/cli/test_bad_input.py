@@ -264,6 +264,8 @@ ROWS = [
     ("calibrate --out /dev/full", "--out"),
     ("calibrate --out {tmp}", "--out"),
     ("calibrate --out {tmp}/file.txt/table.json", "--out"),
+    ("calibrate --docs {tmp}/missing.md", "--docs"),
+    ("calibrate --docs README.md", "--docs"),
 ]
 
 

@@ -103,3 +103,25 @@ def test_the_calibrate_command_writes_the_table(tmp_path, capsys):  # ~4 s: 5 wo
     else:
         with pytest.raises(ValueError, match="level 4 was never crossed"):
             hazard_costs(out)
+
+
+def test_the_docs_table_is_the_committed_table():
+    from pathlib import Path
+
+    from marsbullet.bodies.physics.traversability import DOCS_BEGIN, DOCS_END, docs_block
+
+    docs = Path(__file__).resolve().parents[2] / "docs" / "physics.md"
+    text = docs.read_text(encoding="utf-8")
+    block = text.split(DOCS_BEGIN, 1)[1].split(DOCS_END, 1)[0].strip()
+    assert block == docs_block(load_table())
+
+
+def test_write_docs_replaces_only_the_block(tmp_path):
+    from marsbullet.bodies.physics.traversability import DOCS_BEGIN, DOCS_END, write_docs
+
+    page = tmp_path / "p.md"
+    page.write_text(f"head\n{DOCS_BEGIN}\nold\n{DOCS_END}\ntail\n")
+    write_docs(load_table(), page)
+    text = page.read_text()
+    assert text.startswith("head\n") and text.endswith("tail\n") and "old" not in text
+    assert "| 4 |" in text
