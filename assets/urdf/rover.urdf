@@ -18,10 +18,14 @@
   <material name="mast"><color rgba="0.6 0.6 0.65 1"/></material>
 
   <link name="base_link">
-    <!-- chassis 0.50 x 0.30 x 0.12 m, 18 kg, centred 8 cm behind the axle so the load sits
-         between the wheels and the caster; its underside is level with the axle. -->
+    <!-- chassis 0.50 x 0.30 x 0.12 m, 18 kg, its box centred 8 cm behind the axle; its
+         underside is level with the axle. The load (batteries) sits towards the caster: the
+         chassis' centre of mass is 12 cm behind the axle, which puts the rover's centre of mass
+         at the incentre of the wheel-wheel-caster support triangle, so it tips at ~35 deg in
+         every direction (with the mass centred in the box it tipped nose-down at 26 deg;
+         docs/physics.md, "Stability"). -->
     <inertial>
-      <origin xyz="-0.08 0 0.06"/>
+      <origin xyz="-0.1206 0 0.06"/>
       <mass value="18.0"/>
       <inertia ixx="0.1566" ixy="0" ixz="0" iyy="0.3966" iyz="0" izz="0.51"/>
     </inertial>
