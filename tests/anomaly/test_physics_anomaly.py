@@ -87,3 +87,38 @@ def test_world_mills_take_the_grid_offsets_and_noise_streams(tmp_path):
             assert r.mill.offset == Streams(9).rng("mill", i).uniform(-30.0, 30.0)
             expected = Streams(9).rng("sensor", i).normal(0.0, 5.0)
             assert r.mill.noise_rng.normal(0.0, 5.0) == expected
+
+
+def test_a_stuck_anomaly_rover_backs_out_along_its_track_before_the_next_move():
+    # The anomaly body had no recovery: a stuck rover re-drove from the same pose. Now it
+    # reverses along its own track, as on the exploration body.
+    import math
+
+    from marsbullet.bodies.physics.anomaly import PhysicsAnomalyBody
+    from marsbullet.bodies.physics.control import RECOVER_DISTANCE
+    from marsbullet.bodies.physics.sensors import MillSpec
+    from marsbullet.bodies.physics.world import PhysicsWorld
+    from marsbullet.terrain.maps import generate_flat
+
+    class Calm:  # no devil: the mills read zero
+        def value(self, points, t):
+            return np.zeros(len(points))
+
+    world = PhysicsWorld(generate_flat(12, 12), field=Calm())
+    with world:
+        body = PhysicsAnomalyBody(world, [(2, 6)], np.ones((12, 12), bool), MillSpec())
+        body.start()
+        body.command(0, (1, 0))
+        body.advance()  # one cell east: the rover now has a track
+        body.command(0, (1, 0))
+        body.advance()
+        rover = body.rovers[0]
+        crumbs = list(rover.track)
+        start = rover.pose.xy
+        rover.status, rover.fault = "stuck", "no progress"  # as the watchdog would
+        body._back_out([rover])
+        assert body.failed_moves["recovered"] == 1
+        backed = math.dist(start, rover.pose.xy)
+        assert 0.6 * RECOVER_DISTANCE < backed < 1.2 * RECOVER_DISTANCE
+        assert rover.pose.x < start[0]  # back west, the way it came
+        assert min(math.dist(rover.pose.xy, p) for p in crumbs) < 0.15
