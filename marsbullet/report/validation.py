@@ -105,6 +105,27 @@ def pairs_markdown(rows: Sequence[Mapping[str, Any]]) -> str:
     return markdown_table(title, [h for h, _ in PAIR_COLUMNS], body)
 
 
+def rovers_markdown(summary: Mapping[str, Any], losses: Sequence[Mapping[str, Any]]) -> str:
+    """The rovers behind the exploration runs: driven, lost by cause (each loss a row)."""
+    if not summary.get("physics_runs"):
+        return ""
+    causes = ", ".join(f"{n} {c}" for c, n in summary["lost_by_cause"].items()) or "none"
+    ratio = summary["moves_ratio"]
+    text = [
+        "### Rovers (physics exploration runs)\n",
+        f"{summary['rovers']} rovers in {summary['physics_runs']} runs; lost: {causes}; lone "
+        f"base-station runs completed: {summary['lone_base_completed']}; physics / grid moves "
+        f"per cell over the paired runs: median {ratio['median']} "
+        f"(range {ratio['min']}-{ratio['max']}).\n",
+    ]
+    if losses:
+        head = ["strategy", "robots", "seed", "robot", "cause", "manoeuvre", "hazard", "time"]
+        head += ["fault", "peak_tilt_last_10s_deg"]
+        body = [[str(row.get(h, "")) for h in head] for row in losses]
+        text.append(markdown_table("#### Lost rovers", head, body))
+    return "\n".join(text)
+
+
 def effects_figure(verdicts: Sequence[Verdict], path: Path) -> None:
     """Each finding's effect on both bodies side by side (95 % bootstrap intervals); the
     panel title carries the verdict in its colour and what the grid shows on its own (the

@@ -500,6 +500,53 @@ def exploration_pairs(records: list[dict[str, Any]]) -> list[dict[str, Any]]:
     return rows
 
 
+def lost_rovers(records: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Every physics exploration rover that left the mission, one row each: the run's
+    configuration and seed, and the body's loss record (cause, manoeuvre, hazard level...)."""
+    rows = []
+    for r in records:
+        if _p(r, "body") != "physics":
+            continue
+        for loss in r.get("lost_rovers", []):
+            rows.append(
+                {
+                    "strategy": _p(r, "strategy"),
+                    "robots": _p(r, "robots"),
+                    "seed": r["seed"],
+                    **{k: loss.get(k) for k in ("robot", "cause", "manoeuvre", "hazard", "time")},
+                    "fault": loss.get("fault", ""),
+                    "peak_tilt_last_10s_deg": max(loss.get("tilt_deg") or [0.0]),
+                }
+            )
+    return rows
+
+
+def rover_summary(pairs: list[dict[str, Any]], records: list[dict[str, Any]]) -> dict[str, Any]:
+    """The rover figures of the exploration runs: rovers driven and lost by cause, lone
+    base-station runs completed, and the physics / grid moves-per-cell ratio over the pairs."""
+    physics = [r for r in records if _p(r, "body") == "physics"]
+    ratios = [
+        p["physics_moves_per_cell"] / p["grid_moves_per_cell"]
+        for p in pairs
+        if p["grid_moves_per_cell"]
+    ]
+    lone = [p for p in pairs if p["strategy"] == "base" and p["robots"] == 1]
+    return {
+        "physics_runs": len(physics),
+        "rovers": int(sum(_p(r, "robots") for r in physics)),
+        "lost_by_cause": dict(
+            sorted(Counter(row["cause"] for row in lost_rovers(records)).items())
+        ),
+        "lone_base_completed": f"{sum(p['physics_termination'] == 'completed' for p in lone)}"
+        f" of {len(lone)}",
+        "moves_ratio": {
+            "median": round(float(np.median(ratios)), 3) if ratios else None,
+            "min": round(float(np.min(ratios)), 3) if ratios else None,
+            "max": round(float(np.max(ratios)), 3) if ratios else None,
+        },
+    }
+
+
 def _ratio(a: float | None, b: float) -> float | None:
     return None if a is None or not b else round(float(a) / float(b), 3)
 
@@ -533,10 +580,14 @@ def reproduce(
     report.write_csv(t_rows, out / "terrain_comm.csv")
     pairs = exploration_pairs(recs["exploration"])
     report.write_csv(pairs, out / "exploration_pairs.csv")
+    losses = lost_rovers(recs["exploration"])
+    report.write_csv(losses, out / "lost_rovers.csv")
+    rovers = rover_summary(pairs, recs["exploration"])
     md = [
         f"# Paired validation: grid vs physics ({'quick' if quick else 'full'} design)\n",
         verdicts_markdown(verdicts, "Paper findings: grid vs physics"),
         report.pairs_markdown(pairs),
+        report.rovers_markdown(rovers, losses),
         report.terrain_markdown(t_rows),
         verdicts_markdown(
             terrain,
@@ -552,6 +603,7 @@ def reproduce(
         "terrain_comm.csv",
         "terrain_verdicts.csv",
         "exploration_pairs.csv",
+        "lost_rovers.csv",
     ]
     report.effects_figure(verdicts + terrain, out / "effects.png")
     files.append("effects.png")
@@ -594,6 +646,7 @@ def reproduce(
         "physics_exploration_terminations": dict(
             sorted(Counter(p["physics_termination"] for p in pairs).items())
         ),
+        "rovers": rovers,
         "wall_s": round(wall, 1),
         "physics_run_wall_s": {
             "median": round(float(np.median(physics_wall)), 2) if physics_wall else None,

@@ -172,3 +172,33 @@ def test_committed_full_design_sweeps_are_the_generated_ones(tmp_path):
     folder = Path(__file__).resolve().parents[2] / "experiments" / "validation"
     for name, text in sweep_texts(design(False, tmp_path)).items():
         assert (folder / f"{name}.toml").read_text().endswith(text), name
+
+
+def test_rover_summary_counts_losses_by_cause_lone_runs_and_the_moves_ratio():
+    from marsbullet.report.validation import rovers_markdown
+    from marsbullet.studies.validation import exploration_pairs, lost_rovers, rover_summary
+
+    tip = {"robot": 1, "cause": "tipped", "manoeuvre": "recovering", "hazard": 4, "time": 9.0,
+           "fault": "tipped over at 40 deg", "tilt_deg": [3.0, 12.0, 41.0]}  # fmt: skip
+    fell = {**tip, "robot": 0, "cause": "fell_through_terrain", "tilt_deg": []}
+    recs = [
+        _explore_rec("grid", "base", 1, 0, movement_per_cell=0.5),
+        _explore_rec("physics", "base", 1, 0, movement_per_cell=0.6, lost_rovers=[]),
+        _explore_rec("grid", "base", 3, 0, movement_per_cell=0.2),
+        _explore_rec(
+            "physics", "base", 3, 0, movement_per_cell=0.3, termination="stalled",
+            lost_rovers=[tip, fell],
+        ),
+    ]  # fmt: skip
+    rows = lost_rovers(recs)
+    assert [(r["robots"], r["cause"], r["peak_tilt_last_10s_deg"]) for r in rows] == [
+        (3, "tipped", 41.0),
+        (3, "fell_through_terrain", 0.0),
+    ]
+    summary = rover_summary(exploration_pairs(recs), recs)
+    assert summary["rovers"] == 4 and summary["physics_runs"] == 2
+    assert summary["lost_by_cause"] == {"fell_through_terrain": 1, "tipped": 1}
+    assert summary["lone_base_completed"] == "1 of 1"
+    assert summary["moves_ratio"] == {"median": 1.35, "min": 1.2, "max": 1.5}
+    md = rovers_markdown(summary, rows)
+    assert "1 fell_through_terrain, 1 tipped" in md and "recovering" in md
