@@ -80,7 +80,9 @@ def test_the_table_agrees_with_a_short_re_measurement():  # ~9 s: 2 worlds of 4 
     levels = load_table()["levels"]
     for level in (1, 4):
         fresh = hazard_trials(level, lanes=4, band=BAND, seed=0, heightfield=HeightfieldConfig())
-        assert fresh["mean_speed"] == pytest.approx(levels[level]["mean_speed"], rel=0.03)
+        # level 4's mean is over the few lanes that arrive (4 here, 16 in the table): looser
+        rel = 0.03 if level == 1 else 0.08
+        assert fresh["mean_speed"] == pytest.approx(levels[level]["mean_speed"], rel=rel)
         if level == 1:
             assert fresh["success_rate"] == 1.0
         else:  # 4 lanes: at least half cross, and not all fail where the table says most cross
