@@ -88,10 +88,10 @@
     <limit effort="8.0" velocity="10.0"/>
   </joint>
 
-  <!-- ball caster as a low-friction sphere: friction 0.15 stands in for a ball caster's
+  <!-- ball caster as a low-friction sphere: friction 0.10 stands in for a ball caster's
        rolling resistance (a frictionless one let the parked rover creep on the solver noise) -->
   <link name="caster">
-    <contact><lateral_friction value="0.15"/><rolling_friction value="0.0"/></contact>
+    <contact><lateral_friction value="0.10"/><rolling_friction value="0.0"/></contact>
     <inertial>
       <mass value="0.5"/>
       <inertia ixx="0.0005" ixy="0" ixz="0" iyy="0.0005" iyz="0" izz="0.0005"/>

@@ -95,7 +95,9 @@ def test_turn_in_place_returns_to_the_same_spot():
     """One commanded revolution about the axle centre: the rover ends where it started.
 
     The caster's drag makes the wheels slip a little, so the body turns 90-100 % of the
-    commanded angle; the position is what must come back (within 3 cm)."""
+    commanded angle; the position is what must come back (within 5 cm: the caster carries
+    more of the weight since the centre of mass sits at the support triangle's incentre, and
+    drags the axle centre ~4 cm round a revolution; it was ~2 cm)."""
     w_cmd = 0.5
     world, rover = settled_world()
     with world:
@@ -108,7 +110,7 @@ def test_turn_in_place_returns_to_the_same_spot():
             last = rover.pose.yaw
         rover.stop()
         world.run(1.0)
-        assert math.hypot(rover.pose.x - start.x, rover.pose.y - start.y) < 0.03
+        assert math.hypot(rover.pose.x - start.x, rover.pose.y - start.y) < 0.05
         assert 0.9 * 2 * math.pi <= turned <= 1.02 * 2 * math.pi
 
 

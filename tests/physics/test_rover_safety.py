@@ -74,8 +74,8 @@ def _drive_until_not_driving(world, rover, periods: int) -> None:
 
 
 def test_a_tilt_beyond_the_limit_stops_the_rover_and_it_recovers_along_its_track():
-    # 21 deg nose-down: inside the 26 deg static stability, beyond the limit (a third in reserve)
-    with _ramp_world(21.0) as world:
+    # 28 deg nose-down: inside the 35 deg static stability, beyond the limit (a third in reserve)
+    with _ramp_world(28.0) as world:
         rover = world.add_rover((1, 2))
         world.settle(1.0)
         rover.follow([(8.5, 2.5)])

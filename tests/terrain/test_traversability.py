@@ -212,10 +212,10 @@ def test_bad_heights_are_refused():
 # --- limits from the URDF ---------------------------------------------------------------------
 def test_the_centre_of_mass_is_the_mass_weighted_link_origins():
     m = rover()
-    # rover.urdf: chassis 18 kg at (-0.08, 0, 0.06), wheels 2 x 1.5 kg on the axle, caster
+    # rover.urdf: chassis 18 kg at (-0.1206, 0, 0.06), wheels 2 x 1.5 kg on the axle, caster
     # 0.5 kg at (-0.28, 0, -0.05), mill 0.2 kg at (-0.25, 0, 0.41), antenna 0.1 kg at
     # (0.05, 0.10, 0.26)
-    x = (18 * -0.08 + 0.5 * -0.28 + 0.2 * -0.25 + 0.1 * 0.05) / 21.8
+    x = (18 * -0.1206 + 0.5 * -0.28 + 0.2 * -0.25 + 0.1 * 0.05) / 21.8
     y = 0.1 * 0.10 / 21.8
     z = (18 * 0.06 + 0.5 * -0.05 + 0.2 * 0.41 + 0.1 * 0.26) / 21.8
     assert m.com == pytest.approx((x, y, z), abs=1e-12)
@@ -239,7 +239,7 @@ def test_the_centre_of_mass_follows_rotated_joints(tmp_path):
     assert b[2] == pytest.approx(a[2], abs=1e-12)
 
 
-def test_the_shipped_rover_tips_nose_down_first():
+def test_the_shipped_rover_is_equally_stable_every_way():
     m = rover()
     edges = tip_angles(m)
     cx, _, cz = m.com
@@ -247,13 +247,15 @@ def test_the_shipped_rover_tips_nose_down_first():
     by_dir = {tuple(round(c, 6) for c in e.direction): e for e in edges}
     front = by_dir[(0.0, 1.0)]  # the axle, right to left wheel: the rover's inside behind it
     assert front.angle == pytest.approx(math.atan(-cx / height), abs=1e-9)
-    assert math.degrees(front.angle) == pytest.approx(26.0, abs=0.1)
+    # the centre of mass at the support triangle's incentre: ~35 deg over every edge (with the
+    # chassis' mass centred in its box it was 26 deg nose-down, 40 sideways)
+    assert math.degrees(front.angle) == pytest.approx(35.2, abs=0.1)
     sides = [e for e in edges if e is not front]
-    assert len(sides) == 2 and all(37 < math.degrees(e.angle) < 42 for e in sides)
-    assert Stability(m).static_angle == front.angle
-    # nose up the centre of mass reaches the caster: its two edges reach 0 together at 53 deg
+    assert len(sides) == 2 and all(34.5 < math.degrees(e.angle) < 35.5 for e in sides)
+    assert Stability(m).static_angle == min(e.angle for e in edges)
+    # nose up the centre of mass reaches the caster: its two edges reach 0 together
     pitch = math.atan((cx + 0.28) / height)
-    assert math.degrees(pitch) == pytest.approx(53.3, abs=0.2)
+    assert math.degrees(pitch) == pytest.approx(48.2, abs=0.3)
     up = stability_margins(m, quat((0.0, 1.0, 0.0), -pitch))
     for e, margin in zip(edges, up, strict=True):
         assert (abs(margin) < 0.01) if e is not front else margin > 1.0
@@ -266,7 +268,7 @@ def test_limits_follow_from_the_urdf():
     assert lim.clearance == pytest.approx(0.10)  # wheel radius + the underside at axle height
     assert lim.belly == pytest.approx(MARGIN * 0.10)
     assert lim.slope == pytest.approx(MARGIN * lim.static_stability)
-    assert math.degrees(lim.slope) == pytest.approx(17.3, abs=0.1)
+    assert math.degrees(lim.slope) == pytest.approx(23.3, abs=0.1)
     assert lim.step == pytest.approx(D * math.tan(lim.slope))
     fine = RoverLimits.from_model(m, 0.1)  # vertices closer than a wheel: the wheel's step
     assert fine.step == pytest.approx(MARGIN * m.wheel_radius)

@@ -61,6 +61,10 @@ BACK_GAP = 0.9  # a waiting rover closer than this backs off (room for the other
 BACK_SPEED = 0.1  # [m/s]
 BACK_TIME = 6.0  # [s] at most, then it holds
 PASS_CHECK_STEP = 0.25  # [m] spacing of the points a passing side-shift is checked at
+# No room to pass (the side-shift would go onto keep-out ground): the higher id backs off this
+# far along its track to make room, and neither tries to pass again for PASS_RETRY
+MAKE_ROOM = 1.5  # [m]
+PASS_RETRY = 5.0  # [s]
 TILT_SAMPLE = 0.5  # [s] spacing of the tilt history in a lost rover's record
 # Robots land on distinct cells of the cleared 5 x 5 landing site (a rover fills a cell).
 SPAWN_OFFSETS = [
@@ -126,6 +130,7 @@ class PhysicsExplorationBody:
         self._recover = [False] * n_robots
         # why each rover left the mission (losses()), filled when it does
         self._lost: dict[int, dict] = {}
+        self.refused_passes = 0  # side-shifts refused on keep-out ground (both sides)
 
     def _pass_through_base(self) -> None:
         """Rovers do not collide with the base station's mast: on the grid the base shares its
@@ -375,6 +380,8 @@ class PhysicsExplorationBody:
                 rover.stop()
             if self._moving(j) and waited < MAX_WAIT:
                 return None  # j stopping too, or waiting too long: pass it instead
+            if len(state) > 3 and waited < PASS_RETRY:
+                return None  # no room to pass a moment ago: give the other time to move
         else:
             j = self._nearest(k, YIELD_GAP)
             if j is None:
@@ -386,9 +393,13 @@ class PhysicsExplorationBody:
             return BodyReport(Report.YIELDED, k, self.cells[j])
         side = self._pass_side(k, j)
         if side and not self._clear_to_pass(k, side):
-            # the side-shift would go onto ground the rover must not drive: wait instead
-            self._traffic[k] = ("wait", j, self.world.time)
-            rover.stop()
+            # the side-shift would go onto ground the rover must not drive (passing on j's
+            # other side would cut across j's path): the higher id makes room, backing off
+            # along its track; the lower id waits (the 4th element: retry after PASS_RETRY)
+            self.refused_passes += 1
+            self._traffic[k] = ("wait", j, self.world.time, "no room")
+            if k < j or not self._reverse(k, MAKE_ROOM, BACK_SPEED):
+                rover.stop()
             return BodyReport(Report.YIELDED, k, self.cells[j])
         self._traffic[k] = ("pass", j, side)
         self._follow(k, side)
