@@ -530,14 +530,19 @@ def guards_markdown(rows: list[dict], chosen: str) -> str:
     return head + "\n".join(lines) + "\n"
 
 
-def write_guards_docs(json_path: str, chosen: str) -> None:
-    """Replace the generated knob table in docs/physics.md with the one from ``json_path``."""
+def write_guards_docs(json_path: str, chosen: str, block: str = "") -> None:
+    """Replace a generated knob table in docs/physics.md with the one from ``json_path``
+    (``block``: the name of a second table, e.g. a re-check after a rover change)."""
     from pathlib import Path
 
     rows = json.loads(Path(json_path).read_text())["guards"]
     docs = Path(__file__).resolve().parents[1] / "docs" / "physics.md"
     text = docs.read_text()
-    a, b = text.index(GUARDS_BEGIN) + len(GUARDS_BEGIN), text.index(GUARDS_END)
+    begin, end = GUARDS_BEGIN, GUARDS_END
+    if block:
+        begin = GUARDS_BEGIN.replace(": begin", f" {block}: begin")
+        end = GUARDS_END.replace(": end", f" {block}: end")
+    a, b = text.index(begin) + len(begin), text.index(end)
     docs.write_text(text[:a] + "\n" + guards_markdown(rows, chosen) + text[b:])
 
 
@@ -685,9 +690,10 @@ def main(argv: list[str] | None = None) -> None:
     )
     p.add_argument(
         "--guards-docs",
-        nargs=2,
-        metavar=("JSON", "CHOSEN"),
-        help="write the knob table of docs/physics.md from a --guards --json output",
+        nargs="+",
+        metavar="JSON CHOSEN [BLOCK]",
+        help="write the knob table of docs/physics.md from a --guards --json output (BLOCK: "
+        "a second generated table of that name)",
     )
     args = p.parse_args(argv)
     if args.guards_docs:
