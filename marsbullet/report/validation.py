@@ -119,7 +119,8 @@ def rovers_markdown(summary: Mapping[str, Any], losses: Sequence[Mapping[str, An
         f"(range {ratio['min']}-{ratio['max']}).\n",
     ]
     if losses:
-        head = ["strategy", "robots", "seed", "robot", "cause", "manoeuvre", "hazard", "time"]
+        head = ["strategy", "robots", "seed", "robot", "cause", "manoeuvre", "cell", "hazard"]
+        head += ["time"]
         head += ["fault", "peak_tilt_last_10s_deg"]
         body = [[str(row.get(h, "")) for h in head] for row in losses]
         text.append(markdown_table("#### Lost rovers", head, body))

@@ -514,6 +514,7 @@ def lost_rovers(records: list[dict[str, Any]]) -> list[dict[str, Any]]:
                     "robots": _p(r, "robots"),
                     "seed": r["seed"],
                     **{k: loss.get(k) for k in ("robot", "cause", "manoeuvre", "hazard", "time")},
+                    "cell": "{},{}".format(*loss["cell"]) if loss.get("cell") else "",
                     "fault": loss.get("fault", ""),
                     "peak_tilt_last_10s_deg": max(loss.get("tilt_deg") or [0.0]),
                 }
