@@ -206,21 +206,25 @@ class PhysicsExplorationBody:
             return  # the new plan starts once the way is clear
         self._follow(k, state[2] if state is not None else 0.0)
 
-    def _follow(self, k: int, side: float) -> None:
-        """Follow the sent cells, shifted ``side`` metres to the right (passing a rover)."""
+    def _path(self, k: int, side: float) -> list[tuple[float, float]]:
+        """The sent cells' centres, shifted ``side`` metres to the right (passing a rover)."""
         ahead = self._sent[k] or ()
         pts = self.world.cells_to_world([(c % self.width, c // self.width) for c in ahead])
+        if not side:
+            return pts
         rover = self.rovers[k]
-        if side:
-            px, py = rover.pose.x, rover.pose.y
-            shifted = []
-            for x, y in pts:
-                dx, dy = x - px, y - py
-                norm = math.hypot(dx, dy) or 1.0
-                shifted.append((x + side * dy / norm, y - side * dx / norm))
-                px, py = x, y
-            pts = shifted
-        rover.follow(pts)
+        px, py = rover.pose.x, rover.pose.y
+        shifted = []
+        for x, y in pts:
+            dx, dy = x - px, y - py
+            norm = math.hypot(dx, dy) or 1.0
+            shifted.append((x + side * dy / norm, y - side * dx / norm))
+            px, py = x, y
+        return shifted
+
+    def _follow(self, k: int, side: float) -> None:
+        """Follow the sent cells, shifted ``side`` metres to the right (passing a rover)."""
+        self.rovers[k].follow(self._path(k, side))
 
     def advance(self) -> list[BodyReport]:
         """One control period of physics; report cell entries, stuck and tipped rovers."""
@@ -406,26 +410,17 @@ class PhysicsExplorationBody:
         return BodyReport(Report.YIELDED, k, self.cells[j])
 
     def _clear_to_pass(self, k: int, side: float) -> bool:
-        """The shifted path (``side`` metres to the right of the sent cells) keeps off
-        keep-out ground of the traversability map, checked every PASS_CHECK_STEP metres."""
-        ahead = self._sent[k] or ()
-        pts = self.world.cells_to_world([(c % self.width, c // self.width) for c in ahead])
-        rover = self.rovers[k]
+        """The path a side-shift would follow (:meth:`_path`) keeps off keep-out ground of the
+        traversability map, checked every PASS_CHECK_STEP metres from the rover on."""
         keep_out = self.world.keep_out_at
-        px, py = rover.pose.x, rover.pose.y
-        ox = oy = 0.0  # shift of the previous point (the rover itself: none)
-        for x, y in pts:
-            dx, dy = x - px, y - py
-            norm = math.hypot(dx, dy) or 1.0
-            sx, sy = side * dy / norm, -side * dx / norm
-            n = max(1, math.ceil(norm / PASS_CHECK_STEP))
+        px, py = self.rovers[k].pose.xy
+        for x, y in self._path(k, side):
+            n = max(1, math.ceil(math.hypot(x - px, y - py) / PASS_CHECK_STEP))
             for i in range(1, n + 1):
                 f = i / n
-                qx = px + ox + f * (x + sx - px - ox)
-                qy = py + oy + f * (y + sy - py - oy)
-                if keep_out(qx, qy):
+                if keep_out(px + f * (x - px), py + f * (y - py)):
                     return False
-            px, py, ox, oy = x, y, sx, sy
+            px, py = x, y
         return True
 
     def _pass_side(self, k: int, j: int) -> float:

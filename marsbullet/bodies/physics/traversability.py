@@ -194,12 +194,8 @@ def format_table(table: dict) -> str:
     lines = ["level  crossed  success  speed [m/s]  peak tilt [deg]  cost [ticks]"]
     costs = {}
     if all(table["levels"][str(k)]["crossed"] > 0 for k in (1, 2, 3, 4)):
-        v1 = table["levels"]["1"]["mean_speed"]
-        cells = table["band_m"] / CELL_SIZE
-        for k in (1, 2, 3, 4):
-            row = table["levels"][str(k)]
-            p = row["success_rate"] ** (1.0 / cells)
-            costs[k] = v1 / row["mean_speed"] + (1.0 - p) / p * FAILURE_TICKS
+        terms = crossing_terms_of(table)
+        costs = {k: t + r for k, (t, r) in zip((1, 2, 3, 4), terms, strict=True)}
     for k in LEVELS:
         row = table["levels"][str(k)]
         cost = f"{costs[k]:.2f}" if k in costs else ("inf" if k == 5 else "-")
