@@ -263,7 +263,11 @@ def prepare(
             params.short_range,
             _finite_or_none(params.long_range),
         )
-        extra = None
+
+        def extra(brain: ExplorationBrain, body: GridExplorationBody = body) -> dict[str, Any]:
+            # the moves' length in cells (diagonals sqrt 2): compare with physics moves
+            return {"path_length_cells": round(sum(body.path_length), 3)}
+
     else:
         body, extra = _physics_body(params, terrain, seed, resources)
     # the body's own cost map (physics: its traversability), else the run's hazard costs

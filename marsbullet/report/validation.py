@@ -116,7 +116,14 @@ def rovers_markdown(summary: Mapping[str, Any], losses: Sequence[Mapping[str, An
         f"{summary['rovers']} rovers in {summary['physics_runs']} runs; lost: {causes}; lone "
         f"base-station runs completed: {summary['lone_base_completed']}; physics / grid moves "
         f"per cell over the paired runs: median {ratio['median']} "
-        f"(range {ratio['min']}-{ratio['max']}).\n",
+        f"(range {ratio['min']}-{ratio['max']})"
+        + (
+            f"; against the grid's path length (a diagonal move is sqrt 2 cell sizes): "
+            f"median {path['median']} (range {path['min']}-{path['max']})"
+            if (path := summary.get("moves_ratio_vs_grid_path", {})).get("median") is not None
+            else ""
+        )
+        + ".\n",
     ]
     if losses:
         head = ["strategy", "robots", "seed", "robot", "cause", "manoeuvre", "cell", "hazard"]

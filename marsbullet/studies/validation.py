@@ -479,6 +479,9 @@ def exploration_pairs(records: list[dict[str, Any]]) -> list[dict[str, Any]]:
                 "seed": seed,
                 "grid_termination": g["termination"],
                 "grid_moves_per_cell": round(float(g["movement_per_cell"]), 3),
+                # a grid move enters a cell, diagonal or not; a physics move is a cell size
+                # driven: the grid's path length per move (diagonals sqrt 2) converts them
+                "grid_path_per_move": _ratio(g.get("path_length_cells"), g.get("moves", 0)),
                 "grid_steps": g["steps"],
                 "physics_termination": ph["termination"],
                 "unreachable_cells": ph["unreachable_cells"],
@@ -531,6 +534,12 @@ def rover_summary(pairs: list[dict[str, Any]], records: list[dict[str, Any]]) ->
         for p in pairs
         if p["grid_moves_per_cell"]
     ]
+    # the same against the grid's path length (a diagonal move is sqrt 2 cell sizes driven)
+    by_path = [
+        r / p["grid_path_per_move"]
+        for r, p in zip(ratios, (p for p in pairs if p["grid_moves_per_cell"]), strict=True)
+        if p.get("grid_path_per_move")
+    ]
     lone = [p for p in pairs if p["strategy"] == "base" and p["robots"] == 1]
     return {
         "physics_runs": len(physics),
@@ -544,6 +553,11 @@ def rover_summary(pairs: list[dict[str, Any]], records: list[dict[str, Any]]) ->
             "median": round(float(np.median(ratios)), 3) if ratios else None,
             "min": round(float(np.min(ratios)), 3) if ratios else None,
             "max": round(float(np.max(ratios)), 3) if ratios else None,
+        },
+        "moves_ratio_vs_grid_path": {
+            "median": round(float(np.median(by_path)), 3) if by_path else None,
+            "min": round(float(np.min(by_path)), 3) if by_path else None,
+            "max": round(float(np.max(by_path)), 3) if by_path else None,
         },
     }
 

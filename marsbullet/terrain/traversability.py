@@ -44,6 +44,11 @@ if TYPE_CHECKING:  # the model is only read: no import of the physics body at ru
 #: Share of a capability the planner may use. Curiosity: static stability ~45 deg, software
 #: tilt limit 30 deg (NASA, "Mars Science Laboratory: Curiosity rover, wheels and legs"), 2/3.
 MARGIN = 2.0 / 3.0
+#: [m] Lateral room the follower needs either side of a cell's centre region: its tracking
+#: error plus what the plane fit smooths away at wheel scale. A cell with keep-out ground
+#: within it on both sides (a corridor one rover wide) is keep-out: rovers stuck in 4 of 12
+#: crossings of such cells and 0 of 12 of open level-3/4 cells (docs/physics.md).
+LATERAL_ROOM = 0.5
 #: Vertex rows analysed at a time: bounds the residual array on a 2048 x 2048 heightfield.
 _CHUNK_ROWS = 128
 
@@ -260,6 +265,33 @@ def analyse_heights(heights: np.ndarray, spacing: float, n: int) -> dict[str, np
     }
 
 
+def squeezed_cells(vertex_keep_out: np.ndarray, k: int, n: int, room: int) -> np.ndarray:
+    """(H, W) bool: cells whose inner vertices have keep-out ground within ``room`` vertices on
+    both sides along an axis (south and north of the inner columns, or west and east of the
+    inner rows), inside the cell: a band too narrow to drive with any tracking error. False
+    everywhere when the cell has no vertices outside its inner ones (k <= 2n) or room < 1."""
+    across_y, across_x = squeeze_by_axis(vertex_keep_out, k, n, room)
+    return across_y | across_x
+
+
+def squeeze_by_axis(
+    vertex_keep_out: np.ndarray, k: int, n: int, room: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`squeezed_cells` split: (walls south and north, walls west and east)."""
+    h, w = vertex_keep_out.shape[0] // k, vertex_keep_out.shape[1] // k
+    inner = _inner(k, n)
+    lo, hi = inner.start, inner.stop
+    a, b = max(lo - room, 0), min(hi + room, k)
+    if room < 1 or a == lo or b == hi:
+        none = np.zeros((h, w), dtype=bool)
+        return none, none.copy()
+    c = vertex_keep_out.reshape(h, k, w, k)  # [cell y, vertex j, cell x, vertex i]
+    cols, rows = c[:, :, :, lo:hi], c[:, lo:hi]
+    south, north = cols[:, a:lo].any(axis=(1, 3)), cols[:, hi:b].any(axis=(1, 3))
+    west, east = rows[:, :, :, a:lo].any(axis=(1, 3)), rows[:, :, :, hi:b].any(axis=(1, 3))
+    return south & north, west & east
+
+
 def _inner(k: int, n: int) -> slice:
     """Vertices of a k-vertex cell row whose n-patch stays inside the cell (all if none)."""
     return slice(n, k - n) if k > 2 * n else slice(0, k)
@@ -286,6 +318,7 @@ class TraversabilityMap:
     cell_step: np.ndarray  # [m]
     cell_belly: np.ndarray  # [m]
     keep_out: np.ndarray  # bool per cell
+    squeezed: np.ndarray  # bool per cell: keep-out for want of lateral room (in keep_out)
     hazard: np.ndarray  # (H, W) levels 1-5
     crossing: Crossing  # per level 1-4: (time ticks on level ground, failure-risk ticks)
 
@@ -314,10 +347,11 @@ class TraversabilityMap:
         limits: RoverLimits,
         hazard: np.ndarray | None = None,
         crossing: Crossing | None = None,
+        lateral_room: float = LATERAL_ROOM,
     ) -> TraversabilityMap:
         """From a heights array ``[j, i]`` at ``spacing`` (k = cell_size / spacing vertices per
         cell along each axis, as ``build_heightfield`` lays them out). ``hazard`` None: all
-        level 1."""
+        level 1. ``lateral_room`` [m]: see :data:`LATERAL_ROOM` (0: no squeeze check)."""
         z = np.asarray(heights, dtype=np.float64)
         k = round(frame.cell_size / spacing)
         if k < 1 or z.shape != (frame.height * k, frame.width * k):
@@ -355,6 +389,8 @@ class TraversabilityMap:
             cells = a.reshape(frame.height, k, frame.width, k)[:, inner, :, inner]
             return cells.max(axis=(1, 3))
 
+        room = math.ceil(lateral_room / spacing - 1e-9) if lateral_room > 0 else 0
+        squeezed = squeezed_cells(vertex_keep_out, k, n, room) & (hazard < IMPASSABLE)
         return cls(
             frame=frame,
             spacing=float(spacing),
@@ -369,7 +405,8 @@ class TraversabilityMap:
             cell_roughness=per_cell(f["roughness"]),
             cell_step=per_cell(f["step"]),
             cell_belly=per_cell(f["belly"]),
-            keep_out=per_cell(vertex_keep_out) | (hazard >= IMPASSABLE),
+            keep_out=per_cell(vertex_keep_out) | (hazard >= IMPASSABLE) | squeezed,
+            squeezed=squeezed,
             hazard=hazard,
             crossing=tuple((float(t), float(r)) for t, r in crossing),
         )
@@ -420,6 +457,7 @@ class TraversabilityMap:
 
 
 __all__ = [
+    "LATERAL_ROOM",
     "MARGIN",
     "RoverLimits",
     "Stability",
@@ -427,6 +465,8 @@ __all__ = [
     "TraversabilityMap",
     "analyse_heights",
     "patch_half_width",
+    "squeeze_by_axis",
+    "squeezed_cells",
     "stability",
     "stability_margins",
     "support_polygon",

@@ -1,24 +1,29 @@
 """The traversability map of the canonical rugged map, drawn, and its per-level keep-out shares.
 
     python -m marsbullet.terrain.traversability_figure [--out docs/img/traversability.png]
+                                                       [--docs docs/physics.md]
 
 Panels: the hazard levels, then slope, step and roughness per height vertex (each colour bar
 marks its limit where it has one), the keep-out map (cells for the brain, vertices for the
 supervisor's fine checks) and the share of each level's cells each limit keeps out. Prints the
-numbers docs/physics.md quotes ("Traversability map").
+numbers docs/physics.md quotes ("Traversability map"); ``--docs`` writes its share table there
+(a generated block; a test checks the committed page against the map).
 """
 
 from __future__ import annotations
 
 import argparse
 import math
+import sys
 from pathlib import Path
 
 import numpy as np
 
+from marsbullet.core.docblocks import read_page, write_block
+from marsbullet.core.errors import InputError
 from marsbullet.terrain.heightfield import HeightfieldConfig
 from marsbullet.terrain.maps import TerrainMap, load_map
-from marsbullet.terrain.traversability import TraversabilityMap
+from marsbullet.terrain.traversability import LATERAL_ROOM, TraversabilityMap
 
 LEVELS = (1, 2, 3, 4, 5)
 
@@ -30,12 +35,51 @@ def shares(m: TraversabilityMap) -> dict[str, dict[int, float]]:
         "slope": m.cell_slope > lim.slope,
         "step": m.cell_step > lim.step,
         "belly": m.cell_belly > lim.belly,
+        "squeezed": m.squeezed,
         "keep-out": m.keep_out,
     }
     return {
         name: {lv: float(flag[m.hazard == lv].mean()) for lv in LEVELS if (m.hazard == lv).any()}
         for name, flag in checks.items()
     }
+
+
+DOCS_WHO = "python -m marsbullet.terrain.traversability_figure --docs"
+
+
+def shares_markdown(terrain: TerrainMap, model, hf: HeightfieldConfig) -> str:
+    """The share table of docs/physics.md: per check, the share of each level's cells kept
+    out, at the planner's margin, and the keep-out row at margin 1."""
+    m = TraversabilityMap.from_terrain(terrain, hf, model)
+    full = TraversabilityMap.from_terrain(terrain, hf, model, margin=1.0)
+    lim, lim1 = m.limits, full.limits
+    label = {
+        "slope": f"slope > {math.degrees(lim.slope):.1f}°",
+        "step": f"step > {lim.step:.3f} m",
+        "belly": f"belly > {lim.belly:.3f} m",
+        "squeezed": f"squeezed (keep-out ground within {LATERAL_ROOM:g} m on both sides)",
+        "keep-out": "**keep-out**",
+    }
+    by = shares(m)
+
+    def pct(v: float, bold: bool = False) -> str:
+        text = "0 %" if v == 0 else f"{100 * v:.1f} %"
+        return f"**{text}**" if bold else text
+
+    rows = ["| check | " + " | ".join(f"level {lv}" for lv in LEVELS) + " |"]
+    rows.append("|---" * (len(LEVELS) + 1) + "|")
+    for name, text in label.items():
+        bold = name == "keep-out"
+        cells = [pct(by[name].get(lv, 0.0), bold) for lv in LEVELS]
+        if bold:
+            cells[-1] += " (rule)"
+        rows.append(f"| {text} | " + " | ".join(cells) + " |")
+    one = shares(full)["keep-out"]
+    rows.append(
+        f"| keep-out at margin 1 (limits {math.degrees(lim1.slope):.1f}°, {lim1.step:.3f} m, "
+        f"{lim1.belly:.3f} m) | " + " | ".join(pct(one.get(lv, 0.0)) for lv in LEVELS) + " |"
+    )
+    return "\n".join(rows)
 
 
 def ride_tilt(m: TraversabilityMap, q: float = 0.9) -> dict[int, float]:
@@ -119,11 +163,17 @@ def draw(m: TraversabilityMap, out: str | Path) -> None:
         ax.set_ylabel("y [m]")
     ax = axes[1, 2]
     by = shares(m)
-    width = 0.2
-    colours = {"slope": "#4878d0", "step": "#ee854a", "belly": "#6acc64", "keep-out": "#b01818"}
+    width = 0.16
+    colours = {
+        "slope": "#4878d0",
+        "step": "#ee854a",
+        "belly": "#6acc64",
+        "squeezed": "#9467bd",
+        "keep-out": "#b01818",
+    }
     for i, (name, colour) in enumerate(colours.items()):
         lv = list(by[name])
-        x = np.array(lv) + (i - 1.5) * width
+        x = np.array(lv) + (i - 2) * width
         ax.bar(x, [100 * by[name][v] for v in lv], width, label=name, color=colour)
         if name == "keep-out":
             for xv, v in zip(x, lv, strict=True):
@@ -145,19 +195,34 @@ def draw(m: TraversabilityMap, out: str | Path) -> None:
     plt.close(fig)
 
 
-def main(argv: list[str] | None = None) -> None:
+def main(argv: list[str] | None = None) -> int:
+    try:
+        _main(argv)
+    except InputError as exc:  # a bad --docs page: the message names the flag
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    return 0
+
+
+def _main(argv: list[str] | None) -> None:
     from marsbullet.bodies.physics.urdf import read_rover_urdf
     from marsbullet.core.assets import asset_path
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=Path("docs/img/traversability.png"))
+    parser.add_argument("--docs", type=Path, default=None, help="page with the share table")
     args = parser.parse_args(argv)
+    if args.docs is not None:
+        read_page(args.docs, DOCS_WHO)  # fail before the work
     terrain, hf = load_map("rugged"), HeightfieldConfig.exploration()
     model = read_rover_urdf(asset_path("urdf", "rover.urdf"))
     print(report(terrain, model, hf))
+    if args.docs is not None:
+        write_block(args.docs, DOCS_WHO, shares_markdown(terrain, model, hf))
+        print(f"{args.docs}: share table written")
     draw(TraversabilityMap.from_terrain(terrain, hf, model), args.out)
     print(f"{args.out}: written")
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

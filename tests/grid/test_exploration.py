@@ -1,6 +1,7 @@
 """Whole exploration runs on the grid body: protocols, termination, determinism, paper trends."""
 
 import json
+import math
 
 import numpy as np
 import pytest
@@ -237,3 +238,23 @@ def test_entering_a_later_path_cell_drops_the_skipped_ones():
     assert list(brain.robots[0].path) == [3, 4]
     brain.entered(0, 7, np.array([7]))  # off the plan: the plan is kept
     assert list(brain.robots[0].path) == [3, 4] and brain.robots[0].moves == 2
+
+
+def test_the_grid_body_measures_its_path_with_diagonals_sqrt2_long():
+    from marsbullet.bodies.grid.exploration import GridExplorationBody
+
+    w = 10
+    body = GridExplorationBody(
+        (10, w), 1, start=0, sensing_radius=1, short_range=2, long_range=None
+    )
+    body.move(0, 1)  # east: 1 cell
+    body.move(0, 1 + w + 1)  # north-east: sqrt 2
+    body.move(0, 2 + w)  # staying put costs nothing
+    assert body.path_length[0] == pytest.approx(1.0 + math.sqrt(2.0))
+
+
+def test_a_grid_record_carries_its_path_length_between_its_moves_and_sqrt2_times_them():
+    from marsbullet.missions import exploration as E
+
+    rec = E.run(E.Params(map="random", size=(24, 24), robots=2, connection_time=50), 3)
+    assert rec["moves"] < rec["path_length_cells"] < math.sqrt(2.0) * rec["moves"]

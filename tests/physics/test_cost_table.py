@@ -110,17 +110,19 @@ def test_the_calibrate_command_writes_the_table(tmp_path, capsys):  # ~4 s: 5 wo
 def test_the_docs_table_is_the_committed_table():
     from pathlib import Path
 
-    from marsbullet.bodies.physics.traversability import DOCS_BEGIN, DOCS_END, docs_block
+    from marsbullet.bodies.physics.traversability import DOCS_WHO, docs_block
+    from marsbullet.core.docblocks import block
 
     docs = Path(__file__).resolve().parents[2] / "docs" / "physics.md"
     text = docs.read_text(encoding="utf-8")
-    block = text.split(DOCS_BEGIN, 1)[1].split(DOCS_END, 1)[0].strip()
-    assert block == docs_block(load_table())
+    assert block(text, DOCS_WHO) == docs_block(load_table())
 
 
 def test_write_docs_replaces_only_the_block(tmp_path):
-    from marsbullet.bodies.physics.traversability import DOCS_BEGIN, DOCS_END, write_docs
+    from marsbullet.bodies.physics.traversability import DOCS_WHO, write_docs
+    from marsbullet.core.docblocks import markers
 
+    DOCS_BEGIN, DOCS_END = markers(DOCS_WHO)
     page = tmp_path / "p.md"
     page.write_text(f"head\n{DOCS_BEGIN}\nold\n{DOCS_END}\ntail\n")
     write_docs(load_table(), page)

@@ -91,6 +91,23 @@ def test_a_tilt_beyond_the_limit_stops_the_rover_and_it_recovers_along_its_track
         assert min(math.dist(rover.pose.xy, p) for p in track) < 0.15
 
 
+def test_a_recovery_that_tilts_the_rover_further_stops_before_it_tips():
+    # a (made-up) track leading back down a 40 deg slope, beyond the static stability: the
+    # reverse goes on below the reserve but stops once the margin is RECOVER_TILT_SLACK under it
+    from marsbullet.bodies.physics.control import RECOVER_TILT_SLACK
+
+    with _ramp_world(40.0) as world:
+        rover = world.add_rover((3, 2), yaw=math.pi)
+        world.settle(1.0)
+        rover.track.clear()
+        rover.track.extend((x, 2.5) for x in np.arange(7.0, 3.4, -0.2))
+        assert rover.recover(3.0, 0.15, 30.0)
+        _drive_until_not_driving(world, rover, 400)
+        assert (rover.status, rover.fault) == ("stuck", "tilt limit while recovering")
+        assert 0.0 < rover.stability < RESERVE - RECOVER_TILT_SLACK
+        assert rover.pose.x < 4.5  # it stopped near the top, not 3 m down the slope
+
+
 def test_without_a_track_a_stuck_rover_does_not_reverse_blind():
     with _ramp_world(0.0) as world:
         rover = world.add_rover((1, 2))

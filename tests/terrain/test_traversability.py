@@ -10,7 +10,7 @@ import pytest
 from marsbullet.bodies.physics.kinematic import footprint_radius
 from marsbullet.bodies.physics.urdf import read_rover_urdf
 from marsbullet.core.assets import asset_path
-from marsbullet.terrain.heightfield import GridFrame, HeightfieldConfig
+from marsbullet.terrain.heightfield import GridFrame, HeightfieldConfig, build_heightfield
 from marsbullet.terrain.maps import TerrainMap, load_map
 from marsbullet.terrain.traversability import (
     MARGIN,
@@ -19,6 +19,7 @@ from marsbullet.terrain.traversability import (
     TraversabilityMap,
     analyse_heights,
     patch_half_width,
+    squeezed_cells,
     stability_margins,
     support_polygon,
     tip_angles,
@@ -144,7 +145,10 @@ def test_keep_out_at_agrees_with_the_cell_map_at_every_cell_centre():
     h, w = sub.shape
     for y in range(h):
         for x in range(w):
-            assert m.keep_out_at((x + 0.5) * 2.0, (y + 0.5) * 2.0) == m.keep_out[y, x]
+            # a squeezed cell's centre may be free ground: it is kept out for want of room
+            centre = m.vertex_keep_out[4 * y + 1 : 4 * y + 3, 4 * x + 1 : 4 * x + 3].any()
+            assert m.keep_out_at((x + 0.5) * 2.0, (y + 0.5) * 2.0) == centre
+            assert m.keep_out[y, x] == (centre or m.squeezed[y, x])
             if m.keep_out[y, x]:  # somewhere in a keep-out cell the fine map says so too
                 assert m.vertex_keep_out[4 * y : 4 * y + 4, 4 * x : 4 * x + 4].any()
     for x, y in ((-0.01, 5.0), (5.0, -1.0), (2.0 * w, 5.0), (5.0, 2.0 * h + 3), (math.nan, 1.0)):
@@ -193,9 +197,10 @@ def test_the_map_is_deterministic():
         assert np.array_equal(getattr(a, name), getattr(b, name)), name
     assert np.array_equal(a.cell_costs(), b.cell_costs())
     assert a.slope.shape == (400, 400) and a.keep_out.shape == (100, 100)
-    # the calibration of docs/physics.md: levels 1-2 clear, level 3 nearly, level 5 all
+    # the calibration of docs/physics.md: level 1 clear, level 2 (squeezed cells) and level 3
+    # nearly, level 5 all
     share = a.share_kept_out()
-    assert share[1] == share[2] == 0.0 and share[3] < 0.05 and 0.05 < share[4] < 0.5
+    assert share[1] == 0.0 and share[2] < 0.005 and share[3] < 0.05 and 0.05 < share[4] < 0.5
     assert share[5] == 1.0
 
 
@@ -323,3 +328,53 @@ def test_stability_margins_is_cached_per_model():
     q = quat((1.0, 0.0, 0.0), 0.2)
     assert stability_margins(m, q) == Stability(m).margins_quat(q)
     assert tip_angles(m) is tip_angles(m)
+
+
+def _band(rows_blocked: tuple[int, ...], k: int = 4) -> np.ndarray:
+    """One cell of k x k vertices with the given vertex rows keep-out (the rest free)."""
+    v = np.zeros((k, k), dtype=bool)
+    v[list(rows_blocked), :] = True
+    return v
+
+
+def test_a_cell_with_keep_out_ground_on_both_sides_of_its_centre_is_squeezed():
+    # walls in the outer rows on both sides (south and north): a band one rover wide
+    assert squeezed_cells(_band((0, 3)), k=4, n=1, room=1)[0, 0]
+    assert squeezed_cells(_band((0, 3)).T, k=4, n=1, room=1)[0, 0]  # west and east
+    # a wall on one side only leaves room to drive; no room asked: never squeezed
+    assert not squeezed_cells(_band((0,)), k=4, n=1, room=1)[0, 0]
+    assert not squeezed_cells(_band((3,)), k=4, n=1, room=1)[0, 0]
+    assert not squeezed_cells(_band((0, 3)), k=4, n=1, room=0)[0, 0]
+    # walls only at the cell's corners (outside the inner columns) do not squeeze it
+    corners = np.zeros((4, 4), dtype=bool)
+    corners[[0, 0, 3, 3], [0, 3, 0, 3]] = True
+    assert not squeezed_cells(corners, k=4, n=1, room=1)[0, 0]
+    # cells of 2 x 2 vertices have no ground outside their inner ones
+    assert not squeezed_cells(np.ones((2, 2), dtype=bool), k=2, n=1, room=1).any()
+
+
+def test_squeezed_cells_are_keep_out_on_the_canonical_map_and_the_rule_can_be_turned_off():
+    terrain = load_map("rugged")
+    hf = HeightfieldConfig.exploration()
+    m = TraversabilityMap.from_terrain(terrain, hf, rover(), CROSSING)
+    assert m.squeezed.any() and (m.keep_out[m.squeezed]).all()
+    assert not m.squeezed[terrain.hazard >= 5].any()  # level 5 is keep-out by rule anyway
+    # the level-4 corridor between level-5 blocks where issue 19's rovers stranded
+    assert m.squeezed[31, 9] and not m.keep_out[31, 10]
+    built = build_heightfield(terrain, hf)
+    off = TraversabilityMap.from_heights(
+        built.heights, built.frame, built.spacing, m.limits, terrain.hazard, CROSSING, 0.0
+    )
+    assert not off.squeezed.any()
+    assert (off.keep_out | m.squeezed == m.keep_out).all()
+
+
+def test_the_docs_share_table_is_the_maps():
+    from pathlib import Path
+
+    from marsbullet.core.docblocks import block
+    from marsbullet.terrain.traversability_figure import DOCS_WHO, shares_markdown
+
+    docs = Path(__file__).resolve().parents[2] / "docs" / "physics.md"
+    table = shares_markdown(load_map("rugged"), rover(), HeightfieldConfig.exploration())
+    assert block(docs.read_text(encoding="utf-8"), DOCS_WHO) == table

@@ -17,6 +17,7 @@ from marsbullet.brain.exploration.body import BASE, BodyReport, Report
 from marsbullet.brain.kernels import load
 
 ENTERED = Report.ENTERED
+SQRT2 = math.sqrt(2.0)
 
 
 class GridExplorationBody:
@@ -41,6 +42,9 @@ class GridExplorationBody:
         self.long_range = math.inf if long_range is None else long_range
         self._next: list[int | None] = [None] * n_robots
         self._halted = [False] * n_robots
+        # [cells] length of each robot's path, sqrt(2) a diagonal step: what a physics rover
+        # driving the same cells covers (a grid move is one cell entered, diagonal or not)
+        self.path_length = [0.0] * n_robots
         r = math.floor(sensing_radius)
         dy, dx = np.mgrid[-r : r + 1, -r : r + 1]
         disk = dx**2 + dy**2 <= sensing_radius**2 + 1e-9
@@ -92,6 +96,10 @@ class GridExplorationBody:
             > 1
         ):
             raise RuntimeError(f"robot {k}: brain asked for a jump {here} -> {cell}")
+        diagonal = (
+            cell % self.width != here % self.width and cell // self.width != here // self.width
+        )
+        self.path_length[k] += SQRT2 if diagonal else (1.0 if cell != here else 0.0)
         self.cells[k] = cell
 
     def sensed(self, k: int) -> np.ndarray:

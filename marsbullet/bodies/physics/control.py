@@ -46,6 +46,10 @@ TIP_HOLD = 0.5  # [s]
 # Share of each edge's static tip angle held in reserve: Curiosity stops at 30 deg of a ~45 deg
 # static stability (a third in reserve).
 RESERVE = 1.0 / 3.0
+#: A recovery goes on below the reserve (it drives back over ground the rover crossed), but
+#: stops when its margin falls this far (share of the static angle) below where it started or
+#: below the reserve, whichever is lower: a reverse that tilts the rover further is going wrong.
+RECOVER_TILT_SLACK = 0.1
 TILT_HOLD = 0.1  # [s] one control period: at 0.2 m/s a longer hold lets the tilt grow by ~2 deg
 
 

@@ -20,6 +20,7 @@ from marsbullet.bodies.physics.control import (
     FELL,
     IDLE,
     LOST,
+    RECOVER_TILT_SLACK,
     RESERVE,
     STUCK,
     TIPPED,
@@ -113,6 +114,7 @@ class Rover:
         self.tilt_history: deque[float] = deque(maxlen=periods)  # [rad], one per period
         self._reverse: PurePursuit | None = None  # reversing along the track (recover)
         self._reverse_until = 0.0  # [s] world time a recovery gives up
+        self._reverse_floor = 0.0  # share of the static angle under which a recovery stops
 
     @property
     def out(self) -> bool:
@@ -182,6 +184,7 @@ class Rover:
         self._reverse = PurePursuit(self.gains, speed)
         self._reverse.set_path(self.pose.xy, pts)
         self._reverse_until = self.world.time + timeout
+        self._reverse_floor = min(self.stability, RESERVE) - RECOVER_TILT_SLACK
         self.watchdog.reset(self.world.time, self._reverse.remaining(self._flipped()))
         self.status = DRIVING
         return True
@@ -307,6 +310,9 @@ class Rover:
             # along the track, ground it has crossed: a recovery goes on however tilted)
             if self._manual is None and self._reverse is None:
                 self.status, self.fault = STUCK, "tilt limit"
+            elif self._reverse is not None and self.stability < self._reverse_floor:
+                self.status, self.fault = STUCK, "tilt limit while recovering"
+                self._end_reverse()
 
     # ------------------------------------------------------------------ kinematic driving
     def _kinematic_step(self, dt: float, rough: bool) -> bool:
