@@ -34,7 +34,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--html",
         action="store_true",
-        help="also write index.html: tables, embedded figures and videos of kept traces",
+        help="also write index.html: the study's figures first, what never changed as one "
+        "table, the other tables, videos of kept traces",
     )
     p.set_defaults(handler=_handle)
 

@@ -52,6 +52,14 @@ __all__ = ["SCORE_KEYS", "Params", "run", "score_step", "start_cells"]
 #: 2.2 m — Earth-like peak fields, Farrell 2004); physical E0 = peak ground field in V/m.
 DEFAULT_STRENGTH = {"paper": 25_000.0, "physical": 5_000.0}
 STRENGTH_UNITS = {"paper": "V*m", "physical": "V/m"}
+#: What a dust-devil study is about (Figs 4-5), shown first by ``marsbullet report``.
+REPORT_METRICS = (
+    "final_distance_error",
+    "final_strength_error",
+    "team_distance_error",
+    "distance_error",
+    "strength_error",
+)
 
 
 class Params(StrictModel):

@@ -48,6 +48,18 @@ MAX_COST = 1e6
 # cell seen match Table I within 0.07 for 1-5 robots.
 CONNECTION_TIMES = {"min": 100.0, "max": 400.0}
 
+#: What an exploration study is about, shown first by ``marsbullet report`` (unless the sweep
+#: file names its own ``metrics``): Table I's moves per cell, the unique data at risk of Figs
+#: 6-7, whether and how fast the map was explored, and the data lost with lost rovers.
+REPORT_METRICS = (
+    "movement_per_cell",
+    "mean_unique_data",
+    "completed",
+    "steps",
+    "cells_seen",
+    "lost_unique_data",
+)
+
 # The brain's kernel backend per body: the one place it is chosen. Both give identical records.
 # The grid body needs the compiled kernels' speed (tens of thousands of ticks a second); a
 # physics run plans a few thousand times in minutes of stepSimulation, so it takes the numpy

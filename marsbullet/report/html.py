@@ -1,11 +1,13 @@
 """One self-contained HTML page per results store (``marsbullet report DIR --html``).
 
-The page embeds the report's tables (HTML) and figures (PNG as base64 data URIs), and shows
-the videos of runs that kept a trace (``DIR/traces/<key>.npz``, see ``sweep --keep-traces``):
-each trace is rendered to ``videos/<key>.mp4`` next to the page and referenced relatively, so
-the page works opened from disk (file://). A small inline script checks on load that every
-image decoded and every video can play, and writes the result as JSON into
-``<pre id="selftest">`` (what the browser test reads).
+The page embeds the report's figures (PNG as base64 data URIs) in the report's order — the
+study's own metrics first — then the metrics that were the same in every run as one open table,
+and the long tables folded (HTML). It shows the videos of runs that kept a trace
+(``DIR/traces/<key>.npz``, see ``sweep --keep-traces``): each trace is rendered to
+``videos/<key>.mp4`` next to the page and referenced relatively, so the page works opened from
+disk (file://). A small inline script checks on load that every image decoded and every video
+can play, and writes the result as JSON into ``<pre id="selftest">`` (what the browser test
+reads).
 """
 
 from __future__ import annotations
@@ -18,7 +20,7 @@ from typing import Any
 
 import pandas as pd
 
-from marsbullet.report.sweep import Report, build_report
+from marsbullet.report.sweep import CommandReport, Report, build_report
 
 PAGE = """<!DOCTYPE html>
 <html lang="en"><head><meta charset="utf-8">
@@ -32,9 +34,10 @@ th {{ background: #f2f2f2; }}
 img.fig {{ max-width: 100%; border: 1px solid #ddd; margin: .5em 0; }}
 .video {{ display: inline-block; vertical-align: top; margin: 0 1em 1.5em 0; }}
 .video table {{ font-size: 11px; }}
-pre#selftest {{ color: #888; font-size: 11px; }}
+pre#selftest {{ color: #888; font-size: 11px; white-space: pre-wrap; word-break: break-all; }}
+.constants td:first-child {{ text-align: left; }}
 summary {{ cursor: pointer; }} summary h3 {{ display: inline; }}
-img.fig {{ width: 48%; }}
+img.fig {{ width: 48%; }} img.fig.wide {{ width: 97%; }}
 </style></head><body>
 <h1>{title}</h1>
 <p>{summary}</p>
@@ -77,6 +80,15 @@ img.fig {{ width: 48%; }}
 """
 
 
+#: A figure wider than one panel (4.2 in at 110 dpi, ~460 px) takes the page's full width.
+WIDE_PX = 600
+
+
+def _png_width(path: Path) -> int:
+    head = path.read_bytes()[:24]  # the IHDR chunk: width is bytes 16-20
+    return int.from_bytes(head[16:20], "big") if head[:8] == b"\x89PNG\r\n\x1a\n" else 0
+
+
 def _data_uri(path: Path) -> str:
     return "data:image/png;base64," + base64.b64encode(path.read_bytes()).decode("ascii")
 
@@ -88,6 +100,22 @@ def _table(path: Path, max_rows: int = 300) -> str:
         extra = f"<p>({len(frame) - max_rows} more rows in {html.escape(path.name)})</p>"
         frame = frame.head(max_rows)
     return frame.to_html(index=False, float_format=lambda v: f"{v:.4g}", border=0) + extra
+
+
+def _about(detail: CommandReport, anchor: str) -> str:
+    """One paragraph: what was swept, and which metrics lead and why."""
+    from marsbullet.sweep.store import PARAM_PREFIX
+
+    def names(cols: list[str]) -> str:
+        return ", ".join(f"<code>{html.escape(c.removeprefix(PARAM_PREFIX))}</code>" for c in cols)
+
+    parts = [f"Swept: {names(detail.swept) or 'nothing'}."]
+    if detail.first:
+        parts.append(f"First, the study's metrics (named by the {detail.first_from}):")
+        parts.append(names(detail.first) + ".")
+    if detail.constants is not None:
+        parts.append(f'Metrics that never changed: <a href="#{html.escape(anchor)}">a table</a>.')
+    return '<p class="about">' + " ".join(parts) + "</p>"
 
 
 def _params_table(params: dict[str, Any]) -> str:
@@ -156,7 +184,14 @@ def build_html(
             body.append("<h2>videos</h2>")
         shown = [params.get(key, {}) for _, key in pairs]
         varying = sorted({k for d in shown for k in d if len({str(e.get(k)) for e in shown}) > 1})
-        for video, key in pairs:
+
+        def by_label(pair: tuple[Path, str]) -> list[tuple[int, Any]]:
+            # in the order of their labels (seeds as numbers), not of their run keys
+            info = params.get(pair[1], {})
+            vals = [info.get(k) for k in varying]
+            return [(0, v) if isinstance(v, (int, float)) else (1, str(v)) for v in vals]
+
+        for video, key in sorted(pairs, key=by_label):
             rel = video.relative_to(page_dir).as_posix()
             info = params.get(key, {})
             # label a video by what differs between the runs shown (the run key is in the table)
@@ -171,13 +206,27 @@ def build_html(
             )
     for command in report.commands:
         body.append(f"<h2><code>{html.escape(command)}</code></h2>")
+        detail = report.details.get(command)
+        if detail is not None:
+            body.append(_about(detail, f"same-{command}"))
         figs = [p for p in report.files if p.suffix == ".png" and p.stem.startswith(command)]
         if figs:
             body.append("<h3>figures</h3>")
-        for fig in figs:
-            body.append(f'<img class="fig" alt="{html.escape(fig.stem)}" src="{_data_uri(fig)}">')
+        for fig in figs:  # in the report's order: the study's own metrics first
+            wide = " wide" if _png_width(fig) > WIDE_PX else ""  # several panels: full width
+            body.append(
+                f'<img class="fig{wide}" alt="{html.escape(fig.stem)}" src="{_data_uri(fig)}">'
+            )
+        constants = detail.constants if detail is not None else None
+        if constants is not None:  # small, and it answers "what did not change": open
+            body.append(
+                f'<h3 id="{html.escape("same-" + command)}">same in every run</h3>'
+                "<p>One value in every finished run that records the metric (runs: how many "
+                "do); no figure for these.</p>"
+                '<div class="constants">' + _table(constants) + "</div>"
+            )
         for path in report.files:
-            if not path.stem.startswith(command) or path.suffix != ".csv":
+            if not path.stem.startswith(command) or path.suffix != ".csv" or path == constants:
                 continue
             title = path.stem[len(command) :].strip("_").replace("_", " ")
             body.append(

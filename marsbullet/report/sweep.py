@@ -7,9 +7,16 @@ list of the records is a time series.
 * Tables, per command: for each combination of the swept parameters and each metric, the number
   of finished runs and the mean, std (ddof=1), median and quartiles (CSV, long format), plus a
   Markdown page with one table per metric and a run-status table.
-* Figures (PNG, matplotlib Agg): each metric against a swept parameter (mean ± std), and each
-  series as the median over runs with an interquartile band, one line per value of the ``hue``
-  parameter and one panel per combination of the remaining swept parameters.
+* Figures (PNG, matplotlib Agg): each metric against a swept parameter — mean ± std on a line
+  for a numeric parameter; every run as a point with its mean ± std beside it for a categorical
+  one (``body``, ``strategy``: no line between categories) — and each series as the median over
+  runs with an interquartile band, one line (or colour) per value of the ``hue`` parameter and
+  one panel per combination of the remaining swept parameters.
+* What to look at first: a metric with the same value in every run that records it gets no
+  figure; it goes into one "same in every run" table. The metrics (and series) the study is
+  about come first — those the sweep file names (``metrics = [...]``), else those its run
+  command declares (``REPORT_METRICS`` in the command's module) — then the rest in record
+  order, the run's cost (``elapsed_s``, ``timing.*``) last.
 
 Only runs with status ``ok`` contribute to metrics and series; failures are counted. Parameters
 are read, never guessed: the swept ones are the store's ``param.*`` columns (the validated
@@ -30,7 +37,7 @@ import sys
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pandas as pd
@@ -38,6 +45,9 @@ import pandas as pd
 from marsbullet.core.errors import InputError
 from marsbullet.core.paths import writable_dir
 from marsbullet.sweep.store import PARAM_PREFIX, ResultStore, load_runs, load_summary
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 #: Identity and bookkeeping columns that are never metrics (``elapsed_s`` is: run time matters).
 NOT_METRICS = ("key", "command", "seed", "status", "error", "worker", "cpu_s")
@@ -62,11 +72,26 @@ PADS = ("last", "nan")
 
 
 @dataclass
+class CommandReport:
+    """What the report found for one command (the HTML page lays itself out from it)."""
+
+    swept: list[str]
+    fixed: dict[str, Any]
+    #: metrics and series in the order shown; the first ``len(first)`` are the study's own
+    order: list[str]
+    first: list[str]
+    #: where ``first`` came from: "sweep file", "run command" or "" (nothing named)
+    first_from: str
+    constants: Path | None = None  # the "same in every run" table (CSV), if any metric is
+
+
+@dataclass
 class Report:
     out: Path
     files: list[Path] = field(default_factory=list)
     runs: int = 0
     commands: list[str] = field(default_factory=list)
+    details: dict[str, CommandReport] = field(default_factory=dict)
 
 
 def _label(name: str) -> str:
@@ -97,31 +122,88 @@ def markdown_table(frame: pd.DataFrame) -> str:
 _WARNED: set[str] = set()
 
 
-def sweep_order(root: Path, command: str) -> list[str]:
-    """Parameter names in the order the latest sweep file of ``command`` in the store gives them
-    ([grid] first, then [[cases]], then [fixed]); empty if the copy cannot be read."""
+def _warn_once(line: str) -> None:
+    if line not in _WARNED:  # once per report, not per command
+        _WARNED.add(line)
+        sys.stderr.write(f"warning: {line}\n")
+
+
+def latest_sweep_file(root: Path, command: str) -> dict[str, Any] | None:
+    """The latest sweep file of ``command`` run into the store (its copy in ``sweeps/``, parsed
+    TOML); None if there is none or the copy cannot be read."""
     import tomllib
 
     skipped: list[str] = []
     entries = ResultStore(root).manifest(skipped)
-    for line in dict.fromkeys(skipped):  # once per report, not per command
-        if line not in _WARNED:
-            _WARNED.add(line)
-            sys.stderr.write(f"warning: {line}\n")
+    for line in dict.fromkeys(skipped):
+        _warn_once(line)
     for entry in reversed(entries):
         sweep = entry.get("sweep", {})
         if entry.get("event") != "start" or sweep.get("command") != command:
             continue
         try:
-            doc = tomllib.loads((root / sweep["copy"]).read_text(encoding="utf-8"))
+            return tomllib.loads((root / sweep["copy"]).read_text(encoding="utf-8"))
         except (OSError, KeyError, ValueError):
-            return []
-        names: list[str] = list(doc.get("grid", {}))
-        for case in doc.get("cases", []):
-            names += list(case)
-        names += list(doc.get("fixed", {}))
-        return [PARAM_PREFIX + n for n in dict.fromkeys(names)]
-    return []
+            return None
+    return None
+
+
+def sweep_order(root: Path, command: str) -> list[str]:
+    """Parameter names in the order the latest sweep file of ``command`` in the store gives them
+    ([grid] first, then [[cases]], then [fixed]); empty if the copy cannot be read."""
+    doc = latest_sweep_file(root, command)
+    if doc is None:
+        return []
+    names: list[str] = list(doc.get("grid", {}))
+    for case in doc.get("cases", []):
+        names += list(case)
+    names += list(doc.get("fixed", {}))
+    return [PARAM_PREFIX + n for n in dict.fromkeys(names)]
+
+
+def study_metrics(root: Path, command: str) -> tuple[list[str], str]:
+    """The metrics the study is about and where that list came from: the latest sweep file's
+    ``metrics``, else the run command's ``REPORT_METRICS``, else nothing."""
+    doc = latest_sweep_file(root, command) or {}
+    named = doc.get("metrics")
+    if isinstance(named, list) and named:
+        return [str(m) for m in named], "sweep file"
+    try:
+        from marsbullet.runs import get_command
+
+        declared = getattr(get_command(command).module, "REPORT_METRICS", ())
+    except (InputError, ImportError):  # a plug-in command not importable here: no defaults
+        declared = ()
+    return [str(m) for m in declared], ("run command" if declared else "")
+
+
+#: The run's own cost: shown after what it measured.
+COST_METRICS = ("elapsed_s",)
+COST_PREFIXES = ("timing.",)
+
+
+def order_metrics(names: list[str], first: list[str]) -> list[str]:
+    """``names`` with those in ``first`` leading (in its order), the run's cost last."""
+    lead = [m for m in first if m in names]
+    cost = [m for m in names if m in COST_METRICS or m.startswith(COST_PREFIXES)]
+    rest = [m for m in names if m not in lead and m not in cost]
+    return lead + rest + [m for m in cost if m not in lead]
+
+
+def constant_metrics(frame: pd.DataFrame, metrics: list[str]) -> pd.DataFrame:
+    """Metrics with one value in every finished run that records them (at least two runs):
+    metric, value, runs (how many record it, of how many finished)."""
+    ok = frame[frame["status"] == "ok"]
+    rows = []
+    for metric in metrics:
+        values = _numeric(ok[metric]).dropna()
+        if len(values) > 1 and values.nunique() == 1:
+            value = ok[metric].dropna().iloc[0]  # as recorded: a bool stays a bool
+            if isinstance(value, float) and value.is_integer():
+                value = int(value)  # a count in a column with gaps (NaN) is still a count
+            runs = f"{len(values)}" if len(values) == len(ok) else f"{len(values)} of {len(ok)}"
+            rows.append({"metric": metric, "value": value, "runs": runs})
+    return pd.DataFrame(rows, columns=["metric", "value", "runs"])
 
 
 def swept_parameters(
@@ -195,10 +277,15 @@ def status_table(frame: pd.DataFrame, by: list[str]) -> pd.DataFrame:
     return counts
 
 
+def is_categorical(values: pd.Series) -> bool:
+    """A parameter whose values are categories, not quantities: strings, lists, booleans."""
+    return not pd.api.types.is_numeric_dtype(values) or pd.api.types.is_bool_dtype(values)
+
+
 def _choose_x(frame: pd.DataFrame, swept: list[str], x: str | None) -> str | None:
     if x is not None:
         return x
-    numeric = [s for s in swept if pd.api.types.is_numeric_dtype(frame[s])]
+    numeric = [s for s in swept if not is_categorical(frame[s])]
     pool = numeric or swept
     return max(pool, key=lambda s: frame[s].nunique()) if pool else None
 
@@ -238,36 +325,85 @@ def _grid(n: int):
     return fig, list(axes.flat)
 
 
+def _category_label(value: Any) -> str:
+    text = _fmt(value)
+    return "none" if text == "[]" else text  # an empty list parameter (no faults): say so
+
+
 def plot_metric(
     frame: pd.DataFrame, metric: str, x: str, hue: str | None, panels: list[str], path: Path
 ) -> Path:
-    """Mean ± std of ``metric`` against ``x``; a line per ``hue`` value, a panel per the rest."""
+    """:func:`metric_figure` written to ``path`` (PNG)."""
     import matplotlib.pyplot as plt
 
+    fig = metric_figure(frame, metric, x, hue, panels)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def metric_figure(
+    frame: pd.DataFrame, metric: str, x: str, hue: str | None, panels: list[str]
+) -> Figure:
+    """``metric`` against ``x``, a colour per ``hue`` value, a panel per the rest. A numeric
+    ``x`` gets mean ± std on a line; a categorical one every run as a point and mean ± std
+    beside them, the ``hue`` values side by side in each category (a line between categories
+    would suggest an order and values in between that do not exist)."""
     ok = frame[frame["status"] == "ok"].copy()
     ok[metric] = _numeric(ok[metric])
     groups = _panels(ok, panels)
     fig, axes = _grid(len(groups))
-    categorical = not pd.api.types.is_numeric_dtype(ok[x])
-    ticks = sorted(ok[x].unique(), key=str) if categorical else None
+    categorical = is_categorical(ok[x])
+    ticks = sorted(ok[x].unique(), key=str) if categorical else sorted(ok[x].unique())
+    hues = sorted(ok[hue].unique(), key=str) if hue else [None]
     for ax, (values, group) in zip(axes, groups, strict=False):
-        for hv, sub in group.groupby(hue, sort=True) if hue else [(None, group)]:
-            stats = sub.groupby(x)[metric].agg(["mean", "std"]).reset_index()
-            xs = [ticks.index(v) for v in stats[x]] if categorical else stats[x]
+        for j, hv in enumerate(hues):
+            sub = group[group[hue] == hv] if hue else group
             label = f"{_label(hue)}={_fmt(hv)}" if hue else None
-            ax.errorbar(xs, stats["mean"], yerr=stats["std"], marker="o", capsize=3, label=label)
+            colour = f"C{j}"
+            if sub[metric].isna().all():
+                continue  # e.g. a physics-only figure: no grid entry in the legend
+            if not categorical:
+                stats = sub.groupby(x)[metric].agg(["mean", "std"]).reset_index()
+                ax.errorbar(
+                    stats[x], stats["mean"], yerr=stats["std"], marker="o", capsize=3,
+                    label=label, color=colour,
+                )  # fmt: skip
+                continue
+            # dodge: each hue value its own slot in the category, its runs spread across it
+            slot = 0.8 / len(hues)
+            for t, tick in enumerate(ticks):
+                y = sub.loc[sub[x] == tick, metric].dropna().to_numpy(dtype=float)
+                if not len(y):
+                    continue
+                centre = t - 0.4 + slot * (j + 0.5)
+                spread = np.linspace(-0.2, 0.2, len(y)) * slot if len(y) > 1 else np.zeros(1)
+                ax.plot(centre - 0.15 * slot + spread, y, "o", ms=4, alpha=0.5, color=colour)
+                sd = float(np.std(y, ddof=1)) if len(y) > 1 else 0.0
+                ax.errorbar(
+                    centre + 0.25 * slot, float(np.mean(y)), yerr=sd, fmt="D", ms=5,
+                    capsize=4, color=colour, label=label,
+                )  # fmt: skip
+                label = None  # one legend entry per hue value
         if categorical:
-            ax.set_xticks(range(len(ticks)), [str(t) for t in ticks])
+            names = [_category_label(t) for t in ticks]
+            long = max(map(len, names), default=0) > 10
+            ax.set_xticks(range(len(ticks)), names, rotation=20 if long else 0)
+            ax.set_xlim(-0.6, len(ticks) - 0.4)
+            ax.grid(alpha=0.3, axis="y")
+        else:
+            if len(ticks) <= 12:  # a few settings: tick each one, not 1.2, 1.4, ...
+                ax.set_xticks(ticks)
+            ax.grid(alpha=0.3)
         ax.set_title(_title(values), fontsize=9)
         ax.set_xlabel(_label(x))
-        ax.grid(alpha=0.3)
-    axes[0].set_ylabel(f"{metric} (mean ± std)")
+    # categorical: say what the two marks are (the y label's second line)
+    spread = "\n(dots: runs; ◆: mean ± std)" if categorical else " (mean ± std)"
+    axes[0].set_ylabel(f"{metric}{spread}")
     if hue:
         axes[0].legend(fontsize=8)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return fig
 
 
 def series_matrix(values: list[Any], pad: str) -> np.ndarray:
@@ -310,6 +446,7 @@ def plot_series(
 ) -> Path:
     """Median over runs of a series with its interquartile band."""
     import matplotlib.pyplot as plt
+    from matplotlib.ticker import MaxNLocator
 
     groups = _panels(runs, panels)
     fig, axes = _grid(len(groups))
@@ -328,6 +465,7 @@ def plot_series(
             ax.fill_between(t, q25, q75, alpha=0.25, color=line.get_color(), linewidth=0)
         ax.set_title(_title(values), fontsize=9)
         ax.set_xlabel("sample")
+        ax.xaxis.set_major_locator(MaxNLocator(integer=True))  # samples are whole numbers
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7)
     axes[0].set_ylabel(f"{column} (median, IQR)")
@@ -418,6 +556,25 @@ def build_report(
         status = status_table(frame, swept)
         status.to_csv(report.out / f"{name}_status.csv", index=False)
         report.files.append(report.out / f"{name}_status.csv")
+        constants = constant_metrics(frame, metrics)
+        same = set(constants["metric"])
+        assert series_runs is not None or not figures
+        runs = (
+            series_runs[(series_runs["command"] == command) & (series_runs["status"] == "ok")]
+            if figures
+            else None
+        )
+        series = series_columns(runs) if runs is not None else []
+        first, first_from = study_metrics(root, command)
+        known = set(metrics) | set(series)
+        for missing in [m for m in first if m not in known and figures]:  # series read: figures
+            _warn_once(
+                f"{command}: the {first_from} names metric {missing!r}, which no run records"
+            )
+        order = order_metrics([m for m in metrics if m not in same] + series, first)
+        lead = [m for m in first if m in order]
+        detail = CommandReport(swept, fixed, order, lead, first_from if lead else "")
+        report.details[command] = detail
 
         md = [f"# `{command}`: {len(frame)} runs\n"]
         md.append("Swept: " + (", ".join(f"`{_label(s)}`" for s in swept) or "nothing") + "\n")
@@ -425,43 +582,58 @@ def build_report(
             md.append(
                 "Fixed: " + ", ".join(f"`{_label(k)}`={_fmt(v)}" for k, v in fixed.items()) + "\n"
             )
+        if lead:
+            md.append(
+                f"The study's metrics (from the {first_from}), shown first: "
+                + ", ".join(f"`{m}`" for m in lead)
+                + "\n"
+            )
         md.append("## Run status\n\n" + markdown_table(status))
         lost = lost_rover_tables(
             [c for c in commits if c["command"] == command and c["status"] == "ok"], swept
         )
         if lost is not None:
-            per_config, detail = lost
+            per_config, detail_table = lost
             md.append("## Lost rovers (physics runs)\n\n" + markdown_table(per_config))
-            if detail is not None:
-                md.append("By cause, manoeuvre and hazard level:\n\n" + markdown_table(detail))
+            if detail_table is not None:
+                md.append(
+                    "By cause, manoeuvre and hazard level:\n\n" + markdown_table(detail_table)
+                )
+        if len(constants):
+            path = report.out / f"{name}_constants.csv"
+            constants.to_csv(path, index=False)
+            report.files.append(path)
+            detail.constants = path
+            md.append(
+                "## Same in every run\n\nMetrics with one value in every finished run that "
+                "records them (no figure, no per-configuration table):\n\n"
+                + markdown_table(constants)
+            )
         by = [_label(s) for s in swept]
-        for metric in metrics:
+        for metric in (m for m in order if m in metrics):
             part = table[table["metric"] == metric][[*by, "n", "mean", "std", "median"]]
             md.append(f"## {metric}\n\n" + markdown_table(part))
 
         if figures:
+            assert runs is not None
             x_col = x_col or _choose_x(frame, swept, None)
             figs: list[Path] = []
-            if x_col is not None:
-                rest = [s for s in swept if s != x_col]
-                h = hue_col if hue_col not in (None, x_col) else (rest[-1] if rest else None)
-                panels = [s for s in rest if s != h]
-                for metric in metrics:
-                    path = report.out / f"{name}_{_slug(metric)}_vs_{_slug(_label(x_col))}.png"
-                    figs.append(plot_metric(frame, metric, x_col, h, panels, path))
-            assert series_runs is not None
-            runs = series_runs[
-                (series_runs["command"] == command) & (series_runs["status"] == "ok")
-            ]
+            rest = [s for s in swept if s != x_col]
+            h_metric = hue_col if hue_col not in (None, x_col) else (rest[-1] if rest else None)
+            panels_metric = [s for s in rest if s != h_metric]
             # Series: by default a line per value of the parameter with most values (ties: the
             # later one), e.g. robots for exploration, share for the anomaly study.
-            h = hue_col or (
+            h_series = hue_col or (
                 max(reversed(swept), key=lambda s: frame[s].nunique()) if swept else None
             )
-            panels = [s for s in swept if s != h]
-            for column in series_columns(runs):
-                path = report.out / f"{name}_{_slug(column)}_series.png"
-                figs.append(plot_series(runs, column, h, panels, pad, path))
+            panels_series = [s for s in swept if s != h_series]
+            for item in order:  # the study's own first, the figures in the order shown
+                if item in series:
+                    path = report.out / f"{name}_{_slug(item)}_series.png"
+                    figs.append(plot_series(runs, item, h_series, panels_series, pad, path))
+                elif x_col is not None:
+                    path = report.out / f"{name}_{_slug(item)}_vs_{_slug(_label(x_col))}.png"
+                    figs.append(plot_metric(frame, item, x_col, h_metric, panels_metric, path))
             report.files.extend(figs)
             if figs:
                 md.append("## Figures\n\n" + "".join(f"![{f.stem}]({f.name})\n\n" for f in figs))

@@ -7,6 +7,7 @@
     command = "explore"               # any registered run command
     seeds = 20                        # 0..19; or a list [0, 5, 9]; or {start = 100, count = 20}
     timeout = 900                     # optional: seconds per run (the CLI's --timeout wins)
+    metrics = ["movement_per_cell"]   # optional: what the study is about (reported first)
 
     [fixed]                           # optional: parameters held constant
     steps = 4000
@@ -50,7 +51,17 @@ MAX_RUNS = 100_000
 #: Largest sweep file [bytes]: the shipped ones are under 2 KB.
 MAX_FILE_BYTES = 4 * 1024**2
 
-TOP_LEVEL = ("name", "description", "command", "seeds", "timeout", "fixed", "grid", "cases")
+TOP_LEVEL = (
+    "name",
+    "description",
+    "command",
+    "seeds",
+    "timeout",
+    "metrics",
+    "fixed",
+    "grid",
+    "cases",
+)
 
 
 @dataclass(frozen=True)
@@ -68,6 +79,8 @@ class Sweep:
     text: str
     path: str
     tasks: tuple[Task, ...]
+    #: Metrics (or series) the study is about: ``marsbullet report`` shows them first.
+    metrics: tuple[str, ...] = ()
 
     @property
     def sha256(self) -> str:
@@ -103,6 +116,17 @@ def _seeds(value: Any) -> tuple[int, ...]:
     raise InputError(
         "seeds", "expected a positive count, a list of integers in 0..2**63-1, or {start, count}"
     )
+
+
+def _metrics(value: Any) -> tuple[str, ...]:
+    # names only: which metrics a record holds is known after the runs (the report warns then)
+    if not isinstance(value, list) or not all(isinstance(m, str) and m.strip() for m in value):
+        raise InputError("metrics", "expected a list of metric names")
+    if any(unicodedata.category(c) in ("Cc", "Cf") for m in value for c in m):
+        raise InputError("metrics", "holds control characters (e.g. terminal escape codes)")
+    if len(set(value)) != len(value):
+        raise InputError("metrics", "a metric is named twice")
+    return tuple(value)
 
 
 def _table(doc: dict[str, Any], name: str) -> dict[str, Any]:
@@ -146,6 +170,7 @@ def parse_sweep(text: str, path: str = "<sweep>") -> Sweep:
     ):
         raise InputError("timeout", "expected a finite, positive number of seconds")
 
+    metrics = _metrics(doc.get("metrics", []))
     fixed = _table(doc, "fixed")
     grid = _table(doc, "grid")
     for key, values in grid.items():
@@ -220,6 +245,7 @@ def parse_sweep(text: str, path: str = "<sweep>") -> Sweep:
         text=text,
         path=path,
         tasks=tuple(tasks),
+        metrics=metrics,
     )
 
 

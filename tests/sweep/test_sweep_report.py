@@ -95,3 +95,85 @@ def test_report_cli_errors(tmp_path, store, capsys):
     (tmp_path / "empty" / "runs").mkdir(parents=True)
     assert main(["report", str(tmp_path / "empty")]) == 2
     assert "no finished runs" in capsys.readouterr().err
+
+
+def test_constant_metrics_fold_into_one_table(store):
+    """``steps`` is the fixed ``n`` in every run: one row of "same in every run", no figure and
+    no per-configuration table of its own."""
+    out, _ = store
+    report = build_report(out)
+    constants = pd.read_csv(report.out / "fake_constants.csv")
+    assert constants.to_dict("records") == [{"metric": "steps", "value": 8, "runs": 16}]
+    names = {f.name for f in report.files}
+    assert not any(n.startswith("fake_steps_") for n in names), names
+    assert "fake_final_vs_x.png" in names  # what varies keeps its figure
+    md = (report.out / "fake.md").read_text()
+    assert "## Same in every run" in md and "## steps\n" not in md
+    assert report.details["fake"].constants == report.out / "fake_constants.csv"
+
+
+def _drawn_lines(ax) -> list:
+    """Line2D artists that join two or more points with a line."""
+    return [ln for ln in ax.get_lines() if len(ln.get_xdata()) > 1 and ln.get_linestyle() != "None"]
+
+
+def test_a_categorical_axis_draws_runs_and_spread_not_a_line(store):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from marsbullet.report.sweep import metric_figure
+    from marsbullet.sweep import load_summary
+
+    out, _ = store
+    frame = load_summary(out)
+    fig = metric_figure(frame, "final", "param.mode", "param.x", [])
+    ax = fig.axes[0]
+    assert _drawn_lines(ax) == []  # nothing joins "ok" to "raise"
+    ok = frame[frame["status"] == "ok"]
+    dots = sum(len(ln.get_ydata()) for ln in ax.get_lines() if ln.get_marker() == "o")
+    assert dots == len(ok)  # every run is a point
+    means = [ln for ln in ax.get_lines() if ln.get_marker() == "D"]
+    assert len(means) == ok.groupby(["param.mode", "param.x"]).ngroups  # mean ± std per group
+    assert [t.get_text() for t in ax.get_xticklabels()] == ["ok", "raise"]
+    plt.close(fig)
+    # a numeric axis is still a line through the settings, ticked at each of them
+    fig = metric_figure(frame, "final", "param.x", "param.mode", [])
+    assert _drawn_lines(fig.axes[0])
+    assert list(fig.axes[0].get_xticks()) == [0.0, 2.0]
+    plt.close(fig)
+
+
+def test_the_study_metrics_come_first(tmp_path, fake_command, monkeypatch, capsys):
+    """The sweep file's ``metrics`` lead the figures and tables; without them the run
+    command's ``REPORT_METRICS`` do; the run's cost comes last."""
+    body = SWEEP.split("[fixed]", 1)[1]
+    sweep = load_sweep(write(tmp_path, 'command = "fake"\nseeds = 3\n[fixed]' + body))
+    run_sweep(sweep, tmp_path / "plain", workers=0, progress=False)
+    monkeypatch.setattr(fake_commands, "REPORT_METRICS", ("mean",), raising=False)
+    report = build_report(tmp_path / "plain")
+    detail = report.details["fake"]
+    assert detail.order[0] == "mean" and detail.first_from == "run command"
+    assert detail.order[-1] == "elapsed_s"
+
+    named = 'command = "fake"\nseeds = 3\nmetrics = ["series", "final", "nope"]\n[fixed]' + body
+    run_sweep(load_sweep(write(tmp_path, named)), tmp_path / "named", workers=0, progress=False)
+    capsys.readouterr()
+    report = build_report(tmp_path / "named")
+    assert "names metric 'nope', which no run records" in capsys.readouterr().err
+    detail = report.details["fake"]
+    assert detail.order[:2] == ["series", "final"] and detail.first_from == "sweep file"
+    pngs = [f.name for f in report.files if f.suffix == ".png"]
+    assert pngs[:2] == ["fake_series_series.png", "fake_final_vs_x.png"], pngs
+    md = (report.out / "fake.md").read_text()
+    assert md.index("## final") < md.index("## mean")
+
+
+@pytest.mark.parametrize("value", ['"final"', "[1]", '["a", "a"]', '[""]'])
+def test_sweep_file_metrics_must_be_names(tmp_path, fake_command, value):
+    from marsbullet.core.errors import InputError
+
+    with pytest.raises(InputError) as err:
+        load_sweep(write(tmp_path, f'command = "fake"\nmetrics = {value}\n'))
+    assert err.value.field == "metrics"

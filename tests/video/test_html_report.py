@@ -87,3 +87,24 @@ def test_report_renders_in_chromium(report_page, tmp_path):
         assert video["error"] is None, video
         assert video["readyState"] >= 2, video
         assert video["duration"] and video["duration"] > 0, video
+
+
+@pytest.mark.skipif(_chromium() is None, reason="chromium is not installed")
+def test_page_leads_with_the_study_and_folds_what_never_changed(report_page, tmp_path):
+    """As a browser shows it: the explore command's own metrics (``REPORT_METRICS``) are the
+    first figures; metrics without faults are 0 in every run, so they are rows of the open
+    "same in every run" table and have no figure."""
+    import re
+
+    from marsbullet.missions.exploration import REPORT_METRICS
+
+    dom = dump_dom(report_page.as_uri(), tmp_path / "profile")
+    figures = re.findall(r'<img class="fig[^"]*" alt="([^"]+)"', dom)
+    assert figures[0] == f"explore_{REPORT_METRICS[0]}_vs_robots", figures
+    assert figures.index("explore_elapsed_s_vs_robots") > len(figures) // 2  # the cost: late
+    start = dom.index('<h3 id="same-explore">')
+    table = dom[start : dom.index("</table>", start)]
+    for metric in ("dropped_links", "cells_lost"):  # no faults in this sweep: always 0
+        assert f"<td>{metric}</td>" in table, table
+        assert not any(f.startswith(f"explore_{metric}_") for f in figures)
+    assert "<details" not in dom[start - 200 : start]  # open, not folded away
