@@ -1,4 +1,4 @@
-"""``marsbullet reproduce [exploration|anomaly]``: regenerate the paper's tables and figures."""
+"""``marsbullet reproduce [STUDY]``: regenerate a study's tables and figures (:data:`STUDIES`)."""
 
 from __future__ import annotations
 
@@ -13,28 +13,46 @@ from marsbullet.core.paths import writable_dir
 MAX_SEEDS = 1000
 MAX_WORKERS = 256
 
-STUDIES = ("exploration", "anomaly", "risk", "validation")
+#: Every study ``reproduce`` runs: what it gives in a few words (the top-level ``--help``) and
+#: in full (``reproduce --help``). The first is the default.
+STUDY_HELP = {
+    "exploration": (
+        "Table I + Figs 6-7",
+        "the paper's exploration study on the grid body (both maps x both strategies x 1-5 "
+        "robots x min/max connectionTime x 20 seeds) -> Table I (side by side with the paper) "
+        "and Figs 6-7",
+    ),
+    "anomaly": (
+        "Figs 3-5",
+        "20 runs x {2, 5} robots x {shared, not shared} with extended_gradients -> Figs 4-5 "
+        "and a Fig 3 single run",
+    ),
+    "risk": (
+        "a lost robot and radio faults",
+        "base vs rendezvous with one robot really lost (and radio dropouts) -> docs/faults.md",
+    ),
+    "validation": (
+        "the paper's findings on grid vs physics",
+        "every paper finding paired on the grid and the physics body -> verdicts.csv/.md "
+        "(docs/validation.md)",
+    ),
+}
+STUDIES = tuple(STUDY_HELP)
 
 
 def register(sub: argparse._SubParsersAction) -> None:
+    short = "; ".join(f"{name} ({brief})" for name, (brief, _) in STUDY_HELP.items())
     p = sub.add_parser(
         "reproduce",
-        help="regenerate the paper's results: Table I + Figs 6-7 (exploration, the default) "
-        "or Figs 3-5 (anomaly)",
-        description="exploration: the paper's exploration study on the grid body (both maps x "
-        "both strategies x 1-5 robots x min/max connectionTime x 20 seeds) -> Table I (side by "
-        "side with the paper) and Figs 6-7. anomaly: 20 runs x {2, 5} robots x {shared, not "
-        "shared} with extended_gradients -> Figs 4-5 and a Fig 3 single run. risk: base vs "
-        "rendezvous with one robot really lost (and radio dropouts) -> docs/faults.md. "
-        "validation: every paper finding paired on the grid and the physics body -> "
-        "verdicts.csv/.md (docs/validation.md). Runs through the resumable sweep runner; "
-        "PNG + CSV.",
+        help=f"regenerate a study's results: {short}; default {STUDIES[0]}",
+        description=" ".join(f"{name}: {full}." for name, (_, full) in STUDY_HELP.items())
+        + " Runs through the resumable sweep runner; PNG + CSV.",
     )
     p.add_argument(
         "study",
         nargs="?",
-        default="exploration",
-        help="exploration | anomaly | risk (faults) | validation (grid vs physics)",
+        default=STUDIES[0],
+        help=" | ".join(STUDIES) + f" (default {STUDIES[0]})",
     )
     p.add_argument(
         "--out",
@@ -108,7 +126,7 @@ def claim_out(out: Path, study: str) -> Path:
 
 def handle(args: argparse.Namespace) -> int:
     if args.study not in STUDIES:
-        raise InputError("study", f"unknown study {args.study!r}; choose {' or '.join(STUDIES)}")
+        raise InputError("study", f"unknown study {args.study!r}; choose {', '.join(STUDIES)}")
     seeds = 3 if args.quick else args.seeds
     if not 1 <= seeds <= MAX_SEEDS:
         raise InputError("--seeds", f"must be in 1..{MAX_SEEDS}, got {seeds}")

@@ -106,6 +106,21 @@ def test_help_reads(name, capsys):
         assert "value syntax" in out and "--seed" in out and "(default" in out
 
 
+def test_top_level_help_names_every_reproduce_study(capsys):
+    from marsbullet.cli.main import SUBCOMMANDS
+    from marsbullet.cli.reproduce import STUDIES
+
+    assert _exit(["--help"]) == 0
+    out = " ".join(capsys.readouterr().out.split())  # argparse wraps lines: words, not lines
+    after = SUBCOMMANDS[SUBCOMMANDS.index("reproduce") + 1]
+    entry = out[out.index(" reproduce ") : out.index(f" {after} ")]
+    missing = [study for study in STUDIES if study not in entry]
+    assert not missing, entry
+    assert _exit(["reproduce", "--help"]) == 0
+    usage = " ".join(capsys.readouterr().out.split())
+    assert all(f"{study}:" in usage for study in STUDIES), usage
+
+
 def _documented_command_lines() -> list[list[str]]:
     """Every ``marsbullet explore|anomaly|drive ...`` line of README.md and docs/*.md."""
     lines = []
