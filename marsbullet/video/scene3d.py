@@ -7,7 +7,10 @@ hazard palette as the top view (a texture: one draw call; per-cell shapes would 
 Rovers are primitive boxes placed with ``resetBasePositionAndOrientation`` from the trace;
 rendering uses ER_TINY_RENDERER with shadows off.
 
-Cameras: ``chase`` (behind robot 0, heading smoothed) or ``overview`` (the whole map).
+Cameras: ``chase`` (behind a rover still in the mission, heading smoothed) or ``overview`` (the
+whole map). The chase camera starts on robot 0; when the rover it follows is lost (tipped, fell
+through the terrain, a ``lose`` fault: its mode is ``lost`` or it has a ``lost`` event) it
+switches to the next one still in the mission, and when none is left it holds its last view.
 """
 
 from __future__ import annotations
@@ -19,8 +22,18 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from marsbullet.video.top import TraceClock, hazard_image, positions, robot_rgb
-from marsbullet.video.trace import Trace
+from marsbullet.brain.events import EventKind
+from marsbullet.video.top import (
+    AA,
+    FONT,
+    PANEL_BG,
+    TEXT,
+    TraceClock,
+    hazard_image,
+    positions,
+    robot_rgb,
+)
+from marsbullet.video.trace import MODES, Trace
 
 MAX_MESH_SIDE = 48  # vertices per side: the tiny renderer's cost grows with triangles
 TEXTURE_PX = 8  # texture pixels per cell (nearest-neighbour: sharp cell edges)
@@ -72,6 +85,10 @@ class ReplayScene:
         self.rovers = [self._rover(k) for k in range(trace.n_robots)]
         self._stations()
         self._yaw_cam: float | None = None
+        self._lost_at = self._loss_ticks()
+        self.followed: int | None = 0  # the rover the chase camera follows (None: none left)
+        self.target: list[float] | None = None  # where the chase camera looks [m]
+        self._view_matrix: list[float] | None = None  # the last chase view (held when none is)
         w, h = size
         self.proj = self.client.computeProjectionMatrixFOV(
             fov=55.0, aspect=w / h, nearVal=0.05, farVal=4.0 * max(self.rows, self.cols) * self.cell
@@ -183,23 +200,65 @@ class ReplayScene:
             c.resetBasePositionAndOrientation(body, xyz, [0, 0, 0, 1])
         return pos
 
+    def _loss_ticks(self) -> np.ndarray:
+        """Per robot, the first tick it is out of the mission (a ``lost`` event, or its first
+        sample in mode ``lost``); a large number for robots never lost."""
+        tr = self.trace
+        never = np.iinfo(np.int64).max
+        out = np.full(tr.n_robots, never, np.int64)
+        for e in tr.events():
+            if e.kind is EventKind.LOST:
+                out[e.robot] = min(out[e.robot], e.tick)
+        modes = tr.header.get("modes", list(MODES))
+        if "mode" in tr and "lost" in modes:
+            lost = tr["mode"] == modes.index("lost")
+            for k in np.flatnonzero(lost.any(axis=0)):
+                out[k] = min(out[k], int(tr["tick"][int(np.argmax(lost[:, k]))]))
+        return out
+
+    def in_mission(self, i: int) -> np.ndarray:
+        """Which robots are still in the mission at sample ``i``."""
+        return self._lost_at > int(self.trace["tick"][i])
+
+    def follow(self, i: int) -> int | None:
+        """The rover the chase camera follows at sample ``i``: the one it followed while it is
+        in the mission, else the next one that is (in robot order, wrapping), else None."""
+        active = self.in_mission(i)
+        current = self.followed
+        if current is not None and active[current]:
+            return current
+        n = self.trace.n_robots
+        start = 0 if current is None else current + 1
+        for k in (start + j for j in range(n)):
+            if active[k % n]:
+                return k % n
+        return None
+
     def _view(self, i: int, w: float, pos: np.ndarray) -> list[float]:
         c = self.client
         extent = max(self.rows, self.cols) * self.cell
         if self.camera == "overview":
             target = [self.cols * self.cell / 2, self.rows * self.cell / 2, 0.0]
             return c.computeViewMatrixFromYawPitchRoll(target, 0.9 * extent, 0.0, -55.0, 0.0, 2)
-        yaw = float(self.trace["yaw"][i, 0]) if self.physics else math.pi / 2
+        k = self.follow(i)
+        if k is None and self._view_matrix is not None:
+            self.followed = None
+            return self._view_matrix  # every rover lost: hold the last view
+        if k is None:  # lost from the first sample on: look at robot 0 where it lies
+            k = 0
+        self.followed = k
+        yaw = float(self.trace["yaw"][i, k]) if self.physics else math.pi / 2
         if self._yaw_cam is None:
             self._yaw_cam = yaw
         # follow the heading through a low-pass filter: turns on the spot would whip it round
         diff = (yaw - self._yaw_cam + math.pi) % (2 * math.pi) - math.pi
         self._yaw_cam += 0.15 * diff
         dist = max(12 * self.rover_size[0], 3.0 * self.cell)
-        target = pos[0].tolist()
-        return c.computeViewMatrixFromYawPitchRoll(
-            target, dist, math.degrees(self._yaw_cam) - 90.0, -28.0, 0.0, 2
+        self.target = pos[k].tolist()
+        self._view_matrix = c.computeViewMatrixFromYawPitchRoll(
+            self.target, dist, math.degrees(self._yaw_cam) - 90.0, -28.0, 0.0, 2
         )
+        return self._view_matrix
 
     def frame(self, t: float) -> np.ndarray:
         """The RGB frame (H, W, 3) uint8 at trace time ``t``."""
@@ -219,7 +278,20 @@ class ReplayScene:
         )
         img = np.ascontiguousarray(np.asarray(rgba, np.uint8).reshape(height, width, 4)[..., :3])
         img[(img == 255).all(axis=-1)] = SKY  # the renderer clears to white; nothing else is
+        if self.camera == "chase" and (self.trace.n_robots > 1 or self.followed is None):
+            self._caption(img)
         return img
+
+    def _caption(self, img: np.ndarray) -> None:
+        # which rover the camera is behind: it changes when one is lost
+        k = self.followed
+        text = "all rovers lost" if k is None else f"following R{k}"
+        (w, _), _ = cv2.getTextSize(text, FONT, 0.4, 1)
+        x = 8 if k is None else 20
+        cv2.rectangle(img, (0, 0), (x + w + 6, 21), PANEL_BG, -1)  # legible on sky or ground
+        if k is not None:
+            cv2.circle(img, (10, 10), 5, robot_rgb(k), -1, AA)  # the rover's colour, as on the map
+        cv2.putText(img, text, (x, 15), FONT, 0.4, TEXT, 1, AA)
 
     def close(self) -> None:
         try:

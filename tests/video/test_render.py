@@ -112,3 +112,56 @@ def _save(tr, path):
 
     save_trace(path, tr.header, tr.arrays)
     return path
+
+
+def _chase(tr):
+    from marsbullet.video.scene3d import ReplayScene
+
+    return ReplayScene(tr, (64, 48), camera="chase")
+
+
+def test_chase_camera_leaves_a_lost_rover(tmp_path):
+    """Robot 0 is lost (a fault) early: from then on the camera is behind a rover still in the
+    mission, looking at where that rover is."""
+    from marsbullet.missions import exploration
+    from tests.video.conftest import run_traced
+
+    params = {"map": "random", "size": (12, 12), "robots": 3, "connection_time": 40}
+    record, tr = run_traced(exploration, {**params, "faults": ["lose:0@6"]}, tmp_path / "l.npz")
+    assert record["lost_robots"] == [0]
+    lost_tick = min(e.tick for e in tr.events() if e.kind.value == "lost")
+    scene = _chase(tr)
+    after = 0
+    for i in range(tr["tick"].size):
+        scene.frame(float(tr["time"][i]))
+        if tr["tick"][i] < lost_tick:
+            assert scene.followed == 0
+            continue
+        after += 1
+        k = scene.followed
+        assert k in (1, 2), (i, k)
+        assert np.allclose(scene.target[:2], tr["pos"][i, k, :2]), i  # grid: 1 m per cell
+    assert after > 3
+    scene.close()
+
+
+def test_chase_camera_switches_in_order_then_holds_when_all_are_lost(grid_trace):
+    """Robot 0 lost at sample 3, robot 1 at sample 6 (of a 2-robot trace): the camera follows
+    0, then 1, then keeps its last view once no rover is left."""
+    from marsbullet.video.trace import MODES, Trace
+
+    _, tr = grid_trace
+    mode = tr["mode"].copy()
+    lost = MODES.index("lost")
+    mode[3:, 0] = lost
+    mode[6:, 1] = lost
+    scene = _chase(Trace(tr.header, {**tr.arrays, "mode": mode}))
+    followed, views = [], []
+    for i in range(10):
+        scene.frame(float(tr["time"][i]))
+        followed.append(scene.followed)
+        views.append(scene._view_matrix)
+    assert followed == [0, 0, 0, 1, 1, 1, None, None, None, None]
+    assert np.allclose(scene.target[:2], tr["pos"][5, 1, :2])  # the last rover's last place
+    assert all(v == views[5] for v in views[6:])  # held, not chasing a lost rover
+    scene.close()
