@@ -413,25 +413,22 @@ def exploration_slice_rt(cfg: PhysicsConfig, steps: int = 150) -> float:
     rovers, seed 0): the issue's speed scene, cut short so every lever can be timed."""
     import marsbullet.missions.exploration as mission
 
-    mission.PHYSICS_CONFIG = cfg  # the mission's physics settings for this process
-    try:
-        t0 = time.process_time()
-        record = mission.run(
-            mission.Params(
-                map="random",
-                size=(48, 48),
-                robots=3,
-                strategy="rendezvous",
-                connection_time=100,
-                body="physics",
-                fidelity=cfg.fidelity,
-                max_steps=steps,
-            ),
-            0,
-        )
-        return record["sim_time"] / (time.process_time() - t0)
-    finally:
-        mission.PHYSICS_CONFIG = None
+    t0 = time.process_time()
+    record = mission.run(
+        mission.Params(
+            map="random",
+            size=(48, 48),
+            robots=3,
+            strategy="rendezvous",
+            connection_time=100,
+            body="physics",
+            fidelity=cfg.fidelity,
+            max_steps=steps,
+        ),
+        0,
+        physics=cfg,
+    )
+    return record["sim_time"] / (time.process_time() - t0)
 
 
 def guard_row(name: str, cfg: PhysicsConfig, ref: dict | None) -> dict:

@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from contextlib import ExitStack
-from typing import Any, Literal
+from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 from pydantic import Field, ValidationInfo, field_validator
@@ -38,6 +38,9 @@ from marsbullet.terrain.maps import (
     load_cached,
     map_file,
 )
+
+if TYPE_CHECKING:  # the physics body is imported only when a run asks for it
+    from marsbullet.bodies.physics.config import PhysicsConfig
 
 #: Largest A* step cost of a hazard level: a path across the largest map stays far from float
 #: overflow (a cost that sums to infinity would make every cell unreachable, a false "stall").
@@ -245,17 +248,25 @@ def input_files(params: Params) -> dict[str, str]:
     return {} if path is None else {"map": path}
 
 
-def run(params: Params, seed: int, hooks: Sequence[Hook] = ()) -> dict[str, Any]:
-    return run_prepared(prepare(params, seed, hooks))
+def run(
+    params: Params, seed: int, hooks: Sequence[Hook] = (), physics: PhysicsConfig | None = None
+) -> dict[str, Any]:
+    return run_prepared(prepare(params, seed, hooks, physics=physics))
 
 
 def prepare(
-    params: Params, seed: int, hooks: Sequence[Hook] = (), goals: Goals = "brain"
+    params: Params,
+    seed: int,
+    hooks: Sequence[Hook] = (),
+    goals: Goals = "brain",
+    physics: PhysicsConfig | None = None,
 ) -> PreparedRun:
     """Terrain, brain, body and hooks of one run, ready for the episode loop.
 
     ``goals="policy"``: the brain plans no exploration trip by itself; a policy orders them
-    (the learning environments, :mod:`marsbullet.envs`). Everything else is the same run."""
+    (the learning environments, :mod:`marsbullet.envs`). Everything else is the same run.
+    ``physics``: the physics body's settings (None: the defaults with the run's fidelity; the
+    speed benchmark times one lever at a time with it)."""
     seed = check_seed(seed)  # the Python API too: a bool is no seed, numpy ints become int
     streams = Streams(seed)
     terrain = build_terrain(params, streams)
@@ -281,7 +292,7 @@ def prepare(
             return {"path_length_cells": round(sum(body.path_length), 3)}
 
     else:
-        body, extra = _physics_body(params, terrain, seed, resources)
+        body, extra = _physics_body(params, terrain, seed, resources, physics)
     # the body's own cost map (physics: its traversability), else the run's hazard costs
     body_costs = body.cost_map()
     keep_out = None
@@ -368,12 +379,7 @@ def _finite_or_none(value: float | None) -> float | None:
     return None if value is None or not math.isfinite(value) else value
 
 
-# Physics settings for the physics body (None: PhysicsConfig's defaults with the run's
-# fidelity); the speed benchmark sets it to time one lever at a time.
-PHYSICS_CONFIG = None
-
-
-def _physics_body(params, terrain, seed, resources: ExitStack):
+def _physics_body(params, terrain, seed, resources: ExitStack, physics=None):
     """The same brain on PyBullet rovers (imports PyBullet only when asked for): the body, and
     the physics figures the record adds given the brain (read while the world is open)."""
     import dataclasses
@@ -390,7 +396,7 @@ def _physics_body(params, terrain, seed, resources: ExitStack):
     world = resources.enter_context(
         PhysicsWorld(
             terrain,
-            dataclasses.replace(PHYSICS_CONFIG or PhysicsConfig(), fidelity=params.fidelity),
+            dataclasses.replace(physics or PhysicsConfig(), fidelity=params.fidelity),
             seed=seed,
             heightfield=HeightfieldConfig(cell_size=params.cell_size),
         )
