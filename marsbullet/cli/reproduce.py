@@ -52,6 +52,12 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="validation: write the tables and figures from the runs finished so far, "
         "running nothing",
     )
+    p.add_argument(
+        "--docs",
+        default=None,
+        help="validation: also rewrite the blocks of this page (docs/validation.md) generated "
+        "from the output folder (by its name: reference, reference_quick, ...)",
+    )
     p.set_defaults(handler=handle)
 
 
@@ -120,6 +126,11 @@ def handle(args: argparse.Namespace) -> int:
         raise InputError("--scheduler", "only the validation study takes a scheduler address")
     if args.report_only and args.study != "validation":
         raise InputError("--report-only", "only the validation study has a report-only mode")
+    docs = getattr(args, "docs", None)
+    if docs is not None and args.study != "validation":
+        raise InputError("--docs", "only the validation study writes generated docs blocks")
+    if docs is not None and not Path(docs).is_file():
+        raise InputError("--docs", f"{docs} is not a file")
     if args.out is not None and not args.out.strip():
         raise InputError("--out", "expected a folder name, got an empty string")
     out = claim_out(Path(args.out) if args.out else Path("results") / args.study, args.study)
@@ -137,6 +148,11 @@ def handle(args: argparse.Namespace) -> int:
             out, args.quick, args.workers, args.backend, args.scheduler, args.report_only
         )
         sys.stdout.write(f"wrote {out}/: {', '.join(files)}\n")
+        if docs is not None:
+            from marsbullet.report.validation import write_docs
+
+            parts = write_docs(out, Path(docs))
+            sys.stdout.write(f"rewrote {docs}: {', '.join(parts) or 'no block of ' + out.name}\n")
         return 0
     if args.study == "anomaly":
         from marsbullet.studies.anomaly import reproduce_figs

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import math
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -13,12 +14,13 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from marsbullet.report.verdicts import Verdict, grid_alone
+from marsbullet.report.verdicts import Component
 
 BODY_COLOURS = {"grid": "#1f77b4", "physics": "#d62728"}
 VERDICT_COLOURS = {
     "holds": "#2ca02c",
     "weakens": "#ff7f0e",
+    "vanishes": "#9467bd",
     "reverses": "#d62728",
     "inconclusive": "#7f7f7f",
 }
@@ -127,53 +129,143 @@ def rovers_markdown(summary: Mapping[str, Any], losses: Sequence[Mapping[str, An
     return "\n".join(text)
 
 
-def effects_figure(verdicts: Sequence[Verdict], path: Path) -> None:
-    """Each finding's effect on both bodies side by side (95 % bootstrap intervals); the
-    panel title carries the verdict in its colour and what the grid shows on its own (the
-    verdict is agreement with the grid, not with the paper). Each verdict names its two sides:
-    terrain rows (T*) compare two radio models instead of the two bodies."""
-    n = len(verdicts)
+def effects_figure(components: Sequence[Component], path: Path) -> None:
+    """Per finding (one panel) and component (x), both sides' relative effects (effect / the
+    side's own baseline, the scale the verdicts are decided on) with 95 % t intervals, the
+    equivalence band +-margin shaded, and each component's verdict above it in its colour."""
+    by: dict[str, list[Component]] = {}
+    for c in components:
+        by.setdefault(c.finding, []).append(c)
+    n = len(by)
     if n == 0:
         return
     cols = min(4, n)
     rows = int(np.ceil(n / cols))
-    fig, axes = plt.subplots(rows, cols, figsize=(3.4 * cols, 3.0 * rows), squeeze=False)
+    fig, axes = plt.subplots(rows, cols, figsize=(3.9 * cols, 3.3 * rows), squeeze=False)
     for ax in axes.ravel()[n:]:
         ax.axis("off")
-    for ax, v in zip(axes.ravel(), verdicts, strict=False):
-        vals = [v.grid_effect, v.physics_effect]
-        lo = [v.grid_ci_low, v.physics_ci_low]
-        hi = [v.grid_ci_high, v.physics_ci_high]
-        err = np.array(
-            [
-                [max(0.0, a - b) for a, b in zip(vals, lo, strict=True)],
-                [max(0.0, b - a) for a, b in zip(vals, hi, strict=True)],
-            ]
-        )
-        ax.bar(
-            [0, 1],
-            vals,
-            yerr=err,
-            capsize=5,
-            color=[BODY_COLOURS["grid"], BODY_COLOURS["physics"]],
-            alpha=0.85,
-        )
+    for ax, (finding, cs) in zip(axes.ravel(), by.items(), strict=False):
+        margin = cs[0].margin
+        ax.axhspan(-margin, margin, color="#dddddd", zorder=0)
         ax.axhline(0.0, color="black", lw=0.8)
-        ax.set_xticks([0, 1], v.labels, fontsize=9)
-        ax.set_title(
-            f"{v.finding}: {v.verdict}\n({v.labels[0]}: {grid_alone(v)})",
-            fontsize=9,
-            color=VERDICT_COLOURS.get(v.verdict, "black"),
-        )
+        for i, c in enumerate(cs):
+            for k, (s, colour) in enumerate(
+                ((c.grid, BODY_COLOURS["grid"]), (c.physics, BODY_COLOURS["physics"]))
+            ):
+                x = i + (k - 0.5) * 0.3
+                if not math.isfinite(s.relative):
+                    continue
+                lo, hi = s.rel_low, s.rel_high
+                if math.isfinite(lo) and math.isfinite(hi):
+                    ax.errorbar(
+                        x, s.relative, yerr=[[s.relative - lo], [hi - s.relative]],
+                        fmt="o", color=colour, capsize=3, ms=4,
+                    )  # fmt: skip
+                else:  # one seed: no interval
+                    ax.plot(x, s.relative, "o", mfc="white", color=colour, ms=4)
+            ax.annotate(
+                f"{c.verdict}\nn={c.n}",
+                (i, 1.0),
+                xycoords=("data", "axes fraction"),
+                ha="center",
+                va="bottom",
+                fontsize=7,
+                color=VERDICT_COLOURS.get(c.verdict, "black"),
+            )
+        ax.set_xticks(range(len(cs)), [c.component.split("=")[-1] for c in cs], fontsize=8)
+        ax.set_xlim(-0.6, len(cs) - 0.4)
+        kind = cs[0].component.split("=")[0]
+        ax.set_xlabel(kind if kind != cs[0].component else "", fontsize=8)
+        ax.set_title(f"{finding}", fontsize=9, pad=22)
         ax.tick_params(axis="y", labelsize=8)
         ax.grid(axis="y", alpha=0.3)
+    handles = [
+        plt.Line2D([], [], marker="o", ls="", color=BODY_COLOURS["grid"], label="reference side"),
+        plt.Line2D([], [], marker="o", ls="", color=BODY_COLOURS["physics"], label="physics"),
+        plt.Rectangle((0, 0), 1, 1, color="#dddddd", label="± margin (equivalent to 0)"),
+    ]
+    fig.legend(handles=handles, loc="lower center", ncol=3, fontsize=8, frameon=False)
     fig.suptitle(
-        "Effect in the paper's direction (> 0 = the finding), 95 % bootstrap CI over paired seeds",
+        "Relative effect (effect / the side's own baseline; > 0 = the paper's direction), "
+        "95 % t intervals over paired seeds; verdict (Holm) above each component",
         fontsize=10,
     )
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0.04, 1, 0.97))
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+def _num(v: Any, digits: int = 3) -> str:
+    try:
+        f = float(v)
+    except (TypeError, ValueError):
+        return str(v)
+    return "–" if not math.isfinite(f) else f"{f:.{digits}g}"
+
+
+def findings_markdown(
+    findings: Sequence[Mapping[str, Any]], old: Mapping[str, str] | None = None
+) -> str:
+    """One row per finding: the plan's verdict (components' common one, or mixed), the
+    reference side's own, the runs used, and the verdict of the rule until issue 21."""
+    old = old or {}
+    head = ["finding", "verdict (plan)", "reference alone", "seeds per component", "runs used"]
+    head += ["verdict until issue 21"] if old else []
+    body = []
+    for f in findings:
+        verdict = f"**{f['verdict']}**"
+        if not int(f["runs_used"]):  # rule 5 (fewer than 2 seeds), said plainly
+            verdict = "no per-seed data (inconclusive)"
+        cells = [
+            str(f["finding"]),
+            verdict,
+            str(f["grid_verdict"]),
+            str(f["n_seeds"]),
+            f"{f['runs_used']} of {f['runs_design']}",
+        ]
+        if old:
+            cells.append(_old_verdict(old, str(f["finding"])))
+        body.append(cells)
+    return markdown_table("### Findings: the analysis plan's verdicts", head, body)
+
+
+def _old_verdict(old: Mapping[str, str], finding: str) -> str:
+    if finding in old:
+        return old[finding]
+    hits = [v for k, v in old.items() if k.split(" ")[0] == finding]  # "T1 fewer moves..."
+    return hits[0] if hits else "–"
+
+
+def completion_markdown(rows: Sequence[Mapping[str, Any]]) -> str:
+    """Completion probability (exact 95 % interval) and time to finish with stalled runs
+    censored, per sweep, configuration and side."""
+    if not rows:
+        return ""
+    head = ["sweep", "strategy", "robots", "side", "runs with a record / design", "completed"]
+    head += ["P(complete) [95 % CI]", "KM median steps", "restricted mean steps (τ)", "ends"]
+    body = []
+    for r in rows:
+        ran = int(r["ran"]) + int(r["failed"])
+        body.append(
+            [
+                str(r["sweep"]),
+                str(r["strategy"]),
+                str(r["robots"]),
+                str(r["side"]),
+                f"{ran} / {r['design_runs']}"
+                + (f" ({r['failed']} failed)" if int(r["failed"]) else ""),
+                f"{r['completed']}",
+                f"{_num(r['p_complete'], 2)} [{_num(r['p_low'], 2)}, {_num(r['p_high'], 2)}]",
+                _num(r["km_median_steps"], 5)
+                if _num(r["km_median_steps"]) != "–"
+                else ("not reached" if ran else "–"),
+                f"{_num(r['rmst_steps'], 5)} ({_num(r['tau_steps'], 5)})",
+                str(r["ends"]),
+            ]
+        )
+    return markdown_table(
+        "### Completion and time to finish (stalled runs censored at their last step)", head, body
+    )
 
 
 def _padded_mean(series: Sequence[Sequence[float]]) -> np.ndarray:
@@ -228,3 +320,134 @@ def unique_data_figure(
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+# ---------------------------------------------------------------------- generated docs
+DOCS_PARTS = ("findings", "components", "completion", "runs")
+
+
+def docs_marker(folder: str, part: str, end: bool = False) -> str:
+    """The comment around one generated block of docs/validation.md."""
+    return (
+        f"<!-- generated from experiments/validation/{folder} by `marsbullet reproduce "
+        f"validation --report-only --docs`: {part} {'end' if end else 'begin'} -->"
+    )
+
+
+def _read_csv(path: Path) -> list[dict[str, str]]:
+    if not path.is_file():
+        return []
+    with path.open() as fh:
+        return list(csv.DictReader(fh))
+
+
+def _old_rule(folder: Path) -> dict[str, str]:
+    old: dict[str, str] = {}
+    for name in ("verdicts_old_rule.csv", "terrain_verdicts_old_rule.csv"):
+        old.update({r["finding"]: r["verdict"] for r in _read_csv(folder / name)})
+    return old
+
+
+def _span(values: Sequence[float], digits: int = 3, unit: str = "") -> str:
+    v = [float(x) for x in values if x not in ("", None) and math.isfinite(float(x))]
+    if not v:
+        return "–"
+    lo, med, hi = np.min(v), np.median(v), np.max(v)
+    return f"{_num(lo, digits)}–{_num(hi, digits)}{unit} (median {_num(med, digits)}{unit})"
+
+
+def runs_markdown(folder: Path) -> str:
+    """The run figures of a reference folder, from its ``exploration_pairs.csv`` and
+    ``summary.json``: ends, per-run wall and simulated time, physics / grid ratios."""
+    import json
+
+    pairs = _read_csv(folder / "exploration_pairs.csv")
+    summary = json.loads((folder / "summary.json").read_text())
+    d = summary["design"]
+    ends: dict[str, int] = {}
+    for p in pairs:
+        ends[p["physics_termination"]] = ends.get(p["physics_termination"], 0) + 1
+    done = [
+        p
+        for p in pairs
+        if p["physics_termination"] == "completed" and p["grid_termination"] == "completed"
+    ]
+
+    def ratio(rows: Sequence[Mapping[str, str]], key: str) -> list[float]:
+        return [
+            float(p[f"physics_{key}"]) / float(p[f"grid_{key}"])
+            for p in rows
+            if float(p[f"grid_{key}"])
+        ]
+
+    speed = [
+        float(p["sim_time_s"]) / float(p["wall_s"])
+        for p in pairs
+        if p.get("sim_time_s") and p.get("wall_s") and float(p["wall_s"])
+    ]
+    runs_ok = summary.get("runs_ok", {})
+    lines = [
+        f"* design: exploration {d['explore_seeds']} seeds × robots "
+        f"{', '.join(map(str, d['explore_robots']))}; anomaly {d['anomaly_seeds']} seeds; "
+        f"terrain {d['terrain_seeds']} seeds × robots {', '.join(map(str, d['terrain_robots']))}"
+        f"; runs with a record: " + ", ".join(f"{k} {v}" for k, v in sorted(runs_ok.items())),
+        f"* exploration pairs (both bodies): {len(pairs)}; physics ends: "
+        + ", ".join(f"{v} {k}" for k, v in sorted(ends.items())),
+        f"* physics exploration run, wall time: {_span([p['wall_s'] for p in pairs], 3, ' s')}"
+        f"; simulated time: {_span([p['sim_time_s'] for p in pairs], 3, ' s')}; "
+        f"simulated / wall: {_span(speed, 3, '×')}",
+        f"* physics / grid moves per cell, per pair: {_span(ratio(pairs, 'moves_per_cell'))}; "
+        f"over the pairs both completed: {_span(ratio(done, 'moves_per_cell'))}",
+        f"* physics / grid steps to finish, pairs both completed: {_span(ratio(done, 'steps'))}",
+        f"* wall time of the `reproduce` that wrote the folder: {_num(summary.get('wall_s'), 4)} s"
+        + (" (report only: no runs)" if summary.get("report_only") else ""),
+    ]
+    if summary.get("physics_run_wall_s"):
+        w = summary["physics_run_wall_s"]
+        lines.append(
+            f"* every physics run of the study (all sweeps), wall time: median "
+            f"{_num(w.get('median'), 4)} s, max {_num(w.get('max'), 4)} s"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def docs_blocks(folder: Path) -> dict[str, str]:
+    """The generated blocks of docs/validation.md for one reference folder, from its
+    committed outputs (verdicts.csv, findings.csv, completion.csv, summary.json, ...)."""
+    from marsbullet.report.verdicts import components_markdown, from_row
+
+    comps = [from_row(r) for r in _read_csv(folder / "verdicts.csv")]
+    return {
+        "findings": findings_markdown(_read_csv(folder / "findings.csv"), _old_rule(folder)),
+        "components": components_markdown(comps, "Every component: both sides, 95 % t intervals"),
+        "completion": completion_markdown(_read_csv(folder / "completion.csv")),
+        "runs": runs_markdown(folder),
+    }
+
+
+def write_docs(folder: Path, page: Path) -> list[str]:
+    """Replace every block of ``page`` generated from ``folder`` (by its name); returns the
+    parts written. A page with none of them is left as it is."""
+    text = page.read_text(encoding="utf-8")
+    blocks = docs_blocks(folder)
+    done = []
+    for part, body in blocks.items():
+        begin, end = docs_marker(folder.name, part), docs_marker(folder.name, part, end=True)
+        if begin in text and end in text:
+            head, rest = text.split(begin, 1)
+            _, tail = rest.split(end, 1)
+            text = f"{head}{begin}\n{body}{end}{tail}"
+            done.append(part)
+    page.write_text(text, encoding="utf-8")
+    return done
+
+
+def docs_drift(folder: Path, page: Path) -> list[str]:
+    """The parts of ``page`` generated from ``folder`` that no longer match its outputs."""
+    text = page.read_text(encoding="utf-8")
+    bad = []
+    for part, body in docs_blocks(folder).items():
+        begin, end = docs_marker(folder.name, part), docs_marker(folder.name, part, end=True)
+        if begin in text and text.split(begin, 1)[1].split(end, 1)[0] != f"\n{body}":
+            bad.append(part)
+    return bad

@@ -1,180 +1,327 @@
 """Paired verdicts: does a finding seen on the grid body hold on the physics body?
 
-Each finding is measured per seed on both bodies as an *effect* signed so that a positive value
-is the direction the paper reports (e.g. base-station minus rendezvous moves per cell). A
-finding may have several components (e.g. one per robot count) — an ``(n_seeds, n_components)``
-array per body, paired by row (the same seed: same map, devils and start points) — and an
-aggregate over the components of the per-component means: ``min`` for "at every robot count",
-``mean`` otherwise.
+The rule is the analysis plan of docs/validation.md (constants: ``marsbullet.studies.plan``,
+passed in by the study; this module imports nothing of the simulation). Per *component* of a
+finding (one robot count, say), per seed and per side (grid, physics; or two radio models):
+the effect e, signed so that > 0 is the paper's direction, and the relative effect r = e / b,
+b the side's own baseline in that seed. Paired Student t tests on r:
 
-The rule (docs/validation.md), with percentile-bootstrap 95 % intervals over paired seeds
-(rows resampled together for both bodies, :data:`N_BOOT` resamples, a fixed generator):
+* direction: H0 mean(r_physics) = 0 (two-sided);
+* equivalence (TOST): H0 |mean(r_physics)| >= margin;
+* weakening: H0 mean(r_physics - r_grid) >= -margin.
 
-* G, P: the aggregate effect on grid and physics; D = P - G, its interval from the same
-  resamples. s = the sign of G when the grid's interval excludes 0, else +1 (the paper's
-  direction): the sign of an effect the grid cannot tell from 0 is noise, and a verdict must
-  not flip with it.
-* ``reverses``: P's interval excludes 0 with the sign -s;
-* ``weakens``: P's interval excludes 0 with the sign s, but D's interval excludes 0 with the
-  sign -s and |D| >= |G| / 2 (significantly, and substantially, smaller);
-* ``holds``: P's interval excludes 0 with the sign s otherwise;
-* ``inconclusive``: anything else (P's interval includes 0).
-
-The grid's own interval is reported beside it (``grid_ci_low``/``grid_ci_high``, and
-:func:`grid_alone`): a finding the grid itself does not show significantly is flagged there.
+Each question is Holm-adjusted across every component of the report (:func:`adjust`). The
+physics verdict is the first that applies: ``vanishes`` (equivalent to 0), ``reverses``
+(direction, r < 0), ``weakens`` (direction, r > 0, and weakening), ``holds`` (direction,
+r > 0), else ``inconclusive``; the grid side gets its own by the same rule without
+``weakens``. A finding's row (:func:`finding_rows`) is its components' common verdict, or
+``mixed`` listing them: components are never averaged into one test.
 """
 
 from __future__ import annotations
 
-import warnings
+import math
 from collections.abc import Sequence
-from dataclasses import dataclass
-from typing import Literal
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-N_BOOT = 2000
-LEVEL = 0.95
-VERDICTS = ("holds", "weakens", "reverses", "inconclusive")
+from marsbullet.report import inference
+
+VERDICTS = ("holds", "weakens", "vanishes", "reverses", "inconclusive")
 
 
 @dataclass(frozen=True)
-class Verdict:
+class Side:
+    """One side's effect of one component: absolute and relative, 95 % t intervals."""
+
+    effect: float
+    low: float
+    high: float
+    baseline: float  # mean over the seeds used
+    relative: float
+    rel_low: float
+    rel_high: float
+
+
+def _side(e: np.ndarray, b: np.ndarray, level: float) -> Side:
+    m, lo, hi = inference.t_interval(e, level)
+    rm, rlo, rhi = inference.t_interval(e / b, level)
+    return Side(m, lo, hi, float(np.mean(b)) if b.size else math.nan, rm, rlo, rhi)
+
+
+@dataclass(frozen=True)
+class Component:
+    """One component's paired result; the p-values raw until :func:`adjust` sets the
+    Holm-adjusted ones and the verdicts."""
+
     finding: str
-    grid_effect: float
-    physics_effect: float
-    paired_difference: float
-    ci_low: float  # of the paired difference
-    ci_high: float
-    physics_ci_low: float
-    physics_ci_high: float
-    grid_ci_low: float
-    grid_ci_high: float
-    n_seeds: int
-    verdict: str
-    description: str = ""
-    # what the two sides are (figures): the grid and physics bodies, or two radio models
-    labels: tuple[str, str] = ("grid", "physics")
+    component: str  # e.g. "robots=3", "strategy=base", "all"
+    labels: tuple[str, str]
+    n: int  # seeds used (complete on both sides)
+    runs_used: int
+    runs_design: int
+    left_out: str  # which runs were left out and why ("" when none)
+    margin: float
+    grid: Side
+    physics: Side
+    difference: float  # mean relative difference r_physics - r_grid
+    diff_low: float
+    diff_high: float
+    p_direction: float
+    p_equivalence: float
+    p_weakening: float
+    p_grid_direction: float
+    p_grid_equivalence: float
+    adjusted: dict[str, float] = field(default_factory=dict)
+    verdict: str = "inconclusive"
+    grid_verdict: str = "inconclusive"
 
     def row(self) -> dict[str, object]:
-        out: dict[str, object] = {"finding": self.finding}
-        for k in (
-            "grid_effect",
-            "physics_effect",
-            "paired_difference",
-            "ci_low",
-            "ci_high",
-        ):
-            out[k] = round(float(getattr(self, k)), 4)
-        out["verdict"] = self.verdict
-        for k in ("physics_ci_low", "physics_ci_high", "grid_ci_low", "grid_ci_high"):
-            out[k] = round(float(getattr(self, k)), 4)
-        out["n_seeds"] = self.n_seeds
-        out["description"] = self.description
+        out: dict[str, object] = {
+            "finding": self.finding,
+            "component": self.component,
+            "verdict": self.verdict,
+            "grid_verdict": self.grid_verdict,
+            "n_seeds": self.n,
+            "runs_used": self.runs_used,
+            "runs_design": self.runs_design,
+        }
+        for name, s in (("grid", self.grid), ("physics", self.physics)):
+            for k in ("effect", "low", "high", "baseline", "relative", "rel_low", "rel_high"):
+                out[f"{name}_{k}"] = _round(getattr(s, k))
+        out["rel_difference"] = _round(self.difference)
+        out["rel_diff_low"] = _round(self.diff_low)
+        out["rel_diff_high"] = _round(self.diff_high)
+        out["margin"] = self.margin
+        for k, v in self.adjusted.items():
+            out[f"p_{k}_holm"] = _round(v, 6)
+        out["labels"] = " / ".join(self.labels)
+        out["left_out"] = self.left_out
         return out
 
 
-def _aggregate(values: np.ndarray, how: str) -> np.ndarray:
-    """(..., seeds, components) -> (...,): ``how`` over components of the means over seeds."""
-    with warnings.catch_warnings():  # a resample may draw only seeds missing a component
-        warnings.simplefilter("ignore", RuntimeWarning)
-        means = np.nanmean(values, axis=-2)
-    return means.min(axis=-1) if how == "min" else means.mean(axis=-1)
+def _round(v: float, digits: int = 4) -> float:
+    return round(float(v), digits) if v is not None and math.isfinite(v) else math.nan
 
 
-def _excludes_zero(lo: float, hi: float) -> int:
-    """+1 / -1 when the interval lies above / below 0, else 0."""
-    return 1 if lo > 0 else -1 if hi < 0 else 0
-
-
-def decide(
-    g: float,
-    ci_p: tuple[float, float],
-    d: float,
-    ci_d: tuple[float, float],
-    ci_g: tuple[float, float],
-) -> str:
-    """The verdict from the effects and intervals (module docstring)."""
-    s = _excludes_zero(*ci_g) or 1  # a grid effect indistinguishable from 0: the paper's sign
-    p_sign = _excludes_zero(*ci_p)
-    if p_sign == 0:
-        return "inconclusive"
-    if p_sign == -s:
-        return "reverses"
-    if _excludes_zero(*ci_d) == -s and abs(d) >= abs(g) / 2:
-        return "weakens"
-    return "holds"
-
-
-def paired_verdict(
+def component(
     finding: str,
-    grid: Sequence | np.ndarray,
-    physics: Sequence | np.ndarray,
-    how: Literal["mean", "min"] = "mean",
-    description: str = "",
-    seed: int = 0,
-    n_boot: int = N_BOOT,
+    name: str,
+    grid: tuple[Sequence[float], Sequence[float]],
+    physics: tuple[Sequence[float], Sequence[float]],
+    *,
+    margin: float,
+    level: float,
+    runs_used: int = 0,
+    runs_design: int = 0,
+    left_out: str = "",
     labels: tuple[str, str] = ("grid", "physics"),
-) -> Verdict:
-    """Bootstrap verdict for one finding; ``grid``/``physics``: (seeds,) or (seeds, components)
-    effects, row i of both from the same seed (``grid`` is the reference side, ``labels``
-    names both sides)."""
-    g = np.asarray(grid, dtype=float)
-    p = np.asarray(physics, dtype=float)
-    g, p = (a.reshape(len(a), -1) for a in (g, p))
-    if g.shape != p.shape or len(g) < 2:
-        raise ValueError(f"need paired effects of >= 2 seeds, got {g.shape} and {p.shape}")
-    # paired: a value missing on one body (NaN, e.g. no finish time) is left out on both
-    missing = np.isnan(g) | np.isnan(p)
-    g, p = np.where(missing, np.nan, g), np.where(missing, np.nan, p)
-    keep = ~missing.all(axis=1)  # a seed with no value left on either body
-    g, p = g[keep], p[keep]
-    n = len(g)
-    rng = np.random.default_rng(seed)
-    idx = rng.integers(0, n, size=(n_boot, n))
-    gb, pb = _aggregate(g[idx], how), _aggregate(p[idx], how)
-    db = pb - gb
-    a = (1 - LEVEL) / 2
-    q = (100 * a, 100 * (1 - a))
-    G, P = float(_aggregate(g, how)), float(_aggregate(p, how))
-    D = P - G
-    ci_g = tuple(float(v) for v in np.nanpercentile(gb, q))
-    ci_p = tuple(float(v) for v in np.nanpercentile(pb, q))
-    ci_d = tuple(float(v) for v in np.nanpercentile(db, q))
-    return Verdict(
+) -> Component:
+    """One component from its paired per-seed (effects, baselines) on both sides; row i of
+    every array is the same seed, already complete on both sides (the caller leaves out and
+    names the seeds that are not)."""
+    ge, gb, pe, pb = (np.asarray(a, dtype=float).ravel() for a in (*grid, *physics))
+    if not ge.size == gb.size == pe.size == pb.size:
+        raise ValueError(f"{finding} {name}: the sides must pair seed by seed")
+    rg, rp = ge / gb, pe / pb
+    d, dlo, dhi = inference.t_interval(rp - rg, level)
+    return Component(
         finding,
-        G,
-        P,
-        D,
-        ci_d[0],
-        ci_d[1],
-        ci_p[0],
-        ci_p[1],
-        ci_g[0],
-        ci_g[1],
-        n,
-        decide(G, ci_p, D, ci_d, ci_g),
-        description,
+        name,
         labels,
+        int(ge.size),
+        runs_used,
+        runs_design,
+        left_out,
+        margin,
+        _side(ge, gb, level),
+        _side(pe, pb, level),
+        d,
+        dlo,
+        dhi,
+        inference.p_two_sided(rp),
+        inference.p_equivalent(rp, margin),
+        inference.p_below(rp - rg, -margin),
+        inference.p_two_sided(rg),
+        inference.p_equivalent(rg, margin),
     )
 
 
-def grid_alone(v: Verdict) -> str:
-    """What the grid (the reference side) shows on its own, by its own 95 % interval: the
-    verdict only says whether physics agrees with it, not whether the paper is reproduced."""
-    if v.grid_ci_low > 0:
-        return "the paper's finding"
-    if v.grid_ci_high < 0:
-        return "the opposite"
-    return "not significant"
+def decide(relative: float, direction: bool, equivalent: bool, weaker: bool | None = None) -> str:
+    """The verdict from the adjusted decisions (``weaker`` None: the grid side's own rule)."""
+    if equivalent:
+        return "vanishes"
+    if direction and relative < 0:
+        return "reverses"
+    if direction and relative > 0:
+        return "weakens" if weaker else "holds"
+    return "inconclusive"
 
 
-def verdicts_markdown(verdicts: Sequence[Verdict], title: str = "Paired verdicts") -> str:
-    cols = ["finding", "grid_effect", "physics_effect", "paired_difference", "ci_low"]
-    cols += ["ci_high", "verdict", "grid alone", "n_seeds", "description"]
-    lines = [f"### {title}", "", "| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
-    for v in verdicts:
-        r = {**v.row(), "grid alone": grid_alone(v)}
-        cells = [f"{r[c]:.3g}" if isinstance(r[c], float) else str(r[c]) for c in cols]
+QUESTIONS = ("direction", "equivalence", "weakening", "grid_direction", "grid_equivalence")
+
+
+def adjust(components: Sequence[Component], alpha: float) -> list[Component]:
+    """Holm across all ``components`` (one report), each question its own family; returns
+    the components with adjusted p-values and verdicts."""
+    if not components:
+        return []
+    adj = {q: inference.holm([getattr(c, f"p_{q}") for c in components]) for q in QUESTIONS}
+    out = []
+    for i, c in enumerate(components):
+        a = {q: adj[q][i] for q in QUESTIONS}
+        out.append(
+            replace(
+                c,
+                adjusted=a,
+                verdict=decide(
+                    c.physics.relative,
+                    a["direction"] < alpha,
+                    a["equivalence"] < alpha,
+                    a["weakening"] < alpha,
+                ),
+                grid_verdict=decide(
+                    c.grid.relative, a["grid_direction"] < alpha, a["grid_equivalence"] < alpha
+                ),
+            )
+        )
+    return out
+
+
+def _summary(verdicts: Sequence[tuple[str, str]]) -> str:
+    """The common verdict, or ``mixed: holds (robots 2-5), inconclusive (robots 1)``."""
+    by: dict[str, list[str]] = {}
+    for c, v in verdicts:
+        by.setdefault(v, []).append(c)
+    if len(by) == 1:
+        return next(iter(by))
+    parts = []
+    for v, cs in by.items():
+        kind = cs[0].split("=")[0]
+        values = [c.split("=")[-1] for c in cs]
+        if all(x.isdigit() for x in values) and len(values) > 2:
+            nums = sorted(int(x) for x in values)
+            if nums == list(range(nums[0], nums[-1] + 1)):
+                values = [f"{nums[0]}-{nums[-1]}"]
+        parts.append(f"{v} ({kind} {', '.join(values)})")
+    return "mixed: " + ", ".join(parts)
+
+
+def finding_rows(components: Sequence[Component], over: dict[str, str]) -> list[dict]:
+    """One row per finding: its components' common verdict or ``mixed`` (listed); the
+    aggregate effect (``over``: every -> min, mean -> mean over components) only when every
+    component's effect has one sign on both sides — otherwise none: never averaged."""
+    by: dict[str, list[Component]] = {}
+    for c in components:
+        by.setdefault(c.finding, []).append(c)
+    rows = []
+    for finding, cs in by.items():
+        signs = {np.sign(c.grid.effect) for c in cs} | {np.sign(c.physics.effect) for c in cs}
+        agree = len(signs) == 1 and all(math.isfinite(c.physics.effect) for c in cs)
+        how = over.get(finding, "mean")
+        agg = min if how == "every" else (lambda v: float(np.mean(v)))
+        rows.append(
+            {
+                "finding": finding,
+                "verdict": _summary([(c.component, c.verdict) for c in cs]),
+                "grid_verdict": _summary([(c.component, c.grid_verdict) for c in cs]),
+                "components": len(cs),
+                "n_seeds": ", ".join(f"{c.component}: {c.n}" for c in cs),
+                "runs_used": sum(c.runs_used for c in cs),
+                "runs_design": sum(c.runs_design for c in cs),
+                "over": how,
+                "grid_effect": _round(agg([c.grid.effect for c in cs])) if agree else math.nan,
+                "physics_effect": (
+                    _round(agg([c.physics.effect for c in cs])) if agree else math.nan
+                ),
+                "left_out": "; ".join(f"{c.component}: {c.left_out}" for c in cs if c.left_out),
+            }
+        )
+    return rows
+
+
+def _fmt(v: float, digits: int = 3) -> str:
+    """3 significant digits, thousands written out (2,724 rather than 2.72e+03)."""
+    if v is None or not math.isfinite(v):
+        return "–"
+    return f"{v:,.0f}" if abs(v) >= 10**digits else f"{v:.{digits}g}"
+
+
+def _ci(lo: float, hi: float, digits: int = 3) -> str:
+    if not (math.isfinite(lo) and math.isfinite(hi)):
+        return ""
+    return f"[{_fmt(lo, digits)}, {_fmt(hi, digits)}]"
+
+
+def components_markdown(components: Sequence[Component], title: str) -> str:
+    """Every component: both sides' effects (absolute and relative, 95 % t intervals), the
+    relative difference, the verdicts and the seeds used."""
+    head = [
+        "finding",
+        "component",
+        "sides",
+        "n",
+        "reference effect [95 % CI]",
+        "relative",
+        "physics effect [95 % CI]",
+        "relative",
+        "difference (relative)",
+        "reference alone",
+        "verdict",
+    ]
+    lines = [f"### {title}", "", "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for c in components:
+        g, p = c.grid, c.physics
+        cells = [
+            c.finding,
+            c.component,
+            " / ".join(c.labels),
+            f"{c.n} ({c.runs_used} of {c.runs_design} runs)",
+            f"{_fmt(g.effect)} {_ci(g.low, g.high)}",
+            f"{_fmt(g.relative, 2)} {_ci(g.rel_low, g.rel_high, 2)}",
+            f"{_fmt(p.effect)} {_ci(p.low, p.high)}",
+            f"{_fmt(p.relative, 2)} {_ci(p.rel_low, p.rel_high, 2)}",
+            f"{_fmt(c.difference, 2)} {_ci(c.diff_low, c.diff_high, 2)}",
+            c.grid_verdict,
+            f"**{c.verdict}**",
+        ]
         lines.append("| " + " | ".join(cells) + " |")
+    left = [c for c in components if c.left_out]
+    if left:
+        lines += ["", "Left out (on both sides of the pair):", ""]
+        lines += [f"* {c.finding} {c.component}: {c.left_out}" for c in left]
     return "\n".join(lines) + "\n"
+
+
+def from_row(row: dict[str, str]) -> Component:
+    """A component back from its ``verdicts.csv`` row (the docs are generated from the CSV)."""
+
+    def f(key: str) -> float:
+        v = row.get(key, "")
+        return math.nan if v in ("", None) else float(v)
+
+    def side(name: str) -> Side:
+        keys = ("effect", "low", "high", "baseline", "relative", "rel_low", "rel_high")
+        return Side(*(f(f"{name}_{k}") for k in keys))
+
+    adjusted = {q: f(f"p_{q}_holm") for q in QUESTIONS if f"p_{q}_holm" in row}
+    return Component(
+        row["finding"],
+        row["component"],
+        tuple(row["labels"].split(" / ")),  # type: ignore[arg-type]
+        int(row["n_seeds"]),
+        int(row["runs_used"]),
+        int(row["runs_design"]),
+        row["left_out"],
+        f("margin"),
+        side("grid"),
+        side("physics"),
+        f("rel_difference"),
+        f("rel_diff_low"),
+        f("rel_diff_high"),
+        *(adjusted.get(q, math.nan) for q in QUESTIONS),
+        adjusted=adjusted,
+        verdict=row["verdict"],
+        grid_verdict=row["grid_verdict"],
+    )

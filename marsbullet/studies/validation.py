@@ -11,8 +11,9 @@ Three sweeps through the resumable sweep runner (local processes or Dask), one s
   both strategies -> the terrain-and-communication table and its paired verdicts.
 
 ``--quick`` runs the same pipeline on small maps written to ``DIR/maps/`` with 3 seeds; the
-full design (:func:`design`) is what ``docs/validation.md`` describes. Verdicts follow
-:mod:`marsbullet.report.verdicts`.
+full design (:func:`design`) is what ``docs/validation.md`` describes. The analysis follows its
+plan (:mod:`marsbullet.studies.plan`): per-seed effects per component
+(:mod:`marsbullet.studies.validation_effects`), verdicts by :mod:`marsbullet.report.verdicts`.
 """
 
 from __future__ import annotations
@@ -22,7 +23,6 @@ import math
 import sys
 import time
 from collections import Counter, defaultdict
-from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -31,10 +31,11 @@ import numpy as np
 
 from marsbullet.report import validation as report
 from marsbullet.report.anomaly import figure_4_5
-from marsbullet.report.verdicts import Verdict, paired_verdict, verdicts_markdown
+from marsbullet.report.verdicts import adjust, components_markdown, finding_rows
+from marsbullet.studies import plan
+from marsbullet.studies import validation_effects as effects
 
 CONNECTION_MAX = 400.0  # the paper's maximum connectionTime (missions.exploration)
-EARLY_STEPS = 3  # F6: "early in a run" = the first three brain steps
 
 
 @dataclass(frozen=True)
@@ -46,12 +47,12 @@ class Design:
     explore_robots: tuple[int, ...]
     explore_seeds: int
     anomaly_maps: dict[str, str]  # label -> map spec
-    anomaly_robots: tuple[int, ...] = (2, 5)
-    anomaly_seeds: int = 10
+    anomaly_robots: tuple[int, ...] = plan.ROBOTS["anomaly"]
+    anomaly_seeds: int = plan.SEEDS["anomaly"]
     anomaly_steps: int = 100
     terrain_map: str = "rugged"
-    terrain_robots: tuple[int, ...] = (3, 5)
-    terrain_seeds: int = 5
+    terrain_robots: tuple[int, ...] = plan.ROBOTS["terrain"]
+    terrain_seeds: int = plan.SEEDS["terrain"]
     timeout: float = 3600.0  # [s] per run: a stalled physics run fails, the study goes on
     # the paper's max; --quick scales it down with the map so robots still exchange data
     connection_time: float = CONNECTION_MAX
@@ -59,26 +60,28 @@ class Design:
 
 
 def design(quick: bool, out: Path) -> Design:
+    """The full or quick design; seeds and robot counts from the analysis plan."""
     if not quick:
         return Design(
             quick=False,
             explore_map="rugged",
-            explore_robots=(1, 2, 3, 4, 5),
-            explore_seeds=5,
+            explore_robots=plan.ROBOTS["exploration"],
+            explore_seeds=plan.SEEDS["exploration"],
             anomaly_maps={"flat": "flat", "rugged": "rugged"},
         )
     maps = write_quick_maps(out / "maps")
     return Design(
         quick=True,
         explore_map=maps["explore"],
-        explore_robots=(1, 3),
-        explore_seeds=3,
+        explore_robots=plan.QUICK_ROBOTS["exploration"],
+        explore_seeds=plan.QUICK_SEEDS,
         anomaly_maps={"flat": maps["flat"], "rugged": maps["rugged"]},
-        anomaly_seeds=3,
+        anomaly_robots=plan.QUICK_ROBOTS["anomaly"],
+        anomaly_seeds=plan.QUICK_SEEDS,
         anomaly_steps=50,
         terrain_map=maps["explore"],
-        terrain_robots=(3,),
-        terrain_seeds=3,
+        terrain_robots=plan.QUICK_ROBOTS["terrain"],
+        terrain_seeds=plan.QUICK_SEEDS,
         timeout=900.0,
         connection_time=40.0,
     )
@@ -134,7 +137,7 @@ TERRAIN_CASES = (
     (False, "rendezvous"),
     ("data", "rendezvous"),
 )
-RADIO_LABELS = {True: "line of sight", "data": "line of sight, data link only", False: "range only"}
+RADIO_LABELS = effects.RADIO_LABELS
 
 
 def sweep_texts(d: Design) -> dict[str, str]:
@@ -208,7 +211,7 @@ def run_sweeps(
     return out_records
 
 
-# ---------------------------------------------------------------------- effects per seed
+# ---------------------------------------------------------------------- tables of runs
 def _p(rec: dict[str, Any], key: str) -> Any:
     return rec["params"][key]
 
@@ -224,152 +227,6 @@ def _mean_unique(rec: dict[str, Any]) -> float:
 def _peak_unique(rec: dict[str, Any]) -> float:
     peaks = rec.get("series", {}).get("max_unique_data") or [np.nan]
     return float(np.max(peaks))
-
-
-def _if_finished(metric: Callable[[dict[str, Any]], float]) -> Callable[[dict[str, Any]], float]:
-    """A run that did not finish the mission (every rover lost or stranded) has no finish time,
-    and its moves per cell and unique data cover only the start of the map: NaN, so the verdicts
-    leave that pair out on both bodies."""
-    return lambda r: metric(r) if r["completed"] else math.nan
-
-
-EXPLORE_METRICS = {
-    "moves_per_cell": _if_finished(lambda r: float(r["movement_per_cell"])),
-    "steps": _if_finished(lambda r: float(r["steps"])),
-    "mean_unique": _if_finished(_mean_unique),
-    "peak_unique": _if_finished(_peak_unique),
-}
-
-
-def _complete_seeds(idx: dict[tuple, dict], combos: list[tuple]) -> list[int]:
-    """Seeds present for every key combination in ``combos`` (complete pairs)."""
-    seeds = {k[-1] for k in idx}
-    return sorted(s for s in seeds if all((*c, s) in idx for c in combos))
-
-
-def _paired_seeds(idx: dict[tuple, dict], bodies: tuple, rest: list[tuple]) -> list[int]:
-    """Seeds present for every body and every other key combination (complete pairs)."""
-    return _complete_seeds(idx, [(b, *r) for b in bodies for r in rest])
-
-
-def exploration_verdicts(records: list[dict[str, Any]], robots: tuple[int, ...]) -> list[Verdict]:
-    idx = _index(records, "body", "strategy", "robots")
-    bodies = ("grid", "physics")
-    combos = [(s, n) for s in ("base", "rendezvous") for n in robots]
-    seeds = _paired_seeds(idx, bodies, combos)
-    if len(seeds) < 2:
-        return []
-    multi = [n for n in robots if n >= 2] or list(robots)
-
-    def m(body, strategy, n, metric):
-        return np.array([EXPLORE_METRICS[metric](idx[(body, strategy, n, s)]) for s in seeds])
-
-    def diff(body, metric, counts):  # base minus rendezvous, one column per robot count
-        return np.column_stack(
-            [m(body, "base", n, metric) - m(body, "rendezvous", n, metric) for n in counts]
-        )
-
-    def fall(body):  # fewest minus most robots, one column per strategy
-        lo, hi = min(robots), max(robots)
-        return np.column_stack(
-            [
-                m(body, s, lo, "moves_per_cell") - m(body, s, hi, "moves_per_cell")
-                for s in ("base", "rendezvous")
-            ]
-        )
-
-    out = [
-        paired_verdict(
-            "F1",
-            diff("grid", "moves_per_cell", robots),
-            diff("physics", "moves_per_cell", robots),
-            how="min",
-            description="base minus rendezvous moves per cell, smallest over robot counts",
-        ),
-        paired_verdict(
-            "F2",
-            fall("grid"),
-            fall("physics"),
-            how="min",
-            description=f"moves per cell with {min(robots)} minus {max(robots)} "
-            "robots, smaller of the two strategies",
-        ),
-        paired_verdict(
-            "F3",
-            diff("grid", "steps", robots),
-            diff("physics", "steps", robots),
-            description="base minus rendezvous steps to finish, mean over robot counts",
-        ),
-        paired_verdict(
-            "F4",
-            diff("grid", "mean_unique", multi),
-            diff("physics", "mean_unique", multi),
-            description="base minus rendezvous time-mean unique data per robot, "
-            "mean over counts >= 2",
-        ),
-    ]
-    return out
-
-
-def _error_curve(rec: dict[str, Any]) -> np.ndarray:
-    return np.array([np.nan if v is None else v for v in rec["distance_error"]], dtype=float)
-
-
-def anomaly_verdicts(
-    records: list[dict[str, Any]], maps: dict[str, str], robots: tuple[int, ...]
-) -> list[Verdict]:
-    idx = _index(records, "body", "map", "robots", "share")
-    bodies = ("grid", "physics")
-    out = []
-    lo, hi = min(robots), max(robots)
-    for label, spec in maps.items():
-        combos = [(spec, n, sh) for n in robots for sh in (True, False)]
-        seeds = _paired_seeds(idx, bodies, combos)
-        if len(seeds) < 2:
-            continue
-
-        def curve(body, n, share, seeds=seeds, spec=spec):
-            return [_error_curve(idx[(body, spec, n, share, s)]) for s in seeds]
-
-        def auc(body, n, share):  # mean error over the run: faster convergence lowers it
-            return np.array([np.nanmean(c) for c in curve(body, n, share)])
-
-        def early(body, n, share):
-            return np.array([np.nanmean(c[:EARLY_STEPS]) for c in curve(body, n, share)])
-
-        def benefit(body, n):
-            return auc(body, n, False) - auc(body, n, True)
-
-        def f5(body):
-            return np.column_stack([benefit(body, n) for n in robots])
-
-        def f6(body):
-            return np.column_stack([early(body, n, True) - early(body, n, False) for n in robots])
-
-        out += [
-            paired_verdict(
-                f"F5 ({label})",
-                f5("grid"),
-                f5("physics"),
-                how="min",
-                description="not-shared minus shared mean distance error over the "
-                "run [m], smaller over robot counts",
-            ),
-            paired_verdict(
-                f"F6 ({label})",
-                f6("grid"),
-                f6("physics"),
-                description=f"shared minus not-shared mean error over the first "
-                f"{EARLY_STEPS} steps [m], mean over robot counts",
-            ),
-            paired_verdict(
-                f"F7 ({label})",
-                benefit("grid", hi) - benefit("grid", lo),
-                benefit("physics", hi) - benefit("physics", lo),
-                description=f"sharing benefit (F5) with {hi} minus {lo} robots [m]",
-            ),
-        ]
-    return out
 
 
 def terrain_rows(records: list[dict[str, Any]]) -> list[dict[str, Any]]:
@@ -405,61 +262,6 @@ def terrain_rows(records: list[dict[str, Any]]) -> list[dict[str, Any]]:
             row[f"{name}_sd"] = round(float(vals.std()), 3) if vals.size else math.nan
         rows.append(row)
     return rows
-
-
-def terrain_verdicts(records: list[dict[str, Any]], robots: tuple[int, ...]) -> list[Verdict]:
-    """The paper's ranking (rendezvous better), paired by seed: T1-T3 with range-only radios
-    (in the ``grid_*`` columns) vs radios that need line of sight (``physics_*``); T4 is T3
-    with only the data link needing line of sight (requests by range alone) on the left."""
-    idx = _index(records, "radio_line_of_sight", "strategy", "robots")
-
-    def seeds_with(*cases: tuple[Any, str]) -> list[int]:
-        return _complete_seeds(idx, [(*c, n) for c in cases for n in robots])
-
-    def diff(seeds, metric, rendezvous_radios, base_radios=None):
-        base_radios = rendezvous_radios if base_radios is None else base_radios
-        return np.column_stack(
-            [
-                [
-                    EXPLORE_METRICS[metric](idx[(base_radios, "base", n, s)])
-                    - EXPLORE_METRICS[metric](idx[(rendezvous_radios, "rendezvous", n, s)])
-                    for s in seeds
-                ]
-                for n in robots
-            ]
-        )
-
-    out = []
-    seeds = seeds_with(*((los, st) for los in (False, True) for st in ("base", "rendezvous")))
-    if len(seeds) >= 2:
-        out += [
-            paired_verdict(
-                finding,
-                diff(seeds, metric, False),
-                diff(seeds, metric, True),
-                how=how,
-                description=f"base minus rendezvous {what} over counts",
-                labels=("range only", "line of sight"),
-            )
-            for finding, metric, how, what in (
-                ("T1 fewer moves per cell", "moves_per_cell", "min", "moves per cell, smallest"),
-                ("T2 finishes sooner", "steps", "mean", "steps, mean"),
-                ("T3 less data at risk", "mean_unique", "mean", "time-mean unique data, mean"),
-            )
-        ]
-    seeds = seeds_with((True, "base"), (True, "rendezvous"), ("data", "rendezvous"))
-    if len(seeds) >= 2:
-        out.append(
-            paired_verdict(
-                "T4 less data at risk (requests by range)",
-                diff(seeds, "mean_unique", "data", base_radios=True),
-                diff(seeds, "mean_unique", True),
-                description="T3 with requests needing range only (left) vs line of sight "
-                "(right); the data link needs line of sight on both",
-                labels=("requests by range", "line of sight"),
-            )
-        )
-    return out
 
 
 def exploration_pairs(records: list[dict[str, Any]]) -> list[dict[str, Any]]:
@@ -553,6 +355,101 @@ def _ratio(a: float | None, b: float) -> float | None:
 
 
 # ---------------------------------------------------------------------- the whole study
+OLD_RULE = {
+    "verdicts.csv": "verdicts_old_rule.csv",
+    "terrain_verdicts.csv": "terrain_verdicts_old_rule.csv",
+}
+
+
+def keep_old_rule(out: Path) -> None:
+    """Verdicts an earlier version wrote by the percentile-bootstrap rule are kept beside the
+    new ones (``*_old_rule.csv``) the first time the plan's verdicts are written over them."""
+    for name, old in OLD_RULE.items():
+        path = out / name
+        if path.is_file() and "paired_difference" in path.read_text().split("\n", 1)[0]:
+            if not (out / old).exists():
+                path.rename(out / old)
+            else:
+                path.unlink()
+
+
+def old_verdicts(out: Path) -> dict[str, str]:
+    """finding -> verdict by the rule until issue 21 (empty when none were kept)."""
+    import csv
+
+    found = {}
+    for old in OLD_RULE.values():
+        if (out / old).is_file():
+            with (out / old).open() as fh:
+                found.update({r["finding"]: r["verdict"] for r in csv.DictReader(fh)})
+    return found
+
+
+def analyse(d: Design, rows: list[dict[str, Any]]) -> tuple[list, list[dict], list[dict]]:
+    """(components with Holm-adjusted verdicts, one row per finding, completion rows)."""
+    comps = adjust(effects.components(d, rows), plan.ALPHA)
+    over = {c.finding: plan.finding(c.finding).over for c in comps}
+    return comps, finding_rows(comps, over), effects.completion(rows)
+
+
+def write_analysis(out: Path, d: Design, rows: list[dict[str, Any]]) -> tuple[list[str], str]:
+    """The plan's outputs: runs.csv, verdicts.csv (per component), findings.csv,
+    completion.csv, effects.png and analysis.md; returns (files, the Markdown)."""
+    keep_old_rule(out)
+    comps, findings, completion = analyse(d, rows)
+    effects.write_runs(rows, out / "runs.csv")
+    report.write_csv([c.row() for c in comps], out / "verdicts.csv")
+    report.write_csv(findings, out / "findings.csv")
+    report.write_csv(completion, out / "completion.csv")
+    report.effects_figure(comps, out / "effects.png")
+    md = "\n".join(
+        [
+            report.findings_markdown(findings, old_verdicts(out)),
+            components_markdown(comps, "Every component: both sides, 95 % t intervals"),
+            report.completion_markdown(completion),
+        ]
+    )
+    (out / "analysis.md").write_text(md)
+    files = ["runs.csv", "verdicts.csv", "findings.csv", "completion.csv", "effects.png"]
+    return [*files, "analysis.md"], md
+
+
+def restate(out: Path, d: Design) -> list[str]:
+    """``--report-only`` on a reference folder without its stores: the plan's analysis from
+    the committed outputs (``runs.csv``, or an older folder's ``exploration_pairs.csv``); the
+    folder's other tables and figures, which need the raw records, stay as they are."""
+    out.mkdir(parents=True, exist_ok=True)
+    d = effects.design_of(d, out)
+    rows = effects.rows_from_outputs(d, out)
+    files, _ = write_analysis(out, d, rows)
+    if (out / "verdicts.md").is_file():  # the older report: its verdict tables named as such
+        text = (out / "verdicts.md").read_text()
+        mark = " (the rule until issue 21, percentile bootstrap; the plan's verdicts: analysis.md)"
+        for title in (
+            "### Paper findings: grid vs physics",
+            "### Terrain and communication, physics body: radios needing line of sight (physics_*) "
+            "vs range-only radios (T1-T3) or a range-only request link (T4) (grid_*)",
+        ):
+            if title + "\n" in text:
+                text = text.replace(title + "\n", title + mark + "\n")
+        (out / "verdicts.md").write_text(text)
+    try:
+        summary = json.loads((out / "summary.json").read_text())
+    except (OSError, ValueError):
+        summary = {"design": _relative_paths(asdict(d), out), "report_only": True}
+    summary["runs_restated"] = {
+        s: sum(r["sweep"] == s and r["status"] == "ok" for r in rows)
+        for s in ("exploration", "anomaly", "terrain")
+    }
+    summary["restated_from_outputs"] = True
+    summary["verdicts"] = {f["finding"]: f["verdict"] for f in analyse(d, rows)[1]}
+    old = old_verdicts(out)
+    if old:
+        summary["verdicts_old_rule"] = old
+    (out / "summary.json").write_text(json.dumps(summary, indent=1, sort_keys=True) + "\n")
+    return [*files, "summary.json"]
+
+
 def reproduce(
     out: Path,
     quick: bool = False,
@@ -562,21 +459,18 @@ def reproduce(
     report_only: bool = False,
 ) -> list[str]:
     """Run (or resume) the study and write its tables and figures to ``out``;
-    ``report_only``: write them from the runs finished so far, running nothing (verdicts use
-    the seeds complete on both bodies)."""
+    ``report_only``: write them from the runs finished so far, running nothing (a folder
+    without stores: :func:`restate` from its committed outputs)."""
     out.mkdir(parents=True, exist_ok=True)
     d = design(quick, out)
+    if report_only and not (out / "stores").exists():
+        return restate(out, d)
     t0 = time.perf_counter()
     recs = run_sweeps(d, out, workers, backend, scheduler, run=not report_only)
     wall = time.perf_counter() - t0
-    files = []
+    rows = effects.design_rows(d, out)
+    files, analysis_md = write_analysis(out, d, rows)
 
-    verdicts = exploration_verdicts(recs["exploration"], d.explore_robots)
-    verdicts += anomaly_verdicts(recs["anomaly"], d.anomaly_maps, d.anomaly_robots)
-    terrain = terrain_verdicts(recs["terrain"], d.terrain_robots)
-    rows = [v.row() for v in verdicts]
-    report.write_csv(rows, out / "verdicts.csv")
-    report.write_csv([v.row() for v in terrain], out / "terrain_verdicts.csv")
     t_rows = terrain_rows(recs["terrain"])
     report.write_csv(t_rows, out / "terrain_comm.csv")
     pairs = exploration_pairs(recs["exploration"])
@@ -586,28 +480,13 @@ def reproduce(
     rovers = rover_summary(pairs, recs["exploration"])
     md = [
         f"# Paired validation: grid vs physics ({'quick' if quick else 'full'} design)\n",
-        verdicts_markdown(verdicts, "Paper findings: grid vs physics"),
+        analysis_md,
         report.pairs_markdown(pairs),
         report.rovers_markdown(rovers, losses),
         report.terrain_markdown(t_rows),
-        verdicts_markdown(
-            terrain,
-            "Terrain and communication, physics body: radios needing line of sight "
-            "(physics_*) vs range-only radios (T1-T3) or a range-only request link (T4) "
-            "(grid_*)",
-        ),
     ]
     (out / "verdicts.md").write_text("\n".join(md))
-    files += [
-        "verdicts.csv",
-        "verdicts.md",
-        "terrain_comm.csv",
-        "terrain_verdicts.csv",
-        "exploration_pairs.csv",
-        "lost_rovers.csv",
-    ]
-    report.effects_figure(verdicts + terrain, out / "effects.png")
-    files.append("effects.png")
+    files += ["verdicts.md", "terrain_comm.csv", "exploration_pairs.csv", "lost_rovers.csv"]
 
     series = defaultdict(list)
     paired = {(p["strategy"], p["robots"], p["seed"]) for p in pairs}  # seeds on both bodies
@@ -653,7 +532,11 @@ def reproduce(
             "median": round(float(np.median(physics_wall)), 2) if physics_wall else None,
             "max": round(float(np.max(physics_wall)), 2) if physics_wall else None,
         },
-        "verdicts": {v.finding: v.verdict for v in verdicts + terrain},
+        "verdicts": {f["finding"]: f["verdict"] for f in analyse(d, rows)[1]},
+        "runs": {
+            s: dict(Counter(r["status"] for r in rows if r["sweep"] == s))
+            for s in ("exploration", "anomaly", "terrain")
+        },
     }
     (out / "summary.json").write_text(json.dumps(summary, indent=1, sort_keys=True) + "\n")
     files.append("summary.json")

@@ -1,19 +1,24 @@
 """The validation study's sweeps parse for both designs, and the report stays simulation-free."""
 
 import ast
+import math
 from pathlib import Path
 
 import numpy as np
 import pytest
 
+from marsbullet.studies import plan
 from marsbullet.studies.validation import design, sweep_texts, terrain_rows
 from marsbullet.sweep import parse_sweep
 
 
 def test_full_and_quick_sweeps_parse_and_are_paired(tmp_path):
     full = {n: parse_sweep(t, n) for n, t in sweep_texts(design(False, tmp_path)).items()}
-    assert len(full["exploration"].tasks) == 2 * 2 * 5 * 5  # bodies x strategies x robots x seeds
-    assert len(full["anomaly"].tasks) == 2 * 2 * 2 * 2 * 10
+    seeds = plan.SEEDS  # the analysis plan's: 20 on every sweep
+    assert (
+        len(full["exploration"].tasks) == 2 * 2 * 5 * seeds["exploration"]
+    )  # bodies x strategies x robots x seeds
+    assert len(full["anomaly"].tasks) == 2 * 2 * 2 * 2 * seeds["anomaly"]
     quick = design(True, tmp_path)
     assert Path(quick.explore_map).exists() and Path(quick.anomaly_maps["flat"]).exists()
     for name, text in sweep_texts(quick).items():
@@ -54,54 +59,15 @@ def test_terrain_line_of_sight_runs_are_exploration_runs_in_one_store(tmp_path):
     terrain = sweeps["terrain"].tasks
     los = [t for t in terrain if t.params["radio_line_of_sight"] is True]
     assert STORE["terrain"] == "exploration"
-    # 2 robot counts x 5 seeds each: both links need sight, or neither (base and rendezvous),
+    # 2 robot counts x the seeds: both links need sight, or neither (base and rendezvous),
     # or only the data link (rendezvous: a base run never asks over the long-range link)
-    assert len(los) == 2 * 2 * 5 and len(terrain) == 5 * 2 * 5
+    k = plan.SEEDS["terrain"]
+    assert len(los) == 2 * 2 * k and len(terrain) == 5 * 2 * k
     assert all(t.key in explore for t in los)
     assert not any(t.key in explore for t in terrain if t.params["radio_line_of_sight"] is not True)
     data_only = [t for t in terrain if t.params["radio_line_of_sight"] == "data"]
-    assert {t.params["strategy"] for t in data_only} == {"rendezvous"} and len(data_only) == 10
-
-
-def _terrain_rec(radios, strategy, n, seed, unique):
-    return {
-        "params": {"radio_line_of_sight": radios, "strategy": strategy, "robots": n},
-        "seed": seed,
-        "completed": True,
-        "exchanges": 1,
-        "aborted_meetings": 0,
-        "movement_per_cell": 0.5,
-        "steps": 100,
-        "mean_unique_data": [unique],
-        "series": {"max_unique_data": [unique]},
-    }
-
-
-def test_t4_pairs_data_link_only_rendezvous_with_the_line_of_sight_base_runs():
-    from marsbullet.studies.validation import terrain_verdicts
-
-    # rendezvous holds less data than base when requests go by range (100 - 40 = +60), more
-    # when they need line of sight (100 - 300 = -200): T4 reverses. No range-only runs: no T1-3.
-    rng = np.random.default_rng(0)
-    recs = []
-    for s in range(6):
-        for n in (3, 5):
-            noise = rng.normal(0, 2, 3)
-            recs += [
-                _terrain_rec(True, "base", n, s, 100 + noise[0]),
-                _terrain_rec(True, "rendezvous", n, s, 300 + noise[1]),
-                _terrain_rec("data", "rendezvous", n, s, 40 + noise[2]),
-            ]
-    recs.append(_terrain_rec("data", "rendezvous", 3, 6, 40))  # seed 6 has no partners: out
-    (t4,) = terrain_verdicts(recs, (3, 5))
-    assert t4.finding.startswith("T4") and t4.n_seeds == 6
-    assert t4.grid_effect == pytest.approx(60, abs=3) and t4.physics_effect == pytest.approx(
-        -200, abs=3
-    )
-    assert t4.verdict == "reverses" and t4.labels == ("requests by range", "line of sight")
-    rows = terrain_rows(recs)
-    assert [r["radios"] for r in rows[:2]] == ["line of sight"] * 2
-    assert {r["radios"] for r in rows} == {"line of sight", "line of sight, data link only"}
+    assert {t.params["strategy"] for t in data_only} == {"rendezvous"}
+    assert len(data_only) == 2 * k
 
 
 def _explore_rec(body, strategy, n, seed, **kw):
@@ -141,31 +107,17 @@ def test_report_only_runs_nothing_and_still_writes_the_outputs(tmp_path):
     from marsbullet.studies.validation import reproduce
 
     files = reproduce(tmp_path, quick=True, report_only=True)
-    assert "verdicts.md" in files and "exploration_pairs.csv" in files
+    assert "verdicts.csv" in files and "completion.csv" in files and "runs.csv" in files
     summary = json.loads((tmp_path / "summary.json").read_text())
-    assert summary["report_only"] and summary["runs_ok"] == {
+    assert summary["report_only"] and summary["runs_restated"] == {
         "exploration": 0, "anomaly": 0, "terrain": 0
     }  # fmt: skip
     assert not (tmp_path / "stores").exists()  # nothing was run
     # the quick maps are named relative to the output folder (a copied folder stays whole)
     assert summary["design"]["explore_map"] == "maps/rugged14.npz"
-
-
-def test_a_run_that_did_not_finish_counts_in_no_exploration_finding():
-    import math
-
-    from marsbullet.studies.validation import EXPLORE_METRICS
-
-    rec = {
-        "completed": True,
-        "movement_per_cell": 0.5,
-        "steps": 100,
-        "mean_unique_data": [3.0, 5.0],
-        "series": {"max_unique_data": [4, 9]},
-    }
-    assert [f(rec) for f in EXPLORE_METRICS.values()] == [0.5, 100.0, 4.0, 9.0]
-    # the lone rover tipped over early: its figures cover only the start of the map
-    assert all(math.isnan(f({**rec, "completed": False})) for f in EXPLORE_METRICS.values())
+    # nothing to judge: every finding inconclusive, every run accounted for as missing
+    assert set(summary["verdicts"].values()) == {"inconclusive"}
+    assert "not in the committed outputs" in (tmp_path / "verdicts.csv").read_text()
 
 
 def test_committed_full_design_sweeps_are_the_generated_ones(tmp_path):
@@ -202,3 +154,95 @@ def test_rover_summary_counts_losses_by_cause_lone_runs_and_the_moves_ratio():
     assert summary["moves_ratio"] == {"median": 1.35, "min": 1.2, "max": 1.5}
     md = rovers_markdown(summary, rows)
     assert "1 fell_through_terrain, 1 tipped" in md and "recovering" in md
+
+
+def _row(sweep, seed, **kw):
+    from marsbullet.studies.validation_effects import RUN_COLUMNS
+
+    row = dict.fromkeys(RUN_COLUMNS, "")
+    row.update(sweep=sweep, seed=seed, status="ok", completed=True, termination="completed")
+    row.update(kw)
+    return row
+
+
+def _exploration_rows(seeds=5, stalled=(), data=None):
+    """Runs of the exploration sweep: rendezvous 30 % cheaper and quicker on both bodies,
+    physics 1.5x every number; ``stalled``: seeds whose lone physics base run stalled."""
+    rng = np.random.default_rng(0)
+    rows = []
+    for s in range(seeds):
+        for body, scale in (("grid", 1.0), ("physics", 1.5)):
+            for n in (1, 3):
+                for strategy, k in (("base", 1.0), ("rendezvous", 0.7)):
+                    base = scale * k * (1.2 - 0.1 * n) * (1 + 0.01 * rng.standard_normal())
+                    stall = body == "physics" and strategy == "base" and n == 1 and s in stalled
+                    unique = (data or {}).get((body, strategy, n), 50.0) + rng.normal(0, 1)
+                    rows.append(
+                        _row(
+                            "exploration", s, body=body, strategy=strategy, robots=n,
+                            moves_per_cell=base, steps=1000 * base, mean_unique=unique,
+                            completed=not stall, termination="stalled" if stall else "completed",
+                        )
+                    )  # fmt: skip
+    return rows
+
+
+def _design(tmp_path, seeds=5):
+    from dataclasses import replace
+
+    from marsbullet.studies.validation import design
+
+    return replace(design(True, tmp_path), explore_seeds=seeds, explore_robots=(1, 3))
+
+
+def test_a_stalled_run_leaves_its_seed_out_on_both_sides_and_says_so(tmp_path):
+    from marsbullet.report.verdicts import adjust
+    from marsbullet.studies.validation_effects import completion, components
+
+    d = _design(tmp_path)
+    comps = {
+        (c.finding, c.component): c for c in components(d, _exploration_rows(stalled=(2, 3, 4)))
+    }
+    f1 = comps[("F1", "robots=1")]
+    assert (f1.n, f1.runs_used, f1.runs_design) == (2, 8, 20)
+    assert f1.left_out == "physics, base, 1 robot stalled (seeds 2-4)"
+    assert comps[("F1", "robots=3")].n == 5 and not comps[("F1", "robots=3")].left_out
+    # physics inflates every number by 1.5: the same relative effect, a larger absolute one
+    f3 = adjust(list(comps.values()), 0.05)
+    f3 = next(c for c in f3 if c.finding == "F3" and c.component == "robots=3")
+    assert f3.physics.effect == pytest.approx(1.5 * f3.grid.effect, rel=0.05)
+    assert f3.physics.relative == pytest.approx(0.3, abs=0.02) and f3.verdict == "holds"
+    rows = {
+        (r["side"], r["strategy"], r["robots"]): r
+        for r in completion(_exploration_rows(stalled=(2, 3, 4)))
+    }
+    lone = rows[("physics", "base", 1)]
+    assert (lone["ran"], lone["completed"], lone["censored"]) == (5, 2, 3)
+    assert (
+        lone["p_low"] == pytest.approx(0.0527, abs=1e-3)
+        and lone["ends"] == "2 completed, 3 stalled"
+    )
+
+
+def test_f4_components_of_opposite_sign_are_not_averaged(tmp_path):
+    from marsbullet.report.verdicts import adjust, finding_rows
+    from marsbullet.studies.validation_effects import components
+
+    d = _design(tmp_path, seeds=10)
+    d = type(d)(**{**d.__dict__, "explore_robots": (1, 2, 3)})
+    data = {(b, "rendezvous", 2): 20.0 for b in ("grid", "physics")}  # +30 at 2 robots
+    data |= {(b, "rendezvous", 3): 80.0 for b in ("grid", "physics")}  # -30 at 3
+    rows = []
+    for n in (1, 2, 3):
+        rows += [
+            {**r, "robots": n} for r in _exploration_rows(seeds=10, data=data) if r["robots"] == 1
+        ]
+    rng = np.random.default_rng(5)
+    for r in rows:
+        r["mean_unique"] = data.get((r["body"], r["strategy"], r["robots"]), 50.0) + rng.normal(
+            0, 1
+        )
+    comps = adjust(components(d, rows), 0.05)
+    (f4,) = [f for f in finding_rows(comps, {"F4": "mean"}) if f["finding"] == "F4"]
+    assert f4["verdict"] == "mixed: holds (robots 2), reverses (robots 3)"
+    assert math.isnan(f4["grid_effect"])

@@ -1,86 +1,128 @@
-"""The paired verdict rule on synthetic paired data."""
+"""The verdict rule of the analysis plan on synthetic paired data (docs/validation.md)."""
+
+import math
 
 import numpy as np
 import pytest
 
-from marsbullet.report.verdicts import decide, paired_verdict, verdicts_markdown
+from marsbullet.report.verdicts import (
+    adjust,
+    component,
+    components_markdown,
+    decide,
+    finding_rows,
+    from_row,
+)
+
+MARGIN, LEVEL, ALPHA = 0.10, 0.95, 0.05
 
 
-def _data(physics_mean, physics_sd=0.1, n=10, seed=1):
+def _comp(grid_rel, phys_rel, n=10, sd=0.02, seed=1, name="robots=3", finding="F"):
+    """A component whose relative effects on both sides are about ``grid_rel``/``phys_rel``
+    (baseline 10 on the grid, 15 on physics: physics inflates every number)."""
     rng = np.random.default_rng(seed)
-    grid = 1.0 + 0.1 * rng.standard_normal(n)
-    return grid, physics_mean + physics_sd * rng.standard_normal(n)
+    shared = sd * rng.standard_normal(n)
+    g = grid_rel + shared + sd * rng.standard_normal(n)
+    p = phys_rel + shared + sd * rng.standard_normal(n)
+    gb, pb = np.full(n, 10.0), np.full(n, 15.0)
+    return component(finding, name, (g * gb, gb), (p * pb, pb), margin=MARGIN, level=LEVEL)
 
 
-def test_a_known_effect_on_both_bodies_holds():
-    grid, phys = _data(0.95)
-    assert paired_verdict("F", grid, phys).verdict == "holds"
+def _verdict(*args, **kw):
+    (c,) = adjust([_comp(*args, **kw)], ALPHA)
+    return c
 
 
-def test_a_sign_flip_reverses():
-    grid, phys = _data(-1.0)
-    v = paired_verdict("F", grid, phys)
-    assert v.verdict == "reverses" and v.physics_effect < 0 < v.grid_effect
+def test_the_same_relative_effect_holds_though_physics_inflates_the_numbers():
+    c = _verdict(0.3, 0.3)
+    assert c.verdict == "holds" and c.grid_verdict == "holds"
+    assert c.physics.effect == pytest.approx(1.5 * c.grid.effect, rel=0.1)  # absolute: larger
+    assert abs(c.difference) < 0.05  # relative: the same
 
 
-def test_noise_is_inconclusive():
-    grid, phys = _data(0.0, physics_sd=2.0)
-    assert paired_verdict("F", grid, phys).verdict == "inconclusive"
+def test_a_sign_flip_reverses_and_noise_is_inconclusive():
+    assert _verdict(0.3, -0.3).verdict == "reverses"
+    assert _verdict(0.3, 0.0, sd=1.0).verdict == "inconclusive"
+
+
+def test_an_effect_within_the_margin_vanishes():
+    c = _verdict(0.3, 0.01, n=20, sd=0.02)
+    assert c.verdict == "vanishes" and c.grid_verdict == "holds"
 
 
 def test_a_much_smaller_effect_of_the_same_sign_weakens():
-    grid, phys = _data(0.3, physics_sd=0.05)
-    assert paired_verdict("F", grid, phys).verdict == "weakens"
+    assert _verdict(0.5, 0.2, n=10, sd=0.01).verdict == "weakens"
+    assert _verdict(0.5, 0.45, n=10, sd=0.01).verdict == "holds"  # within the margin
 
 
-def test_min_over_components_needs_every_component():
-    rng = np.random.default_rng(0)
-    grid = 1.0 + 0.1 * rng.standard_normal((10, 3))
-    phys = grid.copy()
-    phys[:, 2] = -1.0 + 0.1 * rng.standard_normal(10)  # one robot count flips
-    assert paired_verdict("F", grid, phys, how="mean").verdict == "weakens"
-    assert paired_verdict("F", grid, phys, how="min").verdict == "reverses"
+def test_the_papers_direction_is_the_reference_for_both_sides():
+    # both bodies show the opposite of the paper (F6): both read "reverses", not "holds"
+    c = _verdict(-0.3, -0.3)
+    assert c.verdict == "reverses" and c.grid_verdict == "reverses"
 
 
-def test_decide_edges_and_table():
-    assert decide(1.0, (-0.5, 2.0), 0.0, (-1.5, 1.0), (0.5, 1.5)) == "inconclusive"
-    assert decide(1.0, (1.5, 2.0), 0.7, (0.1, 1.0), (0.5, 1.5)) == "holds"  # stronger on physics
-    assert decide(-1.0, (-2.0, -1.5), -0.7, (-1.0, -0.1), (-1.5, -0.5)) == "holds"  # both opposite
-    with pytest.raises(ValueError):
-        paired_verdict("F", [1.0], [1.0])
-    md = verdicts_markdown([paired_verdict("F1", *_data(0.95))])
-    assert "| F1 |" in md and "holds" in md
+def test_decide_order():
+    assert decide(0.01, True, True, False) == "vanishes"  # equivalence first
+    assert decide(-0.3, True, False, False) == "reverses"
+    assert decide(0.3, True, False, True) == "weakens"
+    assert decide(0.3, True, False) == "holds"  # the grid's own rule: no weakens
+    assert decide(0.3, False, False, True) == "inconclusive"
 
 
-@pytest.mark.parametrize("grid_mean", [-0.05, 0.0, 0.05])
-def test_a_grid_effect_it_cannot_tell_from_zero_takes_the_papers_direction(grid_mean):
-    # the reference shows nothing (its sign is noise); physics shows the opposite of the paper
-    # clearly: "reverses" whatever the sign of the reference's noise
-    rng = np.random.default_rng(5)
-    grid = grid_mean + rng.normal(0.0, 1.0, 12)
-    grid -= grid.mean() - grid_mean  # exactly that mean: its interval spans 0
-    phys = -3.0 + rng.normal(0.0, 0.2, 12)
-    v = paired_verdict("T", grid, phys)
-    assert v.grid_ci_low < 0 < v.grid_ci_high and v.verdict == "reverses"
-    assert paired_verdict("T", grid, -phys).verdict == "holds"  # the paper's direction
+def test_holm_across_components_makes_a_borderline_component_inconclusive():
+    # alone its p is below 0.05; beside 20 other components Holm asks for 0.05 / 21
+    rng = np.random.default_rng(4)
+    n = 6
+    z = rng.standard_normal(n)
+    p = 0.25 + 0.25 * math.sqrt(n) / 3 * (z - z.mean()) / z.std(ddof=1)  # t = 3 exactly
+    b = np.ones(n)
+    one = component("F", "c", (p, b), (p, b), margin=MARGIN, level=LEVEL)
+    assert one.p_direction < 0.05 and adjust([one], ALPHA)[0].verdict == "holds"
+    nulls = [
+        component("G", f"c{i}", (b, b), (rng.normal(0, 1, n), b), margin=MARGIN, level=LEVEL)
+        for i in range(20)
+    ]
+    assert adjust([one, *nulls], ALPHA)[0].verdict == "inconclusive"
 
 
-def test_grid_alone_says_what_the_grid_shows_by_its_own_interval():
-    from marsbullet.report.verdicts import grid_alone
-
-    rng = np.random.default_rng(3)
-    shows = paired_verdict("A", rng.normal(1.0, 0.1, 20), rng.normal(1.0, 0.1, 20))
-    opposite = paired_verdict("B", rng.normal(-1.0, 0.1, 20), rng.normal(-1.0, 0.1, 20))
-    noise = paired_verdict("C", rng.normal(0.0, 1.0, 20), rng.normal(1.0, 0.1, 20))
-    assert grid_alone(shows) == "the paper's finding"
-    assert opposite.verdict == "holds" and grid_alone(opposite) == "the opposite"
-    assert grid_alone(noise) == "not significant"
+def test_fewer_than_two_seeds_is_inconclusive_and_says_n():
+    (c,) = adjust(
+        [component("F", "robots=1", ([1.0], [2.0]), ([1.0], [2.0]), margin=MARGIN, level=LEVEL)],
+        ALPHA,
+    )
+    assert c.verdict == "inconclusive" and c.n == 1 and math.isnan(c.physics.low)
+    (c,) = adjust([component("F", "x", ([], []), ([], []), margin=MARGIN, level=LEVEL)], ALPHA)
+    assert c.verdict == "inconclusive" and c.n == 0
 
 
-def test_a_value_missing_on_one_body_leaves_the_pair_out_on_both():
-    # seed 2's physics run did not finish (no finish time): its grid value must not count
-    grid = np.array([[1.0, 2.0], [1.2, 2.2], [100.0, 2.1]])
-    phys = np.array([[0.9, 1.9], [1.1, 2.1], [np.nan, 2.0]])
-    v = paired_verdict("F3", grid, phys)
-    assert v.grid_effect == pytest.approx(np.mean([1.1, 2.1]))
-    assert v.physics_effect == pytest.approx(np.mean([1.0, 2.0]))
+def test_components_that_disagree_are_reported_per_component_not_averaged():
+    # F4 on the grid: +52 at 2 robots, about -3 at 3 and 5
+    comps = adjust(
+        [
+            _comp(0.5, 0.5, name="robots=2", finding="F4"),
+            _comp(-0.03, -0.03, sd=0.05, name="robots=3", finding="F4"),
+            _comp(-0.03, -0.03, sd=0.05, name="robots=5", finding="F4", seed=2),
+        ],
+        ALPHA,
+    )
+    (row,) = finding_rows(comps, {"F4": "mean"})
+    assert row["verdict"].startswith("mixed: holds (robots 2)")
+    assert math.isnan(row["grid_effect"]) and math.isnan(row["physics_effect"])  # no average
+    assert row["n_seeds"] == "robots=2: 10, robots=3: 10, robots=5: 10"
+    agree = finding_rows(adjust([_comp(0.3, 0.3), _comp(0.4, 0.4, seed=3)], ALPHA), {"F": "every"})
+    assert agree[0]["verdict"] == "holds" and agree[0]["grid_effect"] == pytest.approx(3.0, 0.1)
+
+
+def test_a_component_survives_its_csv_row_and_the_table_names_left_out_runs():
+    c = adjust([_comp(0.3, 0.3)], ALPHA)[0]
+    c = component(
+        "F1", "robots=1", (c.grid.effect * np.ones(3), np.ones(3)),
+        (np.array([1.0, 1.1, 0.9]), np.ones(3)), margin=MARGIN, level=LEVEL,
+        runs_used=12, runs_design=20, left_out="physics, base, 1 robot stalled (seeds 2-3)",
+    )  # fmt: skip
+    (c,) = adjust([c], ALPHA)
+    row = {k: "" if isinstance(v, float) and math.isnan(v) else str(v) for k, v in c.row().items()}
+    back = from_row(row)
+    assert back.verdict == c.verdict and back.n == 3 and back.left_out == c.left_out
+    md = components_markdown([back], "T")
+    assert "3 (12 of 20 runs)" in md and "stalled (seeds 2-3)" in md

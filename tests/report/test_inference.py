@@ -1,0 +1,63 @@
+"""The small-sample inference of the validation study covers: nominal 95 % t intervals on
+synthetic paired data, normal and heavy-tailed, cover 93-97 % at n = 5, 10 and 20."""
+
+import math
+
+import numpy as np
+import pytest
+
+from marsbullet.report import inference
+
+
+@pytest.mark.parametrize("draw", ["normal", "t3"])
+@pytest.mark.parametrize("n", [5, 10, 20])
+def test_t_intervals_cover_at_small_n(draw, n):
+    # 20,000 synthetic studies: the standard error of a coverage near 0.95 is 0.0015, so the
+    # 93-97 % band is 13 standard errors wide on either side
+    side, diff = inference.coverage(np.random.default_rng(1000 + n), draw, n, reps=20_000)
+    assert 0.93 <= side <= 0.97 and 0.93 <= diff <= 0.97, (draw, n, side, diff)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("draw", ["normal", "t3"])
+@pytest.mark.parametrize("n", [5, 10, 20])
+def test_t_intervals_cover_at_small_n_precisely(draw, n):
+    side, diff = inference.coverage(np.random.default_rng(2000 + n), draw, n, reps=400_000)
+    assert 0.94 <= side <= 0.97 and 0.94 <= diff <= 0.97, (draw, n, side, diff)
+
+
+def test_skewed_effects_are_the_known_weak_spot():
+    # documented, not a target: a lognormal effect covers well below 95 % at n = 5
+    side, _ = inference.coverage(np.random.default_rng(7), "lognormal", 5, reps=20_000)
+    assert side < 0.9
+
+
+def test_holm_matches_its_definition():
+    p = [0.01, 0.04, 0.03, 0.005]
+    # sorted 0.005, 0.01, 0.03, 0.04 -> x4, x3, x2, x1, then running maxima
+    assert inference.holm(p) == pytest.approx([0.03, 0.06, 0.06, 0.02])
+    assert inference.holm([]) == []
+
+
+def test_tost_and_one_sided_tests():
+    x = np.array([0.01, -0.02, 0.015, 0.0, 0.005, -0.01])
+    assert inference.p_equivalent(x, 0.1) < 0.001  # well inside +-0.1
+    assert inference.p_equivalent(x + 0.2, 0.1) > 0.5
+    assert inference.p_below(x - 0.5, -0.1) < 0.001 and inference.p_above(x, 0.0) > 0.05
+    assert inference.p_two_sided([1.0]) == 1.0  # one value: no test
+    assert inference.p_two_sided([2.0, 2.0, 2.0]) == 0.0  # no spread, not 0
+
+
+def test_clopper_pearson_and_kaplan_meier():
+    lo, hi = inference.clopper_pearson(5, 5, 0.95)
+    assert hi == 1.0 and lo == pytest.approx(0.025 ** (1 / 5))  # (alpha/2)^(1/n)
+    assert inference.clopper_pearson(0, 5, 0.95)[0] == 0.0
+    lo, hi = inference.clopper_pearson(2, 5, 0.95)
+    assert lo == pytest.approx(0.0527, abs=1e-3) and hi == pytest.approx(0.8534, abs=1e-3)
+    # the lone base rover: 3 runs stalled early (censored), 2 finished late
+    t, done = [831, 1211, 2792, 7091, 7128], [False, False, False, True, True]
+    assert inference.km_median(t, done) == 7091.0
+    assert inference.restricted_mean(t, done, 5819) == 5819.0  # none finished by tau
+    assert inference.restricted_mean([10, 20], [True, True], 30) == pytest.approx(15.0)
+    # one of three finished, the others censored later: S stays at 2/3, no median
+    assert math.isnan(inference.km_median([5, 6, 7], [True, False, False]))
