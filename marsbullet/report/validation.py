@@ -172,6 +172,9 @@ def effects_figure(components: Sequence[Component], path: Path) -> None:
                 fontsize=7,
                 color=VERDICT_COLOURS.get(c.verdict, "black"),
             )
+        if not any(c.n for c in cs):
+            ax.text(0.5, 0.5, "no per-seed data", transform=ax.transAxes, ha="center",
+                    va="center", fontsize=9, color="#555555")  # fmt: skip
         ax.set_xticks(range(len(cs)), [c.component.split("=")[-1] for c in cs], fontsize=8)
         ax.set_xlim(-0.6, len(cs) - 0.4)
         kind = cs[0].component.split("=")[0]
@@ -180,11 +183,26 @@ def effects_figure(components: Sequence[Component], path: Path) -> None:
         ax.tick_params(axis="y", labelsize=8)
         ax.grid(axis="y", alpha=0.3)
     handles = [
-        plt.Line2D([], [], marker="o", ls="", color=BODY_COLOURS["grid"], label="reference side"),
-        plt.Line2D([], [], marker="o", ls="", color=BODY_COLOURS["physics"], label="physics"),
+        plt.Line2D(
+            [],
+            [],
+            marker="o",
+            ls="",
+            color=BODY_COLOURS["grid"],
+            label="reference: grid body (T1-T3: range-only radios; T4: requests by range)",
+        ),
+        plt.Line2D(
+            [],
+            [],
+            marker="o",
+            ls="",
+            color=BODY_COLOURS["physics"],
+            label="physics body (T rows: radios needing line of sight)",
+        ),
         plt.Rectangle((0, 0), 1, 1, color="#dddddd", label="± margin (equivalent to 0)"),
     ]
     fig.legend(handles=handles, loc="lower center", ncol=3, fontsize=8, frameon=False)
+    # a component's verdict is the physics side's; the reference side's own is in the tables
     fig.suptitle(
         "Relative effect (effect / the side's own baseline; > 0 = the paper's direction), "
         "95 % t intervals over paired seeds; verdict (Holm) above each component",
@@ -200,7 +218,9 @@ def _num(v: Any, digits: int = 3) -> str:
         f = float(v)
     except (TypeError, ValueError):
         return str(v)
-    return "–" if not math.isfinite(f) else f"{f:.{digits}g}"
+    if not math.isfinite(f):
+        return "–"
+    return f"{f:,.0f}" if abs(f) >= 10**digits else f"{f:.{digits}g}"  # 13,898, not 1.39e+04
 
 
 def findings_markdown(
@@ -215,7 +235,7 @@ def findings_markdown(
     for f in findings:
         verdict = f"**{f['verdict']}**"
         if not int(f["runs_used"]):  # rule 5 (fewer than 2 seeds), said plainly
-            verdict = "no per-seed data (inconclusive)"
+            verdict = "no complete pair (inconclusive)"
         cells = [
             str(f["finding"]),
             verdict,
@@ -323,7 +343,7 @@ def unique_data_figure(
 
 
 # ---------------------------------------------------------------------- generated docs
-DOCS_PARTS = ("findings", "components", "completion", "runs")
+DOCS_PARTS = ("findings", "components", "completion", "runs", "rovers")
 
 
 def docs_marker(folder: str, part: str, end: bool = False) -> str:
@@ -387,6 +407,7 @@ def runs_markdown(folder: Path) -> str:
     ]
     runs_ok = summary.get("runs_ok", {})
     lines = [
+        "### Runs (from `exploration_pairs.csv` and `summary.json`)\n",
         f"* design: exploration {d['explore_seeds']} seeds × robots "
         f"{', '.join(map(str, d['explore_robots']))}; anomaly {d['anomaly_seeds']} seeds; "
         f"terrain {d['terrain_seeds']} seeds × robots {', '.join(map(str, d['terrain_robots']))}"
@@ -399,9 +420,21 @@ def runs_markdown(folder: Path) -> str:
         f"* physics / grid moves per cell, per pair: {_span(ratio(pairs, 'moves_per_cell'))}; "
         f"over the pairs both completed: {_span(ratio(done, 'moves_per_cell'))}",
         f"* physics / grid steps to finish, pairs both completed: {_span(ratio(done, 'steps'))}",
-        f"* wall time of the `reproduce` that wrote the folder: {_num(summary.get('wall_s'), 4)} s"
-        + (" (report only: no runs)" if summary.get("report_only") else ""),
+        f"* sum of the physics exploration runs' wall time: "
+        f"{_num(sum(float(p['wall_s']) for p in pairs if p.get('wall_s')), 5)} s",
+        "* wall time of the `reproduce` that ran the runs: "
+        + (
+            f"{_num(summary['run_wall_s'], 4)} s ({float(summary['run_wall_s']) / 60:.1f} min)"
+            if summary.get("run_wall_s") is not None
+            else "not recorded (the folder was written with --report-only)"
+        ),
     ]
+    if pairs and "crossings_per_move" in pairs[0]:  # issue 19's rovers: moves = distance
+        lines.append(
+            f"* cell-boundary crossings per move (2 m driven): "
+            f"{_span([p['crossings_per_move'] for p in pairs])}; keep-out cells per physics "
+            f"run: {_span([p['keep_out_cells'] for p in pairs])}"
+        )
     if summary.get("physics_run_wall_s"):
         w = summary["physics_run_wall_s"]
         lines.append(
@@ -422,7 +455,17 @@ def docs_blocks(folder: Path) -> dict[str, str]:
         "components": components_markdown(comps, "Every component: both sides, 95 % t intervals"),
         "completion": completion_markdown(_read_csv(folder / "completion.csv")),
         "runs": runs_markdown(folder),
+        "rovers": _rovers(folder),
     }
+
+
+def _rovers(folder: Path) -> str:
+    """The rover summary and lost-rover table of a folder (summary.json, lost_rovers.csv)."""
+    import json
+
+    summary = json.loads((folder / "summary.json").read_text())
+    losses = _read_csv(folder / "lost_rovers.csv")
+    return rovers_markdown(summary.get("rovers") or {}, losses) if summary.get("rovers") else ""
 
 
 def write_docs(folder: Path, page: Path) -> list[str]:

@@ -366,7 +366,9 @@ def keep_old_rule(out: Path) -> None:
     new ones (``*_old_rule.csv``) the first time the plan's verdicts are written over them."""
     for name, old in OLD_RULE.items():
         path = out / name
-        if path.is_file() and "paired_difference" in path.read_text().split("\n", 1)[0]:
+        if path.is_file() and not path.read_text().strip():  # an old writer's empty table
+            path.unlink()
+        elif path.is_file() and "paired_difference" in path.read_text().split("\n", 1)[0]:
             if not (out / old).exists():
                 path.rename(out / old)
             else:
@@ -383,6 +385,17 @@ def old_verdicts(out: Path) -> dict[str, str]:
             with (out / old).open() as fh:
                 found.update({r["finding"]: r["verdict"] for r in csv.DictReader(fh)})
     return found
+
+
+def _run_wall(out: Path) -> float | None:
+    """The wall time of the pass that ran the folder's runs, from its earlier summary."""
+    try:
+        prev = json.loads((out / "summary.json").read_text())
+    except (OSError, ValueError):
+        return None
+    if "run_wall_s" in prev:
+        return prev["run_wall_s"]
+    return None if prev.get("report_only") else prev.get("wall_s")
 
 
 def analyse(d: Design, rows: list[dict[str, Any]]) -> tuple[list, list[dict], list[dict]]:
@@ -465,6 +478,8 @@ def reproduce(
     d = design(quick, out)
     if report_only and not (out / "stores").exists():
         return restate(out, d)
+    if report_only:  # the runs as they were designed (a folder's summary says how)
+        d = effects.design_of(d, out)
     t0 = time.perf_counter()
     recs = run_sweeps(d, out, workers, backend, scheduler, run=not report_only)
     wall = time.perf_counter() - t0
@@ -528,6 +543,8 @@ def reproduce(
         ),
         "rovers": rovers,
         "wall_s": round(wall, 1),
+        # the runs' own wall time: a report-only pass keeps the one of the pass that ran them
+        "run_wall_s": round(wall, 1) if not report_only else _run_wall(out),
         "physics_run_wall_s": {
             "median": round(float(np.median(physics_wall)), 2) if physics_wall else None,
             "max": round(float(np.max(physics_wall)), 2) if physics_wall else None,

@@ -52,6 +52,9 @@ RUN_COLUMNS = (
     "error_early",
     "sim_time_s",
     "wall_s",
+    "requests",
+    "exchanges",
+    "aborted_meetings",
 )
 OK = "ok"
 NOT_RUN = "not run"
@@ -109,6 +112,9 @@ def run_row(
             moves_per_cell=float(record["movement_per_cell"]),
             mean_unique=float(np.mean(unique)) if unique else math.nan,
             peak_unique=float(np.max(peaks)) if peaks else math.nan,
+            requests=record.get("requests", ""),
+            exchanges=record.get("exchanges", ""),
+            aborted_meetings=record.get("aborted_meetings", ""),
         )
     row["sim_time_s"] = record.get("sim_time", "")
     row["wall_s"] = (record.get("timing") or {}).get("wall_s", "")

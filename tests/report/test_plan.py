@@ -23,9 +23,9 @@ def _tables(section: str) -> list[list[list[str]]]:
 
 
 def _plan_tables():
-    tables = _tables("Analysis plan")
-    assert len(tables) == 3, "the plan has three tables: constants, robots, findings"
-    return tables
+    """The plan's three tables (constants, robots, findings), found by their first header."""
+    tables = {t[0][0]: t for t in _tables("Analysis plan")}
+    return [tables["item"], tables["sweep"], tables["finding"]]
 
 
 def _counts(text: str) -> tuple[int, ...]:

@@ -246,3 +246,17 @@ def test_f4_components_of_opposite_sign_are_not_averaged(tmp_path):
     (f4,) = [f for f in finding_rows(comps, {"F4": "mean"}) if f["finding"] == "F4"]
     assert f4["verdict"] == "mixed: holds (robots 2), reverses (robots 3)"
     assert math.isnan(f4["grid_effect"])
+
+
+def test_the_committed_docs_are_generated_from_the_committed_references():
+    from marsbullet.report.validation import docs_drift, docs_marker
+
+    root = Path(__file__).resolve().parents[2]
+    page = root / "docs" / "validation.md"
+    text = page.read_text(encoding="utf-8")
+    checked = 0
+    for folder in sorted((root / "experiments" / "validation").iterdir()):
+        if folder.is_dir() and docs_marker(folder.name, "findings") in text:
+            assert docs_drift(folder, page) == [], folder.name
+            checked += 1
+    assert checked >= 2  # the full and the quick reference at least
