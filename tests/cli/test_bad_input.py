@@ -175,6 +175,8 @@ ROWS = [
     ("reproduce --out {tmp}/file.txt", "--out"),
     ("reproduce nostudy --out {tmp}/r5", "study"),
     ("reproduce validation --backend slurm --out {tmp}/r6", "--backend"),
+    ("reproduce anomaly --docs README.md --out {tmp}/r7", "--docs"),
+    ("reproduce validation --report-only --docs {tmp}/none.md --out {tmp}/r8", "--docs"),
     # render
     ("render {tmp}/trace.npz --out {tmp}/v.mp4 --fps nan", "--fps"),
     ("render {tmp}/trace.npz --out {tmp}/v.mp4 --fps inf", "--fps"),

@@ -260,3 +260,16 @@ def test_the_committed_docs_are_generated_from_the_committed_references():
             assert docs_drift(folder, page) == [], folder.name
             checked += 1
     assert checked >= 2  # the full and the quick reference at least
+
+
+def test_runs_csv_alone_re_states_the_committed_quick_verdicts(tmp_path):
+    import shutil
+
+    from marsbullet.studies.validation import reproduce
+
+    root = Path(__file__).resolve().parents[2] / "experiments" / "validation" / "reference_quick"
+    copy = tmp_path / "quick"
+    shutil.copytree(root, copy)
+    reproduce(copy, quick=True, report_only=True)  # no stores: from runs.csv
+    for name in ("verdicts.csv", "findings.csv", "completion.csv"):
+        assert (copy / name).read_text() == (root / name).read_text(), name
