@@ -454,7 +454,19 @@ def _count(items: Iterable[str]) -> dict[str, int]:
     return dict(out)
 
 
+def _csv_value(key: str, value: Any) -> Any:
+    """A run row's value as ``runs.csv`` holds it: a missing number (NaN) is empty and a
+    whole step count an integer, so a folder re-stated from its own runs.csv writes the same
+    bytes as the run that wrote it from the stores."""
+    if isinstance(value, float):
+        if math.isnan(value):
+            return ""
+        if key == "steps" and value.is_integer():
+            return int(value)
+    return value
+
+
 def write_runs(rows: list[dict[str, Any]], path: Path) -> None:
     from marsbullet.report.validation import write_csv
 
-    write_csv([{k: r[k] for k in RUN_COLUMNS} for r in rows], path)
+    write_csv([{k: _csv_value(k, r[k]) for k in RUN_COLUMNS} for r in rows], path)

@@ -271,5 +271,6 @@ def test_runs_csv_alone_re_states_the_committed_quick_verdicts(tmp_path):
     copy = tmp_path / "quick"
     shutil.copytree(root, copy)
     reproduce(copy, quick=True, report_only=True)  # no stores: from runs.csv
-    for name in ("verdicts.csv", "findings.csv", "completion.csv"):
+    for name in ("verdicts.csv", "findings.csv", "completion.csv", "runs.csv"):
+        # runs.csv too: re-stating a folder from its own runs.csv writes the same bytes
         assert (copy / name).read_text() == (root / name).read_text(), name
