@@ -129,11 +129,28 @@ class Params(StrictModel):
     line_of_sight: bool = Field(
         False, description="physics body: sense only cells in line of sight over the terrain"
     )
+    radio: Literal["paper", "ray", "uhf", "wifi"] = Field(
+        "paper",
+        description="radio model of both bodies' links, on top of the ranges: paper (range "
+        "only, the paper's; the physics body adds its ray per --radio-line-of-sight, as "
+        "before), ray (one clear ray between the antennas), uhf (401 MHz link budget with "
+        "terrain diffraction and shadowing, kilometres), wifi (2.4 GHz, a few hundred metres); "
+        "docs/radio.md",
+    )
+    radio_power: float | None = Field(
+        None,
+        gt=0,
+        le=1000,
+        description="transmit power [W] of both radios of a link-budget radio (uhf, wifi); "
+        "none: the preset's (uhf 5 W, wifi 0.1 W)",
+    )
     radio_line_of_sight: bool | Literal["data"] = Field(
         True,
-        description="physics: radio links need line of sight over the terrain as well as "
-        'range (False: range only, as on the grid; "data": only the short-range data link '
-        "does, requests over the long-range link need range only)",
+        description='which links ask the terrain: true both, "data" only the short-range '
+        "data link (requests over the long-range link by range only), false neither. With "
+        "radio paper it switches the physics body's ray (the grid's paper links are range "
+        "only); with any other radio it chooses where that radio's model applies, on both "
+        "bodies (false is then an error: use radio paper)",
     )
     fidelity: Literal["full", "adaptive"] = Field(
         "adaptive",
@@ -161,11 +178,38 @@ class Params(StrictModel):
             raise ValueError(exc.message) from None
         return value
 
+    @field_validator("radio_power")
+    @classmethod
+    def _power_needs_a_budget(cls, value: float | None, info: ValidationInfo) -> float | None:
+        radio = info.data.get("radio", "paper")
+        if value is not None and radio in ("paper", "ray"):
+            raise ValueError(
+                f"radio {radio} has no link budget: a transmit power needs radio uhf or wifi"
+            )
+        return value
+
+    @field_validator("radio_line_of_sight")
+    @classmethod
+    def _sight_and_radio(cls, value: bool | str, info: ValidationInfo) -> bool | str:
+        radio = info.data.get("radio", "paper")
+        if value is False and radio != "paper":
+            raise ValueError(
+                f"false keeps the terrain out of every link, so radio {radio} would be range "
+                "only: give true (both links) or data (the data link only), or radio paper "
+                "for range-only links"
+            )
+        return value
+
     def model_dump(self, **kwargs: Any) -> dict[str, Any]:
-        # No faults: the dump (run record, sweep run keys) stays what it was before faults.
+        # No faults, the paper's radio: the dump (run record, sweep run keys) stays what it
+        # was before faults and radios.
         out = super().model_dump(**kwargs)
         if not self.faults:
             out.pop("faults", None)
+        if self.radio == "paper":
+            out.pop("radio", None)
+        if self.radio_power is None:
+            out.pop("radio_power", None)
         return out
 
     @field_validator("hazard_costs")
@@ -209,7 +253,7 @@ def check_terrain(params: Params, terrain: TerrainMap) -> None:
             f"the start cell ({sx}, {sy}) at the map centre is impassable (hazard 5): "
             "there is nothing the robots could explore",
         )
-    if params.body == "physics":
+    if params.body == "physics" or params.radio != "paper":  # heights: the radio's too
         from marsbullet.terrain.heightfield import HeightfieldConfig, check_size
 
         check_size(terrain.shape, HeightfieldConfig(cell_size=params.cell_size))
@@ -218,7 +262,7 @@ def check_terrain(params: Params, terrain: TerrainMap) -> None:
 def check(params: Params, maps: MapCache | None = None) -> None:
     """The run's input checks without running (a sweep calls it for every parameter set)."""
     if params.map == "random":  # generated from the seed; only its size can be checked
-        if params.body == "physics":
+        if params.body == "physics" or params.radio != "paper":
             from marsbullet.terrain.heightfield import HeightfieldConfig, check_size
 
             w, h = params.size
@@ -255,6 +299,14 @@ def prepare(
 
     resources = ExitStack()
     if params.body == "grid":
+        links = None
+        if params.radio != "paper":
+            from marsbullet.terrain.heightfield import HeightfieldConfig
+            from marsbullet.terrain.link import radio_heightfield
+
+            # the heights the physics body would drive on, so both bodies' links agree
+            heights = radio_heightfield(terrain, HeightfieldConfig(cell_size=params.cell_size))
+            links = _link_model(params, heights, streams)
         body = GridExplorationBody(
             (h, w),
             params.robots,
@@ -262,10 +314,12 @@ def prepare(
             params.sensing_radius,
             params.short_range,
             _finite_or_none(params.long_range),
+            links,
+            _model_links(params),
         )
         extra = None
     else:
-        body, extra = _physics_body(params, terrain, seed, resources)
+        body, extra = _physics_body(params, terrain, seed, resources, streams)
     # the body's own cost map (physics: its traversability), else the run's hazard costs
     body_costs = body.cost_map()
     keep_out = None
@@ -348,6 +402,19 @@ def _fault_record(params: Params, brain: ExplorationBrain, hooks: Sequence[Hook]
     }
 
 
+def _link_model(params: Params, heights, streams: Streams):
+    """The run's link model (the same on both bodies for the same seed and heights)."""
+    from marsbullet.terrain.link import link_model
+
+    return link_model(heights, params.radio, streams, params.radio_power)
+
+
+def _model_links(params: Params) -> tuple[bool, bool]:
+    """(short, long): which links the radio's model decides (the others: range only)."""
+    sight = params.radio_line_of_sight
+    return (bool(sight), sight is True)
+
+
 def _finite_or_none(value: float | None) -> float | None:
     return None if value is None or not math.isfinite(value) else value
 
@@ -357,7 +424,7 @@ def _finite_or_none(value: float | None) -> float | None:
 PHYSICS_CONFIG = None
 
 
-def _physics_body(params, terrain, seed, resources: ExitStack):
+def _physics_body(params, terrain, seed, resources: ExitStack, streams: Streams):
     """The same brain on PyBullet rovers (imports PyBullet only when asked for): the body, and
     the physics figures the record adds given the brain (read while the world is open)."""
     import dataclasses
@@ -389,6 +456,8 @@ def _physics_body(params, terrain, seed, resources: ExitStack):
         params.line_of_sight,
         params.radio_line_of_sight,
         params.physics_hazard_costs,
+        # ray: PyBullet's own ray (rayTestBatch), as radio_line_of_sight always did
+        links=None if params.radio == "ray" else _link_model(params, world.heightfield, streams),
     )
 
     def extra(brain: ExplorationBrain) -> dict[str, Any]:

@@ -4,6 +4,10 @@ A tick moves every robot one cell (8-connected) along the path its brain gives i
 Euclidean disk of ``sensing_radius`` cells around the robot; the short-range link is up within
 ``short_range`` cells (Euclidean), the long-range link within ``long_range`` cells (None:
 unlimited). The base station stands on the start cell.
+
+With a link model (:class:`marsbullet.terrain.link.LinkModel`, any radio but the paper's) a link
+in range is up only if the model says so for the two cells, from the heights the physics body
+drives on: the same decision the physics body takes for the same cells.
 """
 
 from __future__ import annotations
@@ -15,6 +19,7 @@ import numpy as np
 
 from marsbullet.brain.exploration.body import BASE, BodyReport, Report
 from marsbullet.brain.kernels import load
+from marsbullet.terrain.link import LONG, SHORT, LinkModel
 
 ENTERED = Report.ENTERED
 
@@ -32,6 +37,8 @@ class GridExplorationBody:
         sensing_radius: float,
         short_range: float,
         long_range: float | None,
+        links: LinkModel | None = None,
+        model_links: tuple[bool, bool] = (True, True),
     ) -> None:
         self.height, self.width = shape
         self.n_robots = n_robots
@@ -39,6 +46,13 @@ class GridExplorationBody:
         self.cells = [start] * n_robots
         self.short_range = short_range
         self.long_range = math.inf if long_range is None else long_range
+        # the radio model of each link (None: range only, the paper's)
+        self.links = links
+        self._short_model = links if links is not None and model_links[0] else None
+        self._long_model = links if links is not None and model_links[1] else None
+        if links is not None:
+            self._ups = (links.ups(SHORT), links.ups(LONG))
+            self._codes = links.codes
         self._next: list[int | None] = [None] * n_robots
         self._halted = [False] * n_robots
         r = math.floor(sensing_radius)
@@ -104,11 +118,39 @@ class GridExplorationBody:
         cb = self.base_cell if b == BASE else self.cells[b]
         return math.hypot(ca % self.width - cb % self.width, ca // self.width - cb // self.width)
 
+    def endpoint(self, k: int) -> int:
+        """Robot k's (or the base's) antenna as a link-model endpoint."""
+        return 2 * self.base_cell + 1 if k == BASE else 2 * self.cells[k]
+
     def short_link(self, a: int, b: int) -> bool:
+        if self._short_model is not None:
+            return self._modelled(SHORT, a, b, self.short_range)
         return self._dist(a, b) <= self.short_range
 
     def long_link(self, a: int, b: int) -> bool:
+        if self._long_model is not None:
+            return self._modelled(LONG, a, b, self.long_range)
         return self._dist(a, b) <= self.long_range
+
+    def _modelled(self, radio: int, a: int, b: int, reach: float) -> bool:
+        """In range, and up in the link model (inline: a cached check is one dict lookup)."""
+        w = self.width
+        if a == BASE:
+            ca = self.base_cell
+            ea = 2 * ca + 1
+        else:
+            ca = self.cells[a]
+            ea = 2 * ca
+        if b == BASE:
+            cb = self.base_cell
+            eb = 2 * cb + 1
+        else:
+            cb = self.cells[b]
+            eb = 2 * cb
+        if math.hypot(ca % w - cb % w, ca // w - cb // w) > reach:
+            return False
+        up = self._ups[radio].get(ea * self._codes + eb if ea <= eb else eb * self._codes + ea)
+        return self.links.up(radio, ea, eb) if up is None else up
 
     def pose(self, k: int) -> tuple[float, float, float, float]:
         """(x, y, z, yaw) of robot k in cell units (cell centre), for traces."""

@@ -18,7 +18,9 @@ physically did:
   against another rover report YIELDED, never BLOCKED;
 * links: both radios need range and line of sight between antenna links (raycasts on the
   heightfield the wheels drive on); ranges are the grid's, in cells, times the cell size, so the
-  two bodies compare like for like.
+  two bodies compare like for like. With a link model (radio uhf or wifi) the model replaces
+  the ray: a link in range is up if the model says so for the two rovers' cells, exactly as on
+  the grid body (:mod:`marsbullet.terrain.link`, docs/radio.md).
 
 One brain tick is the time a rover needs to cross a cell at cruise speed, so the brain's
 tick-based settings (retry interval, meeting deadlines) and the ``steps`` metric keep their
@@ -47,6 +49,7 @@ from marsbullet.bodies.physics.control import (
 from marsbullet.bodies.physics.radio import LONG_RANGE, SHORT_RANGE, RadioSpec
 from marsbullet.bodies.physics.world import PhysicsWorld
 from marsbullet.brain.exploration.body import BASE, BodyReport, Report
+from marsbullet.terrain.link import LONG, SHORT, LinkModel
 
 LOOKAHEAD_CELLS = 3  # cell centres handed to the follower at once: smooth pure pursuit
 # Traffic between rovers (docs/physics.md, "Rovers meeting rovers"); centre distances [m].
@@ -90,6 +93,7 @@ class PhysicsExplorationBody:
         line_of_sight: bool = False,
         radio_line_of_sight: bool | Literal["data"] = True,
         level_costs: Sequence[float] | None = None,
+        links: LinkModel | None = None,
     ) -> None:
         if n_robots > len(SPAWN_OFFSETS):
             raise ValueError(f"at most {len(SPAWN_OFFSETS)} rovers fit on the landing site")
@@ -103,6 +107,8 @@ class PhysicsExplorationBody:
         # True: both radios need line of sight; "data": only the short-range data link does
         # (requests over the long-range link need range only, as on the grid); False: neither
         self.radio_line_of_sight = radio_line_of_sight
+        # a link model decides the links radio_line_of_sight gives the terrain, not the ray
+        self.links = links
         sx, sy = start_cell
         self.rovers = [world.add_rover((sx + dx, sy + dy)) for dx, dy in SPAWN_OFFSETS[:n_robots]]
         self.base = world.add_station(start_cell)
@@ -158,11 +164,20 @@ class PhysicsExplorationBody:
     def long_link(self, a: int, b: int) -> bool:
         return self._link(a, b, self.long)
 
+    def endpoint(self, k: int) -> int:
+        """Rover k's (or the base's) antenna as a link-model endpoint: its cell, as the grid's."""
+        return 2 * self.base_cell + 1 if k == BASE else 2 * self.cells[k]
+
     def _link(self, a: int, b: int, radio: RadioSpec) -> bool:
         na, nb = self._node(a), self._node(b)
         sight = self.radio_line_of_sight
         if (radio is self.short) if sight == "data" else sight:
-            return self.world.link_up(na, nb, radio)
+            if self.links is None:
+                return self.world.link_up(na, nb, radio)
+            if math.dist(na.antenna_position(), nb.antenna_position()) > radio.range:
+                return False
+            which = SHORT if radio is self.short else LONG
+            return self.links.up(which, self.endpoint(a), self.endpoint(b))
         return math.dist(na.antenna_position(), nb.antenna_position()) <= radio.range
 
     def sensed(self, k: int) -> np.ndarray:
