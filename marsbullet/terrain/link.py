@@ -526,6 +526,7 @@ class LinkModel:
         return math.sqrt(-2.0 * math.log(u1)) * math.cos(2.0 * math.pi * u2)
 
     def _compute(self, ea: int, eb: int) -> tuple[LinkBudget, LinkBudget]:
+        ea, eb = int(ea), int(eb)  # numpy integers too (the splitmix arithmetic is unbounded)
         distance, s, z, za, zb = self.profile(ea, eb)
         if s.size:
             los = za + (zb - za) * (s / distance)

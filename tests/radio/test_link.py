@@ -1,0 +1,290 @@
+"""The link model against closed forms: free space, knife edge (exact Fresnel integrals and
+ITU-R P.526), Deygout, BPSK error rates, shadowing and the per-pair cache."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+from scipy.special import fresnel
+
+from marsbullet.core.errors import InputError
+from marsbullet.core.seeding import Streams
+from marsbullet.terrain import link
+from marsbullet.terrain.heightfield import GridFrame, Heightfield
+from marsbullet.terrain.link import (
+    LONG,
+    SHORT,
+    LinkModel,
+    Preset,
+    Radio,
+    deygout_loss,
+    free_space_loss,
+    fresnel_v,
+    knife_edge_loss,
+    preset,
+)
+
+TOL = 0.5  # [dB] the issue's tolerance against the closed forms
+
+
+def heights(w: int, h: int, cell: float = 2.0, spacing: float = 0.5, z=None) -> Heightfield:
+    k = round(cell / spacing)
+    arr = np.zeros((h * k, w * k)) if z is None else np.asarray(z, dtype=np.float64)
+    return Heightfield(arr, GridFrame(w, h, cell), spacing)
+
+
+def radio(name: str = "test", **kw) -> Radio:
+    base = dict(
+        frequency=401e6,
+        tx_power=30.0,
+        tx_gain=0.0,
+        rx_gain=0.0,
+        bandwidth=8e3,
+        noise_figure=4.0,
+        bit_rate=8e3,
+        exponent=2.0,
+        sigma=0.0,
+    )
+    return Radio(name, **{**base, **kw})
+
+
+def budget_preset(**kw) -> Preset:
+    return Preset("test", "budget", short=radio("short", **kw), long=radio("long", **kw))
+
+
+def exact_knife_edge(v: float) -> float:
+    """-20 log10 |F(v)| from the Fresnel integrals (the loss J(v) approximates)."""
+    s, c = fresnel(v)
+    return -20.0 * math.log10(math.sqrt(0.5 * ((0.5 - c) ** 2 + (0.5 - s) ** 2)))
+
+
+# -------------------------------------------------------------------------- closed forms
+@pytest.mark.parametrize("d, f, expected", [(1000.0, 2.4e9, 100.05), (100.0, 401e6, 64.51)])
+def test_free_space_loss_is_the_textbook_number(d, f, expected):
+    # 32.45 + 20 log10(f / MHz) + 20 log10(d / km): the engineer's form of 20 log10(4 pi d f / c)
+    textbook = 32.45 + 20 * math.log10(f / 1e6) + 20 * math.log10(d / 1000.0)
+    assert free_space_loss(d, f) == pytest.approx(textbook, abs=0.01)
+    assert free_space_loss(d, f) == pytest.approx(expected, abs=0.01)
+
+
+@pytest.mark.parametrize("cells, frequency", [(5, 401e6), (40, 401e6), (40, 2.437e9), (90, 5e9)])
+def test_the_model_over_open_ground_is_free_space(cells, frequency):
+    # exponent 2, free space at 1 m, masts tall enough that the ground is out of every Fresnel
+    # zone: the model's whole loss is the free-space loss of the distance
+    hf = heights(cells + 2, 3)
+    model = LinkModel(
+        hf, budget_preset(frequency=frequency), Streams(0), rover_antenna=40.0, base_antenna=40.0
+    )
+    a, b = model.endpoint(cells + 3), model.endpoint(2 * cells + 3)
+    got = model.budget(LONG, a, b)
+    d = cells * 2.0
+    assert got.distance == pytest.approx(d)
+    assert got.diffraction == 0.0
+    assert got.path_loss + got.diffraction == pytest.approx(free_space_loss(d, frequency), abs=TOL)
+    # and the budget adds up: P_rx = P_tx + G - L
+    assert got.rx_power == pytest.approx(30.0 - free_space_loss(d, frequency), abs=TOL)
+
+
+@pytest.mark.parametrize("v", [-0.7, -0.4, 0.0, 0.5, 1.0, 2.0, 3.5, 8.0])
+def test_knife_edge_loss_matches_the_fresnel_integrals(v):
+    assert knife_edge_loss(v) == pytest.approx(exact_knife_edge(v), abs=TOL)
+
+
+def test_knife_edge_loss_is_itu_r_p526():
+    assert knife_edge_loss(0.0) == pytest.approx(6.9 + 20 * math.log10(math.sqrt(1.01) - 0.1))
+    assert knife_edge_loss(0.0) == pytest.approx(6.0, abs=0.1)  # a grazing edge: 6 dB
+    assert knife_edge_loss(-0.78) == 0.0 and knife_edge_loss(-3.0) == 0.0
+    assert knife_edge_loss(-0.77) > 0.0
+
+
+def test_bpsk_error_rates_are_the_textbook_ones():
+    # BPSK: BER 1e-5 at Eb/N0 = 9.6 dB, 7.7e-4 at 6 dB (erfc(sqrt(Eb/N0)) / 2)
+    assert link.bit_error_rate(9.6) == pytest.approx(1.0e-5, rel=0.1)
+    assert link.bit_error_rate(6.0) == pytest.approx(2.39e-3, rel=0.02)
+    bits = 8192
+    ebn0 = link.required_ebn0(bits, 0.1)
+    assert link.packet_error_rate(ebn0, bits) == pytest.approx(0.1, rel=1e-6)
+    assert link.packet_error_rate(ebn0 + 1.0, bits) < 0.01
+    assert link.packet_error_rate(ebn0 - 1.0, bits) > 0.1
+
+
+# -------------------------------------------------------------------------- diffraction
+def ridge_heights(w: int, column: int, top: float) -> Heightfield:
+    """Flat ground, a ridge one vertex wide at vertex column ``column``, ``top`` metres high."""
+    z = np.zeros((3 * 4, w * 4))
+    z[:, column] = top
+    return heights(w, 3, z=z)
+
+
+@pytest.mark.parametrize("top", [9.0, 10.5, 12.0, 15.0])
+def test_a_ridge_between_two_antennas_costs_the_knife_edge_loss(top):
+    # cells 0 and 20 of the middle row: antennas at x = 1 m and 41 m; the ridge on vertex
+    # column 41 at x = (41 + 0.5) * 0.5 = 20.75 m: d1 = 19.75 m, d2 = 20.25 m
+    mast = 10.0
+    hf = ridge_heights(22, 41, top)
+    p = budget_preset()
+    model = LinkModel(hf, p, Streams(0), rover_antenna=mast, base_antenna=mast)
+    a, b = model.endpoint(22 + 0), model.endpoint(22 + 20)
+    got = model.budget(SHORT, a, b)
+    d1, d2 = 20.75 - 1.0, 41.0 - 20.75
+    bulge = d1 * d2 / (2 * link.MARS_RADIUS)
+    v = fresnel_v(top - bulge - mast, d1, d2, p.short.wavelength)
+    assert got.diffraction == pytest.approx(knife_edge_loss(v), abs=TOL)
+    assert got.diffraction == pytest.approx(exact_knife_edge(v), abs=TOL)
+    assert got.clear is (top < mast)
+    # the same pair without the ridge: the ridge's whole cost is the knife edge
+    flat = LinkModel(heights(22, 3), p, Streams(0), rover_antenna=mast, base_antenna=mast)
+    assert flat.budget(SHORT, a, b).margin - got.margin == pytest.approx(knife_edge_loss(v))
+
+
+def test_deygout_with_one_obstacle_is_the_single_edge():
+    s = np.linspace(1.0, 99.0, 197)
+    z = np.full_like(s, -50.0)  # the ground far below every Fresnel zone
+    z[60] = 3.0
+    lam = 0.75
+    v = fresnel_v(3.0 - 1.0, s[60], 100.0 - s[60], lam)
+    single = knife_edge_loss(v)
+    for depth in (1, 2, 3):
+        assert deygout_loss(s, z, 0.0, 1.0, 100.0, 1.0, lam, depth) == pytest.approx(single)
+    # a second obstacle behind the first: depth 1 sees one edge, depth 2 both
+    z[150] = 2.5
+    assert deygout_loss(s, z, 0.0, 1.0, 100.0, 1.0, lam, 1) == pytest.approx(single)
+    assert deygout_loss(s, z, 0.0, 1.0, 100.0, 1.0, lam, 2) > single + 3.0
+
+
+def test_deygout_main_edge_and_sub_path_edges_add_up():
+    lam, za, zb, length = 0.75, 1.0, 1.0, 100.0
+    s = np.array([30.0, 60.0])
+    z = np.array([2.0, 3.0])
+    v_main = fresnel_v(3.0 - 1.0, 60.0, 40.0, lam)  # the edge at 60 m blocks more
+    # sub-path 0 m -> 60 m (line from 1 m to 3 m): the edge at 30 m is 0 m above it
+    v_sub = fresnel_v(2.0 - 2.0, 30.0, 30.0, lam)
+    expected = knife_edge_loss(v_main) + knife_edge_loss(v_sub)
+    assert deygout_loss(s, z, 0.0, za, length, zb, lam, 2) == pytest.approx(expected)
+
+
+def test_a_clear_path_pays_its_ground_once():
+    # flat ground 0.5 m under both antennas: one edge (the ground at mid-path), no sub-paths
+    s = np.linspace(0.5, 999.5, 1999)
+    z = np.zeros_like(s)
+    lam = link.C / 401e6
+    got = deygout_loss(s, z, 0.0, 0.5, 1000.0, 0.5, lam)
+    assert got == pytest.approx(knife_edge_loss(fresnel_v(-0.5, 500.0, 500.0, lam)), abs=0.01)
+    assert 4.0 < got < 6.0
+
+
+@pytest.mark.parametrize("name", ["uhf", "wifi"])
+def test_the_preset_exponent_gives_the_plane_earth_loss_over_flat_ground(name):
+    # two rover antennas (0.5 m) 1 km apart over flat ground: log-distance + the ground's knife
+    # edge = the two-ray plane-earth loss 40 log10(d) - 20 log10(h1 h2)
+    p = replace(
+        preset(name),
+        short=replace(preset(name).short, sigma=0.0),
+        long=replace(preset(name).long, sigma=0.0),
+    )
+    w = 503
+    model = LinkModel(heights(w, 3), p, Streams(0))
+    got = model.budget(LONG, model.endpoint(w + 1), model.endpoint(w + 501))
+    assert got.distance == pytest.approx(1000.0)
+    plane_earth = 40 * math.log10(1000.0) - 20 * math.log10(0.5 * 0.5)
+    assert got.path_loss + got.diffraction == pytest.approx(plane_earth, abs=TOL)
+
+
+# -------------------------------------------------------------------------- shadowing, cache
+def rough_model(seed: int, power: float | None = None) -> LinkModel:
+    """Wi-Fi over 40 x 32 m of rough ground (0.4 m bumps); ``power`` W low enough and only
+    some links are up."""
+    rng = np.random.default_rng(5)
+    z = rng.normal(0.0, 0.4, (16 * 4, 20 * 4))
+    return LinkModel(heights(20, 16, z=z), preset("wifi", power), Streams(seed))
+
+
+def test_shadowing_is_seeded_per_unordered_pair_and_not_by_query_order():
+    draws = np.random.default_rng(1).integers(0, 320, (60, 2))
+    pairs = [(2 * int(a), 2 * int(b) + int(a % 2)) for a, b in draws]
+    first = rough_model(7)
+    forward = [first.budget(LONG, a, b).shadowing for a, b in pairs]
+    second = rough_model(7)
+    backward = [second.budget(LONG, b, a).shadowing for a, b in reversed(pairs)][::-1]
+    assert forward == backward
+    other = rough_model(8)
+    moved = [other.budget(LONG, a, b).shadowing for a, b in pairs]
+    assert sum(f != m for f, m in zip(forward, moved, strict=True)) > 55
+    sigma = preset("wifi").long.sigma
+    z = np.array([first._shadow(2 * i, 2 * i + 2) for i in range(4000)])
+    assert abs(z.mean()) < 0.05 and abs(z.std() - 1.0) < 0.05
+    assert first.budget(LONG, 0, 10).shadowing == pytest.approx(sigma * first._shadow(0, 10))
+    # one draw per pair: both radios see the same obstruction, each by its own sigma
+    assert first.budget(SHORT, 0, 10).shadowing == first.budget(LONG, 0, 10).shadowing
+
+
+def test_the_cache_returns_the_pair_asked_for():
+    rng = np.random.default_rng(3)
+    model = rough_model(1, power=1e-6)
+    pairs = [tuple(int(e) for e in rng.integers(0, 640, 2)) for _ in range(300)]
+    pairs += [(a, b + 1) for a, b in pairs[:50]]  # neighbours of pairs already cached
+    pairs += [(b, a) for a, b in pairs[:50]]  # both orders
+    for a, b in pairs:
+        model.up(SHORT, a, b)  # fill the cache in this order
+    for a, b in rng.permutation(np.array(pairs)):
+        a, b = int(a), int(b)
+        fresh = rough_model(1, power=1e-6)  # nothing cached: computed for this pair alone
+        assert model.budget(LONG, a, b) == fresh.budget(LONG, a, b)
+        assert model.up(SHORT, a, b) is fresh.budget(SHORT, a, b).up
+    ups = [model.up(LONG, a, b) for a, b in pairs]
+    assert 0 < sum(ups) < len(ups)  # the pairs differ, or the check above proves nothing
+
+
+def test_the_base_mast_and_a_rover_on_the_same_cell_are_different_endpoints():
+    model = rough_model(1)
+    rover, mast = model.endpoint(44), model.endpoint(44, base=True)
+    far = model.endpoint(300)
+    assert mast == rover + 1
+    assert model.budget(LONG, rover, far) != model.budget(LONG, mast, far)
+
+
+# -------------------------------------------------------------------------- bad input
+def test_unknown_preset_and_bad_power_name_the_field():
+    with pytest.raises(InputError) as exc:
+        preset("lora")
+    assert exc.value.field == "radio"
+    for bad in (-1.0, 0.0, math.nan):
+        with pytest.raises(InputError) as exc:
+            preset("uhf", bad)
+        assert exc.value.field == "radio_power"
+    with pytest.raises(InputError) as exc:
+        preset("paper", 1.0)
+    assert exc.value.field == "radio_power"
+    assert preset("uhf", 1.0).long.tx_power == pytest.approx(30.0)
+
+
+@pytest.mark.parametrize(
+    "field, value",
+    [
+        ("frequency", -4e8),
+        ("bandwidth", 0.0),
+        ("bit_rate", math.inf),
+        ("sigma", -1.0),
+        ("noise_figure", -2.0),
+        ("max_per", 1.0),
+        ("packet_bytes", 0),
+        ("tx_power", math.nan),
+    ],
+)
+def test_a_bad_radio_names_its_field(field, value):
+    with pytest.raises(InputError) as exc:
+        radio("long", **{field: value})
+    assert exc.value.field == f"radio.long.{field}"
+
+
+def test_the_presets_numbers():
+    uhf, wifi = preset("uhf"), preset("wifi")
+    assert uhf.long.frequency == 401e6 and uhf.long.tx_power == pytest.approx(36.99, abs=0.01)
+    # ranges over flat ground without shadowing: kilometres for UHF, hundreds of metres for Wi-Fi
+    assert 2000 < uhf.short.range_free(6.0) < uhf.long.range_free(6.0) < 10_000
+    assert 150 < wifi.short.range_free(6.0) < wifi.long.range_free(6.0) < 1000
+    assert wifi.short.sensitivity == pytest.approx(-90.7, abs=0.5)  # datasheets: -88 to -92
+    assert wifi.long.sensitivity == pytest.approx(-98.5, abs=0.5)  # datasheets: -95 to -98
