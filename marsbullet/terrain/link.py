@@ -312,7 +312,7 @@ PRESETS: dict[str, Preset] = {
         # noise bandwidth = symbol rate
         short=Radio("short", bandwidth=256e3, bit_rate=256e3, **_UHF),
         long=Radio("long", bandwidth=8e3, bit_rate=8e3, **_UHF),
-        source="Electra-class UHF proximity link (Edwards et al. 2003), CCSDS 211.0 Proximity-1",
+        source="Electra-class UHF proximity link (Edwards et al. 2003), CCSDS 211.1 Proximity-1",
     ),
     "wifi": Preset(
         "wifi",
