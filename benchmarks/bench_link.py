@@ -20,14 +20,16 @@ import numpy as np
 from marsbullet.bodies.grid.exploration import GridExplorationBody
 from marsbullet.brain.exploration.body import BASE
 from marsbullet.core.seeding import Streams
-from marsbullet.missions.exploration import Params, run
+from marsbullet.missions.exploration import Params, prepare, run
+from marsbullet.missions.prepared import run_prepared
 from marsbullet.terrain import link
 from marsbullet.terrain.heightfield import HeightfieldConfig
 from marsbullet.terrain.maps import load_map
 
 
 def _median_us(stmt, number: int, repeats: int) -> tuple[float, float]:
-    times = timeit.repeat(stmt, number=number, repeat=repeats)
+    # process time, not wall time: other jobs share the machine's two cores
+    times = timeit.repeat(stmt, number=number, repeat=repeats, timer=time.process_time)
     per = [1e6 * t / number for t in times]
     return statistics.median(per), min(per)
 
@@ -54,30 +56,48 @@ def link_checks(repeats: int) -> None:
         for _ in range(repeats):
             model = link.link_model(heights, radio, Streams(0))
             cells = rng.integers(0, h * w, 300)
-            t0 = time.perf_counter()
+            t0 = time.process_time()
             for c in cells:
                 model.up(link.LONG, 2 * start + 1, 2 * int(c))
-            per.append(1e6 * (time.perf_counter() - t0) / len(cells))
+            per.append(1e6 * (time.process_time() - t0) / len(cells))
         print(f"first check of a pair, {radio}: median {statistics.median(per):.0f} us")
+
+
+def _timed_run(radio: str, seed: int, cold: bool) -> tuple[float, int]:
+    """CPU seconds of one grid run (process time: the machine is shared) and the cell pairs
+    its link model computed."""
+    if cold:
+        link._HEIGHTS.clear()
+    t0 = time.process_time()
+    prepared = prepare(Params(radio=radio), seed)
+    run_prepared(prepared)
+    dt = time.process_time() - t0
+    model = prepared.episode.body.links
+    return dt, 0 if model is None else len(model._cache)
 
 
 def runs(seeds: int) -> None:
     run(Params(robots=1), 0)  # compile the numba kernels once
-    out = {}
-    for radio, cold in (("paper", False), ("uhf", False), ("uhf", True), ("wifi", False)):
-        times, pairs = [], []
-        for seed in range(seeds):
-            if cold:
-                link._HEIGHTS.clear()
-            t0 = time.perf_counter()
-            rec = run(Params(radio=radio), seed)
-            times.append(time.perf_counter() - t0)
-            pairs.append(rec["steps"])
-        med = statistics.median(times)
-        out[(radio, cold)] = med
-        label = f"{radio}{' (cold)' if cold else ''}"
-        ratio = med / out[("paper", False)]
-        print(f"| {label} | {med:.3f} | {min(times):.3f} | {ratio:.2f}x |")
+    variants = (("paper", False), ("uhf", False), ("uhf", True), ("wifi", False))
+    times: dict = {v: [] for v in variants}
+    pairs: dict = {v: [] for v in variants}
+    ratios: dict = {v: [] for v in variants}
+    _timed_run("uhf", 0, cold=False)  # the heights of the warm runs
+    for seed in range(seeds):
+        # the variants of one seed back to back, so the machine's load drifts little between
+        # a run and the paper run it is compared with
+        for v in variants:
+            dt, n = _timed_run(v[0], seed, v[1])
+            times[v].append(dt)
+            pairs[v].append(n)
+        for v in variants:
+            ratios[v].append(times[v][-1] / times[("paper", False)][-1])
+    for v in variants:
+        label = f"{v[0]}{' (cold: builds the heights)' if v[1] else ''}"
+        print(
+            f"| {label} | {statistics.median(times[v]):.3f} | {min(times[v]):.3f} | "
+            f"{statistics.median(ratios[v]):.2f}x | {statistics.median(pairs[v]):.0f} |"
+        )
 
 
 def main() -> None:
@@ -85,14 +105,18 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=7)
     parser.add_argument("--seeds", type=int, default=5)
     args = parser.parse_args()
-    print(f"cached link check on the grid body, median over {args.repeats} x 100k calls [us]:")
+    print(
+        f"cached link check on the grid body, median over {args.repeats} x 100k calls [us of CPU]:"
+    )
     print("| radio | short link (neighbour) | long link (across the map) |")
     print("|---|---|---|")
     link_checks(args.repeats)
-    print(f"\ngrid run, rendezvous x3 on rugged, median over seeds 0-{args.seeds - 1} [s]:")
-    print("| radio | median | best | / paper |")
-    print("|---|---|---|---|")
-    link._HEIGHTS.clear()
+    print(
+        f"\ngrid run, rendezvous x3 on rugged, seeds 0-{args.seeds - 1}, CPU seconds; the ratio "
+        "is the median over seeds of run / the same seed's paper run:"
+    )
+    print("| radio | median [s] | best [s] | / paper | cell pairs computed |")
+    print("|---|---|---|---|---|")
     runs(args.seeds)
 
 
