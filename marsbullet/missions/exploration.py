@@ -124,7 +124,11 @@ class Params(StrictModel):
         "(same decisions)",
     )
     cell_size: float = Field(
-        2.0, gt=0, le=100, description="physics body: metres per cell (docs/physics.md)"
+        2.0,
+        gt=0,
+        le=100,
+        description="physics body, and the heights any radio but paper sees on both bodies: "
+        "metres per cell (docs/physics.md, docs/radio.md)",
     )
     line_of_sight: bool = Field(
         False, description="physics body: sense only cells in line of sight over the terrain"
