@@ -288,3 +288,32 @@ def test_the_presets_numbers():
     assert 150 < wifi.short.range_free(6.0) < wifi.long.range_free(6.0) < 1000
     assert wifi.short.sensitivity == pytest.approx(-90.7, abs=0.5)  # datasheets: -88 to -92
     assert wifi.long.sensitivity == pytest.approx(-98.5, abs=0.5)  # datasheets: -95 to -98
+
+
+# -------------------------------------------------------------------------- heights, figure
+def test_radio_heights_are_the_physics_bodys_and_cached_by_content():
+    from marsbullet.terrain.heightfield import HeightfieldConfig, build_heightfield
+    from marsbullet.terrain.maps import generate_rugged
+
+    config = HeightfieldConfig(cell_size=2.0)
+    a = generate_rugged(Streams(1), width=12, height=10)
+    b = generate_rugged(Streams(2), width=12, height=10)
+    ha = link.radio_heightfield(a, config)
+    assert np.array_equal(ha.heights, build_heightfield(a, config).heights)
+    assert link.radio_heightfield(a, config) is ha  # built once
+    hb = link.radio_heightfield(b, config)  # same name and size, other content: not a hit
+    assert not np.array_equal(hb.heights, ha.heights)
+    assert link.radio_heightfield(a, HeightfieldConfig(cell_size=1.0)) is not ha
+
+
+def test_the_link_figure_draws(tmp_path):
+    from marsbullet.terrain import link_figure
+    from marsbullet.terrain.maps import generate_rugged
+
+    terrain = generate_rugged(Streams(3), width=14, height=12)
+    maps = link_figure.compute(terrain, 2.0)
+    assert maps["ray"]["clear"].shape == terrain.shape
+    text = link_figure.report(terrain, maps)
+    assert "uhf_long" in text and "wifi_short" in text
+    link_figure.draw(terrain, maps, 2.0, tmp_path / "margin.png")
+    assert (tmp_path / "margin.png").stat().st_size > 10_000

@@ -102,3 +102,13 @@ def test_radio_line_of_sight_chooses_the_links_the_model_decides(sight, short, l
         assert body.short_link(0, 1) is not short
         assert body.long_link(0, BASE) is not long_
         assert asked == [r for r, on in ((0, short), (1, long_)) if on]
+
+
+def test_a_radio_checks_that_the_heights_fit_before_a_grid_run():
+    from marsbullet.missions.exploration import check
+
+    big = Params(map="random", size=(1000, 1000), radio="uhf")
+    with pytest.raises(InputError) as exc:
+        check(big)
+    assert exc.value.field == "cell_size"
+    check(Params(map="random", size=(1000, 1000)))  # the paper's radio needs no heights
