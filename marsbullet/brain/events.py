@@ -18,6 +18,7 @@ class EventKind(StrEnum):
     """Kinds of events; the string value is what records and traces store."""
 
     EXCHANGE = "exchange"  # robot and partner (or BASE) exchanged all their data
+    PARTIAL_EXCHANGE = "partial_exchange"  # a timed exchange cut short (value: units moved)
     REQUEST = "request"  # robot asked for a rendezvous over the long-range link
     MEETING_AGREED = "meeting_agreed"  # robot and partner agreed to meet at cell
     MEETING_ABORTED = "meeting_aborted"  # a meeting passed its deadline or lost its partner

@@ -82,6 +82,9 @@ class FaultyLinks:
     def long_link(self, a: int, b: int) -> bool:
         return self._check("long", a, b, self.inner.long_link(a, b))
 
+    def short_rate(self, a: int, b: int) -> float:
+        return self.inner.short_rate(a, b)  # asked only while the short link is up
+
 
 class FaultHook(Hook):
     """The episode hook that applies a parsed schedule (see :mod:`marsbullet.faults.spec`)."""

@@ -148,6 +148,18 @@ class Params(StrictModel):
         description="transmit power [W] of both radios of a link-budget radio (uhf, wifi); "
         "none: the preset's (uhf 5 W, wifi 0.1 W)",
     )
+    exchange: Literal["instant", "timed"] = Field(
+        "instant",
+        description="instant: an exchange moves everything at once (the paper's); timed: at "
+        "the short link's throughput, lasting until all has moved or the link drops, partial "
+        "transfers counted unit for unit (needs radio uhf or wifi); docs/radio.md",
+    )
+    data_unit: float = Field(
+        100_000.0,
+        gt=0,
+        le=1e12,
+        description="bytes per data unit (a cell yields 1-4 units) for timed exchanges",
+    )
     radio_line_of_sight: bool | Literal["data"] = Field(
         True,
         description='which links ask the terrain: true both, "data" only the short-range '
@@ -192,6 +204,16 @@ class Params(StrictModel):
             )
         return value
 
+    @field_validator("exchange")
+    @classmethod
+    def _timed_needs_a_rate(cls, value: str, info: ValidationInfo) -> str:
+        radio = info.data.get("radio", "paper")
+        if value == "timed" and radio in ("paper", "ray"):
+            raise ValueError(
+                f"radio {radio} has no throughput: timed exchanges need radio uhf or wifi"
+            )
+        return value
+
     @field_validator("radio_line_of_sight")
     @classmethod
     def _sight_and_radio(cls, value: bool | str, info: ValidationInfo) -> bool | str:
@@ -214,6 +236,10 @@ class Params(StrictModel):
             out.pop("radio", None)
         if self.radio_power is None:
             out.pop("radio_power", None)
+        if self.exchange == "instant":
+            out.pop("exchange", None)
+        if self.data_unit == Params.model_fields["data_unit"].default:
+            out.pop("data_unit", None)
         return out
 
     @field_validator("hazard_costs")
@@ -343,6 +369,7 @@ def prepare(
         replan=params.replan,
         meeting_pair=params.body == "physics",  # a rover fills a cell: meet on two cells
         goals=goals,
+        **_timing(params, body),
     )
     cell_values = 1 + streams.rng("data_gain").integers(0, 4, size=h * w)  # 1 + randint(0, 3)
     rngs = [streams.rng("frontier", k) for k in range(params.robots)]
@@ -388,11 +415,28 @@ def prepare(
             "movement_per_cell": rec[metric],
             **rec,
             **_fault_record(params, brain, hooks),
+            # timed exchanges only: a paper record keeps its keys
+            **({"transfers": brain.transfer_stats()} if params.exchange == "timed" else {}),
         }
 
     return PreparedRun(
         episode, [recorder, events, *hooks], params.max_steps, recorder, record, resources
     )
+
+
+def _timing(params: Params, body) -> dict[str, Any]:
+    """The brain's timed-exchange settings (none: the paper's instantaneous exchange)."""
+    if params.exchange != "timed":
+        return {}
+    from marsbullet.bodies.physics.config import CONTROL_PERIOD
+    from marsbullet.bodies.physics.control import MAX_SPEED
+
+    world = getattr(body, "world", None)
+    if world is not None:  # the physics body: its own tick
+        tick = body.substeps_per_tick * world.config.control_period
+    else:  # the grid: the physics body's tick at the same cell size
+        tick = max(1, round(params.cell_size / MAX_SPEED / CONTROL_PERIOD)) * CONTROL_PERIOD
+    return {"timed_exchanges": True, "tick_seconds": tick, "unit_bytes": params.data_unit}
 
 
 def _fault_record(params: Params, brain: ExplorationBrain, hooks: Sequence[Hook]) -> dict:

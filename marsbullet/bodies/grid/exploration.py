@@ -152,6 +152,12 @@ class GridExplorationBody:
         up = self._ups[radio].get(ea * self._codes + eb if ea <= eb else eb * self._codes + ea)
         return self.links.up(radio, ea, eb) if up is None else up
 
+    def short_rate(self, a: int, b: int) -> float:
+        """[bytes/s] the short link carries between a and b (the link model's throughput)."""
+        if self.links is None:
+            raise RuntimeError("the paper's links have no throughput: exchanges are instant")
+        return self.links.throughput(SHORT, self.endpoint(a), self.endpoint(b)) / 8.0
+
     def pose(self, k: int) -> tuple[float, float, float, float]:
         """(x, y, z, yaw) of robot k in cell units (cell centre), for traces."""
         c = self.cells[k]

@@ -180,6 +180,13 @@ class PhysicsExplorationBody:
             return self.links.up(which, self.endpoint(a), self.endpoint(b))
         return math.dist(na.antenna_position(), nb.antenna_position()) <= radio.range
 
+    def short_rate(self, a: int, b: int) -> float:
+        """[bytes/s] the short link carries between a and b (the link model's throughput for
+        their cells, as on the grid)."""
+        if self.links is None:
+            raise RuntimeError("this radio has no throughput: exchanges are instant")
+        return self.links.throughput(SHORT, self.endpoint(a), self.endpoint(b)) / 8.0
+
     def sensed(self, k: int) -> np.ndarray:
         cells = self.world.cells_in_view(self.rovers[k], self.sensing_radius, self.line_of_sight)
         return (cells[:, 1] * self.width + cells[:, 0]).astype(np.int64)

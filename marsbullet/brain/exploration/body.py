@@ -49,6 +49,11 @@ class LinkOracle(Protocol):
         """Low-bandwidth (request) link between ``a`` and ``b`` is up."""
         ...
 
+    def short_rate(self, a: int, b: int) -> float:
+        """[bytes/s] the short link between ``a`` and ``b`` carries now (asked only by timed
+        exchanges, with a radio that has a throughput; the paper's bodies need not have it)."""
+        ...
+
 
 class ExplorationBody(LinkOracle, Protocol):
     """A body the exploration episode can drive.

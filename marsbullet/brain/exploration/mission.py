@@ -30,7 +30,7 @@ import numpy as np
 from marsbullet.brain.events import BASE, Event, EventKind
 from marsbullet.brain.exploration.body import LinkOracle
 from marsbullet.brain.exploration.frontier import FrontierPolicy, plan_to_frontier
-from marsbullet.brain.exploration.knowledge import DataLedger, MapKnowledge
+from marsbullet.brain.exploration.knowledge import DataLedger, MapKnowledge, units
 from marsbullet.brain.kernels import Backend, load
 from marsbullet.brain.planner import Planner
 
@@ -54,6 +54,7 @@ class Mode(Enum):
     EXPLORE = "explore"
     TO_BASE = "to_base"
     TO_MEETING = "to_meeting"
+    EXCHANGING = "exchanging"  # a timed exchange is under way (it stays put until it ends)
     LOST = "lost"  # tipped over or otherwise out of the mission (physics body)
     STRANDED = "stranded"  # cannot drive out of where it stands: parked, keeps its data
 
@@ -95,6 +96,13 @@ class ExplorationConfig:
     # "policy": an exploring robot with no plan waits for an order (:meth:`ExplorationBrain.order`)
     # instead of planning a trip itself.
     goals: Goals = "brain"
+    # Timed exchanges (a link with a throughput, issue 20): an exchange moves data at the short
+    # link's rate (``LinkOracle.short_rate``, bytes/s) and lasts until everything has moved or
+    # the link drops; ``tick_seconds`` is a tick's duration and ``unit_bytes`` the size of a
+    # data unit. False: the paper's instantaneous exchange.
+    timed_exchanges: bool = False
+    tick_seconds: float = 1.0
+    unit_bytes: float = 1.0
 
 
 class Order(Enum):
@@ -149,8 +157,23 @@ class RobotState:
 
 
 @dataclass
+class Transfer:
+    """A timed exchange under way between robot ``a`` and ``b`` (None: the base)."""
+
+    a: int
+    b: int | None
+    queue: deque  # (cell, receiver mask) still to move, in sending order
+    units: float = 0.0  # data units moved so far
+    ticks: float = 0.0  # link time used so far [ticks]
+    sent: dict[int, float] = field(default_factory=dict)  # units each end sent (BASE: base)
+
+
+@dataclass
 class Counters:
     exchanges: int = 0
+    partial_exchanges: int = 0  # timed exchanges cut short by a dropped link or a lost robot
+    units_moved: float = 0.0  # data units moved by timed exchanges (partial cells included)
+    exchange_ticks: float = 0.0  # link time timed exchanges took [ticks]
     requests: int = 0
     declined_busy: int = 0
     declined_unreachable: int = 0
@@ -223,6 +246,7 @@ class ExplorationBrain:
         self.moves_at_first_loss: int | None = None  # team moves when the first robot was lost
         self._plans_trips = config.goals == "brain"
         self._orders: dict[int, tuple[Order, int]] = {}  # a policy's, for the next tick
+        self._transfers: dict[int, Transfer] = {}  # timed exchanges under way, by robot a
 
     # ------------------------------------------------------------------ queries
 
@@ -268,6 +292,17 @@ class ExplorationBrain:
     def lost_unique_data(self) -> int:
         """Data units that were held only by robots when they were lost."""
         return sum(r.lost_unique_data for r in self.robots)
+
+    def transfer_stats(self) -> dict[str, Any]:
+        """Timed exchanges: completed, cut short, data moved (units and bytes) and link time."""
+        c, cfg = self.counters, self.config
+        return {
+            "exchanges": c.exchanges,
+            "partial_exchanges": c.partial_exchanges,
+            "units_moved": round(c.units_moved, 6),
+            "bytes_moved": round(c.units_moved * cfg.unit_bytes, 3),
+            "exchange_seconds": round(c.exchange_ticks * cfg.tick_seconds, 6),
+        }
 
     def loss_stats(self) -> dict[str, Any]:
         """What losses cost: robots lost (in order), data only they held, accessible cells only
@@ -566,7 +601,7 @@ class ExplorationBrain:
         r = self.robots[k]
         if r.mode is Mode.LOST:
             return
-        r.lost_unique_data = int(self.ledger.unique_per_robot()[k])
+        r.lost_unique_data = units(self.ledger.unique_per_robot()[k])
         gone = self.ledger.drop(k)
         self.team_seen[gone] = False
         r.cells_lost = int(self.accessible[gone].sum())
@@ -637,10 +672,13 @@ class ExplorationBrain:
         self._retry_blocked(tick)
         if self._n_given_up:  # only cells given up for good can strand a rover
             self._find_stranded(links)
+        if self._transfers:
+            for key in sorted(self._transfers):
+                self._advance(self._transfers[key], links)
         for r in self.robots:
             if r.mode is Mode.TO_BASE:
                 if links.short_link(r.rid, BASE):
-                    self._exchange(r, None)
+                    self._contact(r, None, links)
                 elif not r.path:
                     self._wait_for_base(r, tick)
             elif r.mode is Mode.TO_MEETING and r.partner is not None:
@@ -648,7 +686,7 @@ class ExplorationBrain:
                 # A lost partner's radio is dead; the robot cannot tell it from one that is late,
                 # so it waits for the meeting's deadline like for any partner that does not come.
                 if p.mode is not Mode.LOST and links.short_link(r.rid, p.rid):
-                    self._exchange(r, p)
+                    self._contact(r, p, links)
                 elif tick > r.meeting_deadline:
                     self._abort(r, p, tick)
         for r in self.robots:
@@ -755,6 +793,104 @@ class ExplorationBrain:
             elif len(route_r) > 1:
                 route_r = route_r[:-1]
         return cell, route_r, route_p
+
+    def _contact(self, r: RobotState, p: RobotState | None, links: LinkOracle) -> None:
+        """The short link is up at the transfer r drove to: exchange (the paper's, at once), or
+        start a timed exchange."""
+        if not self.config.timed_exchanges:
+            self._exchange(r, p)
+            return
+        b = None if p is None else p.rid
+        t = Transfer(r.rid, b, deque(self.ledger.missing(r.rid, b)))
+        t.sent = {r.rid: 0.0, BASE if b is None else b: 0.0}
+        self._transfers[r.rid] = t
+        for robot in (r, p):
+            if robot is not None:
+                robot.mode = Mode.EXCHANGING
+                robot.path.clear()
+        self._advance(t, links, up=True)  # this tick's share: the link was just found up
+
+    def _advance(self, t: Transfer, links: LinkOracle, up: bool = False) -> None:
+        """One tick of a timed exchange: data at the link's rate while it is up (cells in
+        order, a cell's units as they arrive); it ends when all has moved, or cut short when
+        the link drops or an end is lost."""
+        r = self.robots[t.a]
+        p = None if t.b is None else self.robots[t.b]
+        other = BASE if t.b is None else t.b
+        ends_ok = r.mode is not Mode.LOST and (p is None or p.mode is not Mode.LOST)
+        if not ends_ok or not (up or links.short_link(t.a, other)):
+            self._finish(t, complete=False)
+            return
+        cfg, led = self.config, self.ledger
+        budget = links.short_rate(t.a, other) * cfg.tick_seconds / cfg.unit_bytes  # units
+        if not budget > 0:
+            self._finish(t, complete=False)
+            return
+        used = 0.0
+        a_mask = int(led.bit(t.a))
+        while t.queue and budget - used > 1e-12:
+            cell, mask = t.queue[0]
+            sender = other if mask == a_mask else t.a
+            take = min(float(led.values[cell]) - led.arrived(cell, mask), budget - used)
+            alone = int(led.holders[cell]) == (
+                int(led.base_bit) if sender == BASE else int(led.bit(sender))
+            )
+            used += take
+            t.sent[sender] += take
+            if led.receive(cell, mask, take):
+                t.queue.popleft()
+                self._learn(cell, mask, sender)
+                if alone and sender != BASE:
+                    self.robots[sender].delivered += int(led.values[cell])
+        t.units += used
+        t.ticks += 1.0 if t.queue else used / budget  # the last tick: only its share
+        self._last_progress = self._tick
+        if not t.queue:
+            self._finish(t, complete=True)
+
+    def _learn(self, cell: int, mask: int, sender: int) -> None:
+        """A cell's data has reached ``mask``: its map knowledge travels with it."""
+        top = int(self.ledger.base_bit)
+        to = self.base if mask == top else self.robots[mask.bit_length() - 1].knowledge
+        src = self.base if sender == BASE else self.robots[sender].knowledge
+        to.known[cell] = True
+        to.safe[cell] |= src.safe[cell]
+
+    def _finish(self, t: Transfer, complete: bool) -> None:
+        del self._transfers[t.a]
+        c = self.counters
+        c.units_moved += t.units
+        c.exchange_ticks += t.ticks
+        r = self.robots[t.a]
+        p = None if t.b is None else self.robots[t.b]
+        other = BASE if p is None else p.rid
+        if complete:
+            c.exchanges += 1
+            self._event(EventKind.EXCHANGE, r.rid, other, value=round(t.units, 6))
+            # the rest of the maps (known cells without data), as an instantaneous exchange
+            if p is None:
+                r.knowledge.merge(self.base)
+                self.base.merge(r.knowledge)
+            else:
+                r.knowledge.merge(p.knowledge)
+                p.knowledge.safe |= r.knowledge.safe
+                p.knowledge.known |= r.knowledge.known
+            for robot in (r, p):
+                if robot is not None:
+                    self._reset(robot)
+            return
+        c.partial_exchanges += 1
+        self._event(EventKind.PARTIAL_EXCHANGE, r.rid, other, value=round(t.units, 6))
+        for robot in (r, p):
+            if robot is None or robot.mode is Mode.LOST:
+                continue
+            robot.mode = Mode.EXPLORE
+            robot.partner = None
+            robot.meeting_cell = -1
+            robot.base_wait_until = -1
+            robot.path.clear()
+            robot.new_data = max(0, robot.new_data - int(t.sent.get(robot.rid, 0.0)))
+            robot.retry_at = self._tick + self.config.retry_interval
 
     def _exchange(self, r: RobotState, p: RobotState | None) -> None:
         self.counters.exchanges += 1

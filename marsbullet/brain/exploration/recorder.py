@@ -11,6 +11,7 @@ from typing import Any
 
 import numpy as np
 
+from marsbullet.brain.exploration.knowledge import units
 from marsbullet.brain.exploration.mission import ExplorationBrain
 
 
@@ -20,8 +21,8 @@ def sample(brain: ExplorationBrain) -> tuple[float, int, int, int]:
     unique, base = brain.ledger.unique_and_base()
     return (
         float(unique.mean()),
-        base,
-        int(unique.max()),
+        units(base),
+        units(unique.max()),
         brain.accessible_seen,  # a running count: no pass over the map per sample
     )
 
