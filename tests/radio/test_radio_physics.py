@@ -61,6 +61,7 @@ def test_grid_and_physics_bodies_take_the_same_link_decisions(radio, power):
                 if a != b:
                     assert gbody.long_link(a, b) is pbody.long_link(a, b)
                     assert gbody.short_link(a, b) is pbody.short_link(a, b)
+                    assert gbody.short_rate(a, b) == pbody.short_rate(a, b)  # timed exchanges
         # every cell pair, not only where the rovers stand: the same numbers, bit for bit
         rng = np.random.default_rng(0)
         cells = pbody.links.codes
@@ -105,3 +106,14 @@ def test_the_grid_ray_is_pybullets_ray_between_the_same_antennas():
             blocked += not pybullet_clear
         assert 50 < blocked < 350  # rays both ways, or agreeing proves little
         assert agree >= 0.97 * len(pairs)
+
+
+def test_a_timed_exchange_runs_on_the_physics_body():
+    params = Params(**SMALL, body="physics", radio="wifi", exchange="timed", max_steps=60)
+    with prepare(params, 2) as prepared:
+        body = prepared.episode.body
+        brain = prepared.episode.brain
+        # the physics body's tick is the grid's at the same cell size: 2 m at 0.2 m/s
+        assert brain.config.tick_seconds == pytest.approx(body.substeps_per_tick * 0.1)
+        assert brain.config.tick_seconds == pytest.approx(10.0)
+        assert brain.config.timed_exchanges and brain.config.unit_bytes == params.data_unit

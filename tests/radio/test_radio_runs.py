@@ -33,6 +33,9 @@ def _exit(argv: list[str]) -> int:
         ({"radio": "ray", "radio_power": 1.0}, "radio_power"),
         ({"radio": "uhf", "radio_line_of_sight": False}, "radio_line_of_sight"),
         ({"radio": "ray", "radio_line_of_sight": False}, "radio_line_of_sight"),
+        ({"exchange": "timed"}, "exchange"),  # the paper's links have no throughput
+        ({"radio": "ray", "exchange": "timed"}, "exchange"),
+        ({"radio": "uhf", "exchange": "timed", "data_unit": 0}, "data_unit"),
     ],
 )
 def test_bad_radio_settings_name_the_field(data, field):
