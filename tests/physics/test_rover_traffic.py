@@ -117,6 +117,41 @@ def test_a_rover_stuck_on_the_terrain_backs_out_before_driving_on():
         world.close()
 
 
+def test_a_recovery_that_fails_with_no_rover_near_is_reported_blocked_once():
+    # a rover that gets stuck while recovering (the tilt stop of a reverse, or no progress)
+    # with no other rover near: reported blocked to the brain, no second reverse (this crashed
+    # comparing the robot id with "no rover near")
+    from marsbullet.bodies.physics.control import STUCK
+    from marsbullet.bodies.physics.exploration import PhysicsExplorationBody
+    from marsbullet.bodies.physics.world import PhysicsWorld
+    from marsbullet.terrain.heightfield import HeightfieldConfig
+
+    hazard = np.full((6, 16), 5)
+    hazard[2:4, :12] = 1
+    world = PhysicsWorld(hand_map(hazard), seed=0, heightfield=HeightfieldConfig(cell_size=2.0))
+    try:
+        body = PhysicsExplorationBody(world, 1, (6, 3), 1.0, 2.0, None)
+        body.start()
+        w = body.width
+        path = [3 * w + x for x in range(7, 14)]  # into the block
+        for _ in range(120 * body.substeps_per_tick):
+            body.command(0, path)
+            reps = body.advance()
+            for rep in reps:
+                if rep.kind is Report.ENTERED and rep.cell in path:
+                    del path[: path.index(rep.cell) + 1]
+            if body._recover[0]:
+                break
+        assert body._recover[0]  # backing out after the block
+        rover = body.rovers[0]
+        rover.status, rover.fault = STUCK, "tilt limit while recovering"
+        reps = body.advance()
+        assert [r.kind for r in reps if r.robot == 0] == [Report.BLOCKED]
+        assert not body._recover[0] and rover.status != "driving"
+    finally:
+        world.close()
+
+
 def test_a_rover_whose_plan_runs_out_parks_at_the_last_cell_centre():
     """A grid move ends at a cell's centre; stopping where the rover entered its last cell left
     rovers meeting on neighbouring cells out of short range (meetings aborted)."""

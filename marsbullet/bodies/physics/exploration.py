@@ -265,7 +265,8 @@ class PhysicsExplorationBody:
                 self.cells[k] = cell
                 reports.append(BodyReport(Report.ENTERED, k, cell))
             elif rover.status == STUCK:
-                terrain = rover.fault == "tilt limit"  # the ground tilts it, whoever is near
+                # the ground tilts it, whoever is near (also while recovering)
+                terrain = (rover.fault or "").startswith("tilt limit")
                 near = None if terrain else self._nearest(k, CONTACT_GAP, ahead_only=False)
                 kind = Report.BLOCKED if near is None else Report.YIELDED
                 reports.append(BodyReport(kind, k, cell if near is None else self.cells[near]))
@@ -276,7 +277,7 @@ class PhysicsExplorationBody:
                 self._traffic[k] = None
                 if near is None and not recovering:  # the terrain stopped it: back out first
                     self._recover[k] = self._reverse(k, RECOVER_DISTANCE, RECOVER_SPEED)
-                elif k > near:
+                elif near is not None and k > near:
                     # two rovers pushing against each other: the higher id backs off and waits
                     self._sent[k] = tuple(itertools.islice(self._plan[k], LOOKAHEAD_CELLS))
                     self._traffic[k] = ("wait", near, self.world.time)
