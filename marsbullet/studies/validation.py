@@ -474,7 +474,10 @@ def restate(out: Path, d: Design) -> list[str]:
     if old:
         summary["verdicts_old_rule"] = old
     (out / "summary.json").write_text(json.dumps(summary, indent=1, sort_keys=True) + "\n")
-    return [*files, "summary.json"]
+    from marsbullet.report.study_html import build_study_html
+
+    build_study_html(out)
+    return [*files, "summary.json", "index.html"]
 
 
 def reproduce(
@@ -571,4 +574,8 @@ def reproduce(
     }
     (out / "summary.json").write_text(json.dumps(summary, indent=1, sort_keys=True) + "\n")
     files.append("summary.json")
+    from marsbullet.report.study_html import build_study_html
+
+    build_study_html(out)  # the page a user opens: effects first, the tables folded
+    files.append("index.html")
     return files

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import shutil
 import subprocess
+from pathlib import Path
 
 import pytest
 
@@ -108,3 +109,38 @@ def test_page_leads_with_the_study_and_folds_what_never_changed(report_page, tmp
         assert f"<td>{metric}</td>" in table, table
         assert not any(f.startswith(f"explore_{metric}_") for f in figures)
     assert "<details" not in dom[start - 200 : start]  # open, not folded away
+
+
+def _study_page(tmp_path):
+    from marsbullet.report.study_html import build_study_html
+
+    root = Path(__file__).resolve().parents[2] / "experiments" / "validation" / "reference_quick"
+    copy = tmp_path / "reference_quick"
+    shutil.copytree(root, copy, ignore=shutil.ignore_patterns("index.html"))
+    return copy, build_study_html(copy)
+
+
+def test_the_study_page_leads_with_the_effects_figure_then_the_findings(tmp_path):
+    import base64
+    import re
+
+    copy, page = _study_page(tmp_path)
+    text = page.read_text()
+    images = re.findall(
+        r'<img class="[^"]*" alt="([^"]+)" src="data:image/png;base64,([^"]+)"', text
+    )
+    assert images[0][0] == "effects"
+    assert base64.b64decode(images[0][1]) == (copy / "effects.png").read_bytes()
+    assert {alt for alt, _ in images} == {p.stem for p in copy.glob("*.png")}  # every figure
+    # the findings table open, before the figures after effects; the run table folded
+    assert text.index("<h2>findings") < text.index("<h2>figures")
+    assert "<details><summary><h3>every run of the design</h3>" in text
+    first_finding = (copy / "findings.csv").read_text().splitlines()[1].split(",")[0]
+    assert f"<td>{first_finding}</td>" in text
+
+
+@pytest.mark.skipif(_chromium() is None, reason="chromium is not installed")
+def test_the_study_page_renders_in_chromium(tmp_path):
+    _, page = _study_page(tmp_path)
+    result = selftest_json(dump_dom(page.as_uri(), tmp_path / "profile"))
+    assert result["images"] > 1 and result["images_ok"] == result["images"], result
