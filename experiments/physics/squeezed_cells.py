@@ -1,6 +1,7 @@
 """Do rovers really get stuck in squeezed cells? Drive through some, and through open ones.
 
     python experiments/physics/squeezed_cells.py [--per-pool 20] [--seed 1] [--out FILE.json]
+                                                [--docs docs/physics.md] [--docs-only]
 
 On the canonical rugged map at the exploration heightfield (2 m cells), with the lateral-room
 check switched off, picks, per level 3 and 4, cells that the check would keep out ("squeezed":
@@ -8,7 +9,9 @@ keep-out ground inside the cell on both sides of its centre) and open cells (nei
 squeezed), each with both neighbours along the free axis drivable, and drives one rover from
 one neighbour's centre through the cell to the other's (physics defaults, one world per drive).
 Writes per drive the cells, level, status and peak tilt, and per pool the failures: the
-evidence behind ``terrain.traversability.LATERAL_ROOM`` (docs/physics.md).
+evidence behind ``terrain.traversability.LATERAL_ROOM`` (docs/physics.md). ``--docs`` writes
+the table of the result into the page's generated block; ``--docs-only`` from the JSON at
+``--out`` without driving (a test checks the committed page against the committed JSON).
 """
 
 from __future__ import annotations
@@ -36,6 +39,37 @@ from marsbullet.terrain.traversability import (
 )
 
 OUT = Path(__file__).parent / "reference" / "squeezed_cells.json"
+DOCS_WHO = "python experiments/physics/squeezed_cells.py --docs"
+
+
+def docs_table(result: dict) -> str:
+    """The page's table: per level, stuck drives and the median peak tilt, squeezed vs open."""
+    from scipy.stats import fisher_exact
+
+    rows = [
+        "| cells driven through | level 3: stuck, median peak tilt "
+        "| level 4: stuck, median peak tilt |",
+        "|---|---|---|",
+    ]
+    stuck = {"squeezed": [0, 0], "open": [0, 0]}
+    for kind in ("squeezed", "open"):
+        cells = []
+        for level in (3, 4):
+            pool = result[f"{kind} L{level}"]
+            stuck[kind][0] += pool["failed"]
+            stuck[kind][1] += pool["driven"]
+            every = " (every such cell)" if pool["driven"] == pool["cells_in_pool"] else ""
+            cells.append(
+                f"{pool['failed']} of {pool['driven']}{every}, {pool['median_peak_tilt_deg']:.1f}°"
+            )
+        rows.append(f"| {kind} | " + " | ".join(cells) + " |")
+    (a, n), (b, m) = stuck["squeezed"], stuck["open"]
+    p = fisher_exact([[a, n - a], [b, m - b]]).pvalue
+    rows.append(
+        f"\nTogether {a} of {n} against {b} of {m} (Fisher's exact test, two-sided p = {p:.2f});"
+        f" {result['wall_s']:.0f} s wall (`{result['command'].strip()}`)."
+    )
+    return "\n".join(rows)
 
 
 def candidates(
@@ -82,7 +116,23 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--per-pool", type=int, default=20)
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--out", type=Path, default=OUT)
+    ap.add_argument("--docs", type=Path, default=None, help="page with the table's block")
+    ap.add_argument("--docs-only", action="store_true", help="table from --out, no driving")
     args = ap.parse_args(argv)
+    from marsbullet.core.docblocks import read_page, write_block
+    from marsbullet.core.errors import InputError
+
+    try:
+        if args.docs is not None:
+            read_page(args.docs, DOCS_WHO)  # fail before the drives
+        if args.docs_only:
+            if args.docs is None:
+                raise InputError("--docs-only", "needs --docs PAGE")
+            write_block(args.docs, DOCS_WHO, docs_table(json.loads(args.out.read_text())))
+            return 0
+    except (InputError, OSError, ValueError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
     t0 = time.perf_counter()
     terrain = load_map("rugged")
     hf = HeightfieldConfig.exploration()
@@ -125,6 +175,8 @@ def main(argv: list[str] | None = None) -> int:
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(out, indent=1) + "\n")
     print(f"wrote {args.out} ({out['wall_s']} s)")
+    if args.docs is not None:
+        write_block(args.docs, DOCS_WHO, docs_table(out))
     return 0
 
 

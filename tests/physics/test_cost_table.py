@@ -129,3 +129,21 @@ def test_write_docs_replaces_only_the_block(tmp_path):
     text = page.read_text()
     assert text.startswith("head\n") and text.endswith("tail\n") and "old" not in text
     assert "| 4 |" in text
+
+
+def test_the_docs_squeezed_cell_table_is_the_committed_experiment():
+    import importlib.util
+    import json
+    from pathlib import Path
+
+    from marsbullet.core.docblocks import block
+
+    root = Path(__file__).resolve().parents[2]
+    spec = importlib.util.spec_from_file_location(
+        "squeezed_cells", root / "experiments" / "physics" / "squeezed_cells.py"
+    )
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    result = json.loads(mod.OUT.read_text())
+    text = (root / "docs" / "physics.md").read_text(encoding="utf-8")
+    assert block(text, mod.DOCS_WHO) == mod.docs_table(result)
