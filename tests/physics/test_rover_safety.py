@@ -156,24 +156,3 @@ def test_a_passing_side_shift_onto_keep_out_ground_is_refused():
         body._sent[0] = tuple(3 * w + x for x in (5, 6, 7))  # east along row y = 3 (7 m)
         assert body._clear_to_pass(0, 0.75)  # right (south): open ground
         assert not body._clear_to_pass(0, -3.5)  # left by 3.5 m: into the wall at y >= 10
-
-
-def test_the_map_edge_is_walled_a_rover_driven_at_it_stays_on_the_map():
-    # the heightfield ends at the map's edge; without the walls a rover driven (or pushed) over
-    # it falls off the world and reads as tipped over (three "tips" of the stall check)
-    from marsbullet.bodies.physics.world import PhysicsWorld
-    from marsbullet.terrain.heightfield import HeightfieldConfig
-    from marsbullet.terrain.maps import generate_flat
-
-    with PhysicsWorld(generate_flat(6, 4), heightfield=HeightfieldConfig(cell_size=2.0)) as world:
-        rover = world.add_rover((0, 1), yaw=math.pi)
-        world.settle(1.0)
-        rover.follow([(-3.0, 3.0)])  # off the map, west
-        _drive_until_not_driving(world, rover, 600)
-        world.run(5.0)
-        assert not rover.out and rover.pose.x > 0.0 and rover.pose.z > 0.0
-        assert math.degrees(rover.pose.tilt) < 40.0
-        # the walls are invisible to radio rays (terrain only)
-        from marsbullet.bodies.physics.radio import rays_clear
-
-        assert rays_clear(world.client, [(-0.5, 3.0, 0.5)], [(3.0, 3.0, 0.5)]).all()

@@ -24,7 +24,6 @@ from marsbullet.core.errors import InputError
 MAX_RAYS = 16_000  # per rayTestBatch call; PyBullet's hard limit is 16384
 TERRAIN_GROUP = 1  # collision filter group bit of the terrain
 BODY_GROUP = 2  # rovers and stations: collide with everything, invisible to radio rays
-EDGE_GROUP = 4  # the walls around the map: rovers hit them, radio rays pass through
 
 
 @dataclass(frozen=True)

@@ -35,7 +35,6 @@ from marsbullet.bodies.physics.frames import rotate, yaw_quat
 from marsbullet.bodies.physics.kinematic import NEAR_GAP, BenignGround, footprint_radius
 from marsbullet.bodies.physics.radio import (
     BODY_GROUP,
-    EDGE_GROUP,
     TERRAIN_GROUP,
     RadioSpec,
     Transfer,
@@ -61,7 +60,6 @@ from marsbullet.terrain.traversability import RoverLimits, TraversabilityMap
 DEFAULT_MILL = MillSpec()
 SPAWN_CLEARANCE = 0.03  # [m] wheels start this far above the ground hit by the spawn ray
 SIGHT_TARGET_HEIGHT = 0.1  # [m] a cell counts as seen if this point above its centre is visible
-EDGE_WALL_THICKNESS = 1.0  # [m] of the static walls around the map (see _make_edge_walls)
 
 
 class PhysicsWorld:
@@ -114,7 +112,6 @@ class PhysicsWorld:
         self._step_physics = c.stepSimulation  # bound once: BulletClient wraps per attribute
         self._ray_batch = c.rayTestBatch
         self.terrain_body = self._make_terrain()
-        self.edge_walls = self._make_edge_walls()
         self._benign: dict[
             float, tuple[BenignGround, BenignGround]
         ] = {}  # per footprint radius (fidelity adaptive)
@@ -143,33 +140,6 @@ class PhysicsWorld:
         c.changeDynamics(body, -1, lateralFriction=self.config.terrain_friction)
         c.setCollisionFilterGroupMask(body, -1, TERRAIN_GROUP, -1)
         return body
-
-    def _make_edge_walls(self) -> list[int]:
-        """Four static walls just outside the heightfield. The map is a cut-out of a surface
-        that goes on; without them a rover pushed over the edge (by another rover squeezing
-        past it on an edge cell) falls off the world and reads as tipped over. Collision group
-        EDGE_GROUP: rovers hit them, radio rays (terrain only) pass through them."""
-        c, hf = self.client, self.heightfield
-        w, h = self.frame.extent
-        lo, hi = float(hf.heights.min()) - 1.0, float(hf.heights.max()) + 2.0
-        t = EDGE_WALL_THICKNESS
-        half_z, mid_z = 0.5 * (hi - lo), 0.5 * (hi + lo)
-        walls = []
-        # a tiny visual shape: a body without one is drawn as its collision boxes in videos
-        visual = c.createVisualShape(pybullet.GEOM_SPHERE, radius=1e-3)
-        for cx, cy, hx, hy in (
-            (-0.5 * t, 0.5 * h, 0.5 * t, 0.5 * h + t),  # west
-            (w + 0.5 * t, 0.5 * h, 0.5 * t, 0.5 * h + t),  # east
-            (0.5 * w, -0.5 * t, 0.5 * w + t, 0.5 * t),  # south
-            (0.5 * w, h + 0.5 * t, 0.5 * w + t, 0.5 * t),  # north
-        ):
-            shape = c.createCollisionShape(pybullet.GEOM_BOX, halfExtents=[hx, hy, half_z])
-            body = c.createMultiBody(
-                0, shape, baseVisualShapeIndex=visual, basePosition=[cx, cy, mid_z]
-            )
-            c.setCollisionFilterGroupMask(body, -1, EDGE_GROUP, -1)
-            walls.append(body)
-        return walls
 
     def ground_height(self, xy) -> np.ndarray:
         """Terrain height [m] under world points (..., 2) from the height samples."""
