@@ -331,17 +331,13 @@ def rover_summary(pairs: list[dict[str, Any]], records: list[dict[str, Any]]) ->
     """The rover figures of the exploration runs: rovers driven and lost by cause, lone
     base-station runs completed, and the physics / grid moves-per-cell ratio over the pairs."""
     physics = [r for r in records if _p(r, "body") == "physics"]
-    ratios = [
-        p["physics_moves_per_cell"] / p["grid_moves_per_cell"]
-        for p in pairs
-        if p["grid_moves_per_cell"]
-    ]
-    # the same against the grid's path length (a diagonal move is sqrt 2 cell sizes driven)
-    by_path = [
-        r / p["grid_path_per_move"]
-        for r, p in zip(ratios, (p for p in pairs if p["grid_moves_per_cell"]), strict=True)
-        if p.get("grid_path_per_move")
-    ]
+    ratios, by_path = [], []
+    for p in pairs:
+        if not p["grid_moves_per_cell"]:
+            continue
+        ratios.append(p["physics_moves_per_cell"] / p["grid_moves_per_cell"])
+        if p.get("grid_path_per_move"):  # against the grid's path (a diagonal is sqrt 2)
+            by_path.append(ratios[-1] / p["grid_path_per_move"])
     lone = [p for p in pairs if p["strategy"] == "base" and p["robots"] == 1]
     return {
         "physics_runs": len(physics),
@@ -351,16 +347,18 @@ def rover_summary(pairs: list[dict[str, Any]], records: list[dict[str, Any]]) ->
         ),
         "lone_base_completed": f"{sum(p['physics_termination'] == 'completed' for p in lone)}"
         f" of {len(lone)}",
-        "moves_ratio": {
-            "median": round(float(np.median(ratios)), 3) if ratios else None,
-            "min": round(float(np.min(ratios)), 3) if ratios else None,
-            "max": round(float(np.max(ratios)), 3) if ratios else None,
-        },
-        "moves_ratio_vs_grid_path": {
-            "median": round(float(np.median(by_path)), 3) if by_path else None,
-            "min": round(float(np.min(by_path)), 3) if by_path else None,
-            "max": round(float(np.max(by_path)), 3) if by_path else None,
-        },
+        "moves_ratio": _spread(ratios),
+        "moves_ratio_vs_grid_path": _spread(by_path),
+    }
+
+
+def _spread(values: list[float]) -> dict[str, float | None]:
+    """Median, min and max (None for no values), rounded for the summary."""
+    if not values:
+        return {"median": None, "min": None, "max": None}
+    return {
+        k: round(float(f(values)), 3)
+        for k, f in (("median", np.median), ("min", np.min), ("max", np.max))
     }
 
 

@@ -74,17 +74,23 @@ def test_two_rovers_meeting_head_on_in_a_corridor_pass_without_blocking():
         world.close()
 
 
-def test_a_rover_stuck_on_the_terrain_backs_out_before_driving_on():
-    from marsbullet.bodies.physics.exploration import RECOVER_DISTANCE, PhysicsExplorationBody
+def _block_world():
+    """A corridor along row 3 closed by a level-5 block at x = 12, one rover at (6, 3)."""
+    from marsbullet.bodies.physics.exploration import PhysicsExplorationBody
     from marsbullet.bodies.physics.world import PhysicsWorld
     from marsbullet.terrain.heightfield import HeightfieldConfig
 
-    # a corridor along row 3 closed by a level-5 block at x = 12
     hazard = np.full((6, 16), 5)
     hazard[2:4, :12] = 1
     world = PhysicsWorld(hand_map(hazard), seed=0, heightfield=HeightfieldConfig(cell_size=2.0))
+    return world, PhysicsExplorationBody(world, 1, (6, 3), 1.0, 2.0, None)
+
+
+def test_a_rover_stuck_on_the_terrain_backs_out_before_driving_on():
+    from marsbullet.bodies.physics.exploration import RECOVER_DISTANCE
+
+    world, body = _block_world()
     try:
-        body = PhysicsExplorationBody(world, 1, (6, 3), 1.0, 2.0, None)
         body.start()
         w = body.width
         rover = body.rovers[0]
@@ -122,15 +128,9 @@ def test_a_recovery_that_fails_with_no_rover_near_is_reported_blocked_once():
     # with no other rover near: reported blocked to the brain, no second reverse (this crashed
     # comparing the robot id with "no rover near")
     from marsbullet.bodies.physics.control import STUCK
-    from marsbullet.bodies.physics.exploration import PhysicsExplorationBody
-    from marsbullet.bodies.physics.world import PhysicsWorld
-    from marsbullet.terrain.heightfield import HeightfieldConfig
 
-    hazard = np.full((6, 16), 5)
-    hazard[2:4, :12] = 1
-    world = PhysicsWorld(hand_map(hazard), seed=0, heightfield=HeightfieldConfig(cell_size=2.0))
+    world, body = _block_world()
     try:
-        body = PhysicsExplorationBody(world, 1, (6, 3), 1.0, 2.0, None)
         body.start()
         w = body.width
         path = [3 * w + x for x in range(7, 14)]  # into the block
