@@ -109,6 +109,11 @@ class Planner:
         self._bfs(start, safe, self._none, stop=False)
         return self._gen == self._g
 
+    def moves_from(self, start: int, safe: np.ndarray) -> np.ndarray:
+        """Moves from ``start`` to every cell over ``safe`` cells (-1: not reachable)."""
+        self._bfs(start, safe, self._none, stop=False)
+        return np.where(self._gen == self._g, self._dist, -1)
+
     def frontier(self, known: np.ndarray, safe: np.ndarray) -> np.ndarray:
         """Unknown cells bordering known safe cells."""
         return self._k.frontier(known, safe, self.width, self.height)

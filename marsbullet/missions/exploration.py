@@ -8,7 +8,7 @@ loop until every accessible cell has been seen (or ``max_steps``), and returns t
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from contextlib import ExitStack
 from typing import TYPE_CHECKING, Any, Literal
 
@@ -29,6 +29,7 @@ from marsbullet.episode.hooks import EventLog
 from marsbullet.faults.hooks import FaultHook
 from marsbullet.faults.spec import parse_faults
 from marsbullet.missions.prepared import PreparedRun, run_prepared
+from marsbullet.terrain.link import SHORT, LinkModel, link_model
 from marsbullet.terrain.maps import (
     IMPASSABLE,
     MAX_SIDE,
@@ -183,6 +184,13 @@ class Params(StrictModel):
         "only); with any other radio it chooses where that radio's model applies, on both "
         "bodies (false is then an error: use radio paper)",
     )
+    meeting: Literal["paper", "link"] = Field(
+        "paper",
+        description="rendezvous meeting points: paper (both partners drive to one cell, the "
+        "paper's) or link (each to its own cell of a pair within the short range where the "
+        "run's radio model predicts the data link up, the pair both reach soonest); "
+        "docs/radio.md",
+    )
     fidelity: Literal["full", "adaptive"] = Field(
         "adaptive",
         description="physics body: adaptive drives a rover kinematically on open ground away "
@@ -253,6 +261,8 @@ class Params(StrictModel):
             out.pop("radio_power", None)
         if self.exchange == "instant":
             out.pop("exchange", None)
+        if self.meeting == "paper":
+            out.pop("meeting", None)
         if self.data_unit == Params.model_fields["data_unit"].default:
             out.pop("data_unit", None)
         return out
@@ -375,8 +385,14 @@ def prepare(
             # the moves' length in cells (diagonals sqrt 2): compare with physics moves
             return {"path_length_cells": round(sum(body.path_length), 3)}
 
+        plan_model = links if _model_links(params)[0] else None
     else:
         body, extra = _physics_body(params, terrain, seed, resources, streams, physics)
+        plan_model = body.links
+        if plan_model is None and params.radio_line_of_sight and params.meeting == "link":
+            # the physics body's own ray is PyBullet's; planning predicts it with the model's
+            # ray over the same heights (they agree on 98.7-99.9 % of pairs, docs/radio.md)
+            plan_model = link_model(body.world.heightfield, "ray", streams)
     # the body's own cost map (physics: its traversability), else the run's hazard costs
     body_costs = body.cost_map()
     keep_out = None
@@ -395,6 +411,8 @@ def prepare(
         frontier=params.frontier,
         replan=params.replan,
         meeting_pair=params.body == "physics",  # a rover fills a cell: meet on two cells
+        meeting=params.meeting,
+        meeting_range=params.short_range,
         goals=goals,
         **_timing(params, body),
     )
@@ -418,6 +436,9 @@ def prepare(
         accessible,
         kernels,
         keep_out=keep_out,
+        meeting_link=planned_link(plan_model, w, params.short_range)
+        if params.meeting == "link"
+        else None,
     )
     hooks = list(hooks)
     if params.faults:
@@ -479,9 +500,20 @@ def _fault_record(params: Params, brain: ExplorationBrain, hooks: Sequence[Hook]
 
 def _link_model(params: Params, heights, streams: Streams):
     """The run's link model (the same on both bodies for the same seed and heights)."""
-    from marsbullet.terrain.link import link_model
-
     return link_model(heights, params.radio, streams, params.radio_power)
+
+
+def planned_link(model: LinkModel | None, width: int, reach: float) -> Callable[[int, int], bool]:
+    """The data link between rovers on cells a and b as a meeting plan predicts it: within
+    ``reach`` cells and, with a model, up in it (the body's own decision for the same cells on
+    the grid and, for link-budget radios, on physics). One function for both bodies."""
+
+    def up(a: int, b: int) -> bool:
+        if math.hypot(a % width - b % width, a // width - b // width) > reach + 1e-9:
+            return False
+        return a == b or model is None or model.up(SHORT, 2 * a, 2 * b)
+
+    return up
 
 
 def _model_links(params: Params) -> tuple[bool, bool]:

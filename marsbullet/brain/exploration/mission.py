@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from enum import Enum
 from typing import Any, Literal
@@ -93,6 +93,13 @@ class ExplorationConfig:
     # never drive onto one cell (a body where robots fill a cell: physics). The grid keeps the
     # paper's single meeting cell.
     meeting_pair: bool = False
+    # Meeting points (issue 20, docs/radio.md "Meeting points"): "paper" - the partners drive
+    # to one cell (the partner picks, of the requester's offers, the one both reach soonest);
+    # "link" - each partner to its own cell of a pair at most ``meeting_range`` cells apart
+    # where the planned data link is predicted up (the brain's ``meeting_link``), the pair
+    # minimising the later arrival: they stop where the link will work.
+    meeting: Literal["paper", "link"] = "paper"
+    meeting_range: float = 2.0
     # "policy": an exploring robot with no plan waits for an order (:meth:`ExplorationBrain.order`)
     # instead of planning a trip itself.
     goals: Goals = "brain"
@@ -200,8 +207,19 @@ class ExplorationBrain:
         accessible: np.ndarray | None = None,
         kernels: Backend = "numba",
         keep_out: np.ndarray | None = None,
+        meeting_link: Callable[[int, int], bool] | None = None,
     ) -> None:
         self.shape = passable.shape
+        # meeting = "link": does the body's radio model predict the data link up between
+        # robots on these two cells? (None: range only)
+        self._meeting_link = meeting_link or self._in_meeting_range
+        r = math.floor(config.meeting_range)
+        self._meeting_window = sorted(
+            (dx * dx + dy * dy, dy, dx)
+            for dy in range(-r, r + 1)
+            for dx in range(-r, r + 1)
+            if dx * dx + dy * dy <= config.meeting_range**2 + 1e-9
+        )
         # keep_out: cells the body's traversability map forbids (the physics body; the grid
         # drives every passable cell). The robots learn them as obstacles when they see them;
         # the accessible cells they cut off are counted apart, not towards completion.
@@ -745,26 +763,32 @@ class ExplorationBrain:
             if agreed is None:
                 self.counters.declined_unreachable += 1
                 continue
-            cell, route_r, route_p = agreed
+            cell, cell_p, route_r, route_p = agreed
             deadline = tick + int(self.config.meeting_slack * max(len(route_r), len(route_p))) + 20
-            for robot, route, partner in ((r, route_r, p), (p, route_p, r)):
+            for robot, route, partner, goal in ((r, route_r, p, cell), (p, route_p, r, cell_p)):
                 robot.mode = Mode.TO_MEETING
                 robot.partner = partner.rid
-                robot.meeting_cell = cell
+                robot.meeting_cell = goal
                 robot.meeting_deadline = deadline
                 robot.path = deque(route[1:])
-            self._event(EventKind.MEETING_AGREED, r.rid, p.rid, cell)
+            # a link meeting's event carries the partner's own cell of the pair
+            value = cell_p if self.config.meeting == "link" else None
+            self._event(EventKind.MEETING_AGREED, r.rid, p.rid, cell, value)
             return
         r.retry_at = tick + self.config.retry_interval
 
     def _agree_meeting(
         self, r: RobotState, p: RobotState, here: int, there: int
-    ) -> tuple[int, list[int], list[int]] | None:
-        """Meeting cell minimising the later arrival, reachable by both on their own known cells.
+    ) -> tuple[int, int, list[int], list[int]] | None:
+        """(requester's cell, partner's cell, their routes): the meeting minimising the later
+        arrival, reachable by both on their own known cells.
 
         Requester: candidates = cells of its cheapest known route towards the partner's reported
         position (its known safe cell nearest to it), plus the landing site, which every robot
-        knows. Partner: the candidate with the least max(its cost, requester's cost)."""
+        knows. Partner: the candidate with the least max(its cost, requester's cost) (``paper``:
+        both go there), or with ``meeting = link`` the candidate and a cell of its own within
+        the meeting range, with the data link predicted up between them
+        (:meth:`_link_meeting`)."""
         safe_r = self._safe(r, here)
         known_cells = np.flatnonzero(safe_r)
         w = self.shape[1]
@@ -780,6 +804,8 @@ class ExplorationBrain:
                 candidates[self.start] = len(back) - 1
                 routes[self.start] = back
         safe_p = self._safe(p, there)
+        if self.config.meeting == "link":
+            return self._link_meeting(candidates, routes, there, safe_p)
         cell = self.planner.best_meeting(there, safe_p, candidates)
         if cell is None:
             return None
@@ -792,7 +818,46 @@ class ExplorationBrain:
                 route_p = route_p[:-1]
             elif len(route_r) > 1:
                 route_r = route_r[:-1]
-        return cell, route_r, route_p
+        return cell, cell, route_r, route_p
+
+    def _link_meeting(
+        self, offers: dict[int, int], routes: dict[int, list[int]], there: int, safe_p: np.ndarray
+    ) -> tuple[int, int, list[int], list[int]] | None:
+        """The pair (offered cell a, partner's cell b) minimising (max, sum) of the two
+        arrivals (moves), b reachable on the partner's known safe cells, within the meeting
+        range of a, and the data link predicted up between them; b != a where robots fill a
+        cell (``meeting_pair``). None: no such pair."""
+        dist = self.planner.moves_from(there, safe_p)
+        h, w = self.shape
+        best: tuple[int, int, int, int] | None = None
+        for a, cost_a in sorted(offers.items(), key=lambda kv: (kv[1], kv[0])):
+            if best is not None and cost_a > best[0]:  # offers come cheapest first
+                break
+            ax, ay = a % w, a // w
+            near = []
+            for _, dy, dx in self._meeting_window:
+                x, y = ax + dx, ay + dy
+                if 0 <= x < w and 0 <= y < h and dist[y * w + x] >= 0:
+                    near.append((int(dist[y * w + x]), y * w + x))
+            near.sort()
+            for d, b in near:  # nearest first: the first pair with a link is a's best
+                if self.config.meeting_pair and b == a:
+                    continue
+                if best is not None and (max(cost_a, d), cost_a + d) >= best[:2]:
+                    break
+                if self._meeting_link(a, b):
+                    best = (max(cost_a, d), cost_a + d, a, b)
+                    break
+        if best is None:
+            return None
+        _, _, a, b = best
+        route_p = self.planner.route(there, b, safe_p)
+        if route_p is None:
+            return None
+        return a, b, routes[a], route_p
+
+    def _in_meeting_range(self, a: int, b: int) -> bool:
+        return self._euclid(a, b) <= self.config.meeting_range + 1e-9
 
     def _contact(self, r: RobotState, p: RobotState | None, links: LinkOracle) -> None:
         """The short link is up at the transfer r drove to: exchange (the paper's, at once), or
