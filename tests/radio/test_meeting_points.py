@@ -161,3 +161,40 @@ def test_an_unknown_meeting_exits_2_naming_the_flag(capfd):
         code = int(exc.code or 0)
     assert code == 2
     assert "--meeting" in capfd.readouterr().err
+
+
+class _Links:
+    """Robots on fixed cells; the data link is up only between neighbours (a body whose
+    radio sees less than the plan predicted)."""
+
+    def __init__(self, cells: dict[int, int]) -> None:
+        self.cells = cells
+
+    def position(self, k: int) -> int:
+        return self.cells[k]
+
+    def short_link(self, a: int, b: int) -> bool:
+        ca, cb = self.cells[a], self.cells[b]
+        return max(abs(ca % W - cb % W), abs(ca // W - cb // W)) <= 1
+
+    def long_link(self, a: int, b: int) -> bool:
+        return True
+
+    def short_rate(self, a: int, b: int) -> float:
+        return 0.0
+
+
+def test_partners_on_their_cells_without_the_predicted_link_close_in():
+    from collections import deque
+
+    from marsbullet.brain.exploration.mission import Mode
+
+    brain = _brain(lambda a, b: True, pair=True)
+    r, p = brain.robots
+    a, b = _cell(4, 5), _cell(6, 5)
+    for robot, partner, cell in ((r, p, a), (p, r, b)):
+        robot.mode, robot.partner, robot.meeting_cell = Mode.TO_MEETING, partner.rid, cell
+        robot.meeting_deadline, robot.path = 100, deque()
+    brain.communicate(1, _Links({0: a, 1: b}))
+    assert list(r.path) == [_cell(5, 5)]  # robot 0 drives on, to stop next to robot 1
+    assert not p.path and p.mode is Mode.TO_MEETING

@@ -707,6 +707,8 @@ class ExplorationBrain:
                     self._contact(r, p, links)
                 elif tick > r.meeting_deadline:
                     self._abort(r, p, tick)
+                elif self.config.meeting == "link" and r.rid < p.rid:
+                    self._close_in(r, p, links)
         for r in self.robots:
             if r.mode is not Mode.EXPLORE or r.new_data < self.config.connection_time:
                 continue
@@ -855,6 +857,24 @@ class ExplorationBrain:
         if route_p is None:
             return None
         return a, b, routes[a], route_p
+
+    def _close_in(self, r: RobotState, p: RobotState, links: LinkOracle) -> None:
+        """Both partners of a link meeting stand on their cells and the link the plan
+        predicted is not up (a body's radio sees more than the plan's cell centres: the
+        physics body's rovers stand off-centre, tilted): the lower id drives on towards the
+        other, stopping next to it where robots fill a cell - the paper's meeting."""
+        if r.path or p.path or p.mode is not Mode.TO_MEETING:
+            return
+        here, there = links.position(r.rid), links.position(p.rid)
+        if self._euclid(here, there) < 1.5:  # already next to it: wait for the deadline
+            return
+        route = self.planner.route_into(here, there, self._safe(r, here))
+        if route is None:
+            return
+        if self.config.meeting_pair:
+            route = route[:-1]
+        r.meeting_cell = route[-1]
+        r.path = deque(route[1:])
 
     def _in_meeting_range(self, a: int, b: int) -> bool:
         return self._euclid(a, b) <= self.config.meeting_range + 1e-9
