@@ -31,6 +31,12 @@ STUDY_HELP = {
         "a lost robot and radio faults",
         "base vs rendezvous with one robot really lost (and radio dropouts) -> docs/faults.md",
     ),
+    "radio": (
+        "F1-F4 under three radios and two meeting rules",
+        "the exploration findings F1-F4 on both bodies under the paper's, a one-ray and a UHF "
+        "radio, with the paper's and link-aware meeting points -> radio.md, verdicts.csv, "
+        "radio_effects.png (docs/radio.md)",
+    ),
     "validation": (
         "the paper's findings on grid vs physics",
         "every paper finding paired on the grid and the physics body -> verdicts.csv/.md "
@@ -145,8 +151,13 @@ def handle(args: argparse.Namespace) -> int:
     if args.report_only and args.study != "validation":
         raise InputError("--report-only", "only the validation study has a report-only mode")
     docs = getattr(args, "docs", None)
-    if docs is not None and args.study != "validation":
-        raise InputError("--docs", "only the validation study writes generated docs blocks")
+    if docs is not None and args.study not in ("validation", "radio"):
+        raise InputError("--docs", "only the validation and radio studies write docs blocks")
+    if docs is not None and args.study == "radio":
+        from marsbullet.core.docblocks import read_page
+        from marsbullet.studies.radio import docs_block
+
+        read_page(docs, docs_block(args.quick))  # before the runs: fail now, not after them
     if docs is not None and not Path(docs).is_file():
         raise InputError("--docs", f"{docs} is not a file")
     if args.out is not None and not args.out.strip():
@@ -171,6 +182,13 @@ def handle(args: argparse.Namespace) -> int:
 
             parts = write_docs(out, Path(docs))
             sys.stdout.write(f"rewrote {docs}: {', '.join(parts) or 'no block of ' + out.name}\n")
+        return 0
+    if args.study == "radio":
+        from marsbullet.studies.radio import reproduce as radio
+
+        files = radio(out, args.quick, args.workers, args.backend, docs=docs)
+        sys.stdout.write((out / "radio.md").read_text())
+        sys.stdout.write(f"\nwrote {out}/: {', '.join(files)}\n")
         return 0
     if args.study == "anomaly":
         from marsbullet.studies.anomaly import reproduce_figs

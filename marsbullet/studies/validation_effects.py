@@ -31,6 +31,7 @@ KEYS = {
     "exploration": ("body", "strategy", "robots"),
     "anomaly": ("body", "map", "robots", "share"),
     "terrain": ("radios", "strategy", "robots"),
+    "radio": ("body", "radio", "meeting", "strategy", "robots"),  # studies.radio
 }
 RUN_COLUMNS = (
     "sweep",
@@ -347,44 +348,55 @@ def _value(idx: dict[tuple, dict], f: plan.FindingPlan, arm: Arm, seed: int) -> 
 def components(d: Any, rows: list[dict[str, Any]]) -> list[Component]:
     """Every component of every finding (raw p-values; :func:`verdicts.adjust` corrects)."""
     idx = {_key(r): r for r in rows}
-    out = []
-    for f in plan.FINDINGS:
-        for finding, name, sides in _arms(f, d):
-            arms = sorted({a for terms, base in sides for a in [base, *(x for _, x in terms)]})
-            design_seeds = _seeds(d, f.sweep)
-            values = {a: {s: _value(idx, f, a, s) for s in design_seeds} for a in arms}
-            used = [s for s in design_seeds if all(not values[a][s][1] for a in arms)]
-            per_seed: dict[str, list[int]] = defaultdict(list)  # every run of a seed: one why
-            per_run: dict[tuple[str, str], list[int]] = defaultdict(list)
-            for s in design_seeds:
-                why = [(a, values[a][s][1]) for a in arms if values[a][s][1]]
-                if len(why) == len(arms) and len({w for _, w in why}) == 1:
-                    per_seed[why[0][1]].append(s)
-                else:
-                    for a, w in why:
-                        per_run[(_label(f.sweep, a), w)].append(s)
-            left = [f"seeds {_spans(v)}: {w}" for w, v in per_seed.items()]
-            left += [f"{lab} {w} (seeds {_spans(v)})" for (lab, w), v in per_run.items()]
+    return [
+        paired_component(f, finding, name, sides, idx, _seeds(d, f.sweep))
+        for f in plan.FINDINGS
+        for finding, name, sides in _arms(f, d)
+    ]
 
-            def side(terms: Terms, base: Arm, used: list[int] = used, values=values):
-                e = [sum(w * values[a][s][0] for w, a in terms) for s in used]
-                return e, [values[base][s][0] for s in used]
 
-            out.append(
-                component(
-                    finding,
-                    name,
-                    side(*sides[0]),
-                    side(*sides[1]),
-                    margin=f.margin,
-                    level=plan.LEVEL,
-                    runs_used=len(arms) * len(used),
-                    runs_design=len(arms) * len(design_seeds),
-                    left_out="; ".join(left),
-                    labels=f.sides,
-                )
-            )
-    return out
+def paired_component(
+    f: plan.FindingPlan,
+    finding: str,
+    name: str,
+    sides: list[tuple[Terms, Arm]],
+    idx: dict[tuple, dict[str, Any]],
+    design_seeds: list[int],
+) -> Component:
+    """One component of ``f``: the per-seed effect (terms) and baseline of each of the two
+    ``sides`` over the seeds every arm has a usable run of, and which runs were left out and
+    why (``idx``: run rows by :func:`_key`, the sweep ``f.sweep``)."""
+    arms = sorted({a for terms, base in sides for a in [base, *(x for _, x in terms)]})
+    values = {a: {s: _value(idx, f, a, s) for s in design_seeds} for a in arms}
+    used = [s for s in design_seeds if all(not values[a][s][1] for a in arms)]
+    per_seed: dict[str, list[int]] = defaultdict(list)  # every run of a seed: one why
+    per_run: dict[tuple[str, str], list[int]] = defaultdict(list)
+    for s in design_seeds:
+        why = [(a, values[a][s][1]) for a in arms if values[a][s][1]]
+        if len(why) == len(arms) and len({w for _, w in why}) == 1:
+            per_seed[why[0][1]].append(s)
+        else:
+            for a, w in why:
+                per_run[(_label(f.sweep, a), w)].append(s)
+    left = [f"seeds {_spans(v)}: {w}" for w, v in per_seed.items()]
+    left += [f"{lab} {w} (seeds {_spans(v)})" for (lab, w), v in per_run.items()]
+
+    def side(terms: Terms, base: Arm) -> tuple[list[float], list[float]]:
+        e = [sum(w * values[a][s][0] for w, a in terms) for s in used]
+        return e, [values[base][s][0] for s in used]
+
+    return component(
+        finding,
+        name,
+        side(*sides[0]),
+        side(*sides[1]),
+        margin=f.margin,
+        level=plan.LEVEL,
+        runs_used=len(arms) * len(used),
+        runs_design=len(arms) * len(design_seeds),
+        left_out="; ".join(left),
+        labels=f.sides,
+    )
 
 
 # ---------------------------------------------------------------------- completion
@@ -466,7 +478,9 @@ def _csv_value(key: str, value: Any) -> Any:
     return value
 
 
-def write_runs(rows: list[dict[str, Any]], path: Path) -> None:
+def write_runs(
+    rows: list[dict[str, Any]], path: Path, columns: tuple[str, ...] = RUN_COLUMNS
+) -> None:
     from marsbullet.report.validation import write_csv
 
-    write_csv([{k: _csv_value(k, r[k]) for k in RUN_COLUMNS} for r in rows], path)
+    write_csv([{k: _csv_value(k, r[k]) for k in columns} for r in rows], path)

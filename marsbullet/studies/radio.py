@@ -1,0 +1,418 @@
+"""The radio study (issue 20, item 4): which part of F4's reversal on the physics body is the
+radio and which the rovers, and do meeting points chosen for the link give the paper's finding
+back? (``marsbullet reproduce radio [--quick] [--out DIR]``)
+
+One sweep through the resumable sweep runner (store ``DIR/stores/radio``): the exploration
+findings F1-F4 of the validation study's analysis plan (:mod:`marsbullet.studies.plan`) on
+both bodies under three radios, the rendezvous runs with the paper's meetings and with
+``meeting = link``:
+
+* ``paper``: range only, on both bodies (``radio_line_of_sight = false``: the paper's links);
+* ``ray``: one clear ray between the antennas on both bodies (the grid over the physics
+  body's heights; the physics body PyBullet's ray) - what the validation study's
+  line-of-sight runs had;
+* ``uhf``: the 401 MHz link budget with terrain diffraction and shadowing on both bodies.
+
+Every arm (body, radio, meeting) is compared with the paper's own setting reproduced on the
+grid (grid, ``paper``, paper meetings): per component, the paired per-seed effect on both,
+Holm across every component of the report, the verdicts of the plan (holds, weakens,
+vanishes, reverses, inconclusive). Docs: docs/radio.md, "The F4 question".
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+import time
+from collections import Counter
+from dataclasses import asdict, dataclass, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from marsbullet.report import validation as report
+from marsbullet.report.verdicts import Component, adjust, components_markdown, finding_rows
+from marsbullet.studies import plan
+from marsbullet.studies import validation_effects as effects
+
+#: The study's radios: run parameters of each on both bodies.
+RADIOS: dict[str, dict[str, Any]] = {
+    "paper": {"radio": "paper", "radio_line_of_sight": False},
+    "ray": {"radio": "ray"},
+    "uhf": {"radio": "uhf"},
+}
+MEETINGS = ("paper", "link")
+BODIES = ("grid", "physics")
+#: The paper's setting on the grid: what every arm is compared with.
+REFERENCE = ("grid", "paper", "paper")
+FINDINGS = ("F1", "F2", "F3", "F4")
+RUN_COLUMNS = (*effects.RUN_COLUMNS[:2], "radio", "meeting", *effects.RUN_COLUMNS[2:])
+QUICK_SIDE = 16  # cells a side of the quick map (a 32 m site where rays are cut: ~31 % of pairs)
+QUICK_MAP_SEED = 7
+
+
+@dataclass(frozen=True)
+class RadioDesign:
+    quick: bool
+    map: str
+    robots: tuple[int, ...]
+    seeds: int
+    connection_time: float
+    timeout: float  # [s] per run: a stalled physics run fails, the study goes on
+
+
+def design(quick: bool, out: Path) -> RadioDesign:
+    """The quick design (a small generated map, 3 seeds) or the full one (the canonical
+    rugged map, 2-5 robots, the plan's 20 seeds)."""
+    if not quick:
+        return RadioDesign(False, "rugged", (2, 3, 4, 5), plan.SEEDS["exploration"], 400.0, 7200.0)
+    return RadioDesign(True, write_quick_map(out / "maps"), (2, 3), plan.QUICK_SEEDS, 40.0, 900.0)
+
+
+def write_quick_map(folder: Path) -> str:
+    """The quick design's map (seeded: a rerun writes the same file)."""
+    from marsbullet.core.seeding import Streams
+    from marsbullet.terrain.maps import generate_rugged, save_npz
+
+    folder.mkdir(parents=True, exist_ok=True)
+    path = folder / f"rugged{QUICK_SIDE}.npz"
+    if not path.exists():
+        save_npz(generate_rugged(Streams(QUICK_MAP_SEED), QUICK_SIDE, QUICK_SIDE), path)
+    return str(path)
+
+
+def cases() -> list[dict[str, Any]]:
+    """Per radio: the base-station runs (no meetings) and the rendezvous runs with each
+    meeting rule."""
+    out = []
+    for params in RADIOS.values():
+        out.append({**params, "strategy": "base"})
+        for meeting in MEETINGS:
+            out.append({**params, "strategy": "rendezvous", "meeting": meeting})
+    return out
+
+
+def sweep_text(d: RadioDesign) -> str:
+    text = (
+        'name = "radio"\ncommand = "explore"\n'
+        f"seeds = {d.seeds}\ntimeout = {d.timeout}\n\n[fixed]\n"
+        f"map = {json.dumps(d.map)}\nconnection_time = {d.connection_time}\n\n[grid]\n"
+        f"body = {json.dumps(list(BODIES))}\nrobots = {json.dumps(list(d.robots))}\n"
+    )
+    for case in cases():
+        text += "\n[[cases]]\n" + "".join(f"{k} = {json.dumps(v)}\n" for k, v in case.items())
+    return text
+
+
+def _tasks(d: RadioDesign):
+    from marsbullet.sweep import parse_sweep
+
+    return parse_sweep(sweep_text(d), "radio").tasks
+
+
+def run_rows(d: RadioDesign, store: Path) -> list[dict[str, Any]]:
+    """Every run of the design as a row (status ``not run`` for runs the store lacks)."""
+    from marsbullet.sweep import ResultStore
+
+    commits = {c["key"]: c for c in ResultStore(store).commits()} if store.exists() else {}
+    rows = []
+    for t in _tasks(d):
+        c = commits.get(t.key)
+        status = effects.NOT_RUN if c is None else str(c["status"])
+        row = effects.run_row("exploration", t.params, t.seed, status, c and c["record"], {})
+        row.update(
+            sweep="radio",
+            radio=t.params.get("radio", "paper"),
+            meeting=t.params.get("meeting", "paper"),
+        )
+        rows.append(row)
+    return rows
+
+
+# ---------------------------------------------------------------------- analysis
+def arms() -> list[tuple[str, str, str]]:
+    """Every (body, radio, meeting) compared with :data:`REFERENCE`, the reference first."""
+    out = [(b, r, m) for b in BODIES for r in RADIOS for m in MEETINGS]
+    out.remove(REFERENCE)
+    return [REFERENCE, *out]
+
+
+def arm_label(arm: tuple[str, str, str]) -> str:
+    body, radio, meeting = arm
+    return f"{body}, {radio}" + (", link meetings" if meeting == "link" else "")
+
+
+def _sides(key: str, arm: tuple[str, str, str], n_or_s, robots: tuple[int, ...]):
+    """(effect terms, baseline arm) on one arm: F1, F3, F4 base - rendezvous at ``n``
+    robots; F2 fewest - most robots of strategy ``s``. Base runs have no meetings."""
+    body, radio, meeting = arm
+
+    def run(strategy: str, n: int) -> tuple:
+        return (body, radio, meeting if strategy == "rendezvous" else "paper", strategy, n)
+
+    if key == "F2":
+        lo, hi = min(robots), max(robots)
+        return [(1.0, run(n_or_s, lo)), (-1.0, run(n_or_s, hi))], run(n_or_s, lo)
+    return [(1.0, run("base", n_or_s)), (-1.0, run("rendezvous", n_or_s))], run("base", n_or_s)
+
+
+def components(d: RadioDesign, rows: list[dict[str, Any]]) -> list[Component]:
+    """Every finding's components on every arm against the reference (raw p-values)."""
+    idx = {effects._key(r): r for r in rows}
+    seeds = list(range(d.seeds))
+    out = []
+    for key in FINDINGS:
+        f = plan.finding(key)
+        for arm in arms()[1:]:
+            g = replace(f, sweep="radio", sides=(arm_label(REFERENCE), arm_label(arm)))
+            if key == "F2":
+                # base runs have no meetings: a link arm's base component is its paper arm's
+                parts = ["rendezvous"] if arm[2] == "link" else ["base", "rendezvous"]
+                names = [f"strategy={s}" for s in parts]
+            else:
+                parts = list(d.robots)
+                names = [f"robots={n}" for n in parts]
+            for part, name in zip(parts, names, strict=True):
+                sides = [_sides(key, REFERENCE, part, d.robots), _sides(key, arm, part, d.robots)]
+                finding = f"{key} [{arm_label(arm)}]"
+                out.append(effects.paired_component(g, finding, name, sides, idx, seeds))
+    return out
+
+
+def analyse(d: RadioDesign, rows: list[dict[str, Any]]) -> tuple[list[Component], list[dict]]:
+    comps = adjust(components(d, rows), plan.ALPHA)
+    over = {c.finding: plan.finding(c.finding).over for c in comps}
+    return comps, finding_rows(comps, over)
+
+
+def verdict_grid(findings: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """One row per finding, one column per arm: its verdict against the reference."""
+    by = {f["finding"]: f["verdict"] for f in findings}
+    rows = []
+    for key in FINDINGS:
+        row: dict[str, Any] = {"finding": key}
+        for arm in arms()[1:]:
+            row[arm_label(arm)] = by.get(f"{key} [{arm_label(arm)}]", "")
+        rows.append(row)
+    return rows
+
+
+def means(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Mean per configuration of the runs that completed (and how many did)."""
+    groups: dict[tuple, list[dict]] = {}
+    for r in rows:
+        key = (r["body"], r["radio"], r["meeting"], r["strategy"], r["robots"])
+        groups.setdefault(key, []).append(r)
+    out = []
+    for (body, radio, meeting, strategy, n), rs in sorted(groups.items()):
+        done = [r for r in rs if r["status"] == effects.OK and r["completed"] is True]
+        row: dict[str, Any] = {
+            "body": body,
+            "radio": radio,
+            "meeting": meeting if strategy == "rendezvous" else "",
+            "strategy": strategy,
+            "robots": n,
+            "completed": f"{len(done)}/{len(rs)}",
+        }
+        for m in ("moves_per_cell", "steps", "mean_unique", "requests", "exchanges"):
+            vals = [float(r[m]) for r in done if r[m] not in ("", None)]
+            row[m] = round(float(np.mean(vals)), 3) if vals else math.nan
+        row["aborted_meetings"] = round(
+            float(np.mean([float(r["aborted_meetings"] or 0) for r in done])) if done else 0.0, 2
+        )
+        out.append(row)
+    return out
+
+
+def _markdown_table(rows: list[dict[str, Any]]) -> str:
+    if not rows:
+        return "(no rows)\n"
+    cols = list(rows[0])
+    lines = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
+    for r in rows:
+        lines.append("| " + " | ".join(_cell(r[c]) for c in cols) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def _cell(v: Any) -> str:
+    if isinstance(v, float):
+        return "-" if math.isnan(v) else f"{v:g}"
+    return str(v)
+
+
+def f4_table(comps: list[Component]) -> list[dict[str, Any]]:
+    """F4 per robot count and arm: the arm's relative effect (base - rendezvous mean unique
+    data over base) with its 95 % interval, and its verdict against the reference."""
+    rows = []
+    for c in comps:
+        if not c.finding.startswith("F4"):
+            continue
+        rows.append(
+            {
+                "arm": c.labels[1],
+                "component": c.component,
+                "n": c.n,
+                "reference relative effect": _ci(*_rel(c.grid)),
+                "arm relative effect": _ci(*_rel(c.physics)),
+                "verdict": c.verdict,
+            }
+        )
+    return rows
+
+
+def _rel(side) -> tuple[float, float, float]:
+    return side.relative, side.rel_low, side.rel_high
+
+
+def _ci(m: float, lo: float, hi: float) -> str:
+    if not math.isfinite(m):
+        return "-"
+    return f"{m:+.2f} [{lo:+.2f}, {hi:+.2f}]" if math.isfinite(lo) else f"{m:+.2f}"
+
+
+def figure(comps: list[Component], path: Path) -> None:
+    """Per finding (a panel): every arm's relative effect per component with its 95 %
+    interval, the reference's as a band, the equivalence margin dotted."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    labels = [arm_label(a) for a in arms()[1:]]
+    fig, axes = plt.subplots(len(FINDINGS), 1, figsize=(11, 3.1 * len(FINDINGS)), sharex=True)
+    colours = {"holds": "tab:green", "weakens": "tab:olive", "vanishes": "tab:purple"}
+    colours |= {"reverses": "tab:red", "inconclusive": "tab:gray"}
+    for ax, key in zip(axes, FINDINGS, strict=True):
+        mine = [c for c in comps if c.finding.startswith(key + " ")]
+        names = sorted({c.component for c in mine})
+        width = 0.8 / max(1, len(names))
+        for j, name in enumerate(names):
+            for c in (c for c in mine if c.component == name):
+                x = labels.index(c.labels[1]) + (j - (len(names) - 1) / 2) * width
+                m, lo, hi = c.physics.relative, c.physics.rel_low, c.physics.rel_high
+                if math.isfinite(m):
+                    err = [[m - lo], [hi - m]] if math.isfinite(lo) else None
+                    ax.errorbar(x, m, yerr=err, fmt="o", ms=4, color=colours[c.verdict], capsize=2)
+            ref = next((c for c in mine if c.component == name), None)
+            if ref is not None and math.isfinite(ref.grid.relative):
+                ax.axhline(ref.grid.relative, color="k", lw=0.6, ls="-", alpha=0.3 + 0.3 * j)
+        ax.axhline(0.0, color="k", lw=0.8)
+        for s in (-plan.MARGIN, plan.MARGIN):
+            ax.axhline(s, color="k", lw=0.6, ls=":")
+        ax.set_ylabel(f"{key} relative effect")
+        ax.set_title(
+            f"{key}: {plan.finding(key).claim} (components: {', '.join(names)}; grey lines: "
+            "the reference, grid + paper radio)",
+            fontsize=9,
+        )
+    axes[-1].set_xticks(range(len(labels)), labels, rotation=30, ha="right", fontsize=8)
+    handles = [
+        plt.Line2D([], [], marker="o", ls="", color=col, label=v) for v, col in colours.items()
+    ]
+    axes[0].legend(handles=handles, fontsize=7, ncol=5, loc="upper right")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+# ---------------------------------------------------------------------- the whole study
+def docs_block(quick: bool) -> str:
+    """The name of the generated block of docs/radio.md the study's outputs fill."""
+    return f"marsbullet reproduce radio{' --quick' if quick else ''} --docs"
+
+
+def reproduce(
+    out: Path,
+    quick: bool = False,
+    workers: int = 2,
+    backend: str = "local",
+    scheduler: str | None = None,
+    docs: str | Path | None = None,
+) -> list[str]:
+    """Run (or resume) the study and write its tables and figure to ``out``; ``docs``: also
+    rewrite that page's block (:func:`docs_block`) with the results."""
+    from marsbullet.sweep import parse_sweep, run_sweep
+
+    out.mkdir(parents=True, exist_ok=True)
+    d = design(quick, out)
+    store = out / "stores" / "radio"
+    t0 = time.perf_counter()
+    result = run_sweep(
+        parse_sweep(sweep_text(d), "radio"),
+        store,
+        backend=backend,
+        workers=workers,
+        scheduler=scheduler,
+    )
+    wall = time.perf_counter() - t0
+    sys.stderr.write(result.line() + f" [{wall:.0f} s]\n")
+    rows = run_rows(d, store)
+    files = write_outputs(out, d, rows, wall)
+    if docs is not None:
+        from marsbullet.core.docblocks import write_block
+
+        write_block(docs, docs_block(quick), (out / "docs_block.md").read_text())
+    return files
+
+
+def write_outputs(out: Path, d: RadioDesign, rows: list[dict[str, Any]], wall: float | None):
+    comps, findings = analyse(d, rows)
+    effects.write_runs(rows, out / "runs.csv", RUN_COLUMNS)
+    report.write_csv([c.row() for c in comps], out / "verdicts.csv")
+    report.write_csv(findings, out / "findings.csv")
+    report.write_csv(verdict_grid(findings), out / "verdict_grid.csv")
+    table = means(rows)
+    report.write_csv(table, out / "means.csv")
+    figure(comps, out / "radio_effects.png")
+    cpu = [float(r["wall_s"]) for r in rows if r["wall_s"] not in ("", None)]
+    summary = {
+        "design": asdict(d) | {"map": Path(d.map).name if d.quick else d.map},
+        "runs": dict(Counter(r["status"] for r in rows)),
+        "wall_s": None if wall is None else round(wall, 1),
+        "physics_run_wall_s_median": round(float(np.median(cpu)), 1) if cpu else None,
+        "verdicts": {f["finding"]: f["verdict"] for f in findings},
+    }
+    (out / "summary.json").write_text(json.dumps(summary, indent=1, sort_keys=True) + "\n")
+    md = [
+        f"# The radio study ({'quick' if d.quick else 'full'} design)\n",
+        docs_text(d, rows, comps, findings, summary),
+        components_markdown(comps, "Every component: reference and arm, 95 % t intervals"),
+    ]
+    (out / "radio.md").write_text("\n".join(md))
+    (out / "docs_block.md").write_text(md[1])
+    files = ["runs.csv", "verdicts.csv", "findings.csv", "means.csv", "radio_effects.png"]
+    return [*files, "summary.json", "radio.md", "docs_block.md"]
+
+
+def docs_text(
+    d: RadioDesign,
+    rows: list[dict[str, Any]],
+    comps: list[Component],
+    findings: list[dict[str, Any]],
+    summary: dict[str, Any],
+) -> str:
+    """The block docs/radio.md carries (``reproduce radio --docs docs/radio.md``)."""
+    runs = summary["runs"]
+    ok = runs.get(effects.OK, 0)
+    wall = summary["wall_s"]
+    head = (
+        f"{len(rows)} runs ({ok} ok{''.join(f', {v} {k}' for k, v in runs.items() if k != 'ok')}); "
+        f"map `{Path(d.map).name if d.quick else d.map}`, robots {', '.join(map(str, d.robots))}, "
+        f"seeds 0-{d.seeds - 1}, connectionTime {d.connection_time:g}; "
+        + (f"{wall:.0f} s of wall on 2 workers" if wall is not None else "wall time not recorded")
+        + f"; a physics run's median wall {summary['physics_run_wall_s_median']} s.\n"
+    )
+    parts = [
+        head,
+        "**Verdicts** of each finding on each arm against the paper's setting on the grid "
+        "(grid, `paper` radio, the paper's meetings):\n",
+        _markdown_table(verdict_grid(findings)),
+        "**F4 per robot count** (relative effect = (base - rendezvous) / base of the mean "
+        "unique data at risk; > 0 is the paper's direction):\n",
+        _markdown_table(f4_table(comps)),
+        "**Means** of the runs that completed, per configuration:\n",
+        _markdown_table(means(rows)),
+    ]
+    return "\n".join(parts)

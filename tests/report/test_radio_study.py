@@ -1,0 +1,124 @@
+"""The radio study's design and analysis (``reproduce radio``), on made-up run rows: the
+study itself runs for minutes (docs/radio.md, "The F4 question")."""
+
+from __future__ import annotations
+
+import csv
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from marsbullet.studies import radio
+from marsbullet.studies import validation_effects as effects
+
+
+@pytest.fixture
+def design(tmp_path) -> radio.RadioDesign:
+    return replace(radio.design(True, tmp_path), seeds=20)
+
+
+def test_the_design_runs_every_arm_once(design):
+    tasks = radio._tasks(design)
+    # 2 bodies x 3 radios x (base + rendezvous x 2 meetings) x 2 robot counts x 20 seeds
+    assert len(tasks) == 2 * 3 * 3 * 2 * 20
+    assert len({t.key for t in tasks}) == len(tasks)
+    grid_paper = [t for t in tasks if t.params["body"] == "grid" and "radio" not in t.params]
+    # the paper's radio is left out of the run keys; its line of sight is off on both bodies
+    assert grid_paper and all(t.params["radio_line_of_sight"] is False for t in grid_paper)
+    assert not any(
+        t.params.get("meeting") == "link" and t.params["strategy"] == "base" for t in tasks
+    )
+
+
+def _rows(design, reverse: tuple[str, str, str]) -> list[dict]:
+    """Every run completed; F4's effect in the paper's direction (base keeps ~2x the data
+    at risk) except on arm ``reverse``, where rendezvous keeps twice the base's."""
+    rng = np.random.default_rng(1)
+    rows = []
+    for t in radio._tasks(design):
+        p = t.params
+        arm = (p["body"], p.get("radio", "paper"), p.get("meeting", "paper"))
+        base = p["strategy"] == "base"
+        row = effects.run_row("exploration", p, t.seed, effects.OK, None, {})
+        unique = 100.0 if base else (200.0 if arm == reverse else 50.0)
+        row.update(
+            sweep="radio",
+            radio=arm[1],
+            meeting=arm[2],
+            termination="completed",
+            completed=True,
+            steps=(300.0 if base else 200.0) + rng.normal(0, 5),
+            moves_per_cell=(1.5 if base else 1.2) / p["robots"] + rng.normal(0, 0.01),
+            mean_unique=unique * (1 + rng.normal(0, 0.05)),
+            requests="",
+            exchanges="",
+            aborted_meetings="",
+        )
+        rows.append(row)
+    return rows
+
+
+def test_an_arm_that_reverses_f4_reads_reverses_and_the_others_hold(design, tmp_path):
+    rows = _rows(design, ("physics", "ray", "paper"))
+    _, findings = radio.analyse(design, rows)
+    verdict = {f["finding"]: f["verdict"] for f in findings}
+    assert verdict["F4 [physics, ray]"] == "reverses"
+    assert verdict["F4 [grid, ray]"] == "holds"
+    assert verdict["F4 [physics, ray, link meetings]"] == "holds"
+    assert verdict["F1 [physics, ray]"] == "holds"
+    # every arm but the reference, for each of F1-F4
+    assert len(findings) == 4 * (len(radio.arms()) - 1)
+    files = radio.write_outputs(tmp_path, design, rows, wall=12.0)
+    for name in files:
+        assert (tmp_path / name).is_file() and (tmp_path / name).stat().st_size > 0
+    with (tmp_path / "verdict_grid.csv").open() as fh:
+        grid = {r["finding"]: r for r in csv.DictReader(fh)}
+    assert grid["F4"]["physics, ray"] == "reverses"
+    assert "| F4 |" in (tmp_path / "docs_block.md").read_text()
+
+
+def test_runs_that_stalled_are_left_out_and_named(design):
+    rows = _rows(design, ("physics", "ray", "paper"))
+    for r in rows:
+        if (
+            r["body"] == "physics"
+            and r["radio"] == "uhf"
+            and r["strategy"] == "base"
+            and r["seed"] == 3
+        ):
+            r.update(completed=False, termination="stalled")
+    comps, _ = radio.analyse(design, rows)
+    c = next(c for c in comps if c.finding == "F4 [physics, uhf]" and c.component == "robots=2")
+    assert (
+        c.n == 19
+        and "stalled" in c.left_out
+        and "seeds 3" in c.left_out.replace("(seeds 3)", "seeds 3")
+    )
+
+
+def test_the_cli_names_a_page_without_the_block(tmp_path, capfd):
+    from marsbullet.cli.main import main
+
+    page = tmp_path / "page.md"
+    page.write_text("no block here\n")
+    try:
+        code = main(
+            ["reproduce", "radio", "--quick", "--out", str(tmp_path / "o"), "--docs", str(page)]
+        )
+    except SystemExit as exc:
+        code = int(exc.code or 0)
+    assert code == 2 and "--docs" in capfd.readouterr().err
+    assert not (tmp_path / "o" / "stores").exists()  # nothing ran
+
+
+def test_the_committed_docs_block_matches_the_committed_reference():
+    root = Path(__file__).resolve().parents[2]
+    ref = root / "experiments" / "radio" / "reference_quick"
+    if not (ref / "docs_block.md").is_file():
+        pytest.skip("no committed radio study yet")
+    from marsbullet.core.docblocks import block
+
+    page = (root / "docs" / "radio.md").read_text()
+    assert block(page, radio.docs_block(True)) == (ref / "docs_block.md").read_text().strip("\n")
