@@ -431,9 +431,18 @@ class TraversabilityMap:
 
     def keep_out_at(self, x: float, y: float) -> bool:
         """Is a footprint centred at world (x, y) [m] keep-out? True when any of the (up to 4)
-        vertices around the point is, and off the map (plain Python: the supervisor's checks of
+        vertices around the point is, and when the footprint disc does not lie on the ground:
+        off the map, or over its rim (:attr:`rim`; plain Python: the supervisor's checks of
         reverse and side-shift targets)."""
         return self._keep_out_xy(x, y)
+
+    @property
+    def rim(self) -> float:
+        """[m] from the map's edge, the band no footprint centre may enter: the heightfield's
+        outermost vertices sit half a spacing inside the map, so a footprint disc centred
+        closer than that plus its radius hangs over the end of the ground (a rover shifted
+        there to pass another one dropped off the map's edge and tipped, issue 19)."""
+        return 0.5 * self.spacing + self.limits.footprint_radius
 
     @cached_property
     def _keep_out_xy(self):
@@ -441,9 +450,10 @@ class TraversabilityMap:
         d = self.spacing
         ny, nx = self.vertex_keep_out.shape
         ex, ey = self.frame.extent
+        rim = self.rim
 
         def keep_out_xy(x: float, y: float) -> bool:
-            if not (0.0 <= x < ex and 0.0 <= y < ey):  # also NaN
+            if not (rim <= x <= ex - rim and rim <= y <= ey - rim):  # also NaN
                 return True
             # vertex i sits at (i + 0.5) d: the ones either side of the point
             u, v = x / d - 0.5, y / d - 0.5

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -178,3 +180,55 @@ def test_a_rover_whose_plan_runs_out_parks_at_the_last_cell_centre():
         assert body.rovers[0].status != DRIVING  # and stopped there
     finally:
         world.close()
+
+
+def test_a_rover_passing_one_parked_on_the_map_edge_keeps_both_on_the_map():
+    # Issue 19: rovers parked on a west-edge cell tipped over the map's edge when another rover
+    # passed them. The side away from the parked rover is over the map's rim here (the ground
+    # ends half a vertex spacing inside the map): the passer goes round the parked rover's
+    # other side, and neither leaves the ground.
+    from marsbullet.bodies.physics.exploration import PhysicsExplorationBody
+    from marsbullet.bodies.physics.world import PhysicsWorld
+    from marsbullet.terrain.heightfield import HeightfieldConfig
+
+    hazard = np.ones((8, 5), dtype=int)  # flat, 10 x 16 m
+    world = PhysicsWorld(hand_map(hazard), seed=0, heightfield=HeightfieldConfig(cell_size=2.0))
+    with world:
+        body = PhysicsExplorationBody(world, 2, (1, 4), 1.0, 2.0, None)  # at (1, 4), (0, 3)
+        body.start()
+        w = body.width
+        assert body.position(1) == 3 * w + 0
+        parked = body.rovers[1]
+        c = world.client
+        pos, q = c.getBasePositionAndOrientation(parked.body)
+        # 0.1 m east of the column's centre line: the passer's side away from it is west
+        c.resetBasePositionAndOrientation(parked.body, (pos[0] + 0.1, pos[1], pos[2]), q)
+        world.settle(1.0)
+        start = parked.pose.xy
+        _drive(body, {0: [5 * w + 1, 6 * w + 0], 1: []}, ticks=15)  # to the column's north
+        assert body.position(0) == 6 * w + 0
+        path = [y * w + 0 for y in range(5, -1, -1)]  # south along x = 0, past the parked one
+        lowest = {0: math.inf, 1: math.inf}
+        closest = [math.inf]
+        advance = body.advance
+
+        def watched():
+            reps = advance()
+            for k in lowest:
+                lowest[k] = min(lowest[k], body.rovers[k].pose.x)
+            closest[0] = min(closest[0], math.dist(body.rovers[0].pose.xy, parked.pose.xy))
+            return reps
+
+        body.advance = watched
+        reports = _drive(body, {0: path, 1: []}, ticks=40)
+        assert Report.YIELDED in [r.kind for r in reports]  # they met
+        # never in contact (the rover is ~0.55 m wide; pressed against the parked rover's
+        # side, shifted towards the rim, the centres were 0.42 m apart)
+        assert closest[0] > 0.7
+        assert body.position(0) == 0  # and it got past
+        # the footprint disc stays on the heightfield (its first vertices sit D / 2 inside)
+        rim = 0.5 * world.heightfield.spacing + world.traversability.limits.footprint_radius
+        assert lowest[0] >= rim - 0.1  # the passer kept its footprint on the ground
+        assert math.dist(parked.pose.xy, start) < 0.05  # not pushed
+        assert lowest[1] >= rim - 0.1
+        assert not any(r.out for r in body.rovers)

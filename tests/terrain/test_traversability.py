@@ -155,6 +155,20 @@ def test_keep_out_at_agrees_with_the_cell_map_at_every_cell_centre():
         assert m.keep_out_at(x, y)  # off the map
 
 
+def test_a_footprint_over_the_maps_rim_is_keep_out():
+    # the heightfield's outermost vertices sit D / 2 inside the map: a footprint centred less
+    # than D / 2 + its radius from the edge hangs over the end of the ground (issue 19: a rover
+    # side-shifted there to pass another one dropped off the map)
+    frame, xx, _ = grid(3, 2)  # 6 x 4 m, flat
+    m = TraversabilityMap.from_heights(np.zeros(xx.shape), frame, D, LIMITS, crossing=CROSSING)
+    assert m.rim == pytest.approx(D / 2 + 0.38)
+    assert not m.vertex_keep_out.any()
+    for x, y in ((0.6, 2.0), (5.4, 2.0), (3.0, 0.6), (3.0, 3.4), (0.25, 1.0)):
+        assert m.keep_out_at(x, y)
+    for x, y in ((0.65, 2.0), (5.35, 2.0), (3.0, 0.65), (3.0, 3.35), (1.0, 1.0)):
+        assert not m.keep_out_at(x, y)
+
+
 def test_hazard_5_is_always_keep_out_even_on_flat_ground():
     frame, xx, _ = grid(4, 3)
     hazard = np.ones((3, 4), np.uint8)

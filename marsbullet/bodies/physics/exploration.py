@@ -57,6 +57,7 @@ YIELD_GAP = 1.2  # another rover this close and ahead (within AHEAD of the headi
 AHEAD = math.radians(60.0)
 BEHIND = math.radians(100.0)  # hysteresis: a rover in the way counts as gone once behind this
 PASS_SEPARATION = 0.75  # lateral centre distance kept when passing (rover ~0.55 m wide)
+PASS_LEAD = 0.4  # [m] ahead of the rover, its path is already shifted aside
 PASS_CLEAR = 2.0  # a passed rover this far away (or behind): back on the plain path
 CONTACT_GAP = 1.0  # stuck with another rover this close: it was the rover, not the terrain
 MAX_WAIT = 20.0  # [s] waiting longer than this (a circle of waiting rovers): pass instead
@@ -240,6 +241,12 @@ class PhysicsExplorationBody:
         for x, y in pts:
             dx, dy = x - px, y - py
             norm = math.hypot(dx, dy) or 1.0
+            if not shifted and norm > PASS_LEAD:
+                # step aside within PASS_LEAD: shifting only the cell centres (2 m apart) cut
+                # the first stretch diagonally, and the rover reached the other one's side
+                # barely moved over (and drove into it)
+                f = PASS_LEAD / norm
+                shifted.append((px + f * dx + side * dy / norm, py + f * dy - side * dx / norm))
             shifted.append((x + side * dy / norm, y - side * dx / norm))
             px, py = x, y
         return shifted
@@ -420,9 +427,18 @@ class PhysicsExplorationBody:
             return BodyReport(Report.YIELDED, k, self.cells[j])
         side = self._pass_side(k, j)
         if side and not self._clear_to_pass(k, side):
-            # the side-shift would go onto ground the rover must not drive (passing on j's
-            # other side would cut across j's path): the higher id makes room, backing off
-            # along its track; the lower id waits (the 4th element: retry after PASS_RETRY)
+            # The side away from j has no room (keep-out ground, or the map's rim): a standing
+            # j is passed on its other side if that one has room. In a column on the map's
+            # edge the away side is often over the rim; refused there, the two rovers squeezed
+            # past in contact and one was pushed off the map (issue 19).
+            other = 0.0 if self._moving(j) else self._far_side(k, j)
+            if other and self._clear_to_pass(k, other):
+                self._traffic[k] = ("pass", j, other)
+                self._follow(k, other)
+                return BodyReport(Report.YIELDED, k, self.cells[j])
+            # No side has room (and passing a moving j on its other side would cut across its
+            # path): the higher id makes room, backing off along its track; the lower id waits
+            # (the 4th element: retry after PASS_RETRY)
             self.refused_passes += 1
             self._traffic[k] = ("wait", j, self.world.time, "no room")
             if k < j or not self._reverse(k, MAKE_ROOM, BACK_SPEED):
@@ -446,13 +462,23 @@ class PhysicsExplorationBody:
             px, py = x, y
         return True
 
-    def _pass_side(self, k: int, j: int) -> float:
-        """Lateral shift [m] (+: right) that keeps PASS_SEPARATION from rover j."""
+    def _lateral(self, k: int, j: int) -> float:
+        """Rover j's offset [m] to the left (+) of rover k's heading."""
         a, b = self.rovers[k].pose, self.rovers[j].pose
-        # j's offset to the left (+) of k's heading
-        lateral = -math.sin(a.yaw) * (b.x - a.x) + math.cos(a.yaw) * (b.y - a.y)
+        return -math.sin(a.yaw) * (b.x - a.x) + math.cos(a.yaw) * (b.y - a.y)
+
+    def _pass_side(self, k: int, j: int) -> float:
+        """Lateral shift [m] (+: right) away from rover j that keeps PASS_SEPARATION from it."""
+        lateral = self._lateral(k, j)
         shift = max(0.0, PASS_SEPARATION - abs(lateral))
         return shift if lateral >= 0 else -shift
+
+    def _far_side(self, k: int, j: int) -> float:
+        """Lateral shift [m] (+: right) past rover j on its other side, PASS_SEPARATION beyond
+        it (the way round when the side away from j has no room)."""
+        lateral = self._lateral(k, j)
+        shift = PASS_SEPARATION + abs(lateral)
+        return -shift if lateral >= 0 else shift
 
     def halt(self, k: int) -> None:
         """The rover is out of the mission: wheels stop for good."""

@@ -173,8 +173,8 @@ class PhysicsWorld:
         )
 
     def keep_out_at(self, x: float, y: float) -> bool:
-        """World (x, y) lies on ground no rover may drive (off the map, or keep-out in the
-        traversability map); the supervisor checks its manoeuvres against it."""
+        """World (x, y) lies on ground no rover may drive (off the map or over its rim, or
+        keep-out in the traversability map); the supervisor checks its manoeuvres against it."""
         return self.traversability.keep_out_at(x, y)
 
     def cells_to_world(self, cells) -> list[tuple[float, float]]:
