@@ -417,8 +417,13 @@ class Rover:
 
     @property
     def cell(self) -> tuple[int, int]:
-        s = self.world.frame.cell_size  # = GridFrame.world_to_cell, without numpy (polled often)
-        return (int(self.pose.x // s), int(self.pose.y // s))
+        """The map cell under the rover (= GridFrame.world_to_cell, without numpy: polled
+        often); off the map, on the terrain's apron (world.APRON), the nearest edge cell, so
+        the brain is only ever told of cells it has."""
+        f = self.world.frame
+        s = f.cell_size
+        x, y = int(self.pose.x // s), int(self.pose.y // s)
+        return (min(max(x, 0), f.width - 1), min(max(y, 0), f.height - 1))
 
     @property
     def estimated_pose(self) -> Pose:

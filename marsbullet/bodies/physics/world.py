@@ -60,6 +60,10 @@ from marsbullet.terrain.traversability import RoverLimits, TraversabilityMap
 DEFAULT_MILL = MillSpec()
 SPAWN_CLEARANCE = 0.03  # [m] wheels start this far above the ground hit by the spawn ray
 SIGHT_TARGET_HEIGHT = 0.1  # [m] a cell counts as seen if this point above its centre is visible
+# [m] of ground beyond the map's edge, the edge's heights carried on (collision shape only): a
+# rover pushed over the edge stands on ground and drives back, instead of falling off the end
+# of the heightfield (issue 19). The map, its cells and every height lookup are unchanged.
+APRON = 2.0
 
 
 class PhysicsWorld:
@@ -120,12 +124,17 @@ class PhysicsWorld:
     # ------------------------------------------------------------------ terrain
     def _make_terrain(self) -> int:
         c, hf = self.client, self.heightfield
+        # Padding every side alike keeps PyBullet's centring (the middle of the grid, and of the
+        # height range: edge copies add no new extreme), so the map's vertices stay in place
+        # at hf.body_position(); height_xy clamps at the edge, so it agrees on the apron too.
+        pad = math.ceil(APRON / hf.spacing - 1e-9)
+        heights = np.pad(hf.heights, pad, mode="edge")
         shape = c.createCollisionShape(
             pybullet.GEOM_HEIGHTFIELD,
             meshScale=[hf.spacing, hf.spacing, 1.0],
-            heightfieldData=hf.pybullet_data(),
-            numHeightfieldRows=hf.rows,
-            numHeightfieldColumns=hf.columns,
+            heightfieldData=heights.ravel(order="C"),
+            numHeightfieldRows=heights.shape[1],
+            numHeightfieldColumns=heights.shape[0],
         )
         visual = -1  # PyBullet's default: the heightfield's own triangle mesh, for the renderer
         if not self.config.renderer and not self.config.gui:
