@@ -68,6 +68,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--workers", type=int, default=2, help="local worker processes (default 2)")
     p.add_argument("--seeds", type=int, default=20, help="runs per configuration (default 20)")
     p.add_argument("--quick", action="store_true", help="3 seeds per configuration")
+    p.add_argument(
+        "--body",
+        default=None,
+        help="radio: grid | physics | grid,physics (default both): run one body's half",
+    )
     p.add_argument("--backend", default="local", help="validation: local | dask (sweep runner)")
     p.add_argument("--scheduler", default=None, help="validation: Dask scheduler address")
     p.add_argument(
@@ -150,6 +155,21 @@ def handle(args: argparse.Namespace) -> int:
         raise InputError("--scheduler", "only the validation study takes a scheduler address")
     if args.report_only and args.study != "validation":
         raise InputError("--report-only", "only the validation study has a report-only mode")
+    bodies = ("grid", "physics")
+    if args.body is not None:
+        if args.study != "radio":
+            raise InputError("--body", "only the radio study runs one body's half")
+        bodies = tuple(b.strip() for b in args.body.split(","))
+        if (
+            not bodies
+            or any(b not in ("grid", "physics") for b in bodies)
+            or len(set(bodies)) < len(bodies)
+        ):
+            raise InputError("--body", f"expected grid, physics or grid,physics, got {args.body!r}")
+        if "grid" not in bodies:
+            raise InputError(
+                "--body", "every arm is compared with the grid's paper runs: include grid"
+            )
     docs = getattr(args, "docs", None)
     if docs is not None and args.study not in ("validation", "radio"):
         raise InputError("--docs", "only the validation and radio studies write docs blocks")
@@ -157,7 +177,7 @@ def handle(args: argparse.Namespace) -> int:
         from marsbullet.core.docblocks import read_page
         from marsbullet.studies.radio import docs_block
 
-        read_page(docs, docs_block(args.quick))  # before the runs: fail now, not after them
+        read_page(docs, docs_block(args.quick, bodies))  # before the runs: fail now, not after them
     if docs is not None and not Path(docs).is_file():
         raise InputError("--docs", f"{docs} is not a file")
     if args.out is not None and not args.out.strip():
@@ -186,7 +206,7 @@ def handle(args: argparse.Namespace) -> int:
     if args.study == "radio":
         from marsbullet.studies.radio import reproduce as radio
 
-        files = radio(out, args.quick, args.workers, args.backend, docs=docs)
+        files = radio(out, args.quick, args.workers, args.backend, docs=docs, bodies=bodies)
         sys.stdout.write((out / "radio.md").read_text())
         sys.stdout.write(f"\nwrote {out}/: {', '.join(files)}\n")
         return 0

@@ -61,14 +61,17 @@ class RadioDesign:
     seeds: int
     connection_time: float
     timeout: float  # [s] per run: a stalled physics run fails, the study goes on
+    bodies: tuple[str, ...] = BODIES  # ("grid",): the grid half alone (minutes, not days)
 
 
-def design(quick: bool, out: Path) -> RadioDesign:
+def design(quick: bool, out: Path, bodies: tuple[str, ...] = BODIES) -> RadioDesign:
     """The quick design (a small generated map, 3 seeds) or the full one (the canonical
-    rugged map, 2-5 robots, the plan's 20 seeds)."""
+    rugged map, 2-5 robots, the plan's 20 seeds), on ``bodies``."""
     if not quick:
-        return RadioDesign(False, "rugged", (2, 3, 4, 5), plan.SEEDS["exploration"], 400.0, 7200.0)
-    return RadioDesign(True, write_quick_map(out / "maps"), (2, 3), plan.QUICK_SEEDS, 40.0, 900.0)
+        seeds = plan.SEEDS["exploration"]
+        return RadioDesign(False, "rugged", (2, 3, 4, 5), seeds, 400.0, 7200.0, bodies)
+    quick_map = write_quick_map(out / "maps")
+    return RadioDesign(True, quick_map, (2, 3), plan.QUICK_SEEDS, 40.0, 900.0, bodies)
 
 
 def write_quick_map(folder: Path) -> str:
@@ -99,7 +102,7 @@ def sweep_text(d: RadioDesign) -> str:
         'name = "radio"\ncommand = "explore"\n'
         f"seeds = {d.seeds}\ntimeout = {d.timeout}\n\n[fixed]\n"
         f"map = {json.dumps(d.map)}\nconnection_time = {d.connection_time}\n\n[grid]\n"
-        f"body = {json.dumps(list(BODIES))}\nrobots = {json.dumps(list(d.robots))}\n"
+        f"body = {json.dumps(list(d.bodies))}\nrobots = {json.dumps(list(d.robots))}\n"
     )
     for case in cases():
         text += "\n[[cases]]\n" + "".join(f"{k} = {json.dumps(v)}\n" for k, v in case.items())
@@ -132,9 +135,9 @@ def run_rows(d: RadioDesign, store: Path) -> list[dict[str, Any]]:
 
 
 # ---------------------------------------------------------------------- analysis
-def arms() -> list[tuple[str, str, str]]:
+def arms(bodies: tuple[str, ...] = BODIES) -> list[tuple[str, str, str]]:
     """Every (body, radio, meeting) compared with :data:`REFERENCE`, the reference first."""
-    out = [(b, r, m) for b in BODIES for r in RADIOS for m in MEETINGS]
+    out = [(b, r, m) for b in bodies for r in RADIOS for m in MEETINGS]
     out.remove(REFERENCE)
     return [REFERENCE, *out]
 
@@ -165,7 +168,7 @@ def components(d: RadioDesign, rows: list[dict[str, Any]]) -> list[Component]:
     out = []
     for key in FINDINGS:
         f = plan.finding(key)
-        for arm in arms()[1:]:
+        for arm in arms(d.bodies)[1:]:
             g = replace(f, sweep="radio", sides=(arm_label(REFERENCE), arm_label(arm)))
             if key == "F2":
                 # base runs have no meetings: a link arm's base component is its paper arm's
@@ -187,13 +190,13 @@ def analyse(d: RadioDesign, rows: list[dict[str, Any]]) -> tuple[list[Component]
     return comps, finding_rows(comps, over)
 
 
-def verdict_grid(findings: list[dict[str, Any]]) -> list[dict[str, Any]]:
+def verdict_grid(findings: list[dict[str, Any]], bodies=BODIES) -> list[dict[str, Any]]:
     """One row per finding, one column per arm: its verdict against the reference."""
     by = {f["finding"]: f["verdict"] for f in findings}
     rows = []
     for key in FINDINGS:
         row: dict[str, Any] = {"finding": key}
-        for arm in arms()[1:]:
+        for arm in arms(bodies)[1:]:
             row[arm_label(arm)] = by.get(f"{key} [{arm_label(arm)}]", "")
         rows.append(row)
     return rows
@@ -272,7 +275,7 @@ def _ci(m: float, lo: float, hi: float) -> str:
     return f"{m:+.2f} [{lo:+.2f}, {hi:+.2f}]" if math.isfinite(lo) else f"{m:+.2f}"
 
 
-def figure(comps: list[Component], path: Path) -> None:
+def figure(comps: list[Component], path: Path, bodies=BODIES) -> None:
     """Per finding (a panel): every arm's relative effect per component with its 95 %
     interval, the reference's as a band, the equivalence margin dotted."""
     import matplotlib
@@ -280,7 +283,7 @@ def figure(comps: list[Component], path: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    labels = [arm_label(a) for a in arms()[1:]]
+    labels = [arm_label(a) for a in arms(bodies)[1:]]
     fig, axes = plt.subplots(len(FINDINGS), 1, figsize=(11, 3.1 * len(FINDINGS)), sharex=True)
     colours = {"holds": "tab:green", "weakens": "tab:olive", "vanishes": "tab:purple"}
     colours |= {"reverses": "tab:red", "inconclusive": "tab:gray"}
@@ -318,9 +321,10 @@ def figure(comps: list[Component], path: Path) -> None:
 
 
 # ---------------------------------------------------------------------- the whole study
-def docs_block(quick: bool) -> str:
+def docs_block(quick: bool, bodies: tuple[str, ...] = BODIES) -> str:
     """The name of the generated block of docs/radio.md the study's outputs fill."""
-    return f"marsbullet reproduce radio{' --quick' if quick else ''} --docs"
+    only = "" if tuple(bodies) == BODIES else f" --body {','.join(bodies)}"
+    return f"marsbullet reproduce radio{' --quick' if quick else ''}{only} --docs"
 
 
 def reproduce(
@@ -330,13 +334,14 @@ def reproduce(
     backend: str = "local",
     scheduler: str | None = None,
     docs: str | Path | None = None,
+    bodies: tuple[str, ...] = BODIES,
 ) -> list[str]:
     """Run (or resume) the study and write its tables and figure to ``out``; ``docs``: also
     rewrite that page's block (:func:`docs_block`) with the results."""
     from marsbullet.sweep import parse_sweep, run_sweep
 
     out.mkdir(parents=True, exist_ok=True)
-    d = design(quick, out)
+    d = design(quick, out, bodies)
     store = out / "stores" / "radio"
     t0 = time.perf_counter()
     result = run_sweep(
@@ -353,7 +358,7 @@ def reproduce(
     if docs is not None:
         from marsbullet.core.docblocks import write_block
 
-        write_block(docs, docs_block(quick), (out / "docs_block.md").read_text())
+        write_block(docs, docs_block(quick, bodies), (out / "docs_block.md").read_text())
     return files
 
 
@@ -362,10 +367,10 @@ def write_outputs(out: Path, d: RadioDesign, rows: list[dict[str, Any]], wall: f
     effects.write_runs(rows, out / "runs.csv", RUN_COLUMNS)
     report.write_csv([c.row() for c in comps], out / "verdicts.csv")
     report.write_csv(findings, out / "findings.csv")
-    report.write_csv(verdict_grid(findings), out / "verdict_grid.csv")
+    report.write_csv(verdict_grid(findings, d.bodies), out / "verdict_grid.csv")
     table = means(rows)
     report.write_csv(table, out / "means.csv")
-    figure(comps, out / "radio_effects.png")
+    figure(comps, out / "radio_effects.png", d.bodies)
     cpu = [float(r["wall_s"]) for r in rows if r["wall_s"] not in ("", None)]
     summary = {
         "design": asdict(d) | {"map": Path(d.map).name if d.quick else d.map},
@@ -398,6 +403,7 @@ def docs_text(
     ok = runs.get(effects.OK, 0)
     wall = summary["wall_s"]
     head = (
+        f"Bodies: {', '.join(d.bodies)}. "
         f"{len(rows)} runs ({ok} ok{''.join(f', {v} {k}' for k, v in runs.items() if k != 'ok')}); "
         f"map `{Path(d.map).name if d.quick else d.map}`, robots {', '.join(map(str, d.robots))}, "
         f"seeds 0-{d.seeds - 1}, connectionTime {d.connection_time:g}; "
@@ -408,7 +414,7 @@ def docs_text(
         head,
         "**Verdicts** of each finding on each arm against the paper's setting on the grid "
         "(grid, `paper` radio, the paper's meetings):\n",
-        _markdown_table(verdict_grid(findings)),
+        _markdown_table(verdict_grid(findings, d.bodies)),
         "**F4 per robot count** (relative effect = (base - rendezvous) / base of the mean "
         "unique data at risk; > 0 is the paper's direction):\n",
         _markdown_table(f4_table(comps)),
