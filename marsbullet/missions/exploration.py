@@ -576,6 +576,7 @@ def _physics_body(params, terrain, seed, resources: ExitStack, streams: Streams,
             "blocked_events": stats["blocked_events"],
             "yielded_events": stats["yielded_events"],
             "refused_passes": body.refused_passes,
+            "detours": body.detours,
             "lost_unique_data": brain.lost_unique_data(),
             "distance_driven": round(sum(r.distance for r in body.rovers), 3),
             # share of the rovers' driving time moved kinematically (fidelity adaptive)

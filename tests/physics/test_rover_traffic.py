@@ -232,3 +232,48 @@ def test_a_rover_passing_one_parked_on_the_map_edge_keeps_both_on_the_map():
         assert math.dist(parked.pose.xy, start) < 0.05  # not pushed
         assert lowest[1] >= rim - 0.1
         assert not any(r.out for r in body.rovers)
+
+
+def test_a_re_drive_goes_round_the_spot_where_the_terrain_stopped_the_rover():
+    # issue 19: the lone base-station rover re-drove the line that had just failed, from the
+    # end of its recovery, and stuck at the same spot until it gave up (cell (92, 12))
+    from marsbullet.bodies.physics.exploration import DETOUR_OFFSET
+
+    world, body = _block_world()
+    try:
+        body.start()
+        w = body.width
+        rover = body.rovers[0]
+        spot = (rover.pose.x + 3.0, rover.pose.y)  # 3 m ahead, on the way east
+        body._stuck_at[0] = [spot]
+        body._sent[0] = (3 * w + 8,)  # east, past the spot
+        pts = body._path(0, 0.0)
+        (wx, wy), rest = pts[0], pts[1:]
+        assert rest == world.cells_to_world([(8, 3)])
+        assert math.isclose(math.dist((wx, wy), spot), DETOUR_OFFSET, abs_tol=1e-9)
+        assert abs(wx - spot[0]) < 1e-6 and not world.keep_out_at(wx, wy)
+        assert body.detours == 1
+        body._sent[0] = (3 * w + 5,)  # west, away from the spot: no detour
+        assert body._path(0, 0.0) == world.cells_to_world([(5, 3)])
+    finally:
+        world.close()
+
+
+def test_a_rover_stuck_on_the_terrain_remembers_where():
+    world, body = _block_world()
+    try:
+        body.start()
+        w = body.width
+        path = [3 * w + x for x in range(7, 14)]  # into the block
+        for _ in range(120 * body.substeps_per_tick):
+            body.command(0, path)
+            reps = body.advance()
+            for rep in reps:
+                if rep.kind is Report.ENTERED and rep.cell in path:
+                    del path[: path.index(rep.cell) + 1]
+            if any(r.kind is Report.BLOCKED for r in reps):
+                break
+        ((sx, sy),) = body._stuck_at[0]
+        assert sx > 21.0 and 4.0 < sy < 8.0  # where it nosed into the block
+    finally:
+        world.close()

@@ -60,6 +60,14 @@ PASS_SEPARATION = 0.75  # lateral centre distance kept when passing (rover ~0.55
 PASS_LEAD = 0.4  # [m] ahead of the rover, its path is already shifted aside
 PASS_CLEAR = 2.0  # a passed rover this far away (or behind): back on the plain path
 CONTACT_GAP = 1.0  # stuck with another rover this close: it was the rover, not the terrain
+# A rover the terrain stopped remembers where (its last STUCK_MEMORY spots): a re-drive whose
+# first stretch passes within STUCK_CLEARANCE of one goes round it, DETOUR_OFFSET to the side
+# on drivable ground. Re-driving the same line from the end of the recovery failed the same
+# way every time (the lone base-station rover at cell (92, 12), issue 19: its caster dropped
+# into one dip on that line; 0.4 m to the side it drove out).
+STUCK_MEMORY = 4
+STUCK_CLEARANCE = 0.5  # [m]
+DETOUR_OFFSET = 0.9  # [m]: a footprint diameter beside the spot
 MAX_WAIT = 20.0  # [s] waiting longer than this (a circle of waiting rovers): pass instead
 BACK_GAP = 0.9  # a waiting rover closer than this backs off (room for the other to turn)
 BACK_SPEED = 0.1  # [m/s]
@@ -138,6 +146,8 @@ class PhysicsExplorationBody:
         # why each rover left the mission (losses()), filled when it does
         self._lost: dict[int, dict] = {}
         self.refused_passes = 0  # side-shifts refused on keep-out ground (both sides)
+        self._stuck_at: list[list[tuple[float, float]]] = [[] for _ in range(n_robots)]
+        self.detours = 0  # re-drives sent round a spot where the terrain stopped the rover
 
     def _pass_through_base(self) -> None:
         """Rovers do not collide with the base station's mast: on the grid the base shares its
@@ -230,11 +240,12 @@ class PhysicsExplorationBody:
         self._follow(k, state[2] if state is not None else 0.0)
 
     def _path(self, k: int, side: float) -> list[tuple[float, float]]:
-        """The sent cells' centres, shifted ``side`` metres to the right (passing a rover)."""
+        """The sent cells' centres, shifted ``side`` metres to the right (passing a rover), or
+        round a spot where the terrain stopped this rover before (:meth:`_detour`)."""
         ahead = self._sent[k] or ()
         pts = self.world.cells_to_world([(c % self.width, c // self.width) for c in ahead])
         if not side:
-            return pts
+            return self._detour(k, pts)
         rover = self.rovers[k]
         px, py = rover.pose.x, rover.pose.y
         shifted = []
@@ -250,6 +261,35 @@ class PhysicsExplorationBody:
             shifted.append((x + side * dy / norm, y - side * dx / norm))
             px, py = x, y
         return shifted
+
+    def _detour(self, k: int, pts: list[tuple[float, float]]) -> list[tuple[float, float]]:
+        """``pts`` with a waypoint beside the first remembered stuck spot the stretch from the
+        rover to the first point passes within STUCK_CLEARANCE of: DETOUR_OFFSET to the left or
+        right of the spot (the first of the two on drivable ground); unchanged if neither is."""
+        spots = self._stuck_at[k]
+        if not spots or not pts:
+            return pts
+        rover = self.rovers[k]
+        ax, ay = rover.pose.x, rover.pose.y
+        bx, by = pts[0]
+        dx, dy = bx - ax, by - ay
+        length = math.hypot(dx, dy)
+        if length < 1e-6:
+            return pts
+        ux, uy = dx / length, dy / length
+        for sx, sy in spots:
+            along = (sx - ax) * ux + (sy - ay) * uy
+            if not 0.0 < along < length:
+                continue
+            if abs((sx - ax) * uy - (sy - ay) * ux) > STUCK_CLEARANCE:
+                continue
+            for sign in (1.0, -1.0):  # left of the stretch, then right
+                wx, wy = sx - sign * DETOUR_OFFSET * uy, sy + sign * DETOUR_OFFSET * ux
+                if not self.world.keep_out_at(wx, wy):
+                    self.detours += 1
+                    return [(wx, wy), *pts]
+            return pts
+        return pts
 
     def _follow(self, k: int, side: float) -> None:
         """Follow the sent cells, shifted ``side`` metres to the right (passing a rover)."""
@@ -283,6 +323,7 @@ class PhysicsExplorationBody:
                 self._sent[k] = None  # re-issue whatever the brain plans next
                 self._traffic[k] = None
                 if near is None and not recovering:  # the terrain stopped it: back out first
+                    self._stuck_at[k] = [*self._stuck_at[k], rover.pose.xy][-STUCK_MEMORY:]
                     self._recover[k] = self._reverse(k, RECOVER_DISTANCE, RECOVER_SPEED)
                 elif near is not None and k > near:
                     # two rovers pushing against each other: the higher id backs off and waits
