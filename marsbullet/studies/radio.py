@@ -300,7 +300,8 @@ def figure(comps: list[Component], path: Path, bodies=BODIES) -> None:
                     ax.errorbar(x, m, yerr=err, fmt="o", ms=4, color=colours[c.verdict], capsize=2)
             ref = next((c for c in mine if c.component == name), None)
             if ref is not None and math.isfinite(ref.grid.relative):
-                ax.axhline(ref.grid.relative, color="k", lw=0.6, ls="-", alpha=0.3 + 0.3 * j)
+                shade = 0.3 + 0.6 * j / max(1, len(names) - 1)  # one grey per component
+                ax.axhline(ref.grid.relative, color="k", lw=0.6, ls="-", alpha=shade)
         ax.axhline(0.0, color="k", lw=0.8)
         for s in (-plan.MARGIN, plan.MARGIN):
             ax.axhline(s, color="k", lw=0.6, ls=":")

@@ -79,6 +79,16 @@ def test_an_arm_that_reverses_f4_reads_reverses_and_the_others_hold(design, tmp_
     assert "| F4 |" in (tmp_path / "docs_block.md").read_text()
 
 
+def test_the_full_design_on_the_grid_alone_writes_every_output(tmp_path):
+    d = replace(radio.design(False, tmp_path, bodies=("grid",)), seeds=4)
+    rows = _rows(d, ("grid", "ray", "paper"))
+    assert {r["body"] for r in rows} == {"grid"} and {r["robots"] for r in rows} == {2, 3, 4, 5}
+    _, findings = radio.analyse(d, rows)
+    assert len(findings) == 4 * 5  # the grid's five arms besides the reference
+    for name in radio.write_outputs(tmp_path, d, rows, wall=None):
+        assert (tmp_path / name).stat().st_size > 0
+
+
 def test_runs_that_stalled_are_left_out_and_named(design):
     rows = _rows(design, ("physics", "ray", "paper"))
     for r in rows:
