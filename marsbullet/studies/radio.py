@@ -355,7 +355,7 @@ def reproduce(
     wall = time.perf_counter() - t0
     sys.stderr.write(result.line() + f" [{wall:.0f} s]\n")
     rows = run_rows(d, store)
-    files = write_outputs(out, d, rows, wall)
+    files = write_outputs(out, d, rows, wall, store_timing(store))
     if docs is not None:
         from marsbullet.core.docblocks import write_block
 
@@ -363,7 +363,30 @@ def reproduce(
     return files
 
 
-def write_outputs(out: Path, d: RadioDesign, rows: list[dict[str, Any]], wall: float | None):
+def store_timing(store: Path) -> dict[str, float]:
+    """From the store's commits: the runs' CPU time summed, and the wall span from the first
+    run's start to the last one's end (the passes that ran them, whatever later passes did)."""
+    from datetime import datetime
+
+    from marsbullet.sweep import ResultStore
+
+    cpu, starts, ends = 0.0, [], []
+    for c in ResultStore(store).commits() if store.exists() else ():
+        end = datetime.fromisoformat(c["finished_at"]).timestamp()
+        cpu += float(c.get("cpu_s") or 0.0)
+        starts.append(end - float(c.get("elapsed_s") or 0.0))
+        ends.append(end)
+    span = max(ends) - min(starts) if ends else 0.0
+    return {"runs_cpu_s": round(cpu, 1), "runs_span_s": round(span, 1)}
+
+
+def write_outputs(
+    out: Path,
+    d: RadioDesign,
+    rows: list[dict[str, Any]],
+    wall: float | None,
+    timing: dict[str, float] | None = None,
+):
     comps, findings = analyse(d, rows)
     effects.write_runs(rows, out / "runs.csv", RUN_COLUMNS)
     report.write_csv([c.row() for c in comps], out / "verdicts.csv")
@@ -376,7 +399,8 @@ def write_outputs(out: Path, d: RadioDesign, rows: list[dict[str, Any]], wall: f
     summary = {
         "design": asdict(d) | {"map": Path(d.map).name if d.quick else d.map},
         "runs": dict(Counter(r["status"] for r in rows)),
-        "wall_s": None if wall is None else round(wall, 1),
+        "wall_s": None if wall is None else round(wall, 1),  # this pass's
+        **(timing or {}),
         "physics_run_wall_s_median": round(float(np.median(cpu)), 1) if cpu else None,
         "verdicts": {f["finding"]: f["verdict"] for f in findings},
     }
@@ -402,14 +426,23 @@ def docs_text(
     """The block docs/radio.md carries (``reproduce radio --docs docs/radio.md``)."""
     runs = summary["runs"]
     ok = runs.get(effects.OK, 0)
-    wall = summary["wall_s"]
+    span, cpu = summary.get("runs_span_s"), summary.get("runs_cpu_s")
     head = (
         f"Bodies: {', '.join(d.bodies)}. "
         f"{len(rows)} runs ({ok} ok{''.join(f', {v} {k}' for k, v in runs.items() if k != 'ok')}); "
         f"map `{Path(d.map).name if d.quick else d.map}`, robots {', '.join(map(str, d.robots))}, "
         f"seeds 0-{d.seeds - 1}, connectionTime {d.connection_time:g}; "
-        + (f"{wall:.0f} s of wall on 2 workers" if wall is not None else "wall time not recorded")
-        + f"; a physics run's median wall {summary['physics_run_wall_s_median']} s.\n"
+        + (
+            f"the runs took {span:.0f} s of wall from the first start to the last end and "
+            f"{cpu:.0f} s of CPU"
+            if span
+            else "run times not recorded"
+        )
+        + (
+            f"; a physics run's median wall {summary['physics_run_wall_s_median']} s.\n"
+            if summary["physics_run_wall_s_median"] is not None
+            else ".\n"
+        )
     )
     parts = [
         head,

@@ -123,12 +123,30 @@ def test_the_cli_names_a_page_without_the_block(tmp_path, capfd):
     assert not (tmp_path / "o" / "stores").exists()  # nothing ran
 
 
-def test_the_committed_docs_block_matches_the_committed_reference():
-    root = Path(__file__).resolve().parents[2]
-    ref = root / "experiments" / "radio" / "reference_quick"
-    if not (ref / "docs_block.md").is_file():
-        pytest.skip("no committed radio study yet")
+@pytest.mark.parametrize(
+    "folder, quick, bodies",
+    [("reference_quick", True, ("grid", "physics")), ("reference_grid", False, ("grid",))],
+)
+def test_the_committed_docs_blocks_match_the_committed_references(folder, quick, bodies):
     from marsbullet.core.docblocks import block
 
+    root = Path(__file__).resolve().parents[2]
+    ref = root / "experiments" / "radio" / folder
     page = (root / "docs" / "radio.md").read_text()
-    assert block(page, radio.docs_block(True)) == (ref / "docs_block.md").read_text().strip("\n")
+    expected = (ref / "docs_block.md").read_text().strip("\n")
+    assert block(page, radio.docs_block(quick, bodies)) == expected
+    # and the block is what the analysis of the committed runs writes
+    d = radio.design(quick, ref, bodies)
+    with (ref / "runs.csv").open() as fh:
+        rows = [_from_csv(r) for r in csv.DictReader(fh)]
+    summary = __import__("json").loads((ref / "summary.json").read_text())
+    comps, findings = radio.analyse(d, rows)
+    assert radio.docs_text(d, rows, comps, findings, summary).strip("\n") == expected
+
+
+def _from_csv(r: dict[str, str]) -> dict:
+    row = effects._from_csv(r)
+    for k in ("requests", "exchanges", "aborted_meetings"):
+        row[k] = r[k]
+    row["wall_s"] = r["wall_s"]
+    return row
