@@ -307,16 +307,16 @@ def figure(comps: list[Component], path: Path, bodies=BODIES) -> None:
             ax.axhline(s, color="k", lw=0.6, ls=":")
         ax.set_ylabel(f"{key} relative effect")
         ax.set_title(
-            f"{key}: {plan.finding(key).claim} (components: {', '.join(names)}; grey lines: "
-            "the reference, grid + paper radio)",
-            fontsize=9,
+            f"{key}: {plan.finding(key).claim}\npoints: each arm's {', '.join(names)} (left to "
+            "right); grey lines: the reference's (grid, paper radio)",
+            fontsize=8,
         )
     axes[-1].set_xticks(range(len(labels)), labels, rotation=30, ha="right", fontsize=8)
     handles = [
         plt.Line2D([], [], marker="o", ls="", color=col, label=v) for v, col in colours.items()
     ]
-    axes[0].legend(handles=handles, fontsize=7, ncol=5, loc="upper right")
-    fig.tight_layout()
+    fig.legend(handles=handles, fontsize=7, ncol=5, loc="lower center")
+    fig.tight_layout(rect=(0, 0.03, 1, 1))  # room for the legend under the arm labels
     fig.savefig(path, dpi=110)
     plt.close(fig)
 
