@@ -229,14 +229,12 @@ def means(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
     return out
 
 
-def _markdown_table(rows: list[dict[str, Any]]) -> str:
+def _table(title: str, rows: list[dict[str, Any]]) -> str:
+    """``rows`` (dicts with the same keys) under ``title``, by report.validation's table."""
     if not rows:
-        return "(no rows)\n"
+        return f"{title}\n\n(no rows)\n"
     cols = list(rows[0])
-    lines = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
-    for r in rows:
-        lines.append("| " + " | ".join(_cell(r[c]) for c in cols) + " |")
-    return "\n".join(lines) + "\n"
+    return report.markdown_table(title, cols, [[_cell(r[c]) for c in cols] for r in rows])
 
 
 def _cell(v: Any) -> str:
@@ -392,16 +390,15 @@ def write_outputs(
     report.write_csv([c.row() for c in comps], out / "verdicts.csv")
     report.write_csv(findings, out / "findings.csv")
     report.write_csv(verdict_grid(findings, d.bodies), out / "verdict_grid.csv")
-    table = means(rows)
-    report.write_csv(table, out / "means.csv")
+    report.write_csv(means(rows), out / "means.csv")
     figure(comps, out / "radio_effects.png", d.bodies)
-    cpu = [float(r["wall_s"]) for r in rows if r["wall_s"] not in ("", None)]
+    walls = [float(r["wall_s"]) for r in rows if r["wall_s"] not in ("", None)]  # physics
     summary = {
         "design": asdict(d) | {"map": Path(d.map).name if d.quick else d.map},
         "runs": dict(Counter(r["status"] for r in rows)),
         "wall_s": None if wall is None else round(wall, 1),  # this pass's
         **(timing or {}),
-        "physics_run_wall_s_median": round(float(np.median(cpu)), 1) if cpu else None,
+        "physics_run_wall_s_median": round(float(np.median(walls)), 1) if walls else None,
         "verdicts": {f["finding"]: f["verdict"] for f in findings},
     }
     (out / "summary.json").write_text(json.dumps(summary, indent=1, sort_keys=True) + "\n")
@@ -446,13 +443,16 @@ def docs_text(
     )
     parts = [
         head,
-        "**Verdicts** of each finding on each arm against the paper's setting on the grid "
-        "(grid, `paper` radio, the paper's meetings):\n",
-        _markdown_table(verdict_grid(findings, d.bodies)),
-        "**F4 per robot count** (relative effect = (base - rendezvous) / base of the mean "
-        "unique data at risk; > 0 is the paper's direction):\n",
-        _markdown_table(f4_table(comps)),
-        "**Means** of the runs that completed, per configuration:\n",
-        _markdown_table(means(rows)),
+        _table(
+            "**Verdicts** of each finding on each arm against the paper's setting on the grid "
+            "(grid, `paper` radio, the paper's meetings):",
+            verdict_grid(findings, d.bodies),
+        ),
+        _table(
+            "**F4 per robot count** (relative effect = (base - rendezvous) / base of the mean "
+            "unique data at risk; > 0 is the paper's direction):",
+            f4_table(comps),
+        ),
+        _table("**Means** of the runs that completed, per configuration:", means(rows)),
     ]
     return "\n".join(parts)

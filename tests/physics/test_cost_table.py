@@ -132,18 +132,12 @@ def test_write_docs_replaces_only_the_block(tmp_path):
 
 
 def test_the_docs_squeezed_cell_table_is_the_committed_experiment():
-    import importlib.util
     import json
-    from pathlib import Path
 
     from marsbullet.core.docblocks import block
+    from tests.report.experiment_scripts import ROOT, load
 
-    root = Path(__file__).resolve().parents[2]
-    spec = importlib.util.spec_from_file_location(
-        "squeezed_cells", root / "experiments" / "physics" / "squeezed_cells.py"
-    )
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
+    mod = load("experiments/physics/squeezed_cells.py")
     result = json.loads(mod.OUT.read_text())
-    text = (root / "docs" / "physics.md").read_text(encoding="utf-8")
+    text = (ROOT / "docs" / "physics.md").read_text(encoding="utf-8")
     assert block(text, mod.DOCS_WHO) == mod.docs_table(result)

@@ -88,6 +88,26 @@ def _block_world():
     return world, PhysicsExplorationBody(world, 1, (6, 3), 1.0, 2.0, None)
 
 
+def _drive_into_the_block(body, until) -> bool:
+    """Drive rover 0 east along row 3 into the block until ``until(reports)`` (True) or time
+    runs out (False); the brain's part: cells entered leave the path."""
+    w = body.width
+    path = [3 * w + x for x in range(7, 14)]  # into the block
+    for _ in range(120 * body.substeps_per_tick):
+        body.command(0, path)
+        reps = body.advance()
+        for rep in reps:
+            if rep.kind is Report.ENTERED and rep.cell in path:
+                del path[: path.index(rep.cell) + 1]
+        if until(reps):
+            return True
+    return False
+
+
+def _blocked(reps) -> bool:
+    return any(r.kind is Report.BLOCKED for r in reps)
+
+
 def test_a_rover_stuck_on_the_terrain_backs_out_before_driving_on():
     from marsbullet.bodies.physics.exploration import RECOVER_DISTANCE
 
@@ -96,17 +116,9 @@ def test_a_rover_stuck_on_the_terrain_backs_out_before_driving_on():
         body.start()
         w = body.width
         rover = body.rovers[0]
-        path = [3 * w + x for x in range(7, 14)]  # into the block
         stuck_at = None
-        for _ in range(120 * body.substeps_per_tick):
-            body.command(0, path)
-            reps = body.advance()
-            for rep in reps:
-                if rep.kind is Report.ENTERED and rep.cell in path:
-                    del path[: path.index(rep.cell) + 1]
-            if any(r.kind is Report.BLOCKED for r in reps):
-                stuck_at = (rover.pose.x, rover.pose.y)
-                break
+        if _drive_into_the_block(body, _blocked):
+            stuck_at = (rover.pose.x, rover.pose.y)
         assert stuck_at is not None and stuck_at[0] > 21.0  # nosed into the block
         path = [3 * w + 6, 3 * w + 5]  # the brain's new plan: back west
         backed, entered = 0.0, False
@@ -134,16 +146,7 @@ def test_a_recovery_that_fails_with_no_rover_near_is_reported_blocked_once():
     world, body = _block_world()
     try:
         body.start()
-        w = body.width
-        path = [3 * w + x for x in range(7, 14)]  # into the block
-        for _ in range(120 * body.substeps_per_tick):
-            body.command(0, path)
-            reps = body.advance()
-            for rep in reps:
-                if rep.kind is Report.ENTERED and rep.cell in path:
-                    del path[: path.index(rep.cell) + 1]
-            if body._recover[0]:
-                break
+        _drive_into_the_block(body, lambda reps: body._recover[0])
         assert body._recover[0]  # backing out after the block
         rover = body.rovers[0]
         rover.status, rover.fault = STUCK, "tilt limit while recovering"
@@ -263,16 +266,7 @@ def test_a_rover_stuck_on_the_terrain_remembers_where():
     world, body = _block_world()
     try:
         body.start()
-        w = body.width
-        path = [3 * w + x for x in range(7, 14)]  # into the block
-        for _ in range(120 * body.substeps_per_tick):
-            body.command(0, path)
-            reps = body.advance()
-            for rep in reps:
-                if rep.kind is Report.ENTERED and rep.cell in path:
-                    del path[: path.index(rep.cell) + 1]
-            if any(r.kind is Report.BLOCKED for r in reps):
-                break
+        _drive_into_the_block(body, _blocked)
         ((sx, sy),) = body._stuck_at[0]
         assert sx > 21.0 and 4.0 < sy < 8.0  # where it nosed into the block
     finally:

@@ -153,15 +153,9 @@ def _from_csv(r: dict[str, str]) -> dict:
 
 
 def test_the_docs_attribution_table_is_the_committed_references():
-    import importlib.util
-
     from marsbullet.core.docblocks import block
+    from tests.report.experiment_scripts import ROOT, load
 
-    root = Path(__file__).resolve().parents[2]
-    spec = importlib.util.spec_from_file_location(
-        "attribution", root / "experiments" / "radio" / "attribution.py"
-    )
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    page = (root / "docs" / "radio.md").read_text()
+    mod = load("experiments/radio/attribution.py")
+    page = (ROOT / "docs" / "radio.md").read_text()
     assert block(page, mod.DOCS_WHO) == mod.table()
