@@ -15,10 +15,11 @@ strength).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Sequence
 from contextlib import ExitStack
-from typing import Any, Literal
+from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 from pydantic import Field as PField
@@ -45,6 +46,9 @@ from marsbullet.fields import (
     make_field,
 )
 from marsbullet.missions.prepared import PreparedRun, run_prepared
+
+if TYPE_CHECKING:  # the physics body is imported only when a run asks for it
+    from marsbullet.bodies.physics.config import PhysicsConfig
 
 __all__ = ["SCORE_KEYS", "Params", "run", "score_step", "start_cells"]
 
@@ -184,6 +188,12 @@ class Params(StrictModel):
     )
     mill_rate: float = PField(20.0, gt=0, description="physics: field-mill sample rate [Hz]")
     mill_lag: float = PField(0.1, ge=0, description="physics: field-mill response time [s]")
+    fidelity: Literal["full", "adaptive"] = PField(
+        "adaptive",
+        description="physics body: adaptive drives a rover kinematically on open ground and "
+        "simulates contacts elsewhere (mill samples on the kinematic path); full simulates "
+        "contacts always (docs/physics.md, Fidelity)",
+    )
     # output
     record_tracks: bool = PField(
         True, description="record tracks and per-step predictions in the run record"
@@ -341,11 +351,15 @@ def input_files(params: Params) -> dict[str, str]:
     return {} if path is None else {"map": path}
 
 
-def run(params: Params, seed: int, hooks: Sequence[Hook] = ()) -> dict[str, Any]:
-    return run_prepared(prepare(params, seed, hooks))
+def run(
+    params: Params, seed: int, hooks: Sequence[Hook] = (), physics: PhysicsConfig | None = None
+) -> dict[str, Any]:
+    return run_prepared(prepare(params, seed, hooks, physics=physics))
 
 
-def prepare(params: Params, seed: int, hooks: Sequence[Hook] = ()) -> PreparedRun:
+def prepare(
+    params: Params, seed: int, hooks: Sequence[Hook] = (), physics: PhysicsConfig | None = None
+) -> PreparedRun:
     """Field, team, body and hooks of one run, ready for the episode loop."""
     seed = check_seed(seed)  # the Python API too: a bool is no seed, numpy ints become int
     terrain, p = _terrain(params)
@@ -358,7 +372,7 @@ def prepare(params: Params, seed: int, hooks: Sequence[Hook] = ()) -> PreparedRu
         starts = nearest_passable(starts, terrain.passable)
     resources = ExitStack()
     if p.body == "physics":
-        body, extra = _physics_body(p, terrain, field, seed, starts, resources)
+        body, extra = _physics_body(p, terrain, field, seed, starts, resources, physics)
     else:
         mills = []
         for i in range(p.robots):
@@ -424,7 +438,7 @@ def prepare(params: Params, seed: int, hooks: Sequence[Hook] = ()) -> PreparedRu
     return PreparedRun(episode, [recorder, events, *hooks], p.steps, recorder, record, resources)
 
 
-def _physics_body(p, terrain, field, seed, starts, resources: ExitStack):
+def _physics_body(p, terrain, field, seed, starts, resources: ExitStack, physics=None):
     """The same team on PyBullet rovers (imports PyBullet only when asked for): the body and
     the physics figures the record adds (read while the world is open)."""
     import time
@@ -446,7 +460,8 @@ def _physics_body(p, terrain, field, seed, starts, resources: ExitStack):
     )
     settle = 1.0
     world_field = ShiftedClock(field, settle)  # mission t = 0 after settling, as on the grid
-    config = PhysicsConfig(renderer=False)
+    # physics: the settings (None: the defaults); the run's fidelity always applies
+    config = dataclasses.replace(physics or PhysicsConfig(renderer=False), fidelity=p.fidelity)
     hf = HeightfieldConfig(cell_size=p.cell_size)
     world = resources.enter_context(
         PhysicsWorld(terrain, config, seed=seed, heightfield=hf, field=world_field)
@@ -470,7 +485,10 @@ def _physics_body(p, terrain, field, seed, starts, resources: ExitStack):
             "failed_moves": dict(body.failed_moves),
             "tipped": sum(r.status == "tipped" for r in body.rovers),
             "fell_through_terrain": sum(r.status == "fell_through_terrain" for r in body.rovers),
-            "timing": {"wall_s": round(time.perf_counter() - wall0, 3)},
+            "timing": {
+                "wall_s": round(time.perf_counter() - wall0, 3),
+                "cost": world.cost.as_dict(),  # bodies/physics/cost.py
+            },
         }
 
     return body, extra

@@ -586,6 +586,8 @@ def _physics_body(params, terrain, seed, resources: ExitStack, streams: Streams,
                 # the process's peak so far (a sweep worker's over its earlier runs too:
                 # --max-tasks-per-child 1 gives one run's own)
                 "peak_rss_mb": round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, 1),
+                # rover-periods per simulated state and seconds per part (bodies/physics/cost.py)
+                "cost": world.cost.as_dict(),
             },
         }
 

@@ -204,8 +204,8 @@ class TraceWriter(Hook):
             p = r.pose
             pos.append((p.x, p.y, p.z))
             yaw.append(p.yaw)
-            # a state query: reads the orientation, changes nothing in the simulation
-            quat.append(r.world.client.getBasePositionAndOrientation(r.body)[1])
+            # the orientation of the pose above (a kinematic rover's PyBullet body may lag it)
+            quat.append(r.orientation)
         self._pos.append(pos)
         self._quat.append(quat)
         self._yaw.append(yaw)

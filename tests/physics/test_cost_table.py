@@ -6,7 +6,7 @@ import json
 
 import pytest
 
-from marsbullet.bodies.physics.config import PhysicsConfig
+from marsbullet.bodies.physics.config import ADAPTIVE_LEVERS, PhysicsConfig
 from marsbullet.bodies.physics.traversability import (
     BAND,
     CELL_SIZE,
@@ -34,9 +34,13 @@ def test_the_table_is_packaged_and_complete():
 
 def test_the_table_was_measured_on_the_current_defaults():
     # a change of the default physics or terrain makes the table stale: re-run calibrate
+    # (the trials run at fidelity "full", where the adaptive levers change nothing)
     table = load_table()
     physics = dataclasses.asdict(PhysicsConfig())
-    assert table["physics"] == {k: v for k, v in physics.items() if k not in ("gui", "renderer")}
+    ignored = ("gui", "renderer", *ADAPTIVE_LEVERS)
+    assert {k: v for k, v in table["physics"].items() if k not in ADAPTIVE_LEVERS} == {
+        k: v for k, v in physics.items() if k not in ignored
+    }
     hf = dataclasses.asdict(HeightfieldConfig())
     assert table["heightfield"] == {
         k: (list(v) if isinstance(v, tuple) else v) for k, v in hf.items() if k != "relief"

@@ -114,10 +114,13 @@ def test_rough_ground_hands_over_to_full_physics_and_back_without_a_jump():
     assert steps.max() < 0.2 * 0.1 * 1.5  # never more than cruise speed allows in a period
 
 
-def test_another_rover_nearby_keeps_both_on_full_physics():
+GAP_RULE = PhysicsConfig(fidelity="adaptive", near_rule="gap")
+
+
+def test_another_rover_within_the_gap_keeps_both_on_full_physics():
     hazard = np.ones((9, 20), np.uint8)
-    with PhysicsWorld(hand_map(hazard), ADAPTIVE, seed=1) as world:
-        a, b = world.add_rover((2, 3)), world.add_rover((2, 4))  # 2 m apart, side by side
+    with PhysicsWorld(hand_map(hazard), GAP_RULE, seed=1) as world:
+        a, b = world.add_rover((2, 3)), world.add_rover((2, 4))  # 1 m apart, side by side
         world.settle(1.0)
         for r in (a, b):
             y = r.pose.y
@@ -125,6 +128,32 @@ def test_another_rover_nearby_keeps_both_on_full_physics():
         world.run(20.0)
         assert a.kinematic_time == b.kinematic_time == 0.0
         assert a.distance > 3.0 and b.distance > 3.0
+
+
+def test_swept_footprints_let_parallel_rovers_drive_kinematically_but_not_closing_ones():
+    hazard = np.ones((9, 20), np.uint8)
+    with PhysicsWorld(hand_map(hazard), ADAPTIVE, seed=1) as world:
+        a, b = world.add_rover((2, 3)), world.add_rover((2, 4))  # 1 m apart: cannot touch
+        world.settle(1.0)
+        for r in (a, b):
+            r.follow([(15.0, r.pose.y)])
+        world.run(20.0)
+        assert a.kinematic_time > 10.0 and b.kinematic_time > 10.0
+    with PhysicsWorld(hand_map(hazard), ADAPTIVE, seed=1) as world:
+        a, b = world.add_rover((3, 4)), world.add_rover((16, 4), yaw=math.pi)  # head-on
+        world.settle(1.0)
+        a.follow([(18.0, 4.5)])
+        b.follow([(1.0, 4.5)])
+        reach = 2 * world._reach(a) + 0.05  # footprints this close could touch within a period
+        closest, kinematic_seen = math.inf, False
+        for _ in range(600):
+            world.step()
+            d = math.dist(a.pose.xy, b.pose.xy)
+            closest = min(closest, d)
+            kinematic_seen |= a.kinematic or b.kinematic
+            if d < reach:
+                assert not (a.kinematic or b.kinematic), d
+        assert kinematic_seen and closest < reach  # both modes were exercised
 
 
 def test_adaptive_worlds_are_deterministic():
@@ -140,3 +169,64 @@ def test_the_closed_form_guards_hold_on_the_default_physics():
     assert abs(turn_on_the_spot(ADAPTIVE)) < 2.0  # degrees; a manual turn is always simulated
     # 10 solver iterations (the default before issue 18) turn 5 % short of the command
     assert turn_on_the_spot(PhysicsConfig(solver_iterations=10)) < -3.0
+
+
+def test_a_parked_rover_freezes_costs_no_physics_and_wakes_exactly_where_it_stood():
+    hazard = np.ones((9, 20), np.uint8)
+    with PhysicsWorld(hand_map(hazard), ADAPTIVE, seed=1) as world:
+        rover = world.add_rover((3, 4))
+        world.settle(3.0)  # at rest on its wheels: frozen
+        assert rover.frozen and rover.mode == "frozen"
+        stood = rover.pose
+        periods = world.cost.physics_periods
+        world.run(30.0)
+        assert world.cost.physics_periods == periods  # nothing in the contact world: no steps
+        assert rover.pose == stood
+        rover.follow([(12.0, stood.y)])
+        world.step()
+        assert not rover.frozen and rover.pose.xy == pytest.approx(stood.xy, abs=0.03)
+        world.run(60.0, until=lambda w: rover.status != DRIVING)
+        assert rover.status == "arrived" and rover.pose.x == pytest.approx(12.0, abs=0.25)
+
+
+def test_a_frozen_rover_rejoins_physics_before_a_moving_one_can_touch_it():
+    hazard = np.ones((9, 20), np.uint8)
+    with PhysicsWorld(hand_map(hazard), ADAPTIVE, seed=1) as world:
+        parked, mover = world.add_rover((12, 4)), world.add_rover((3, 4))
+        world.settle(3.0)
+        assert parked.frozen and mover.frozen
+        mover.follow([(18.0, 4.5)])  # straight through the parked rover's cell
+        reach = 2 * world._reach(parked) + 0.05
+        met = False
+        for _ in range(700):
+            world.step()
+            close = math.dist(parked.pose.xy, mover.pose.xy) < reach
+            met |= close
+            if close and mover.status == DRIVING:  # two standing rovers may both freeze
+                assert not parked.frozen
+                assert not mover.kinematic
+        assert met  # they met in the contact world: the mover never drove through it
+        assert mover.pose.x < parked.pose.x + 0.3
+
+
+def test_hand_backs_to_full_physics_carry_the_kinematic_velocity():
+    hazard = np.ones((9, 20), np.uint8)
+    hazard[:, 9:11] = 4
+    with PhysicsWorld(hand_map(hazard), ADAPTIVE, seed=1) as world:
+        rover = world.add_rover((2, 4))
+        world.settle(1.0)
+        rover.follow(world.cells_to_world([(17, 4)]))
+        jumps = []
+        was = rover.kinematic
+        while rover.status == DRIVING and world.time < 150:
+            before = rover.pose
+            world.step()
+            if was and not rover.kinematic and rover.status == DRIVING:
+                lin, _ = world.client.getBaseVelocity(rover.body)
+                jumps.append((math.hypot(lin[0], lin[1]), rover.drive.v))
+                # the pose moves on from the kinematic one by one period's driving at most
+                assert math.dist(before.xy, rover.pose.xy) < 1.5 * 0.2 * 0.1
+            was = rover.kinematic
+        assert jumps  # the level-4 band forced a hand-back
+        for speed, commanded in jumps:
+            assert speed == pytest.approx(commanded, abs=0.03)

@@ -94,12 +94,9 @@ class PhysicsAnomalyBody:
         }
 
     def _no_rover_collisions(self) -> None:
-        c = self.world.client
         for i, a in enumerate(self.rovers):
             for b in self.rovers[i + 1 :]:
-                for la in range(-1, c.getNumJoints(a.body)):
-                    for lb in range(-1, c.getNumJoints(b.body)):
-                        c.setCollisionFilterPair(a.body, b.body, la, lb, 0)
+                self.world.disable_contacts(a.body, b.body)
 
     # ------------------------------------------------------------------ helpers
     def _centre(self, cell: tuple[int, int]) -> tuple[float, float]:

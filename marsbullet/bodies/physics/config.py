@@ -31,6 +31,9 @@ TUNNEL_FRACTION = 0.25
 MIN_PHYSICS_DT = 1e-3
 #: Longest control period [s]: a rover steered less often than this is not being controlled.
 MAX_CONTROL_PERIOD = 10.0
+#: The settings that act only under fidelity "adaptive" (a fidelity "full" run, such as the
+#: hazard trials of ``marsbullet calibrate``, is the same whatever they are)
+ADAPTIVE_LEVERS = ("freeze_parked", "near_rule", "kinematic_turns", "skip_idle_physics")
 
 
 @dataclass(frozen=True)
@@ -59,6 +62,22 @@ class PhysicsConfig:
     # kinematically along its path (kinematic.py; docs/physics.md "Fidelity").
     fidelity: Literal["full", "adaptive"] = "full"
     kinematic_level: int = KINEMATIC_LEVEL
+    # The levers of fidelity "adaptive" that make physics cost only where contact matters
+    # (docs/physics.md, "Cost of physics"); each is off under fidelity "full", and all four off
+    # give the adaptive fidelity of before they existed (the knob table compares them):
+    # a parked rover at rest, with no moving rover able to reach it, leaves the contact world
+    # (frozen: no collisions, no dynamics, no PyBullet call) until it is commanded or reachable
+    freeze_parked: bool = True
+    # "swept": kinematic unless another body's footprint could touch this one's before the next
+    # check (footprint radii plus a control period at both rovers' top speeds); "gap": no other
+    # body within kinematic.NEAR_GAP (1.5 m)
+    near_rule: Literal["gap", "swept"] = "swept"
+    # turns on the spot along the path moved kinematically too (diff-drive kinematics are exact
+    # on benign ground); False: only forward driving is
+    kinematic_turns: bool = True
+    # no stepSimulation in a period where no body is in the contact world (every rover frozen,
+    # kinematic or gone): nothing there could move
+    skip_idle_physics: bool = True
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.physics_dt) and MIN_PHYSICS_DT <= self.physics_dt <= 0.1):
@@ -89,10 +108,19 @@ class PhysicsConfig:
             raise InputError("contact_erp", f"must be in (0, 1], got {self.contact_erp}")
         if self.fidelity not in ("full", "adaptive"):
             raise InputError("fidelity", f"must be full or adaptive, got {self.fidelity!r}")
+        if self.near_rule not in ("gap", "swept"):
+            raise InputError("near_rule", f"must be gap or swept, got {self.near_rule!r}")
+        for name in ("freeze_parked", "kinematic_turns", "skip_idle_physics"):
+            if not isinstance(getattr(self, name), bool):
+                raise InputError(name, f"must be true or false, got {getattr(self, name)!r}")
         if not (isinstance(self.kinematic_level, int) and 1 <= self.kinematic_level <= 4):
             raise InputError("kinematic_level", "must be a hazard level in 1..4")
         if not (math.isfinite(self.gravity) and self.gravity > 0):
             raise InputError("gravity", "must be a positive number of m/s^2")
+
+    @property
+    def adaptive(self) -> bool:
+        return self.fidelity == "adaptive"
 
     @property
     def steps_per_control(self) -> int:

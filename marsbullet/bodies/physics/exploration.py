@@ -152,11 +152,8 @@ class PhysicsExplorationBody:
     def _pass_through_base(self) -> None:
         """Rovers do not collide with the base station's mast: on the grid the base shares its
         cell with passing robots, and routes to the base end on its cell."""
-        c = self.world.client
         for rover in self.rovers:
-            for a in range(-1, c.getNumJoints(self.base.body)):
-                for b in range(-1, c.getNumJoints(rover.body)):
-                    c.setCollisionFilterPair(self.base.body, rover.body, a, b, 0)
+            self.world.disable_contacts(self.base.body, rover.body)
 
     # ------------------------------------------------------------------ LinkOracle
     def _cell(self, k: int) -> int:

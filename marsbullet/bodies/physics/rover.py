@@ -48,6 +48,13 @@ _ZERO = (0.0, 0.0, 0.0)
 TRACK_STEP = 0.2  # [m] between breadcrumbs
 TRACK_LENGTH = 100  # breadcrumbs kept (20 m)
 TILT_HISTORY = 10.0  # [s] of tilt kept for the lost-rover record
+# A parked rover counts as at rest (may be frozen, PhysicsConfig.freeze_parked) once its base
+# moved slower than these for REST_PERIODS control periods in a row
+REST_SPEED = 0.005  # [m/s]
+REST_TURN = 0.02  # [rad/s]
+REST_PERIODS = 10
+# the states a control period is counted under (cost.py)
+KINEMATIC, PARKED, FROZEN = "kinematic", "parked", "frozen"
 
 
 class Rover:
@@ -81,6 +88,14 @@ class Rover:
         self._set_motors = c.setJointMotorControlArray
         self._velocity_control = world.pb.VELOCITY_CONTROL
         self._can_sleep = world.config.sleep_parked
+        cfg = world.config
+        # the levers of fidelity "adaptive" (config.py); all off under fidelity "full"
+        self._adaptive = cfg.adaptive
+        self._freeze = cfg.adaptive and cfg.freeze_parked
+        self._kin_turns = cfg.adaptive and cfg.kinematic_turns
+        # the PyBullet body of a kinematic rover is left where it is (out of collision and
+        # asleep, nothing moves it) and put at the kinematic pose only when it rejoins physics
+        self._defer_sync = cfg.adaptive and cfg.skip_idle_physics and not cfg.gui
         self.drive = DiffDrive(model.wheel_radius, model.track, model.max_wheel_speed, limits)
         self.follower = PurePursuit(gains, limits.max_speed)
         self.watchdog = Watchdog(gains)
@@ -100,6 +115,14 @@ class Rover:
         self.full_drive_time = 0.0  # [s] driving (status driving) with full physics
         self._full_since = -math.inf  # [s] when full physics last took over
         self._next_pose: Pose | None = None  # the kinematic pose at the end of this period
+        self._body_stale = False  # the PyBullet body lags the kinematic pose (deferred sync)
+        # parked out of the contact world (PhysicsConfig.freeze_parked): the base pose PyBullet
+        # held when it froze, put back exactly when it rejoins
+        self.frozen = False
+        self._frozen_at: tuple | None = None
+        self._rest = 0  # control periods in a row at rest while parked
+        self.mode = PARKED  # what the last control period simulated it as (cost.py)
+        self.cause = "rough"  # set by the world: why it may not be kinematic ("near", "rough")
         self._next_q = self._q
         self._slope = 0.0  # rise over run along the heading under the kinematic pose
         self._set_joint = c.resetJointState
@@ -209,10 +232,17 @@ class Rover:
             self.track.append(here)
 
     # ------------------------------------------------------------------ stepping
-    def before_step(self, dt: float, ground_ok: int = 0) -> None:
+    def before_step(self, dt: float, ground_ok: int = 0, threat: bool = False) -> None:
         """Controller -> wheel motors for the coming control period. ``ground_ok`` (fidelity
         "adaptive"): no other body near and the ground benign, 1 smooth (level 1), 2 rougher,
-        so a rover driving forward along its path may be moved kinematically instead."""
+        so a rover driving along its path may be moved kinematically instead (0: it may not,
+        for the reason in :attr:`cause`). ``threat``: a moving rover could reach it within
+        the period, so it may not stand frozen."""
+        if self.frozen:
+            if self.status != DRIVING and not threat:
+                self.mode = FROZEN
+                return
+            self._thaw()
         if self.status == DRIVING and self._reverse is not None:
             v, w, arrived = self._reverse.command(self._flipped())
             v = -v  # the follower steers the tail along the track
@@ -228,16 +258,39 @@ class Rover:
         else:
             v = w = 0.0
         left, right = self.drive.wheel_speeds(v, w, dt)
-        if ground_ok and v > 0.0 and self.status == DRIVING and self._manual is None:
-            if (
-                self.kinematic or self.world.time - self._full_since >= FULL_HOLD
-            ) and self._kinematic_step(dt, rough=ground_ok == 2):
-                return
+        # wheels still turning after a stop (the rate limits ramp down), or fidelity "full"
+        mode = "full:stopping" if self._adaptive else "full:fidelity"
+        if self._adaptive and self.status == DRIVING:
+            forward = v > 0.0 or (v == 0.0 and self._kin_turns and self._reverse is None)
+            if self._manual is not None:
+                mode = "full:manoeuvre"
+            elif self._reverse is not None:
+                mode = "full:recovery"
+            elif ground_ok <= 0:
+                mode = "full:" + self.cause
+            elif not forward:
+                mode = "full:turn"
+            elif self.kinematic or self.world.time - self._full_since >= FULL_HOLD:
+                if self._kinematic_step(dt, rough=ground_ok == 2):
+                    self.mode = KINEMATIC
+                    return
+                mode = "full:rock"
+            else:
+                mode = "full:settle"
         if self.kinematic:
+            if self._freeze and self.status != DRIVING and not threat:
+                # stopped on the benign ground it was driving kinematically: stand there
+                self._freeze_body()
+                self.mode = FROZEN
+                return
             self._to_full(left, right)
         if left == right == 0.0 and self.status != DRIVING:
             self._brake()
+            self.mode = PARKED
+            if self._freeze and not threat:
+                self._settle_or_freeze()
             return
+        self.mode = mode
         if (left, right) != self._last_wheels:
             if self._last_wheels == "brake" and self._can_sleep:
                 # a parked rover may be asleep: wake it, or it would ignore the new command
@@ -255,6 +308,60 @@ class Rover:
             )
             self._last_wheels = (left, right)
 
+    # ------------------------------------------------------------------ frozen while parked
+    def _settle_or_freeze(self) -> None:
+        """Count the periods a braked rover has stood at rest; freeze it after REST_PERIODS
+        (one fallen through the terrain at once: nothing holds it)."""
+        if self.status == FELL:
+            self._freeze_body()
+            return
+        lin, ang = self.world.client.getBaseVelocity(self.body)
+        still = (
+            lin[0] * lin[0] + lin[1] * lin[1] + lin[2] * lin[2] < REST_SPEED * REST_SPEED
+            and ang[0] * ang[0] + ang[1] * ang[1] + ang[2] * ang[2] < REST_TURN * REST_TURN
+        )
+        self._rest = self._rest + 1 if still else 0
+        if self._rest >= REST_PERIODS:
+            self._freeze_body()
+
+    def _freeze_body(self) -> None:
+        """Out of the contact world where it stands: no collisions, asleep, never woken by
+        PyBullet (a sleeping rover on the terrain keeps its contacts: _to_kinematic)."""
+        c, pb = self.world.client, self.world.pb
+        if self.kinematic:  # already out of collision and asleep
+            self._sync_body()
+            self.kinematic = False
+        else:
+            for link in self._links:
+                c.setCollisionFilterGroupMask(self.body, link, 0, 0)
+            c.changeDynamics(self.body, -1, activationState=pb.ACTIVATION_STATE_ENABLE_SLEEPING)
+            c.changeDynamics(self.body, -1, activationState=pb.ACTIVATION_STATE_SLEEP)
+            c.changeDynamics(self.body, -1, activationState=pb.ACTIVATION_STATE_DISABLE_WAKEUP)
+        self.drive.reset()
+        self._frozen_at = self._get_pose(self.body)
+        self.frozen = True
+        self._rest = 0
+        self._last_wheels = None
+
+    def _thaw(self) -> None:
+        """Back into the contact world at the exact pose it froze at, at rest; the motors (or
+        the brake) are sent afresh, and it stays in full physics for FULL_HOLD."""
+        c, pb = self.world.client, self.world.pb
+        position, q = self._frozen_at
+        self._reset_base(self.body, position, q)
+        self._reset_velocity(self.body, _ZERO, _ZERO)
+        for joint in self._wheels:
+            self._set_joint(self.body, joint, c.getJointState(self.body, joint)[0], 0.0)
+        for link in self._links:
+            c.setCollisionFilterGroupMask(self.body, link, BODY_GROUP, -1)
+        c.changeDynamics(self.body, -1, activationState=pb.ACTIVATION_STATE_ENABLE_WAKEUP)
+        if not self._can_sleep:
+            c.changeDynamics(self.body, -1, activationState=pb.ACTIVATION_STATE_DISABLE_SLEEPING)
+        c.changeDynamics(self.body, -1, activationState=pb.ACTIVATION_STATE_WAKE_UP)
+        self.frozen = False
+        self._full_since = self.world.time
+        self._last_wheels = None
+
     def _brake(self) -> None:
         """Parking brake: hold the wheels' current angles (a zero-velocity servo creeps)."""
         if self._last_wheels == "brake":
@@ -271,6 +378,9 @@ class Rover:
         self._last_wheels = "brake"
 
     def after_step(self, t: float) -> None:
+        if self.frozen:  # nothing moved: pose, stability, track and faults stand as they were
+            self.tilt_history.append(self.pose.tilt)
+            return
         last = self.pose
         if self.kinematic:
             pose = self._next_pose
@@ -336,10 +446,23 @@ class Rover:
         # pose and orientation take effect in after_step, with the simulated rovers'
         self._next_q, self._slope = q, slope
         self._next_pose = Pose(x, y, z, yaw, tilt)
+        if self._defer_sync:
+            self._body_stale = True
+            return True
         ox, oy, oz = rotate(q, self._com)
         self._reset_base(self.body, (x + ox, y + oy, z + oz), q)
         self._reset_velocity(self.body, _ZERO, _ZERO)  # gravity must not build up a fall
         return True
+
+    def _sync_body(self) -> None:
+        """Put a kinematic rover's PyBullet body at its kinematic pose (deferred sync), at rest."""
+        if not self._body_stale:
+            return
+        p, q = self.pose, self._q
+        ox, oy, oz = rotate(q, self._com)
+        self._reset_base(self.body, (p.x + ox, p.y + oy, p.z + oz), q)
+        self._reset_velocity(self.body, _ZERO, _ZERO)
+        self._body_stale = False
 
     def _to_kinematic(self) -> None:
         """Hand over to kinematic driving: motors off, the body at rest, out of every collision
@@ -368,6 +491,7 @@ class Rover:
         """Hand back to full physics at the kinematic pose, moving as it was: base velocity
         along the heading and the wheels spinning at the commanded rates."""
         c, pb = self.world.client, self.world.pb
+        self._sync_body()
         p, v = self.pose, self.drive.v
         run = v / math.sqrt(1.0 + self._slope * self._slope)
         c.resetBaseVelocity(
@@ -401,14 +525,33 @@ class Rover:
         p = self.pose
         return (p.x + dx, p.y + dy, p.z + dz)
 
-    def mill_position(self, fresh: bool = False) -> tuple[float, float, float]:
+    def mill_position(self, fresh: bool = False, at: float = 0.0) -> tuple[float, float, float]:
         """World position [m] of the field mill frame (``fresh``: read PyBullet now, between
-        control steps, instead of using the pose of the last control step)."""
+        control steps, instead of using the pose of the last control step; a kinematic rover
+        whose body is not synced is read on its kinematic step, ``at`` of the way along)."""
         if not fresh:
             return self._frame_point(self.model.mill_offset)
+        if self.kinematic and self._defer_sync:
+            return self._mill_along(at)
         com, q = self._get_pose(self.body)
         dx, dy, dz = rotate(q, self._mill_from_com)
         return (com[0] + dx, com[1] + dy, com[2] + dz)
+
+    def _mill_along(self, at: float) -> tuple[float, float, float]:
+        """The mill between this period's kinematic start and end poses (linear in position:
+        a period moves it 2 cm)."""
+        a = self._frame_point(self.model.mill_offset)
+        nxt = self._next_pose
+        if nxt is None or at <= 0.0:
+            return a
+        dx, dy, dz = rotate(self._next_q, self.model.mill_offset)
+        b = (nxt.x + dx, nxt.y + dy, nxt.z + dz)
+        return (a[0] + at * (b[0] - a[0]), a[1] + at * (b[1] - a[1]), a[2] + at * (b[2] - a[2]))
+
+    @property
+    def orientation(self) -> tuple[float, float, float, float]:
+        """The base's orientation quaternion (x, y, z, w) at the last control step."""
+        return self._q
 
     def antenna_position(self) -> tuple[float, float, float]:
         """World position [m] of the antenna tip (plus any telescopic extension)."""

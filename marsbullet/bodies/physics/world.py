@@ -30,7 +30,8 @@ with pybullet_import():  # its build banner: stderr, or nowhere in a sweep worke
 
 from marsbullet.bodies.physics.checks import check_spawn, default_urdf
 from marsbullet.bodies.physics.config import PhysicsConfig
-from marsbullet.bodies.physics.control import DriveLimits, FollowerGains
+from marsbullet.bodies.physics.control import DRIVING, DriveLimits, FollowerGains
+from marsbullet.bodies.physics.cost import CostAccount
 from marsbullet.bodies.physics.frames import rotate, yaw_quat
 from marsbullet.bodies.physics.kinematic import NEAR_GAP, BenignGround, footprint_radius
 from marsbullet.bodies.physics.radio import (
@@ -60,6 +61,11 @@ from marsbullet.terrain.traversability import RoverLimits, TraversabilityMap
 DEFAULT_MILL = MillSpec()
 SPAWN_CLEARANCE = 0.03  # [m] wheels start this far above the ground hit by the spawn ray
 SIGHT_TARGET_HEIGHT = 0.1  # [m] a cell counts as seen if this point above its centre is visible
+# Swept-footprint test (PhysicsConfig.near_rule "swept"): two bodies may come into contact
+# within a control period only if their centres are closer than their footprint radii, plus
+# the distance both can drive in the period at top speed, plus this margin (pushes, wobble)
+REACH_MARGIN = 0.1  # [m]
+STATION_RADIUS = 0.71  # [m] the base station's 1 m x 1 m box, about its centre
 # [m] of ground beyond the map's edge, the edge's heights carried on (collision shape only): a
 # rover pushed over the edge stands on ground and drives back, instead of falling off the end
 # of the heightfield (issue 19). The map, its cells and every height lookup are unchanged.
@@ -87,6 +93,8 @@ class PhysicsWorld:
         self.time = 0.0  # [s] simulation time
         self.steps = 0  # control steps taken
         self.physics_cpu = 0.0  # [s] CPU spent inside stepSimulation (for overhead figures)
+        self.cost = CostAccount()  # what the periods were simulated as, and their time
+        self._no_contact: set[tuple[int, int]] = set()  # body pairs that never collide
         self.rovers: list[Rover] = []
         self._milled: list[Rover] = []  # rovers with a field mill
         self.stations: list[Station] = []
@@ -273,28 +281,139 @@ class PhysicsWorld:
         if antenna is None:
             raise InputError("base", f"{path.name} has no antenna link")
         station = Station(body, antenna, name)
+        station.xy, station.radius = (wx, wy), STATION_RADIUS
         self.stations.append(station)
         return station
+
+    def disable_contacts(self, a: int, b: int) -> None:
+        """Bodies ``a`` and ``b`` never collide (every link pair); the swept-footprint test
+        then ignores the pair too."""
+        c = self.client
+        for la in range(-1, c.getNumJoints(a)):
+            for lb in range(-1, c.getNumJoints(b)):
+                c.setCollisionFilterPair(a, b, la, lb, 0)
+        self._no_contact.add((min(a, b), max(a, b)))
 
     # ------------------------------------------------------------------ stepping
     def step(self) -> None:
         """Advance one control period: controllers -> physics steps -> sensors and radios."""
         dt = self.config.control_period
+        acct, clock = self.cost, time.perf_counter
+        t0 = clock()
         if self.config.fidelity == "adaptive":
-            ok = self._kinematic_allowed()
-            for rover, allowed in zip(self.rovers, ok, strict=True):
-                rover.before_step(dt, allowed)
+            if self.config.near_rule == "gap":
+                ok, threats = self._kinematic_allowed(), None
+            else:
+                ok, threats = self._swept_plan()
+            if threats is None and self.config.freeze_parked:
+                threats = self._threats()
+            if threats is None:
+                for rover, allowed in zip(self.rovers, ok, strict=True):
+                    rover.before_step(dt, allowed)
+            else:
+                for rover, allowed, threat in zip(self.rovers, ok, threats, strict=True):
+                    rover.before_step(dt, allowed, threat)
         else:
             for rover in self.rovers:
                 rover.before_step(dt)
-        self._physics_steps()
+        t1 = clock()
+        physics = self._physics_steps()
+        t2 = clock()
         self.steps += 1
         self.time = self.steps * dt  # no float drift over long runs
+        counts = acct.rover_periods
         for rover in self.rovers:
             rover.after_step(self.time)
+            counts[rover.mode] += 1
+        t3 = clock()
         self._sample_mills(self.time)
         self._mills.flush()
+        t4 = clock()
         self._advance_transfers(dt)
+        t5 = clock()
+        acct.periods += 1
+        seconds = acct.seconds
+        seconds["rovers"] += (t1 - t0) + (t3 - t2)
+        seconds["physics"] += physics
+        seconds["mills"] += (t2 - t1 - physics) + (t4 - t3)
+        seconds["transfers"] += t5 - t4
+
+    def _reach(self, rover: Rover) -> float:
+        """Radius [m] of a disc about the rover's base origin that holds its wheels, caster
+        and chassis (the swept-footprint test)."""
+        radius = getattr(rover, "_reach_radius", None)
+        if radius is None:
+            m = rover.model
+            radius = footprint_radius(m.supports, m.wheel_radius)
+            radius = max([radius, *(math.hypot(x, y) for x, y, _ in m.belly)])
+            rover._reach_radius = radius
+        return radius
+
+    def _touchable(self, a: int, b: int) -> bool:
+        return (min(a, b), max(a, b)) not in self._no_contact
+
+    def _swept_plan(self) -> tuple[list[int], list[bool] | None]:
+        """Per rover: the ground code of :meth:`_kinematic_allowed` with "near" by the
+        swept-footprint test (another body's footprint could touch this one's before the next
+        control period); and, with freeze_parked, whether a driving rover could reach it."""
+        period = self.config.control_period
+        rovers = self.rovers
+        driving = [r.status == DRIVING for r in rovers]
+        speed = [r.limits.max_speed * period if r.status == DRIVING else 0.0 for r in rovers]
+        reach = [self._reach(r) + REACH_MARGIN for r in rovers]
+        poses = [r.pose for r in rovers]
+        ok: list[int] = []
+        threats: list[bool] | None = [False] * len(rovers) if self.config.freeze_parked else None
+        for i, rover in enumerate(rovers):
+            if not driving[i]:
+                ok.append(0)
+                continue
+            p, near = poses[i], False
+            for j, other in enumerate(rovers):
+                if j == i or not self._touchable(rover.body, other.body):
+                    continue
+                q = poses[j]
+                gap = reach[i] + reach[j] - REACH_MARGIN + speed[i] + speed[j]
+                if (q.x - p.x) ** 2 + (q.y - p.y) ** 2 < gap * gap:
+                    near = True
+                    if threats is not None and not driving[j]:
+                        threats[j] = True
+            for st in self.stations:
+                if not self._touchable(rover.body, st.body):
+                    continue
+                gap = reach[i] + st.radius + speed[i]
+                if (st.xy[0] - p.x) ** 2 + (st.xy[1] - p.y) ** 2 < gap * gap:
+                    near = True
+            if near:
+                rover.cause = "near"
+                ok.append(0)
+                continue
+            smooth, benign = self._benign_for(rover)
+            code = 1 if smooth.clear(p.x, p.y) else 2 if benign.clear(p.x, p.y) else 0
+            rover.cause = "rough"
+            ok.append(code)
+        return ok, threats
+
+    def _threats(self) -> list[bool]:
+        """Per rover: a driving rover could reach it within the coming control period (the
+        swept-footprint test; with near_rule "gap", freeze_parked asks this alone)."""
+        period = self.config.control_period
+        rovers = self.rovers
+        out = [False] * len(rovers)
+        for j, mover in enumerate(rovers):
+            if mover.status != DRIVING:
+                continue
+            p, v = mover.pose, mover.limits.max_speed * period
+            for i, rover in enumerate(rovers):
+                if i == j or rover.status == DRIVING or out[i]:
+                    continue
+                if not self._touchable(rover.body, mover.body):
+                    continue
+                q = rover.pose
+                gap = self._reach(rover) + self._reach(mover) + REACH_MARGIN + v
+                if (q.x - p.x) ** 2 + (q.y - p.y) ** 2 < gap * gap:
+                    out[i] = True
+        return out
 
     def _kinematic_allowed(self) -> list[int]:
         """Per rover: 0 where it must be simulated in full (another rover or a station within
@@ -311,8 +430,10 @@ class PhysicsWorld:
                     near = True
                     break
             if near:
+                rover.cause = "near"
                 out.append(0)
                 continue
+            rover.cause = "rough"
             smooth, benign = self._benign_for(rover)
             out.append(1 if smooth.clear(p.x, p.y) else 2 if benign.clear(p.x, p.y) else 0)
         return out
@@ -335,9 +456,20 @@ class PhysicsWorld:
             self._benign_by_rover[rover.index] = grounds
         return grounds
 
-    def _physics_steps(self) -> None:
+    def _idle(self) -> bool:
+        """No body in the contact world could move (every rover frozen, or kinematic)."""
+        for r in self.rovers:
+            if not (r.frozen or r.kinematic):
+                return False
+        return True
+
+    def _physics_steps(self) -> float:
         """The control period's physics steps, pausing where a field-mill sample falls due
-        (a 20 Hz mill samples twice per 10 Hz control period)."""
+        (a 20 Hz mill samples twice per 10 Hz control period). None at all when nothing could
+        move (PhysicsConfig.skip_idle_physics). Returns the seconds spent stepping."""
+        cfg = self.config
+        step = not (cfg.adaptive and cfg.skip_idle_physics and self._idle())
+        spent = 0.0
         n, pdt = self._n_steps, self.config.physics_dt
         t_start = self.steps * self.config.control_period
         if self._mill_next is not None and self._mill_next <= t_start + 1e-9:
@@ -349,15 +481,22 @@ class PhysicsWorld:
                 to_due = math.ceil((self._mill_next - t_start) / pdt - 1e-6) - done
                 if 0 < to_due < chunk:
                     chunk = to_due
-            t0 = time.process_time()
-            for _ in range(chunk):
-                self._step_physics()
-            self.physics_cpu += time.process_time() - t0
+            if step:
+                t0 = time.process_time()
+                w0 = time.perf_counter()
+                for _ in range(chunk):
+                    self._step_physics()
+                spent += time.perf_counter() - w0
+                self.physics_cpu += time.process_time() - t0
             done += chunk
             if done < n:
-                self._sample_mills(t_start + done * pdt, fresh=True)
+                self._sample_mills(t_start + done * pdt, fresh=True, at=done / n)
+        if step:
+            self.cost.physics_periods += 1
+            self.cost.physics_steps += n
+        return spent
 
-    def _sample_mills(self, t: float, fresh: bool = False) -> None:
+    def _sample_mills(self, t: float, fresh: bool = False, at: float = 0.0) -> None:
         """Queue a sample of every mill due at ``t`` (the bank evaluates them at the end of
         the step, :meth:`MillBank.flush`)."""
         if self._mill_next is None or t + 1e-9 < self._mill_next:
@@ -367,7 +506,7 @@ class PhysicsWorld:
         for r in self._milled:
             m = r.mill
             if t + 1e-9 >= m.next_due:
-                x, y, z = r.mill_position(fresh=fresh)
+                x, y, z = r.mill_position(fresh=fresh, at=at)
                 mills.append(m)
                 points.append((x, y, z - height(x, y)))  # the Field protocol: z above ground
         if mills:
