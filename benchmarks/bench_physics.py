@@ -8,6 +8,8 @@
     python benchmarks/bench_physics.py --knobs          # speed AND accuracy per physics knob
     python benchmarks/bench_physics.py --guards         # the accuracy guards per lever (issue 18)
     python benchmarks/bench_physics.py --quick-study DIR  # a --quick study vs its reference
+    python benchmarks/bench_physics.py --cost RUN...     # the cost account of whole runs
+    python benchmarks/bench_physics.py --states         # CPU per rover-period per state
     python benchmarks/bench_physics.py --json           # everything as one JSON object
 
 Scene: the canonical 100x100 rugged map at 1 m cells, rovers spawned around the cleared
@@ -33,6 +35,14 @@ import resource
 import statistics
 import sys
 import time
+
+from physics_cost import (
+    LEVERS_OFF,
+    cost_main,
+    states_table,
+    write_cost_docs,
+    write_states_docs,
+)
 
 from marsbullet.bodies.physics import (
     DRIVING,
@@ -393,17 +403,29 @@ def guard_variants() -> list[tuple[str, PhysicsConfig]]:
     def cfg(**kw) -> PhysicsConfig:
         return PhysicsConfig(**kw)
 
-    adaptive = {"fidelity": "adaptive", "kinematic_level": 3}
+    levers = {"fidelity": "adaptive", "kinematic_level": 3}
+    adaptive = {**levers, **LEVERS_OFF}
     return [
         ("reference: dt 1/60, 50 it, full", cfg(physics_dt=1 / 60, solver_iterations=50)),
         ("old defaults: dt 1/40, 10 it, full", cfg(fidelity="full", solver_iterations=10)),
         ("dt 1/40, 50 it, full", cfg(fidelity="full", solver_iterations=50)),
-        ("dt 1/40, 10 it, adaptive L1", cfg(solver_iterations=10, fidelity="adaptive")),
+        (
+            "dt 1/40, 10 it, adaptive L1",
+            cfg(solver_iterations=10, **{**adaptive, "kinematic_level": 1}),
+        ),
         ("dt 1/40, 10 it, adaptive L3", cfg(solver_iterations=10, **adaptive)),
         ("dt 1/40, 50 it, adaptive L3", cfg(solver_iterations=50, **adaptive)),
         (
             "dt 1/30, 50 it, adaptive L3",
             cfg(physics_dt=1 / 30, control_period=0.1, solver_iterations=50, **adaptive),
+        ),
+        # the levers of the cost account (physics_cost.py): the rows above have them off
+        ("dt 1/40, 50 it, adaptive L3 + levers", cfg(solver_iterations=50, **levers)),
+        ("dt 1/40, 20 it, adaptive L3 + levers", cfg(solver_iterations=20, **levers)),
+        ("dt 1/40, 10 it, adaptive L3 + levers", cfg(solver_iterations=10, **levers)),
+        (
+            "dt 1/30, 20 it, adaptive L3 + levers",
+            cfg(physics_dt=1 / 30, control_period=0.1, solver_iterations=20, **levers),
         ),
     ]
 
@@ -688,7 +710,29 @@ def main(argv: list[str] | None = None) -> None:
         help="write the knob table of docs/physics.md from a --guards --json output (BLOCK: "
         "a second generated table of that name)",
     )
+    p.add_argument(
+        "--cost",
+        nargs="+",
+        metavar="RUN",
+        help="cost account of named whole runs (physics_cost.py: explore48, base1 ... "
+        "rendezvous5, anomaly5, or all)",
+    )
+    p.add_argument(
+        "--variants",
+        nargs="+",
+        default=["after"],
+        help="--cost: physics variants, run side by side (after, before, full)",
+    )
+    p.add_argument("--cost-docs", metavar="JSON", help="write docs/physics.md's cost table")
+    p.add_argument("--states", action="store_true", help="CPU per rover-period per state")
+    p.add_argument("--states-docs", metavar="JSON", help="write docs/physics.md's state table")
     args = p.parse_args(argv)
+    if args.states_docs:
+        write_states_docs(args.states_docs)
+        return
+    if args.cost_docs:
+        write_cost_docs(args.cost_docs)
+        return
     if args.guards_docs:
         write_guards_docs(*args.guards_docs)
         return
@@ -710,6 +754,10 @@ def main(argv: list[str] | None = None) -> None:
         out["knobs"] = knobs_table(args)
     elif args.guards:
         out["guards"] = guards_table(args)
+    elif args.cost:
+        out["cost"] = cost_main(args)
+    elif args.states:
+        out["states"] = states_table(args.repeats, log)
     elif args.quick_study:
         out["quick_study"] = quick_study_guard(*args.quick_study[:2])
     elif args.breakdown:

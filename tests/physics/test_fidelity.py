@@ -1,5 +1,6 @@
 """Fidelity "adaptive": kinematic driving on benign ground, full physics elsewhere."""
 
+import dataclasses
 import itertools
 import math
 
@@ -166,7 +167,8 @@ def test_adaptive_worlds_are_deterministic():
 def test_the_closed_form_guards_hold_on_the_default_physics():
     assert abs(straight_drive(ADAPTIVE)) < 2.0  # percent of v*T, kinematic on flat ground
     assert abs(straight_drive(PhysicsConfig())) < 2.0  # and simulated in full
-    assert abs(turn_on_the_spot(ADAPTIVE)) < 2.0  # degrees; a manual turn is always simulated
+    assert abs(turn_on_the_spot(ADAPTIVE)) < 0.1  # degrees: on flat ground it is kinematic
+    assert abs(turn_on_the_spot(dataclasses.replace(ADAPTIVE, kinematic_manoeuvres=False))) < 2
     # 10 solver iterations (the default before issue 18) turn 5 % short of the command
     assert turn_on_the_spot(PhysicsConfig(solver_iterations=10)) < -3.0
 
@@ -230,3 +232,38 @@ def test_hand_backs_to_full_physics_carry_the_kinematic_velocity():
         assert jumps  # the level-4 band forced a hand-back
         for speed, commanded in jumps:
             assert speed == pytest.approx(commanded, abs=0.03)
+
+
+def test_mill_samples_on_the_kinematic_path_match_full_physics():
+    # a 20 Hz mill samples twice per control period: on a kinematic rover the mid-period
+    # sample is taken on the kinematic step (interpolated), where full physics reads the body
+    from marsbullet.bodies.physics import MillSpec
+    from marsbullet.fields import DustDevil, make_field
+
+    field = make_field("physical", [DustDevil(x=12.0, y=6.0, strength=2000.0)])
+    mill = MillSpec(noise=0.0, offset_max=0.0)
+    hazard = np.ones((9, 20), np.uint8)
+
+    def readings(config):
+        with PhysicsWorld(hand_map(hazard), config, seed=2, field=field) as world:
+            rover = world.add_rover((2, 4), mill=mill)
+            world.settle(1.0)
+            rover.follow([(17.0, 4.5)])
+            world.run(120.0, until=lambda w: rover.status != DRIVING)
+            assert rover.status == "arrived"
+            return rover.mill.readings, rover.kinematic_time
+
+    full, _ = readings(PhysicsConfig())
+    kin, kinematic_time = readings(ADAPTIVE)
+    assert kinematic_time > 30.0
+    by_time = {round(r.t, 3): r for r in full}
+    pairs = [(r, by_time[round(r.t, 3)]) for r in kin if round(r.t, 3) in by_time]
+    assert len(pairs) > 0.9 * len(kin) > 500
+    # the kinematic rover runs ~1 % ahead of the slipping one: compare where they were
+    gaps = [math.dist((a.x, a.y), (b.x, b.y)) for a, b in pairs]
+    assert max(gaps) < 0.2
+    values = np.array([[a.value, b.value] for a, b in pairs])
+    assert np.corrcoef(values.T)[0, 1] > 0.999
+    # mid-period samples lie between the period's end samples (interpolated, not held)
+    xs = [r.x for r in kin]
+    assert all(a < b for a, b in itertools.pairwise(xs[len(xs) // 4 : len(xs) // 2]))

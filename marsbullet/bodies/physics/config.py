@@ -5,6 +5,8 @@ solver iterations passes every accuracy guard against the dt 1/60 reference (haz
 straight drive, a 90-degree turn on the spot - which needs >= 45 iterations -, a parked
 rover); a control period of 4 physics steps (10 Hz) keeps the Python side of a step small,
 and the world still samples the 20 Hz field mill exactly between control steps (0.05 s = 2 steps).
+The levers of adaptive fidelity (frozen parked rovers, the swept-footprint test, kinematic
+manoeuvres, no step when nothing is in the contact world) are docs/physics.md "Fidelity".
 """
 
 from __future__ import annotations
@@ -33,7 +35,7 @@ MIN_PHYSICS_DT = 1e-3
 MAX_CONTROL_PERIOD = 10.0
 #: The settings that act only under fidelity "adaptive" (a fidelity "full" run, such as the
 #: hazard trials of ``marsbullet calibrate``, is the same whatever they are)
-ADAPTIVE_LEVERS = ("freeze_parked", "near_rule", "kinematic_turns", "skip_idle_physics")
+ADAPTIVE_LEVERS = ("freeze_parked", "near_rule", "kinematic_manoeuvres", "skip_idle_physics")
 
 
 @dataclass(frozen=True)
@@ -72,9 +74,10 @@ class PhysicsConfig:
     # check (footprint radii plus a control period at both rovers' top speeds); "gap": no other
     # body within kinematic.NEAR_GAP (1.5 m)
     near_rule: Literal["gap", "swept"] = "swept"
-    # turns on the spot along the path moved kinematically too (diff-drive kinematics are exact
-    # on benign ground); False: only forward driving is
-    kinematic_turns: bool = True
+    # on benign ground, turns on the spot along the path, the supervisor's direct commands and
+    # reversing along the track are moved kinematically too (diff-drive kinematics are exact
+    # there); False: only driving forward along the path is
+    kinematic_manoeuvres: bool = True
     # no stepSimulation in a period where no body is in the contact world (every rover frozen,
     # kinematic or gone): nothing there could move
     skip_idle_physics: bool = True
@@ -110,7 +113,7 @@ class PhysicsConfig:
             raise InputError("fidelity", f"must be full or adaptive, got {self.fidelity!r}")
         if self.near_rule not in ("gap", "swept"):
             raise InputError("near_rule", f"must be gap or swept, got {self.near_rule!r}")
-        for name in ("freeze_parked", "kinematic_turns", "skip_idle_physics"):
+        for name in ("freeze_parked", "kinematic_manoeuvres", "skip_idle_physics"):
             if not isinstance(getattr(self, name), bool):
                 raise InputError(name, f"must be true or false, got {getattr(self, name)!r}")
         if not (isinstance(self.kinematic_level, int) and 1 <= self.kinematic_level <= 4):

@@ -32,6 +32,7 @@ from __future__ import annotations
 import dataclasses
 import itertools
 import math
+import time
 from collections.abc import Sequence
 from typing import Literal
 
@@ -177,6 +178,12 @@ class PhysicsExplorationBody:
         return 2 * self.base_cell + 1 if k == BASE else 2 * self.cells[k]
 
     def _link(self, a: int, b: int, radio: RadioSpec) -> bool:
+        t0 = time.perf_counter()
+        up = self._link_state(a, b, radio)
+        self.world.cost.seconds["links"] += time.perf_counter() - t0
+        return up
+
+    def _link_state(self, a: int, b: int, radio: RadioSpec) -> bool:
         na, nb = self._node(a), self._node(b)
         sight = self.radio_line_of_sight
         if (radio is self.short) if sight == "data" else sight:
@@ -196,8 +203,11 @@ class PhysicsExplorationBody:
         return self.links.throughput(SHORT, self.endpoint(a), self.endpoint(b)) / 8.0
 
     def sensed(self, k: int) -> np.ndarray:
+        t0 = time.perf_counter()
         cells = self.world.cells_in_view(self.rovers[k], self.sensing_radius, self.line_of_sight)
-        return (cells[:, 1] * self.width + cells[:, 0]).astype(np.int64)
+        out = (cells[:, 1] * self.width + cells[:, 0]).astype(np.int64)
+        self.world.cost.seconds["sensing"] += time.perf_counter() - t0
+        return out
 
     # ------------------------------------------------------------------ ExplorationBody
     def start(self) -> None:
@@ -295,6 +305,13 @@ class PhysicsExplorationBody:
     def advance(self) -> list[BodyReport]:
         """One control period of physics; report cell entries, stuck and tipped rovers."""
         self.world.step()
+        t0 = time.perf_counter()
+        reports = self._supervise()
+        self.world.cost.seconds["supervisor"] += time.perf_counter() - t0
+        return reports
+
+    def _supervise(self) -> list[BodyReport]:
+        """What the period's physics did, as the brain's reports; the traffic rules."""
         self._substep += 1
         reports = []
         for k, rover in enumerate(self.rovers):

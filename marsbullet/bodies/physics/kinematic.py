@@ -1,16 +1,18 @@
 """Kinematic driving on benign ground: the physics world's ``fidelity = "adaptive"``.
 
-A rover driving forward along its path on open ground (hazard level <= ``kinematic_level``,
-3 by default: levels 1-3 are crossed 16 of 16 at full speed in the hazard trials, and the
-kinematic crossings match the reference ones within 1 % of speed and 0.5 degrees of peak tilt)
-with no other body within ``NEAR_GAP`` does not need contact dynamics: its pose is advanced
-along the path at the controller's rate-limited (v, omega), with its height and attitude from
-the terrain under its support points (wheels and caster). Everywhere else - rough ground, near
-another rover or a station, turning on the spot, any manoeuvre the supervisor commands directly
-(backing out, backing off) - it is simulated in full. The state is handed over both ways: on
-entry the PyBullet body is taken out of collision and put to sleep (it costs no contacts and
-almost no solver work), on exit it is woken at the kinematic pose with the matching base and
-wheel velocities.
+A rover driving along its path on open ground (hazard level <= ``kinematic_level``, 3 by
+default: levels 1-3 are crossed 16 of 16 at full speed in the hazard trials, and the kinematic
+crossings match the reference ones within 1 % of speed and 0.5 degrees of peak tilt) where no
+other body could touch it before the next control period does not need contact dynamics: its
+pose is advanced at the controller's rate-limited (v, omega), with its height and attitude
+from the terrain under its support points (wheels and caster). With the default levers
+(``PhysicsConfig``) that covers turning on the spot and the supervisor's manoeuvres too, and
+"could touch" is the swept-footprint test of the world (``near_rule = "swept"``); with them off,
+only forward driving with no other body within ``NEAR_GAP`` is kinematic. Everywhere else -
+rough ground, near another rover or a station - it is simulated in full. The state is handed
+over both ways: on entry the PyBullet body is taken out of collision and put to sleep (it
+costs no contacts and almost no solver work), on exit it is woken at the kinematic pose with
+the matching base and wheel velocities.
 
 No PyBullet here: the ground test and the terrain pose are plain arithmetic on heights, tested
 without a world (docs/physics.md, "Fidelity").
@@ -26,9 +28,9 @@ import numpy as np
 from marsbullet.bodies.physics.frames import Quat, rotate
 
 KINEMATIC_LEVEL = 3  # default highest hazard level driven kinematically (level 4 can strand)
-# [m] another rover or a station this close: full physics. Two footprints (2 x 0.38 m) plus a
-# second of closing at 2 x 0.2 m/s: no contact can begin while either is kinematic, and the
-# supervisor's traffic rules (yield at 1.2 m) act on full-physics rovers.
+# [m] near_rule "gap": another rover or a station this close means full physics. Two
+# footprints (2 x 0.38 m) plus a second of closing at 2 x 0.2 m/s: no contact can begin while
+# either is kinematic. (near_rule "swept", the default, asks the same of one control period.)
 NEAR_GAP = 1.5
 FULL_HOLD = 1.0  # [s] full physics at least this long after a hand-over back (settle first)
 # Belly clearance [m] below which the chassis could touch a rock: full physics decides then

@@ -92,7 +92,7 @@ class Rover:
         # the levers of fidelity "adaptive" (config.py); all off under fidelity "full"
         self._adaptive = cfg.adaptive
         self._freeze = cfg.adaptive and cfg.freeze_parked
-        self._kin_turns = cfg.adaptive and cfg.kinematic_turns
+        self._kin_moves = cfg.adaptive and cfg.kinematic_manoeuvres
         # the PyBullet body of a kinematic rover is left where it is (out of collision and
         # asleep, nothing moves it) and put at the kinematic pose only when it rejoins physics
         self._defer_sync = cfg.adaptive and cfg.skip_idle_physics and not cfg.gui
@@ -261,14 +261,14 @@ class Rover:
         # wheels still turning after a stop (the rate limits ramp down), or fidelity "full"
         mode = "full:stopping" if self._adaptive else "full:fidelity"
         if self._adaptive and self.status == DRIVING:
-            forward = v > 0.0 or (v == 0.0 and self._kin_turns and self._reverse is None)
-            if self._manual is not None:
+            moves = self._kin_moves
+            if self._manual is not None and not moves:
                 mode = "full:manoeuvre"
-            elif self._reverse is not None:
+            elif self._reverse is not None and not moves:
                 mode = "full:recovery"
             elif ground_ok <= 0:
                 mode = "full:" + self.cause
-            elif not forward:
+            elif v <= 0.0 and not moves:  # v < 0: reversing; v = 0: turning on the spot
                 mode = "full:turn"
             elif self.kinematic or self.world.time - self._full_since >= FULL_HOLD:
                 if self._kinematic_step(dt, rough=ground_ok == 2):
@@ -345,7 +345,7 @@ class Rover:
 
     def _thaw(self) -> None:
         """Back into the contact world at the exact pose it froze at, at rest; the motors (or
-        the brake) are sent afresh, and it stays in full physics for FULL_HOLD."""
+        the brake) are sent afresh."""
         c, pb = self.world.client, self.world.pb
         position, q = self._frozen_at
         self._reset_base(self.body, position, q)
@@ -358,8 +358,9 @@ class Rover:
         if not self._can_sleep:
             c.changeDynamics(self.body, -1, activationState=pb.ACTIVATION_STATE_DISABLE_SLEEPING)
         c.changeDynamics(self.body, -1, activationState=pb.ACTIVATION_STATE_WAKE_UP)
+        # no hold in full physics after it (unlike a hand-back from kinematic driving): it
+        # stands where the contacts (or the terrain, for a kinematic stop) left it at rest
         self.frozen = False
-        self._full_since = self.world.time
         self._last_wheels = None
 
     def _brake(self) -> None:

@@ -1,0 +1,254 @@
+"""The cost account of whole physics runs (``bench_physics.py --cost``): what a run's control
+periods were simulated as and where its CPU went, per named configuration and physics variant.
+
+    python benchmarks/bench_physics.py --cost explore48                 # one named run, printed
+    python benchmarks/bench_physics.py --cost all --variants before after --json > COST.json
+    python benchmarks/bench_physics.py --cost-docs COST.json            # docs/physics.md table
+
+Named runs: ``explore48`` (48 x 48 random map, 3 rovers, rendezvous, connectionTime 100, seed
+0: the speed scene), ``base1`` / ``base3`` / ``base5`` / ``rendezvous1`` / ``rendezvous3`` /
+``rendezvous5`` (the validation design's exploration runs: the rugged 100 x 100 map,
+connectionTime 400, seed 0) and ``anomaly5`` (the rugged map, 5 rovers, 100 steps, seed 0).
+Variants: ``after`` (the defaults), ``before`` (adaptive fidelity with its four levers off: the
+physics of before they existed, byte for byte) and ``full`` (fidelity full).
+
+The CPU of a run is ``time.process_time`` around it; the parts inside are wall-clock
+``perf_counter`` seconds kept by the world (bodies/physics/cost.py), which agree with CPU when
+the run has a core to itself, and ``brain and rest`` is the CPU the parts do not account for
+(the mission brain, the episode loop, the record).
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+from pathlib import Path
+
+from marsbullet.bodies.physics import PhysicsConfig
+from marsbullet.bodies.physics.config import ADAPTIVE_LEVERS
+from marsbullet.bodies.physics.cost import STATES
+
+COST_WHO = "bench_physics.py --cost-docs"  # its block's markers in docs/physics.md
+
+RUNS = {
+    "explore48": ("explore", {"map": "random", "size": (48, 48), "robots": 3,
+                              "strategy": "rendezvous", "connection_time": 100}),
+    **{
+        f"{strategy}{n}": ("explore", {"map": "rugged", "robots": n, "strategy": strategy,
+                                      "connection_time": 400})
+        for strategy in ("base", "rendezvous")
+        for n in (1, 3, 5)
+    },
+    "anomaly5": ("anomaly", {"map": "rugged", "robots": 5, "steps": 100,
+                             "record_tracks": False}),
+}  # fmt: skip
+LEVERS_OFF = {"freeze_parked": False, "near_rule": "gap", "kinematic_manoeuvres": False,
+              "skip_idle_physics": False}  # fmt: skip
+assert set(LEVERS_OFF) == set(ADAPTIVE_LEVERS)
+PARTS = ("physics", "rovers", "supervisor", "sensing", "links", "mills", "transfers")
+
+
+def variant(name: str) -> tuple[str, PhysicsConfig]:
+    """(fidelity, physics settings) of a variant name."""
+    if name == "after":
+        return "adaptive", PhysicsConfig(fidelity="adaptive")
+    if name == "before":
+        return "adaptive", PhysicsConfig(fidelity="adaptive", **LEVERS_OFF)
+    if name == "full":
+        return "full", PhysicsConfig(fidelity="full")
+    raise SystemExit(f"--variants: unknown variant {name!r} (after, before, full)")
+
+
+def cost_run(run: str, variant_name: str, seed: int = 0) -> dict:
+    """One named run under one variant: its cost account, CPU and outcome."""
+    import marsbullet.missions.anomaly as anomaly
+    import marsbullet.missions.exploration as exploration
+
+    if run not in RUNS:
+        raise SystemExit(f"--cost: unknown run {run!r} ({', '.join(RUNS)}, all)")
+    command, params = RUNS[run]
+    fidelity, cfg = variant(variant_name)
+    module = exploration if command == "explore" else anomaly
+    p = module.Params(**params, body="physics", fidelity=fidelity)
+    t0 = time.process_time()
+    record = module.run(p, seed, physics=cfg)
+    cpu = time.process_time() - t0
+    timing = record["timing"]
+    acct = timing["cost"]
+    parts = {k: acct["seconds"].get(k, 0.0) for k in PARTS}
+    parts["brain and rest"] = max(0.0, cpu - sum(parts.values()))
+    return {
+        "run": run,
+        "variant": variant_name,
+        "seed": seed,
+        "cpu_s": round(cpu, 2),
+        "sim_s": record["sim_time"],
+        "sim_over_cpu": round(record["sim_time"] / cpu, 1),
+        "peak_rss_mb": timing.get("peak_rss_mb"),
+        "completed": record.get("completed"),
+        "lost": len(record.get("lost_rovers", [])),
+        "periods": acct["periods"],
+        "physics_periods": acct["physics_periods"],
+        "rover_periods": acct["rover_periods"],
+        "parts_s": {k: round(v, 2) for k, v in parts.items()},
+    }
+
+
+def cost_table(runs: list[str], variants: list[str], log) -> list[dict]:
+    names = list(RUNS) if runs == ["all"] else runs
+    rows = []
+    for run in names:
+        for v in variants:  # side by side: the variants of a run one after the other
+            row = cost_run(run, v)
+            log(describe(row))
+            rows.append(row)
+    return rows
+
+
+def describe(row: dict) -> str:
+    rp = row["rover_periods"]
+    total = sum(rp.values()) or 1
+    states = ", ".join(f"{s} {100 * n / total:.1f} %" for s, n in rp.items() if n)
+    parts = ", ".join(f"{k} {v:.1f} s" for k, v in row["parts_s"].items() if v >= 0.05)
+    return (
+        f"{row['run']} [{row['variant']}]: {row['cpu_s']} s CPU for {row['sim_s']:.0f} s "
+        f"simulated ({row['sim_over_cpu']}x); periods {row['periods']}, with stepSimulation "
+        f"{row['physics_periods']}; rover-periods: {states}; parts: {parts}"
+    )
+
+
+def cost_markdown(rows: list[dict]) -> str:
+    """The cost-account table of docs/physics.md from a --cost --json output."""
+    full = [s for s in STATES if s.startswith("full:")]
+    head = (
+        "| run | physics | CPU [s] | sim / CPU | periods stepped | rover-periods: full "
+        "(largest causes) | kinematic | parked | frozen | CPU: physics / rovers / supervisor "
+        "+ sensing + links / brain and rest [s] |\n|---|---|---|---|---|---|---|---|---|---|\n"
+    )
+    lines = []
+    for r in rows:
+        rp = r["rover_periods"]
+        total = sum(rp.values()) or 1
+
+        def pct(n: int, total: int = total) -> str:
+            return f"{100 * n / total:.1f} %"
+
+        nfull = sum(rp[s] for s in full)
+        causes = sorted(((rp[s], s[5:]) for s in full if rp[s]), reverse=True)[:3]
+        why = ", ".join(f"{c} {pct(n)}" for n, c in causes)
+        ps = r["parts_s"]
+        sup = ps["supervisor"] + ps["sensing"] + ps["links"]
+        lines.append(
+            f"| {r['run']} | {r['variant']} | {r['cpu_s']:.1f} | {r['sim_over_cpu']:.0f}x "
+            f"| {100 * r['physics_periods'] / max(r['periods'], 1):.0f} % "
+            f"| {pct(nfull)} ({why}) | {pct(rp['kinematic'])} | {pct(rp['parked'])} "
+            f"| {pct(rp['frozen'])} | {ps['physics']:.1f} / {ps['rovers']:.1f} / {sup:.1f} "
+            f"/ {ps['brain and rest']:.1f} |"
+        )
+    return head + "\n".join(lines) + "\n"
+
+
+def write_cost_docs(json_path: str) -> None:
+    from marsbullet.core.docblocks import write_block
+
+    rows = json.loads(Path(json_path).read_text())["cost"]
+    docs = Path(__file__).resolve().parents[1] / "docs" / "physics.md"
+    write_block(docs, COST_WHO, cost_markdown(rows))
+
+
+# ---------------------------------------------------------------------- per-state unit costs
+STATES_WHO = "bench_physics.py --states-docs"
+
+
+def _state_scene(cfg: PhysicsConfig, state: str, n: int = 3, seconds: float = 20.0) -> float:
+    """CPU microseconds per rover per control period (world.step, all Python included) of
+    ``n`` rovers all in one state on a flat 60 x 60 map at 2 m cells."""
+    from marsbullet.bodies.physics import PhysicsWorld
+    from marsbullet.terrain.heightfield import HeightfieldConfig
+    from marsbullet.terrain.maps import generate_flat
+
+    with PhysicsWorld(generate_flat(60, 60), cfg, seed=0,
+                      heightfield=HeightfieldConfig.exploration()) as w:  # fmt: skip
+        rovers = [w.add_rover((3, 5 + 6 * k)) for k in range(n)]
+        w.settle(3.0)  # parked: at rest, braked (asleep, or frozen with the levers)
+        if state != "parked":
+            for r in rovers:
+                r.follow([(110.0, r.pose.y)])  # far ahead: cruising the whole window
+        w.run(3.0)
+        want = {"parked": ("parked", "frozen"), "driving": ("kinematic", "full:fidelity")}
+        if not all(r.mode in want[state] for r in rovers):
+            raise RuntimeError(f"{state}: rovers are {[r.mode for r in rovers]}")
+        t0 = time.process_time()
+        w.run(seconds)
+        cpu = time.process_time() - t0
+    return 1e6 * cpu / (seconds / cfg.control_period) / n
+
+
+def states_table(repeats: int, log) -> list[dict]:
+    """Per rover state and variant: CPU microseconds per rover per control period, median of
+    ``repeats`` runs (variants interleaved, so load hits them alike)."""
+    cases = [
+        ("driving, full physics", "driving", "full"),
+        ("driving kinematically", "driving", "before"),
+        ("driving kinematically", "driving", "after"),
+        ("parked", "parked", "full"),
+        ("parked", "parked", "before"),
+        ("parked", "parked", "after"),
+    ]
+    times: dict[int, list[float]] = {i: [] for i in range(len(cases))}
+    for _ in range(repeats):
+        for i, (_, state, v) in enumerate(cases):
+            times[i].append(_state_scene(variant(v)[1], state))
+    rows = []
+    for i, (label, _, v) in enumerate(cases):
+        vals = sorted(times[i])
+        rows.append({"state": label, "variant": v, "us_per_rover_period": round(
+            vals[len(vals) // 2], 1), "runs_us": [round(x, 1) for x in times[i]]})  # fmt: skip
+        log(f"{label:24s} [{v}]: {rows[-1]['us_per_rover_period']} us per rover-period")
+    return rows
+
+
+def states_markdown(rows: list[dict]) -> str:
+    head = (
+        "| rover state | physics | CPU per rover per control period [µs] | runs [µs] |\n"
+        "|---|---|---|---|\n"
+    )
+    return (
+        head
+        + "\n".join(
+            f"| {r['state']} | {r['variant']} | {r['us_per_rover_period']} "
+            f"| {', '.join(str(x) for x in r['runs_us'])} |"
+            for r in rows
+        )
+        + "\n"
+    )
+
+
+def write_states_docs(json_path: str) -> None:
+    from marsbullet.core.docblocks import write_block
+
+    rows = json.loads(Path(json_path).read_text())["states"]
+    docs = Path(__file__).resolve().parents[1] / "docs" / "physics.md"
+    write_block(docs, STATES_WHO, states_markdown(rows))
+
+
+def cost_main(args) -> list[dict]:
+    def log(msg: str) -> None:
+        sys.stderr.write(msg + "\n")
+        sys.stderr.flush()
+
+    return cost_table(args.cost, args.variants, log)
+
+
+__all__ = [
+    "LEVERS_OFF",
+    "RUNS",
+    "cost_main",
+    "cost_markdown",
+    "cost_run",
+    "states_table",
+    "variant",
+    "write_cost_docs",
+    "write_states_docs",
+]
