@@ -57,7 +57,14 @@ def table() -> str:
     }
     cols = [f"grid, {r} (20 seeds)" for r in GRID_RADIOS]
     cols += [f"physics, {label} (5 seeds)" for label in PHYSICS_RADIOS.values()]
-    lines = ["| robots | " + " | ".join(cols) + " |", "|---|" + "---|" * len(cols)]
+    lines = [
+        "**Exploratory, not a planned comparison**: the radio study's own physics arms were "
+        "replaced by the validation reference's terrain rows after the data; ratios of "
+        "configuration means, no test, no verdict.",
+        "",
+        "| robots | " + " | ".join(cols) + " |",
+        "|---|" + "---|" * len(cols),
+    ]
     for n in ROBOTS:
         cells = [_relative(grid[(r, "base", n)], grid[(r, "rendezvous", n)]) for r in GRID_RADIOS]
         # the base runs' radio: a base run asks over no long link, so "data link only" is the

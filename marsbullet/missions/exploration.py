@@ -382,8 +382,13 @@ def prepare(
         )
 
         def extra(brain: ExplorationBrain, body: GridExplorationBody = body) -> dict[str, Any]:
-            # the moves' length in cells (diagonals sqrt 2): compare with physics moves
-            return {"path_length_cells": round(sum(body.path_length), 3)}
+            # the moves' length in cells (diagonals sqrt 2): compare with physics moves, and
+            # per cell seen in Table I's per-robot reading (physics: distance / cell size)
+            per_cell = moves_metrics(brain, body.path_length)["moves_per_cell_per_robot"]
+            return {
+                "path_length_cells": round(sum(body.path_length), 3),
+                "path_per_cell": round(per_cell, 6),
+            }
 
         plan_model = links if _model_links(params)[0] else None
     else:
@@ -564,10 +569,13 @@ def _physics_body(params, terrain, seed, resources: ExitStack, streams: Streams,
 
     def extra(brain: ExplorationBrain) -> dict[str, Any]:
         stats = brain.stats()
+        moves = moves_metrics(brain, [round(m, 3) for m in body.moves()])
         return {
             # a move is distance / cell size, as on the grid; the cell-boundary crossings the
             # brain counted (wobble across an edge counts each time) are kept apart
-            **moves_metrics(brain, [round(m, 3) for m in body.moves()]),
+            **moves,
+            # path length in cell sizes per cell seen, the grid's path_per_cell
+            "path_per_cell": round(moves["moves_per_cell_per_robot"], 6),
             "cell_crossings": sum(r.moves for r in brain.robots),
             "sim_time": round(world.time, 3),
             "tipped": sum(r.status == TIPPED for r in body.rovers),

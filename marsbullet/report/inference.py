@@ -1,6 +1,7 @@
 """Small-sample inference of the validation study (docs/validation.md, "Analysis plan").
 
-Plain functions on arrays: the paired Student t (intervals, two- and one-sided p, TOST), Holm's
+Plain functions on arrays: the paired Student t (intervals, two- and one-sided p, TOST), the
+Wilcoxon signed-rank test beside it (two- and one-sided p), Holm's
 step-down adjustment, the exact Clopper-Pearson interval of a proportion, and the Kaplan-Meier
 estimate of time to finish with its median and restricted mean. No random state: a coverage
 check draws its data from a generator it is given (tests/report/test_inference.py).
@@ -76,6 +77,25 @@ def p_above(x: Sequence[float] | np.ndarray, bound: float) -> float:
 def p_equivalent(x: Sequence[float] | np.ndarray, margin: float) -> float:
     """TOST p: the mean lies within (-margin, +margin) when both one-sided tests reject."""
     return max(p_above(x, -margin), p_below(x, margin))
+
+
+def _signed_rank(a: np.ndarray, alternative: str) -> float:
+    """Wilcoxon signed-rank p of ``a`` about 0 (zeros dropped, exact without ties at small n);
+    1 with fewer than 2 non-zero differences (no test)."""
+    a = a[a != 0.0]
+    if a.size < 2:
+        return 1.0
+    return float(stats.wilcoxon(a, alternative=alternative).pvalue)
+
+
+def w_two_sided(x: Sequence[float] | np.ndarray, mu0: float = 0.0) -> float:
+    """Two-sided Wilcoxon signed-rank p of H0 the differences are symmetric about ``mu0``."""
+    return _signed_rank(_clean(x) - mu0, "two-sided")
+
+
+def w_above(x: Sequence[float] | np.ndarray, bound: float) -> float:
+    """One-sided Wilcoxon signed-rank p of H0 centre <= ``bound`` (against > bound)."""
+    return _signed_rank(_clean(x) - bound, "greater")
 
 
 def holm(pvalues: Sequence[float]) -> list[float]:

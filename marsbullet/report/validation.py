@@ -19,6 +19,7 @@ from marsbullet.report.verdicts import Component
 BODY_COLOURS = {"grid": "#1f77b4", "physics": "#d62728"}
 VERDICT_COLOURS = {
     "holds": "#2ca02c",
+    "holds in direction": "#98df8a",
     "weakens": "#ff7f0e",
     "vanishes": "#9467bd",
     "reverses": "#d62728",
@@ -231,18 +232,23 @@ def _num(v: Any, digits: int = 3) -> str:
 
 
 def findings_markdown(
-    findings: Sequence[Mapping[str, Any]], old: Mapping[str, str] | None = None
+    findings: Sequence[Mapping[str, Any]],
+    old: Mapping[str, str] | None = None,
+    post_hoc: bool = False,
 ) -> str:
     """One row per finding: the plan's verdict (components' common one, or mixed), the
-    reference side's own, the runs used, and the verdict of the rule until issue 21."""
+    reference side's own, the runs used, and the verdict of the first rule. ``post_hoc``:
+    the runs were made before the plan's version (every verdict labelled so)."""
     old = old or {}
     head = ["finding", "verdict (plan)", "reference alone", "seeds per component", "runs used"]
-    head += ["verdict until issue 21"] if old else []
+    head += ["verdict by the first rule"] if old else []
     body = []
     for f in findings:
         verdict = f"**{f['verdict']}**"
         if not int(f["runs_used"]):  # rule 5 (fewer than 2 seeds), said plainly
             verdict = "no complete pair (inconclusive)"
+        if post_hoc:
+            verdict += " (post hoc)"
         cells = [
             str(f["finding"]),
             verdict,
@@ -457,13 +463,31 @@ def docs_blocks(folder: Path) -> dict[str, str]:
     from marsbullet.report.verdicts import components_markdown, from_row
 
     comps = [from_row(r) for r in _read_csv(folder / "verdicts.csv")]
+    late = folder_post_hoc(folder)
     return {
-        "findings": findings_markdown(_read_csv(folder / "findings.csv"), _old_rule(folder)),
-        "components": components_markdown(comps, "Every component: both sides, 95 % t intervals"),
+        "findings": findings_markdown(
+            _read_csv(folder / "findings.csv"), _old_rule(folder), post_hoc=late
+        ),
+        "components": components_markdown(
+            comps, "Every component: both sides, 95 % t intervals", post_hoc=late
+        ),
         "completion": completion_markdown(_read_csv(folder / "completion.csv")),
         "runs": runs_markdown(folder),
         "rovers": _rovers(folder),
     }
+
+
+def folder_post_hoc(folder: Path) -> bool:
+    """Were the folder's runs made before the analysis plan its verdicts follow? Its
+    summary.json says (``post_hoc``, written by the study); a folder from before that key
+    was written is post hoc."""
+    import json
+
+    try:
+        summary = json.loads((folder / "summary.json").read_text())
+    except (OSError, ValueError):
+        return True
+    return bool(summary.get("post_hoc", True))
 
 
 def _rovers(folder: Path) -> str:

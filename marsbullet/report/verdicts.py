@@ -8,14 +8,21 @@ b the side's own baseline in that seed. Paired Student t tests on r:
 
 * direction: H0 mean(r_physics) = 0 (two-sided);
 * equivalence (TOST): H0 |mean(r_physics)| >= margin;
-* weakening: H0 mean(r_physics - r_grid) >= -margin.
+* weakening: H0 mean(r_physics - r_grid) >= -margin;
+* non-inferiority: H0 mean(r_physics - r_grid) <= -margin (the effect kept its size).
+
+Beside each t test of direction and non-inferiority (and the grid's direction) a Wilcoxon
+signed-rank test on the same differences; its decision is reported and flagged where it
+differs from the t test's (``rank_disagrees``), the verdict stays the t test's.
 
 Each question is Holm-adjusted across every component of the report (:func:`adjust`). The
 physics verdict is the first that applies: ``vanishes`` (equivalent to 0), ``reverses``
 (direction, r < 0), ``weakens`` (direction, r > 0, and weakening), ``holds`` (direction,
-r > 0), else ``inconclusive``; the grid side gets its own by the same rule without
-``weakens``. A finding's row (:func:`finding_rows`) is its components' common verdict, or
-``mixed`` listing them: components are never averaged into one test.
+r > 0, and non-inferior), ``holds in direction`` (direction, r > 0, neither), else
+``inconclusive``; the grid side gets its own by the same rule without ``weakens`` and the
+pair's non-inferiority (it is the reference: ``holds`` there is direction). A finding's row
+(:func:`finding_rows`) is its components' common verdict, or ``mixed`` listing them:
+components are never averaged into one test.
 """
 
 from __future__ import annotations
@@ -28,7 +35,7 @@ import numpy as np
 
 from marsbullet.report import inference
 
-VERDICTS = ("holds", "weakens", "vanishes", "reverses", "inconclusive")
+VERDICTS = ("holds", "holds in direction", "weakens", "vanishes", "reverses", "inconclusive")
 
 
 @dataclass(frozen=True)
@@ -73,9 +80,14 @@ class Component:
     p_weakening: float
     p_grid_direction: float
     p_grid_equivalence: float
+    p_noninferiority: float = math.nan
+    p_rank_direction: float = math.nan  # Wilcoxon signed-rank beside the t tests
+    p_rank_noninferiority: float = math.nan
+    p_rank_grid_direction: float = math.nan
     adjusted: dict[str, float] = field(default_factory=dict)
     verdict: str = "inconclusive"
     grid_verdict: str = "inconclusive"
+    rank_disagrees: str = ""  # the questions whose rank-test decision differs from the t's
 
     def row(self) -> dict[str, object]:
         out: dict[str, object] = {
@@ -96,6 +108,7 @@ class Component:
         out["margin"] = self.margin
         for k, v in self.adjusted.items():
             out[f"p_{k}_holm"] = _round(v, 6)
+        out["rank_disagrees"] = self.rank_disagrees
         out["labels"] = " / ".join(self.labels)
         out["left_out"] = self.left_out
         return out
@@ -145,32 +158,63 @@ def component(
         inference.p_below(rp - rg, -margin),
         inference.p_two_sided(rg),
         inference.p_equivalent(rg, margin),
+        p_noninferiority=inference.p_above(rp - rg, -margin),
+        p_rank_direction=inference.w_two_sided(rp),
+        p_rank_noninferiority=inference.w_above(rp - rg, -margin),
+        p_rank_grid_direction=inference.w_two_sided(rg),
     )
 
 
-def decide(relative: float, direction: bool, equivalent: bool, weaker: bool | None = None) -> str:
-    """The verdict from the adjusted decisions (``weaker`` None: the grid side's own rule)."""
+def decide(
+    relative: float,
+    direction: bool,
+    equivalent: bool,
+    weaker: bool | None = None,
+    noninferior: bool = False,
+) -> str:
+    """The verdict from the adjusted decisions (``weaker`` None: the reference side's own
+    rule, where ``holds`` is direction alone)."""
     if equivalent:
         return "vanishes"
     if direction and relative < 0:
         return "reverses"
     if direction and relative > 0:
-        return "weakens" if weaker else "holds"
+        if weaker is None:
+            return "holds"
+        if weaker:
+            return "weakens"
+        return "holds" if noninferior else "holds in direction"
     return "inconclusive"
 
 
-QUESTIONS = ("direction", "equivalence", "weakening", "grid_direction", "grid_equivalence")
+QUESTIONS = (
+    "direction",
+    "equivalence",
+    "weakening",
+    "noninferiority",
+    "grid_direction",
+    "grid_equivalence",
+)
+#: The rank tests beside the t tests: (rank question, the t question it shadows).
+RANK_QUESTIONS = (
+    ("rank_direction", "direction"),
+    ("rank_noninferiority", "noninferiority"),
+    ("rank_grid_direction", "grid_direction"),
+)
 
 
 def adjust(components: Sequence[Component], alpha: float) -> list[Component]:
-    """Holm across all ``components`` (one report), each question its own family; returns
-    the components with adjusted p-values and verdicts."""
+    """Holm across all ``components`` (one report), each question (t and rank tests alike) its
+    own family; returns the components with adjusted p-values, verdicts and the questions
+    where the rank test decides otherwise than the t test."""
     if not components:
         return []
-    adj = {q: inference.holm([getattr(c, f"p_{q}") for c in components]) for q in QUESTIONS}
+    names = QUESTIONS + tuple(r for r, _ in RANK_QUESTIONS)
+    adj = {q: inference.holm([getattr(c, f"p_{q}") for c in components]) for q in names}
     out = []
     for i, c in enumerate(components):
-        a = {q: adj[q][i] for q in QUESTIONS}
+        a = {q: adj[q][i] for q in names}
+        differ = [t for r, t in RANK_QUESTIONS if (a[r] < alpha) != (a[t] < alpha)]
         out.append(
             replace(
                 c,
@@ -180,10 +224,12 @@ def adjust(components: Sequence[Component], alpha: float) -> list[Component]:
                     a["direction"] < alpha,
                     a["equivalence"] < alpha,
                     a["weakening"] < alpha,
+                    a["noninferiority"] < alpha,
                 ),
                 grid_verdict=decide(
                     c.grid.relative, a["grid_direction"] < alpha, a["grid_equivalence"] < alpha
                 ),
+                rank_disagrees=", ".join(differ),
             )
         )
     return out
@@ -254,9 +300,17 @@ def _ci(lo: float, hi: float, digits: int = 3) -> str:
     return f"[{_fmt(lo, digits)}, {_fmt(hi, digits)}]"
 
 
-def components_markdown(components: Sequence[Component], title: str) -> str:
+def rank_cell(c: Component) -> str:
+    """The rank test's column: agrees with the t tests, or which decisions it changes."""
+    if not any(r in c.adjusted for r, _ in RANK_QUESTIONS):
+        return "–"  # written before the rank test was part of the plan
+    return f"differs: {c.rank_disagrees}" if c.rank_disagrees else "agrees"
+
+
+def components_markdown(components: Sequence[Component], title: str, post_hoc: bool = False) -> str:
     """Every component: both sides' effects (absolute and relative, 95 % t intervals), the
-    relative difference, the verdicts and the seeds used."""
+    relative difference, the verdicts, the rank test beside the t tests and the seeds used.
+    ``post_hoc``: the verdicts were made after the data (labelled so on every row)."""
     head = [
         "finding",
         "component",
@@ -269,6 +323,7 @@ def components_markdown(components: Sequence[Component], title: str) -> str:
         "difference (relative)",
         "reference alone",
         "verdict",
+        "rank test",
     ]
     lines = [f"### {title}", "", "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for c in components:
@@ -284,7 +339,8 @@ def components_markdown(components: Sequence[Component], title: str) -> str:
             f"{_fmt(p.relative, 2)} {_ci(p.rel_low, p.rel_high, 2)}",
             f"{_fmt(c.difference, 2)} {_ci(c.diff_low, c.diff_high, 2)}",
             c.grid_verdict,
-            f"**{c.verdict}**",
+            f"**{c.verdict}**" + (" (post hoc)" if post_hoc else ""),
+            rank_cell(c),
         ]
         lines.append("| " + " | ".join(cells) + " |")
     left = [c for c in components if c.left_out]
@@ -305,7 +361,9 @@ def from_row(row: dict[str, str]) -> Component:
         keys = ("effect", "low", "high", "baseline", "relative", "rel_low", "rel_high")
         return Side(*(f(f"{name}_{k}") for k in keys))
 
-    adjusted = {q: f(f"p_{q}_holm") for q in QUESTIONS if f"p_{q}_holm" in row}
+    names = QUESTIONS + tuple(r for r, _ in RANK_QUESTIONS)
+    adjusted = {q: f(f"p_{q}_holm") for q in names if f"p_{q}_holm" in row}
+    raw = {f"p_{q}": adjusted.get(q, math.nan) for q in names}
     return Component(
         row["finding"],
         row["component"],
@@ -320,8 +378,9 @@ def from_row(row: dict[str, str]) -> Component:
         f("rel_difference"),
         f("rel_diff_low"),
         f("rel_diff_high"),
-        *(adjusted.get(q, math.nan) for q in QUESTIONS),
+        **raw,
         adjusted=adjusted,
         verdict=row["verdict"],
         grid_verdict=row["grid_verdict"],
+        rank_disagrees=row.get("rank_disagrees", ""),
     )

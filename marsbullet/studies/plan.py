@@ -4,6 +4,11 @@
 ``tests/report/test_plan.py`` parses those tables and checks them against this module, so the
 plan the docs declare is the plan the code runs. The plan was fixed (committed) before any
 verdict was re-computed under it; change it only with a note in the docs saying why.
+
+Version 2 (fixed before the 20-seed run of the full design): ``holds`` needs non-inferiority
+beside the direction (else ``holds in direction``), a Wilcoxon signed-rank test beside every
+paired t, F1/F2 in path length (cell sizes) on both bodies, and verdicts of folders made before
+it labelled post hoc.
 """
 
 from __future__ import annotations
@@ -11,12 +16,19 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Literal
 
+#: The plan's version; a folder whose ``summary.json`` records an older one (or none: made
+#: before versions were recorded) has its verdicts labelled post hoc (:func:`post_hoc`).
+VERSION = 2
 #: Family-wise error rate of each family of tests, and the two-sided level of every interval.
 ALPHA = 0.05
 LEVEL = 0.95
 #: Per component: a paired Student t on the per-seed effects (docs: why not a bootstrap or a
 #: sign-flip permutation test at n = 5).
 TEST = "paired t"
+#: Beside every paired t (direction, non-inferiority, the reference's direction): a rank test on
+#: the same per-seed values, reported and flagged where its decision differs (F4's per-seed
+#: effects are strongly skewed); the verdict stays the t test's.
+RANK_TEST = "wilcoxon signed-rank"
 #: Across every component of every finding of one report, per question (direction,
 #: equivalence, weakening): Holm's step-down.
 CORRECTION = "holm"
@@ -55,6 +67,9 @@ class FindingPlan:
     # only runs that finished the mission count (moves, steps and data of a run that stalled
     # cover only the start of the map)
     needs_completed: bool = True
+    # the metric a folder made before ``metric`` was recorded is judged by instead (named in
+    # every row that uses it); "" none
+    fallback: str = ""
 
 
 RADIOS = ("range only", "line of sight")
@@ -65,23 +80,25 @@ FINDINGS: tuple[FindingPlan, ...] = (
         "F1",
         "rendezvous needs fewer moves per cell at every robot count",
         "exploration",
-        "moves_per_cell",
+        "path_per_cell",
         "base - rendezvous",
         "base",
         "robots",
         "every",
         MARGIN,
+        fallback="moves_per_cell",
     ),
     FindingPlan(
         "F2",
         "moves per cell fall as robots are added",
         "exploration",
-        "moves_per_cell",
+        "path_per_cell",
         "fewest - most robots",
         "fewest robots",
         "strategy",
         "every",
         MARGIN,
+        fallback="moves_per_cell",
     ),
     FindingPlan(
         "F3",
@@ -193,6 +210,11 @@ FINDINGS: tuple[FindingPlan, ...] = (
 
 #: Anomaly findings are evaluated on each map: rows "F5 (flat)", "F5 (rugged)", ...
 ANOMALY_MAPS = ("flat", "rugged")
+
+
+def post_hoc(summary: dict) -> bool:
+    """Were a folder's runs made before this version of the plan (its ``summary.json``)?"""
+    return int(summary.get("plan_version", 1)) < VERSION
 
 
 def finding(key: str) -> FindingPlan:

@@ -283,7 +283,8 @@ def figure(comps: list[Component], path: Path, bodies=BODIES) -> None:
 
     labels = [arm_label(a) for a in arms(bodies)[1:]]
     fig, axes = plt.subplots(len(FINDINGS), 1, figsize=(11, 3.1 * len(FINDINGS)), sharex=True)
-    colours = {"holds": "tab:green", "weakens": "tab:olive", "vanishes": "tab:purple"}
+    colours = {"holds": "tab:green", "holds in direction": "tab:cyan", "weakens": "tab:olive"}
+    colours |= {"vanishes": "tab:purple"}
     colours |= {"reverses": "tab:red", "inconclusive": "tab:gray"}
     for ax, key in zip(axes, FINDINGS, strict=True):
         mine = [c for c in comps if c.finding.startswith(key + " ")]
@@ -334,14 +335,23 @@ def reproduce(
     scheduler: str | None = None,
     docs: str | Path | None = None,
     bodies: tuple[str, ...] = BODIES,
+    report_only: bool = False,
 ) -> list[str]:
     """Run (or resume) the study and write its tables and figure to ``out``; ``docs``: also
-    rewrite that page's block (:func:`docs_block`) with the results."""
+    rewrite that page's block (:func:`docs_block`) with the results; ``report_only``: run
+    nothing (a folder without stores: re-stated from its committed ``runs.csv``)."""
     from marsbullet.sweep import parse_sweep, run_sweep
 
     out.mkdir(parents=True, exist_ok=True)
     d = design(quick, out, bodies)
     store = out / "stores" / "radio"
+    if report_only and not store.exists():
+        files = restate(out, d)
+        if docs is not None:
+            from marsbullet.core.docblocks import write_block
+
+            write_block(docs, docs_block(quick, bodies), (out / "docs_block.md").read_text())
+        return files
     t0 = time.perf_counter()
     result = run_sweep(
         parse_sweep(sweep_text(d), "radio"),
@@ -359,6 +369,22 @@ def reproduce(
 
         write_block(docs, docs_block(quick, bodies), (out / "docs_block.md").read_text())
     return files
+
+
+def restate(out: Path, d: RadioDesign) -> list[str]:
+    """The analysis of a reference folder from its committed ``runs.csv`` (no stores): the
+    same outputs, the wall and CPU times of the pass that ran the runs kept from its summary."""
+    import csv
+
+    with (out / "runs.csv").open() as fh:
+        rows = []
+        for r in csv.DictReader(fh):
+            row = effects._from_csv(r)
+            row.update({k: r[k] for k in ("requests", "exchanges", "aborted_meetings", "wall_s")})
+            rows.append(row)
+    prev = json.loads((out / "summary.json").read_text())
+    timing = {k: prev[k] for k in ("runs_cpu_s", "runs_span_s") if k in prev}
+    return write_outputs(out, d, rows, prev.get("wall_s"), timing)
 
 
 def store_timing(store: Path) -> dict[str, float]:
@@ -385,6 +411,11 @@ def write_outputs(
     wall: float | None,
     timing: dict[str, float] | None = None,
 ):
+    try:  # the plan version the folder's runs were made under (1: before versions were kept)
+        version = int(json.loads((out / "summary.json").read_text()).get("plan_version", 1))
+    except (OSError, ValueError):
+        version = plan.VERSION
+    post_hoc = version < plan.VERSION
     comps, findings = analyse(d, rows)
     effects.write_runs(rows, out / "runs.csv", RUN_COLUMNS)
     report.write_csv([c.row() for c in comps], out / "verdicts.csv")
@@ -400,12 +431,16 @@ def write_outputs(
         **(timing or {}),
         "physics_run_wall_s_median": round(float(np.median(walls)), 1) if walls else None,
         "verdicts": {f["finding"]: f["verdict"] for f in findings},
+        "plan_version": version,
+        "post_hoc": post_hoc,
     }
     (out / "summary.json").write_text(json.dumps(summary, indent=1, sort_keys=True) + "\n")
     md = [
         f"# The radio study ({'quick' if d.quick else 'full'} design)\n",
         docs_text(d, rows, comps, findings, summary),
-        components_markdown(comps, "Every component: reference and arm, 95 % t intervals"),
+        components_markdown(
+            comps, "Every component: reference and arm, 95 % t intervals", post_hoc=post_hoc
+        ),
     ]
     (out / "radio.md").write_text("\n".join(md))
     (out / "docs_block.md").write_text(md[1])
@@ -445,7 +480,14 @@ def docs_text(
         head,
         _table(
             "**Verdicts** of each finding on each arm against the paper's setting on the grid "
-            "(grid, `paper` radio, the paper's meetings):",
+            "(grid, `paper` radio, the paper's meetings)"
+            + (
+                ", **post hoc**: these runs were made before the analysis plan's version "
+                f"{plan.VERSION} that decides them"
+                if summary.get("post_hoc")
+                else ""
+            )
+            + ":",
             verdict_grid(findings, d.bodies),
         ),
         _table(

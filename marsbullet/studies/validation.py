@@ -417,9 +417,22 @@ def analyse(d: Design, rows: list[dict[str, Any]]) -> tuple[list, list[dict], li
     return comps, finding_rows(comps, over), effects.completion(rows)
 
 
-def write_analysis(out: Path, d: Design, rows: list[dict[str, Any]]) -> tuple[list[str], str]:
+def plan_version(out: Path) -> int:
+    """The plan version the folder's runs were made under: its earlier summary's (1 when it
+    has none: made before versions were recorded), the current one for a new folder."""
+    try:
+        prev = json.loads((out / "summary.json").read_text())
+    except (OSError, ValueError):
+        return plan.VERSION
+    return int(prev.get("plan_version", 1))
+
+
+def write_analysis(
+    out: Path, d: Design, rows: list[dict[str, Any]], post_hoc: bool = False
+) -> tuple[list[str], str]:
     """The plan's outputs: runs.csv, verdicts.csv (per component), findings.csv,
-    completion.csv, effects.png and analysis.md; returns (files, the Markdown)."""
+    completion.csv, effects.png and analysis.md; returns (files, the Markdown). ``post_hoc``:
+    the runs were made before the plan (every verdict table says so)."""
     keep_old_rule(out)
     comps, findings, completion = analyse(d, rows)
     effects.write_runs(rows, out / "runs.csv")
@@ -429,8 +442,10 @@ def write_analysis(out: Path, d: Design, rows: list[dict[str, Any]]) -> tuple[li
     report.effects_figure(comps, out / "effects.png")
     md = "\n".join(
         [
-            report.findings_markdown(findings, old_verdicts(out)),
-            components_markdown(comps, "Every component: both sides, 95 % t intervals"),
+            report.findings_markdown(findings, old_verdicts(out), post_hoc=post_hoc),
+            components_markdown(
+                comps, "Every component: both sides, 95 % t intervals", post_hoc=post_hoc
+            ),
             report.completion_markdown(completion),
         ]
     )
@@ -446,7 +461,8 @@ def restate(out: Path, d: Design) -> list[str]:
     out.mkdir(parents=True, exist_ok=True)
     d = effects.design_of(d, out)
     rows = effects.rows_from_outputs(d, out)
-    files, _ = write_analysis(out, d, rows)
+    version = plan_version(out)
+    files, _ = write_analysis(out, d, rows, post_hoc=version < plan.VERSION)
     if (out / "verdicts.md").is_file():  # the older report: its verdict tables named as such
         text = (out / "verdicts.md").read_text()
         mark = " (the rule until issue 21, percentile bootstrap; the plan's verdicts: analysis.md)"
@@ -467,6 +483,8 @@ def restate(out: Path, d: Design) -> list[str]:
         for s in ("exploration", "anomaly", "terrain")
     }
     summary["restated_from_outputs"] = True
+    summary["plan_version"] = version
+    summary["post_hoc"] = version < plan.VERSION
     summary["verdicts"] = {f["finding"]: f["verdict"] for f in analyse(d, rows)[1]}
     old = old_verdicts(out)
     if old:
@@ -495,11 +513,12 @@ def reproduce(
         return restate(out, d)
     if report_only:  # the runs as they were designed (a folder's summary says how)
         d = effects.design_of(d, out)
+    version = plan_version(out)  # before this pass writes its summary
     t0 = time.perf_counter()
     recs = run_sweeps(d, out, workers, backend, scheduler, run=not report_only)
     wall = time.perf_counter() - t0
     rows = effects.design_rows(d, out)
-    files, analysis_md = write_analysis(out, d, rows)
+    files, analysis_md = write_analysis(out, d, rows, post_hoc=version < plan.VERSION)
 
     t_rows = terrain_rows(recs["terrain"])
     report.write_csv(t_rows, out / "terrain_comm.csv")
@@ -565,6 +584,8 @@ def reproduce(
             "max": round(float(np.max(physics_wall)), 2) if physics_wall else None,
         },
         "verdicts": {f["finding"]: f["verdict"] for f in analyse(d, rows)[1]},
+        "plan_version": version,
+        "post_hoc": version < plan.VERSION,
         "runs": {
             s: dict(Counter(r["status"] for r in rows if r["sweep"] == s))
             for s in ("exploration", "anomaly", "terrain")

@@ -47,6 +47,7 @@ RUN_COLUMNS = (
     "completed",
     "steps",
     "moves_per_cell",
+    "path_per_cell",
     "mean_unique",
     "peak_unique",
     "error_mean",
@@ -111,6 +112,9 @@ def run_row(
             completed=bool(record["completed"]),
             steps=int(record["steps"]),
             moves_per_cell=float(record["movement_per_cell"]),
+            # path length in cell sizes per cell seen (diagonal sqrt 2 on the grid, distance /
+            # cell size on physics); records made before it was recorded have none
+            path_per_cell=_nan(record.get("path_per_cell")),
             mean_unique=float(np.mean(unique)) if unique else math.nan,
             peak_unique=float(np.max(peaks)) if peaks else math.nan,
             requests=record.get("requests", ""),
@@ -169,6 +173,7 @@ def _from_csv(row: dict[str, str]) -> dict[str, Any]:
     out["completed"] = {"True": True, "False": False}.get(row["completed"], "")
     for k in ("steps", "moves_per_cell", "mean_unique", "peak_unique", "error_mean"):
         out[k] = _nan(row[k])
+    out["path_per_cell"] = _nan(row.get("path_per_cell"))  # not in older runs.csv
     out["error_early"] = _nan(row["error_early"])
     return out
 
@@ -334,15 +339,18 @@ def _spans(seeds: Iterable[int]) -> str:
     return ", ".join(out)
 
 
-def _value(idx: dict[tuple, dict], f: plan.FindingPlan, arm: Arm, seed: int) -> tuple[float, str]:
-    """(value, "") or (nan, why it is left out)."""
+def _value(
+    idx: dict[tuple, dict], f: plan.FindingPlan, arm: Arm, seed: int, metric: str = ""
+) -> tuple[float, str]:
+    """(value, "") or (nan, why it is left out); ``metric``: in place of ``f.metric``."""
+    metric = metric or f.metric
     row = idx.get((f.sweep, *arm, seed))
     if row is None or row["status"] != OK:
         return math.nan, NOT_RUN if row is None else str(row["status"])
     if f.needs_completed and row["completed"] is not True:
         return math.nan, str(row["termination"] or "did not complete")
-    v = _nan(row[f.metric])
-    return (v, "") if math.isfinite(v) else (math.nan, f"no {f.metric} in the outputs")
+    v = _nan(row.get(metric))
+    return (v, "") if math.isfinite(v) else (math.nan, f"no {metric} in the outputs")
 
 
 def components(d: Any, rows: list[dict[str, Any]]) -> list[Component]:
@@ -368,6 +376,13 @@ def paired_component(
     why (``idx``: run rows by :func:`_key`, the sweep ``f.sweep``)."""
     arms = sorted({a for terms, base in sides for a in [base, *(x for _, x in terms)]})
     values = {a: {s: _value(idx, f, a, s) for s in design_seeds} for a in arms}
+    note = ""
+    missing = f"no {f.metric} in the outputs"
+    if f.fallback and any(w == missing for a in arms for _, w in values[a].values()):
+        # a folder made before the metric was recorded: the whole component by the fallback
+        # (one metric on both sides and every seed), said in the row
+        values = {a: {s: _value(idx, f, a, s, f.fallback) for s in design_seeds} for a in arms}
+        note = f"{f.fallback} in place of {f.metric} (not in these outputs)"
     used = [s for s in design_seeds if all(not values[a][s][1] for a in arms)]
     per_seed: dict[str, list[int]] = defaultdict(list)  # every run of a seed: one why
     per_run: dict[tuple[str, str], list[int]] = defaultdict(list)
@@ -378,7 +393,8 @@ def paired_component(
         else:
             for a, w in why:
                 per_run[(_label(f.sweep, a), w)].append(s)
-    left = [f"seeds {_spans(v)}: {w}" for w, v in per_seed.items()]
+    left = [note] if note else []
+    left += [f"seeds {_spans(v)}: {w}" for w, v in per_seed.items()]
     left += [f"{lab} {w} (seeds {_spans(v)})" for (lab, w), v in per_run.items()]
 
     def side(terms: Terms, base: Arm) -> tuple[list[float], list[float]]:

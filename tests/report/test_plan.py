@@ -37,6 +37,8 @@ def test_the_constants_are_the_plans():
     assert float(rows["interval level"]) == plan.LEVEL
     assert float(rows["family-wise error rate"]) == plan.ALPHA
     assert rows["test per component"] == plan.TEST
+    assert rows["rank test beside every t"] == plan.RANK_TEST
+    assert int(rows["plan version"]) == plan.VERSION
     assert rows["correction"] == plan.CORRECTION
     seeds = dict(part.split() for part in rows["seeds, full design"].split(", "))
     assert {k: int(v) for k, v in seeds.items()} == plan.SEEDS
@@ -64,3 +66,11 @@ def test_every_finding_is_the_plans():
         assert cells["over components"] == f.over, f.key
         assert float(cells["margin δ"]) == f.margin, f.key
         assert tuple(cells["sides"].split(" / ")) == f.sides, f.key
+
+
+def test_f1_and_f2_are_path_length_in_cells_on_both_bodies():
+    for key in ("F1", "F2"):
+        f = plan.finding(key)
+        assert f.metric == "path_per_cell" and f.fallback == "moves_per_cell"
+    assert plan.post_hoc({}) and plan.post_hoc({"plan_version": 1})
+    assert not plan.post_hoc({"plan_version": plan.VERSION})

@@ -180,7 +180,8 @@ def _exploration_rows(seeds=5, stalled=(), data=None):
                     rows.append(
                         _row(
                             "exploration", s, body=body, strategy=strategy, robots=n,
-                            moves_per_cell=base, steps=1000 * base, mean_unique=unique,
+                            moves_per_cell=base, path_per_cell=1.1 * base, steps=1000 * base,
+                            mean_unique=unique,
                             completed=not stall, termination="stalled" if stall else "completed",
                         )
                     )  # fmt: skip
@@ -222,6 +223,22 @@ def test_a_stalled_run_leaves_its_seed_out_on_both_sides_and_says_so(tmp_path):
         lone["p_low"] == pytest.approx(0.0527, abs=1e-3)
         and lone["ends"] == "2 completed, 3 stalled"
     )
+
+
+def test_f1_uses_path_length_and_names_the_fallback_of_older_outputs(tmp_path):
+    from marsbullet.studies.validation_effects import components
+
+    d = _design(tmp_path)
+    rows = _exploration_rows()
+    for r in rows:  # the grid's path is 10 % longer than its moves here, physics' is not
+        r["path_per_cell"] = r["moves_per_cell"] * (1.1 if r["body"] == "grid" else 1.0)
+    f1 = {c.component: c for c in components(d, rows) if c.finding == "F1"}["robots=3"]
+    assert not f1.left_out
+    assert f1.grid.baseline == pytest.approx(1.1 * 0.9, rel=0.02)  # path, not moves
+    older = [{**r, "path_per_cell": math.nan} for r in rows]  # a folder without the column
+    f1 = {c.component: c for c in components(d, older) if c.finding == "F1"}["robots=3"]
+    assert f1.left_out == "moves_per_cell in place of path_per_cell (not in these outputs)"
+    assert f1.grid.baseline == pytest.approx(0.9, rel=0.02)
 
 
 def test_f4_components_of_opposite_sign_are_not_averaged(tmp_path):

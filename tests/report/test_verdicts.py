@@ -126,3 +126,104 @@ def test_a_component_survives_its_csv_row_and_the_table_names_left_out_runs():
     assert back.verdict == c.verdict and back.n == 3 and back.left_out == c.left_out
     md = components_markdown([back], "T")
     assert "3 (12 of 20 runs)" in md and "stalled (seeds 2-3)" in md
+
+
+# ---------------------------------------------------------------- the plan at its margins
+def _exact(mean: float, sd: float, n: int, seed: int = 0) -> np.ndarray:
+    """n values with exactly this mean and sample standard deviation."""
+    z = np.random.default_rng(seed).standard_normal(n)
+    return mean + sd * (z - z.mean()) / z.std(ddof=1)
+
+
+def _paired(difference: float, se: float, n: int = 10, grid_rel: float = 0.5):
+    """A component whose relative difference r_physics - r_grid has exactly this mean and
+    standard error (baselines 1), the grid's effect strong and clear of the margin."""
+    rg = _exact(grid_rel, 0.01, n, seed=1)
+    rp = rg + _exact(difference, se * math.sqrt(n), n, seed=2)
+    b = np.ones(n)
+    return component("F", "robots=3", (rg, b), (rp, b), margin=MARGIN, level=LEVEL)
+
+
+@pytest.mark.parametrize(
+    ("ses_from_margin", "verdict"),
+    [
+        (+1.0, "holds in direction"),  # within 1 SE above -margin: size not shown
+        (-1.0, "holds in direction"),  # 1 SE below -margin: weakening not shown either
+        (+4.0, "holds"),  # non-inferiority shown
+        (-4.0, "weakens"),  # weakening shown
+    ],
+)
+def test_holds_needs_non_inferiority_at_the_margin(ses_from_margin, verdict):
+    se = 0.02
+    c = _paired(-MARGIN + ses_from_margin * se, se)
+    assert c.difference == pytest.approx(-MARGIN + ses_from_margin * se)
+    (c,) = adjust([c], ALPHA)
+    assert c.adjusted["direction"] < ALPHA  # the direction is never in doubt here
+    assert c.verdict == verdict
+
+
+def test_direction_p_just_under_and_over_alpha_after_holm():
+    # two components each time: Holm doubles the smaller raw p
+    n, df = 10, 9
+    from scipy import stats
+
+    def at_raw_p(p: float, name: str):
+        t = stats.t.isf(p / 2, df)
+        r = _exact(0.5, 0.5 * math.sqrt(n) / t, n, seed=3)  # mean / SE = t exactly
+        b = np.ones(n)
+        return component("F", name, (r, b), (r, b), margin=MARGIN, level=LEVEL)
+
+    null = component(
+        "F", "null", (np.ones(n), np.ones(n)), (_exact(0.0, 1.0, n), np.ones(n)),
+        margin=MARGIN, level=LEVEL,
+    )  # fmt: skip
+    under, _ = adjust([at_raw_p(0.024, "under"), null], ALPHA)
+    over, _ = adjust([at_raw_p(0.026, "over"), null], ALPHA)
+    assert under.p_direction == pytest.approx(0.024) and over.p_direction == pytest.approx(0.026)
+    assert under.adjusted["direction"] == pytest.approx(0.048)
+    assert over.adjusted["direction"] == pytest.approx(0.052)
+    assert under.verdict == "holds"  # identical sides: non-inferior
+    assert over.verdict == "inconclusive"  # raw 0.026 < 0.05 would have held without Holm
+
+
+def test_equivalence_and_direction_both_significant_reads_vanishes():
+    n = 20
+    rg, rp, b = _exact(0.3, 0.01, n, 1), _exact(0.04, 0.01, n, 2), np.ones(n)
+    (c,) = adjust([component("F", "c", (rg, b), (rp, b), margin=MARGIN, level=LEVEL)], ALPHA)
+    assert c.adjusted["direction"] < ALPHA and c.adjusted["equivalence"] < ALPHA
+    assert c.adjusted["weakening"] < ALPHA  # and weaker than the grid by more than the margin
+    assert c.verdict == "vanishes"  # equivalence is asked first
+
+
+def test_decide_order_of_the_second_version():
+    assert decide(0.3, True, False, False, True) == "holds"
+    assert decide(0.3, True, False, False, False) == "holds in direction"
+    assert decide(0.3, True, False, True, False) == "weakens"
+    assert decide(0.05, True, True, False, True) == "vanishes"
+    assert decide(-0.3, True, False, False, True) == "reverses"
+
+
+def test_the_rank_test_is_reported_and_flagged_where_it_differs():
+    # F4-like skew: 19 seeds a little in the paper's direction, one far against it
+    n = 20
+    rp = np.r_[np.full(n - 1, 0.1) + _exact(0.0, 0.01, n - 1), -8.4]
+    b = np.ones(n)
+    c = component("F4", "robots=2", (rp, b), (rp, b), margin=MARGIN, level=LEVEL)
+    (c,) = adjust([c], ALPHA)
+    assert c.adjusted["direction"] > ALPHA  # the t test sees no direction (one seed drags)
+    assert c.adjusted["rank_direction"] < ALPHA  # the signed-rank test does
+    assert c.rank_disagrees == "direction, grid_direction"
+    assert c.verdict == "inconclusive"  # the verdict stays the t test's
+    md = components_markdown([c], "T")
+    assert "differs: direction, grid_direction" in md
+    row = {k: "" if isinstance(v, float) and math.isnan(v) else str(v) for k, v in c.row().items()}
+    assert from_row(row).rank_disagrees == c.rank_disagrees
+    (agree,) = adjust([_comp(0.3, 0.3, n=20)], ALPHA)
+    assert agree.rank_disagrees == "" and "| agrees |" in components_markdown([agree], "T")
+
+
+def test_post_hoc_verdicts_are_labelled_on_every_row():
+    comps = adjust([_comp(0.3, 0.3), _comp(0.3, 0.3, name="robots=4", seed=5)], ALPHA)
+    md = components_markdown(comps, "T", post_hoc=True)
+    assert md.count("(post hoc)") == 2
+    assert "(post hoc)" not in components_markdown(comps, "T")
