@@ -153,8 +153,10 @@ def handle(args: argparse.Namespace) -> int:
         raise InputError("--backend", f"expected local or dask, got {args.backend!r}")
     if args.scheduler and args.study != "validation":
         raise InputError("--scheduler", "only the validation study takes a scheduler address")
-    if args.report_only and args.study != "validation":
-        raise InputError("--report-only", "only the validation study has a report-only mode")
+    if args.report_only and args.study not in ("validation", "radio"):
+        raise InputError(
+            "--report-only", "only the validation and radio studies have a report-only mode"
+        )
     bodies = ("grid", "physics")
     if args.body is not None:
         if args.study != "radio":
@@ -206,7 +208,15 @@ def handle(args: argparse.Namespace) -> int:
     if args.study == "radio":
         from marsbullet.studies.radio import reproduce as radio
 
-        files = radio(out, args.quick, args.workers, args.backend, docs=docs, bodies=bodies)
+        files = radio(
+            out,
+            args.quick,
+            args.workers,
+            args.backend,
+            docs=docs,
+            bodies=bodies,
+            report_only=args.report_only,
+        )
         sys.stdout.write((out / "radio.md").read_text())
         sys.stdout.write(f"\nwrote {out}/: {', '.join(files)}\n")
         return 0
