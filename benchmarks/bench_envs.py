@@ -1,4 +1,4 @@
-"""Learning-environment step overhead (issue 22). Not a test: run by hand and report.
+"""Learning-environment step overhead. Not a test: run by hand and report.
 
     python benchmarks/bench_envs.py [--repeats 5] [--robots 5] [--strategy rendezvous]
 

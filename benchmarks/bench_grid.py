@@ -1,4 +1,4 @@
-"""Grid-body benchmarks (issue 2). Not a test: run by hand and report the figures.
+"""Grid-body benchmarks. Not a test: run by hand and report the figures.
 
     python benchmarks/bench_grid.py            # single run, scaling, and the full paper sweep
     python benchmarks/bench_grid.py --no-sweep # skip the ~3-5 minute sweep

@@ -1,4 +1,4 @@
-"""Link-model benchmarks (issue 20). Not a test: run by hand and report the figures.
+"""Link-model benchmarks. Not a test: run by hand and report the figures.
 
     python benchmarks/bench_link.py [--repeats 7] [--seeds 5]
 

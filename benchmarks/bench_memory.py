@@ -1,4 +1,4 @@
-"""Peak RSS of a full-scale physics exploration run, in fresh processes (issue 18). Not a test.
+"""Peak RSS of a full-scale physics exploration run, in fresh processes. Not a test.
 
     python benchmarks/bench_memory.py                  # 3 runs, median peak RSS  [target <= 300 MB]
     python benchmarks/bench_memory.py --kernels numba  # the same with the compiled planner kernels

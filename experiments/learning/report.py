@@ -1,9 +1,11 @@
 """The learning example's table and figure, from output/results.csv and output/policy.json.
 
-    python experiments/learning/report.py
+    python experiments/learning/report.py [--docs docs/learning.md]
 
-Writes output/table.md (included in docs/learning.md) and output/figure.png. Intervals are
-95 % t-intervals over seeds; differences are paired by seed (same map, same body).
+Writes output/table.md and output/figure.png; ``--docs`` writes the table into the page's
+generated block (a test checks the committed page against the committed CSV). "±" is the
+half-width of a 95 % t-interval over seeds; differences are paired by seed (same map, same
+body), and their p-values (paired t) are Holm-adjusted over the nine comparisons per metric.
 """
 
 from __future__ import annotations
@@ -38,7 +40,27 @@ def ci(values: list[float]) -> tuple[float, float]:
     return float(v.mean()), float(stats.t.ppf(0.975, v.size - 1) * v.std(ddof=1) / np.sqrt(v.size))
 
 
-def main() -> None:
+DOCS_WHO = "python experiments/learning/report.py --docs"
+
+
+def _p(diffs: list[float]) -> float:
+    """Two-sided paired t p of mean difference 0 (1 below 2 seeds or with no spread)."""
+    d = np.asarray(diffs, float)
+    if d.size < 2 or d.std(ddof=1) == 0:
+        return 1.0
+    return float(stats.ttest_1samp(d, 0.0).pvalue)
+
+
+def _holm(p: list[float]) -> list[float]:
+    order = np.argsort(p, kind="stable")
+    out, running = [0.0] * len(p), 0.0
+    for rank, i in enumerate(order):
+        running = max(running, min(1.0, (len(p) - rank) * p[i]))
+        out[i] = running
+    return out
+
+
+def _runs() -> tuple[dict[tuple[str, str], dict[int, dict]], list[str], dict]:
     rows = list(csv.DictReader((settings.OUT / "results.csv").open()))
     # "body" below is a (task, body) group: "20x20 grid", "12x12 grid", "12x12 physics"
     runs: dict[tuple[str, str], dict[int, dict]] = {}
@@ -47,7 +69,15 @@ def main() -> None:
     policy = json.loads((settings.OUT / "policy.json").read_text())
     groups = ("20x20 grid", "12x12 grid", "12x12 physics")
     bodies = [b for b in groups if any(k[0] == b for k in runs)]
+    return runs, bodies, policy
+
+
+def table() -> str:
+    """The page's tables, from output/results.csv and output/policy.json."""
+    runs, bodies, policy = _runs()
     lines = [
+        "Per arm, mean ± 95 % half-width over seeds (exchanges: mean):",
+        "",
         "| maps, body | arm | runs | completed | moves per cell seen | data at risk | exchanges |",
         "|---|---|---|---|---|---|---|",
     ]
@@ -70,30 +100,40 @@ def main() -> None:
             cells.append(f" {m:.1f} |")
             lines.append("".join(cells))
     lines.append("")
-    lines.append("Paired differences (same seed and body), mean ± 95 % interval:")
+    lines.append(
+        "Paired differences (same seed and body), mean ± 95 % half-width; p: paired t, "
+        "Holm-adjusted over the nine comparisons (per metric):"
+    )
     lines.append("")
-    lines.append("| maps, body | comparison | moves per cell seen | data at risk | seeds |")
-    lines.append("|---|---|---|---|---|")
+    lines.append(
+        "| maps, body | comparison | moves per cell seen | p (Holm) | data at risk | p (Holm) "
+        "| seeds |"
+    )
+    lines.append("|---|---|---|---|---|---|---|")
+    cells_of, ps = [], {key: [] for key, _ in METRICS}
     for body in bodies:
         for a, b in (("trained", "random"), ("trained", "rendezvous"), ("trained", "base station")):
             ra, rb = runs.get((body, a), {}), runs.get((body, b), {})
             seeds = sorted(set(ra) & set(rb))
             if not seeds:
                 continue
-            cells = [f"| {body} | {a} − {b} |"]
+            means = []
             for key, _ in METRICS:
-                m, h = ci([float(ra[s][key]) - float(rb[s][key]) for s in seeds])
-                cells.append(
-                    f" {m:+.3f} ± {h:.3f} |"
-                    if key == "movement_per_cell"
-                    else f" {m:+.1f} ± {h:.1f} |"
-                )
-            cells.append(f" {len(seeds)} |")
-            lines.append("".join(cells))
+                d = [float(ra[s][key]) - float(rb[s][key]) for s in seeds]
+                means.append(ci(d))
+                ps[key].append(_p(d))
+            cells_of.append((body, a, b, means, len(seeds)))
+    adjusted = {key: _holm(v) for key, v in ps.items()}
+    for i, (body, a, b, means, n) in enumerate(cells_of):
+        (mm, mh), (dm, dh) = means
+        lines.append(
+            f"| {body} | {a} − {b} | {mm:+.3f} ± {mh:.3f} | {adjusted['movement_per_cell'][i]:.3g} "
+            f"| {dm:+.1f} ± {dh:.1f} | {adjusted['data_at_risk'][i]:.3g} | {n} |"
+        )
     if "12x12 physics" in bodies:
         lines.append("")
         lines.append(
-            "12x12 maps, physics vs grid, same seeds (physics − grid), mean ± 95 % interval:"
+            "12x12 maps, physics vs grid, same seeds (physics − grid), mean ± 95 % half-width:"
         )
         lines.append("")
         lines.append("| arm | moves per cell seen | data at risk | seeds |")
@@ -121,9 +161,23 @@ def main() -> None:
         f"{policy['start_return']:.1f} (start: the nearest-frontier brain) → "
         f"{policy['train_return']:.1f}."
     )
-    (settings.OUT / "table.md").write_text("\n".join(lines) + "\n")
-    print("\n".join(lines))
+    return "\n".join(lines) + "\n"
 
+
+def main(argv: list[str] | None = None) -> None:
+    import argparse
+
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--docs", default=None, help="page with the table's generated block")
+    args = ap.parse_args(argv)
+    text = table()
+    (settings.OUT / "table.md").write_text(text)
+    print(text, end="")
+    if args.docs:
+        from marsbullet.core.docblocks import write_block
+
+        write_block(args.docs, DOCS_WHO, text)
+    runs, bodies, _ = _runs()
     fig, axes = plt.subplots(1, 2, figsize=(10, 4))
     width = 0.8 / max(1, len(bodies))
     for ax, (key, label) in zip(axes, METRICS, strict=True):

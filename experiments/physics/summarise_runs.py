@@ -5,7 +5,7 @@
 For each run (finished or failed): its parameters (size, robots, strategy, line of sight,
 seed), status, termination, stall reason, rovers tipped / fallen through the terrain /
 stranded, every lost rover as cause@cell(hazard, manoeuvre), simulated time and CPU seconds.
-Prints the totals. The committed summaries of issue 19's checks were written with it.
+Prints the totals. The committed summaries of the rover checks were written with it.
 """
 
 from __future__ import annotations

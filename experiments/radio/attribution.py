@@ -9,7 +9,7 @@ F4's effect per robot count, relative to the base-station runs' own mean: (base 
   ``experiments/radio/reference_grid/means.csv`` (``reproduce radio --body grid``);
 * physics body, 5 seeds, range-only radios / PyBullet's ray on both links / the ray on the
   data link only: ``experiments/validation/reference/terrain_comm.csv`` (the validation study's
-  terrain rows, 3 and 5 rovers; made before issue 19's rover changes).
+  terrain rows, 3 and 5 rovers; made before the rover redesign).
 
 Ratios of means, not the studies' paired per-seed verdicts (the validation reference's runs
 table has no per-seed unique data): a side-by-side of the two bodies under the same kinds of

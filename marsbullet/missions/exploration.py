@@ -67,7 +67,7 @@ REPORT_METRICS = (
 # The brain's kernel backend per body: the one place it is chosen. Both give identical records.
 # The grid body needs the compiled kernels' speed (tens of thousands of ticks a second); a
 # physics run plans a few thousand times in minutes of stepSimulation, so it takes the numpy
-# ones and never loads numba's LLVM (~110 MB of RSS; docs/physics.md, issue 18).
+# ones and never loads numba's LLVM (~110 MB of RSS; docs/physics.md).
 KERNELS: dict[str, Backend] = {"grid": "numba", "physics": "numpy"}
 
 

@@ -442,7 +442,7 @@ def runs_markdown(folder: Path) -> str:
             else "not recorded (the folder was written with --report-only)"
         ),
     ]
-    if pairs and "crossings_per_move" in pairs[0]:  # issue 19's rovers: moves = distance
+    if pairs and "crossings_per_move" in pairs[0]:  # the redesigned rovers: moves = distance
         lines.append(
             f"* cell-boundary crossings per move (2 m driven): "
             f"{_span([p['crossings_per_move'] for p in pairs])}; keep-out cells per physics "

@@ -1,4 +1,4 @@
-"""The radio study (issue 20, item 4): which part of F4's reversal on the physics body is the
+"""The radio study: which part of F4's reversal on the physics body is the
 radio and which the rovers, and do meeting points chosen for the link give the paper's finding
 back? (``marsbullet reproduce radio [--quick] [--out DIR]``)
 

@@ -388,7 +388,7 @@ def keep_old_rule(out: Path) -> None:
 
 
 def old_verdicts(out: Path) -> dict[str, str]:
-    """finding -> verdict by the rule until issue 21 (empty when none were kept)."""
+    """finding -> verdict by the first (bootstrap) rule (empty when none were kept)."""
     import csv
 
     found = {}
@@ -465,7 +465,7 @@ def restate(out: Path, d: Design) -> list[str]:
     files, _ = write_analysis(out, d, rows, post_hoc=version < plan.VERSION)
     if (out / "verdicts.md").is_file():  # the older report: its verdict tables named as such
         text = (out / "verdicts.md").read_text()
-        mark = " (the rule until issue 21, percentile bootstrap; the plan's verdicts: analysis.md)"
+        mark = " (the first rule, percentile bootstrap; the plan's verdicts: analysis.md)"
         for title in (
             "### Paper findings: grid vs physics",
             "### Terrain and communication, physics body: radios needing line of sight (physics_*) "

@@ -271,7 +271,7 @@ class Heightfield:
 def interp_linear(data: np.ndarray, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
     """``scipy.ndimage.map_coordinates(data, [rows, cols], order=1, mode="nearest")``, bit for bit.
 
-    Numpy only: scipy.ndimage costs a physics process ~26 MB of RSS in imports (issue 18).
+    Numpy only: scipy.ndimage costs a physics process ~26 MB of RSS in imports (docs/physics.md).
     Scipy's arithmetic: per axis the weights ``w0 = 1 - frac`` and ``w1 = 1 - w0`` of the
     unclamped coordinate, the two sample indices clamped to the grid ("nearest"), and the four
     terms ``(value * w_row) * w_col`` summed in scipy's order from 0.0 — so an edge value comes

@@ -441,7 +441,7 @@ class TraversabilityMap:
         """[m] from the map's edge, the band no footprint centre may enter: the heightfield's
         outermost vertices sit half a spacing inside the map, so a footprint disc centred
         closer than that plus its radius hangs over the end of the ground (a rover shifted
-        there to pass another one dropped off the map's edge and tipped, issue 19)."""
+        there to pass another one dropped off the map's edge and tipped in the stall check)."""
         return 0.5 * self.spacing + self.limits.footprint_radius
 
     @cached_property

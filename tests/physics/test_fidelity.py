@@ -138,5 +138,5 @@ def test_the_closed_form_guards_hold_on_the_default_physics():
     assert abs(straight_drive(ADAPTIVE)) < 2.0  # percent of v*T, kinematic on flat ground
     assert abs(straight_drive(PhysicsConfig())) < 2.0  # and simulated in full
     assert abs(turn_on_the_spot(ADAPTIVE)) < 2.0  # degrees; a manual turn is always simulated
-    # 10 solver iterations (the default before issue 18) turn 5 % short of the command
+    # 10 solver iterations (the old default) turn 5 % short of the command
     assert turn_on_the_spot(PhysicsConfig(solver_iterations=10)) < -3.0

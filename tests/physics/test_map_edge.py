@@ -1,5 +1,5 @@
 """The terrain's apron: ground beyond the map's edge, so a rover pushed over it does not fall
-off the end of the heightfield (issue 19: five rovers of the stall check did, and tipped)."""
+off the end of the heightfield (five rovers of the stall check did, and tipped)."""
 
 from __future__ import annotations
 

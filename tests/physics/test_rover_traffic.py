@@ -186,7 +186,7 @@ def test_a_rover_whose_plan_runs_out_parks_at_the_last_cell_centre():
 
 
 def test_a_rover_passing_one_parked_on_the_map_edge_keeps_both_on_the_map():
-    # Issue 19: rovers parked on a west-edge cell tipped over the map's edge when another rover
+    # Rovers parked on a west-edge cell tipped over the map's edge when another rover
     # passed them. The side away from the parked rover is over the map's rim here (the ground
     # ends half a vertex spacing inside the map): the passer goes round the parked rover's
     # other side, and neither leaves the ground.
@@ -238,7 +238,7 @@ def test_a_rover_passing_one_parked_on_the_map_edge_keeps_both_on_the_map():
 
 
 def test_a_re_drive_goes_round_the_spot_where_the_terrain_stopped_the_rover():
-    # issue 19: the lone base-station rover re-drove the line that had just failed, from the
+    # the lone base-station rover re-drove the line that had just failed, from the
     # end of its recovery, and stuck at the same spot until it gave up (cell (92, 12))
     from marsbullet.bodies.physics.exploration import DETOUR_OFFSET
 

@@ -1,5 +1,5 @@
 """``meeting = link``: rendezvous partners stop on a pair of cells where the data link is
-predicted up (issue 20, item 3; docs/radio.md "Meeting points")."""
+predicted up (docs/radio.md "Meeting points")."""
 
 from __future__ import annotations
 

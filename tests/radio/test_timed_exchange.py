@@ -1,4 +1,4 @@
-"""Timed exchanges (issue 20, item 2): data moves at the link's rate, a dropped link moves a
+"""Timed exchanges (docs/radio.md): data moves at the link's rate, a dropped link moves a
 part, and the part counts unit for unit in the ledger and in unique data at risk."""
 
 from __future__ import annotations

@@ -157,7 +157,7 @@ def test_keep_out_at_agrees_with_the_cell_map_at_every_cell_centre():
 
 def test_a_footprint_over_the_maps_rim_is_keep_out():
     # the heightfield's outermost vertices sit D / 2 inside the map: a footprint centred less
-    # than D / 2 + its radius from the edge hangs over the end of the ground (issue 19: a rover
+    # than D / 2 + its radius from the edge hangs over the end of the ground (a rover
     # side-shifted there to pass another one dropped off the map)
     frame, xx, _ = grid(3, 2)  # 6 x 4 m, flat
     m = TraversabilityMap.from_heights(np.zeros(xx.shape), frame, D, LIMITS, crossing=CROSSING)
@@ -373,7 +373,7 @@ def test_squeezed_cells_are_keep_out_on_the_canonical_map_and_the_rule_can_be_tu
     m = TraversabilityMap.from_terrain(terrain, hf, rover(), CROSSING)
     assert m.squeezed.any() and (m.keep_out[m.squeezed]).all()
     assert not m.squeezed[terrain.hazard >= 5].any()  # level 5 is keep-out by rule anyway
-    # the level-4 corridor between level-5 blocks where issue 19's rovers stranded
+    # the level-4 corridor between level-5 blocks where the redesigned rovers stranded
     assert m.squeezed[31, 9] and not m.keep_out[31, 10]
     built = build_heightfield(terrain, hf)
     off = TraversabilityMap.from_heights(

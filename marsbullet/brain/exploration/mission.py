@@ -93,7 +93,7 @@ class ExplorationConfig:
     # never drive onto one cell (a body where robots fill a cell: physics). The grid keeps the
     # paper's single meeting cell.
     meeting_pair: bool = False
-    # Meeting points (issue 20, docs/radio.md "Meeting points"): "paper" - the partners drive
+    # Meeting points (docs/radio.md "Meeting points"): "paper" - the partners drive
     # to one cell (the partner picks, of the requester's offers, the one both reach soonest);
     # "link" - each partner to its own cell of a pair at most ``meeting_range`` cells apart
     # where the planned data link is predicted up (the brain's ``meeting_link``), the pair
@@ -103,7 +103,7 @@ class ExplorationConfig:
     # "policy": an exploring robot with no plan waits for an order (:meth:`ExplorationBrain.order`)
     # instead of planning a trip itself.
     goals: Goals = "brain"
-    # Timed exchanges (a link with a throughput, issue 20): an exchange moves data at the short
+    # Timed exchanges (a link with a throughput, docs/radio.md): an exchange moves data at the short
     # link's rate (``LinkOracle.short_rate``, bytes/s) and lasts until everything has moved or
     # the link drops; ``tick_seconds`` is a tick's duration and ``unit_bytes`` the size of a
     # data unit. False: the paper's instantaneous exchange.

@@ -3,7 +3,7 @@
 Loading numba's LLVM costs a process ~110 MB of RSS. The grid body runs tens of thousands of
 ticks a second and needs the compiled kernels; a physics run plans a few thousand times in
 minutes of ``stepSimulation``, so a millisecond per plan is nothing there and the memory is
-worth more (issue 18). Every function here returns exactly what its compiled twin returns —
+worth more (docs/physics.md). Every function here returns exactly what its compiled twin returns —
 the same hits in the same order, the same parents, the same tie-breaks —
 so a run record does not depend on the backend (tests/brain/test_kernels.py checks it on
 random maps).
