@@ -1,6 +1,6 @@
 """F4 on both bodies at full scale, side by side, from two committed references.
 
-    python experiments/radio/attribution.py [--docs docs/radio.md]
+    python experiments/radio/attribution.py [--docs docs/studies/radio.md]
 
 F4's effect per robot count, relative to the base-station runs' own mean: (base - rendezvous)
 / base of the mean unique data at risk, from configuration means (> 0: the paper's direction):

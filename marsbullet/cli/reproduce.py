@@ -84,8 +84,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--docs",
         default=None,
-        help="validation: also rewrite the blocks of this page (docs/validation.md) generated "
-        "from the output folder (by its name: reference, reference_quick, ...)",
+        help="validation: also rewrite the blocks of this page (docs/studies/validation.md) "
+        "generated from the output folder (by its name: reference, reference_quick, ...)",
     )
     p.set_defaults(handler=handle)
 

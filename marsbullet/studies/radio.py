@@ -322,7 +322,7 @@ def figure(comps: list[Component], path: Path, bodies=BODIES) -> None:
 
 # ---------------------------------------------------------------------- the whole study
 def docs_block(quick: bool, bodies: tuple[str, ...] = BODIES) -> str:
-    """The name of the generated block of docs/radio.md the study's outputs fill."""
+    """The name of the generated block of docs/studies/radio.md the study's outputs fill."""
     only = "" if tuple(bodies) == BODIES else f" --body {','.join(bodies)}"
     return f"marsbullet reproduce radio{' --quick' if quick else ''}{only} --docs"
 
@@ -455,7 +455,7 @@ def docs_text(
     findings: list[dict[str, Any]],
     summary: dict[str, Any],
 ) -> str:
-    """The block docs/radio.md carries (``reproduce radio --docs docs/radio.md``)."""
+    """The block of docs/studies/radio.md (``reproduce radio --docs docs/studies/radio.md``)."""
     runs = summary["runs"]
     ok = runs.get(effects.OK, 0)
     span, cpu = summary.get("runs_span_s"), summary.get("runs_cpu_s")

@@ -132,7 +132,7 @@ def test_the_committed_docs_blocks_match_the_committed_references(folder, quick,
 
     root = Path(__file__).resolve().parents[2]
     ref = root / "experiments" / "radio" / folder
-    page = (root / "docs" / "radio.md").read_text()
+    page = (root / "docs" / "studies" / "radio.md").read_text()
     expected = (ref / "docs_block.md").read_text().strip("\n")
     assert block(page, radio.docs_block(quick, bodies)) == expected
     # and the block is what the analysis of the committed runs writes
@@ -157,5 +157,5 @@ def test_the_docs_attribution_table_is_the_committed_references():
     from tests.report.experiment_scripts import ROOT, load
 
     mod = load("experiments/radio/attribution.py")
-    page = (ROOT / "docs" / "radio.md").read_text()
+    page = (ROOT / "docs" / "studies" / "radio.md").read_text()
     assert block(page, mod.DOCS_WHO) == mod.table()

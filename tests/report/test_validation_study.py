@@ -269,14 +269,15 @@ def test_the_committed_docs_are_generated_from_the_committed_references():
     from marsbullet.report.validation import docs_drift, docs_marker
 
     root = Path(__file__).resolve().parents[2]
-    page = root / "docs" / "validation.md"
+    page = root / "docs" / "studies" / "validation.md"
     text = page.read_text(encoding="utf-8")
     checked = 0
+    parts = ("findings", "components", "completion", "runs", "rovers")
     for folder in sorted((root / "experiments" / "validation").iterdir()):
-        if folder.is_dir() and docs_marker(folder.name, "findings") in text:
+        if folder.is_dir() and any(docs_marker(folder.name, p) in text for p in parts):
             assert docs_drift(folder, page) == [], folder.name
             checked += 1
-    assert checked >= 2  # the full and the quick reference at least
+    assert checked >= 3  # the full, the quick and the partial reference
 
 
 def test_runs_csv_alone_re_states_the_committed_quick_verdicts(tmp_path):
