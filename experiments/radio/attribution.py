@@ -1,6 +1,6 @@
 """F4 on both bodies at full scale, side by side, from two committed references.
 
-    python experiments/radio/attribution.py [--docs docs/radio.md]
+    python experiments/radio/attribution.py [--docs docs/studies/radio.md]
 
 F4's effect per robot count, relative to the base-station runs' own mean: (base - rendezvous)
 / base of the mean unique data at risk, from configuration means (> 0: the paper's direction):
@@ -9,7 +9,7 @@ F4's effect per robot count, relative to the base-station runs' own mean: (base 
   ``experiments/radio/reference_grid/means.csv`` (``reproduce radio --body grid``);
 * physics body, 5 seeds, range-only radios / PyBullet's ray on both links / the ray on the
   data link only: ``experiments/validation/reference/terrain_comm.csv`` (the validation study's
-  terrain rows, 3 and 5 rovers; made before issue 19's rover changes).
+  terrain rows, 3 and 5 rovers; made before the rover redesign).
 
 Ratios of means, not the studies' paired per-seed verdicts (the validation reference's runs
 table has no per-seed unique data): a side-by-side of the two bodies under the same kinds of
@@ -57,7 +57,14 @@ def table() -> str:
     }
     cols = [f"grid, {r} (20 seeds)" for r in GRID_RADIOS]
     cols += [f"physics, {label} (5 seeds)" for label in PHYSICS_RADIOS.values()]
-    lines = ["| robots | " + " | ".join(cols) + " |", "|---|" + "---|" * len(cols)]
+    lines = [
+        "**Exploratory, not a planned comparison**: the radio study's own physics arms were "
+        "replaced by the validation reference's terrain rows after the data; ratios of "
+        "configuration means, no test, no verdict.",
+        "",
+        "| robots | " + " | ".join(cols) + " |",
+        "|---|" + "---|" * len(cols),
+    ]
     for n in ROBOTS:
         cells = [_relative(grid[(r, "base", n)], grid[(r, "rendezvous", n)]) for r in GRID_RADIOS]
         # the base runs' radio: a base run asks over no long link, so "data link only" is the

@@ -169,7 +169,7 @@ def test_the_closed_form_guards_hold_on_the_default_physics():
     assert abs(straight_drive(PhysicsConfig())) < 2.0  # and simulated in full
     assert abs(turn_on_the_spot(ADAPTIVE)) < 0.1  # degrees: on flat ground it is kinematic
     assert abs(turn_on_the_spot(dataclasses.replace(ADAPTIVE, kinematic_manoeuvres=False))) < 2
-    # 10 solver iterations (the default before issue 18) turn 5 % short of the command
+    # 10 solver iterations (the old default) turn 5 % short of the command
     assert turn_on_the_spot(PhysicsConfig(solver_iterations=10)) < -3.0
 
 
