@@ -28,11 +28,13 @@ def add_video_arguments(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def check_outputs(args) -> None:
-    """``--trace`` and ``--video`` can be written (InputError naming the flag), before the run."""
-    from marsbullet.core.paths import writable_file
+def check_outputs(args, inputs: list[tuple[str, str | None]] = ()) -> None:  # type: ignore[assignment]
+    """``--trace`` and ``--video`` can be written (InputError naming the flag), before the run,
+    and neither names the other's file or one of the run's ``inputs`` (flag, path)."""
+    from marsbullet.core.paths import distinct_files, writable_file
 
     trace_path, video = getattr(args, "trace", None), getattr(args, "video", None)
+    distinct_files([("--trace", trace_path), ("--video", video)], list(inputs))
     if trace_path is not None:
         writable_file(trace_path, "--trace")
     if video is not None:

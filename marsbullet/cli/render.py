@@ -78,8 +78,10 @@ def check_args(out: str, args: argparse.Namespace, flag: str = "--out") -> None:
 
 def handle(args: argparse.Namespace) -> int:
     from marsbullet.core.errors import InputError
+    from marsbullet.core.paths import distinct_files
     from marsbullet.video.trace import load_trace
 
+    distinct_files([("--out", args.out)], [("trace", args.trace)])  # never over its own input
     check_args(args.out, args)
     trace = load_trace(args.trace)  # bounded and validated against the trace schema
     try:

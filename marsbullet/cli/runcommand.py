@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 import textwrap
 import types
@@ -423,6 +424,14 @@ def only_with_errors(model: type[BaseModel], params: BaseModel, given: dict[str,
                 raise InputError(flag, f"only applies with {flag_of(other)} {value}")
 
 
+def _input_files(params: BaseModel) -> list[tuple[str, str | None]]:
+    """The files a run reads (``--map PATH``), which no output of it may replace."""
+    value = getattr(params, "map", None)
+    if isinstance(value, str) and os.path.isfile(value):
+        return [("--map", value)]
+    return []
+
+
 @dataclass(frozen=True)
 class RunCLI:
     """How one run command appears on the command line."""
@@ -454,7 +463,7 @@ class RunCLI:
             params = validate(model, given)
             only_with_errors(model, params, flags)
             command.check(params)  # what the run checks before simulating (maps, --gui, ...)
-            check_outputs(args)
+            check_outputs(args, _input_files(params))
             check_stdout()  # a closed or full stdout would lose the record after the run
             done = traced_run(command.module.run, params, args.seed, args)
         except InputError as exc:  # also what the run finds later, e.g. a malformed map file

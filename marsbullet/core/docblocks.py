@@ -18,8 +18,10 @@ def markers(who: str) -> tuple[str, str]:
 
 
 def read_page(path: str | Path, who: str, field: str = "--docs") -> str:
-    """The page's text; an :class:`InputError` on ``field`` if it cannot be read or has no
-    block of ``who`` (checked before a long command starts, so it fails early)."""
+    """The page's text; an :class:`InputError` on ``field`` if it cannot be read or written, or
+    has no block of ``who`` (checked before a long command starts, so it fails early)."""
+    import os
+
     p = Path(path)
     try:
         text = p.read_text(encoding="utf-8")
@@ -28,6 +30,12 @@ def read_page(path: str | Path, who: str, field: str = "--docs") -> str:
     begin, end = markers(who)
     if begin not in text or end not in text:
         raise InputError(field, f"{p} has no generated block ({begin})")
+    folder = p.parent if str(p.parent) else Path(".")
+    # a page without write bits is read-only even to root (whom os.access lets through)
+    if not (os.access(p, os.W_OK) and os.access(folder, os.W_OK | os.X_OK)) or not (
+        p.stat().st_mode & 0o222
+    ):
+        raise InputError(field, f"{p} cannot be rewritten: it is read-only")
     return text
 
 
@@ -38,13 +46,23 @@ def block(text: str, who: str) -> str:
 
 
 def write_block(path: str | Path, who: str, body: str, field: str = "--docs") -> None:
-    """Replace the body of ``who``'s block in the page at ``path`` with ``body``."""
+    """Replace the body of ``who``'s block in the page at ``path`` with ``body``, atomically (a
+    temporary file renamed over the page: an interrupted write leaves the old page whole)."""
+    from marsbullet.core.paths import atomic_write
+
     p = Path(path)
     text = read_page(p, who, field)
     begin, end = markers(who)
     head, rest = text.split(begin, 1)
     _, tail = rest.split(end, 1)
-    p.write_text(f"{head}{begin}\n{body.strip(chr(10))}\n{end}{tail}", encoding="utf-8")
+    page = f"{head}{begin}\n{body.strip(chr(10))}\n{end}{tail}"
+    try:
+        mode = p.stat().st_mode & 0o7777
+    except OSError:
+        mode = None
+    atomic_write(p, page.encode("utf-8"))
+    if mode is not None:  # the page keeps its permissions
+        p.chmod(mode)
 
 
 __all__ = ["block", "markers", "read_page", "write_block"]

@@ -8,6 +8,8 @@
   written under a temporary name in its own folder (``.<name>.tmp-<pid>``) and renamed
   over the final name only when complete. The temporary file is removed on every exit path but a
   kill; :func:`clean_stale` removes what a killed process (a pid no longer alive) left behind.
+* Nothing is ever written inside the installed package (its maps, URDFs and cost table are
+  read-only data): an output there is refused before the run, and by the writers themselves.
 * :func:`regular_input`: an input path that must be a regular file (a FIFO would block for ever,
   a device never ends), refused with a message that says what it is.
 """
@@ -81,12 +83,29 @@ def _check_free(folder: Path, flag: str, need: int) -> None:
         )
 
 
+def _package_root() -> Path:
+    return Path(__file__).resolve().parents[1]
+
+
+def outside_package(path: str | os.PathLike[str], flag: str) -> Path:
+    """``path`` unless it lies inside the installed ``marsbullet`` package (InputError naming
+    ``flag``): the package's files are read-only data for every command."""
+    p = Path(path)
+    package = _package_root()
+    resolved = p.resolve()
+    if resolved == package or package in resolved.parents:
+        raise InputError(
+            flag, f"{p} is inside the installed marsbullet package ({package}): write elsewhere"
+        )
+    return p
+
+
 def writable_dir(path: str | os.PathLike[str], flag: str, min_free: int = 0) -> Path:
     """Make sure folder ``path`` exists (creating it), can be written and has ``min_free`` bytes
     free; InputError naming ``flag`` otherwise."""
     if str(path).strip() == "":
         raise InputError(flag, "expected a folder name, got an empty string")
-    p = Path(path)
+    p = outside_package(path, flag)
     if p.exists() and not p.is_dir():
         raise InputError(flag, f"{p} exists and is not a folder")
     blocker = _blocking_file(p.parent)
@@ -109,7 +128,7 @@ def writable_file(path: str | os.PathLike[str], flag: str, min_free: int = MIN_F
     writers in its folder are removed."""
     if str(path).strip() == "":
         raise InputError(flag, "expected a file name, got an empty string")
-    p = Path(path)
+    p = outside_package(path, flag)
     try:
         mode = p.stat().st_mode
     except FileNotFoundError:
@@ -124,6 +143,29 @@ def writable_file(path: str | os.PathLike[str], flag: str, min_free: int = MIN_F
     writable_dir(folder, flag, min_free)
     clean_stale(folder)
     return p
+
+
+def _same_file(a: str | os.PathLike[str], b: str | os.PathLike[str]) -> bool:
+    try:
+        return os.path.samefile(a, b)  # hard links and symlinks too
+    except OSError:
+        return Path(a).resolve() == Path(b).resolve()
+
+
+def distinct_files(
+    outputs: list[tuple[str, str | os.PathLike[str] | None]],
+    inputs: list[tuple[str, str | os.PathLike[str] | None]] = (),  # type: ignore[assignment]
+) -> None:
+    """No output names the same file as another output or as an input (InputError naming the
+    output's flag), checked before the run: one would silently replace the other."""
+    seen = [(flag, path) for flag, path in inputs if path]
+    for flag, path in outputs:
+        if not path:
+            continue
+        for other, earlier in seen:
+            if _same_file(path, earlier):
+                raise InputError(flag, f"{path} is also {other}: give each its own file")
+        seen.append((flag, path))
 
 
 def regular_input(path: str | os.PathLike[str], flag: str, what: str = "file") -> Path:
@@ -199,7 +241,7 @@ def atomic_output(
     ``path`` (``sync``: the file fsynced first; ``sync_dir``, default ``sync``: the folder after,
     making the rename durable), on any error or exception it is removed, so ``path`` holds either
     its old content or the whole new one."""
-    final = Path(path)
+    final = outside_package(path, "output")
     tmp = temporary_name(final)
     try:
         yield tmp
@@ -223,7 +265,7 @@ def atomic_write(
 ) -> None:
     """Write ``data`` to ``path`` so that readers see the old file or the whole new one
     (``sync``: the file fsynced; ``sync_dir``: the rename made durable too)."""
-    final = Path(path)
+    final = outside_package(path, "output")
     final.parent.mkdir(parents=True, exist_ok=True)
     with atomic_output(final, sync=sync, sync_dir=sync and sync_dir) as tmp, open(tmp, "wb") as fh:
         fh.write(data)

@@ -24,6 +24,7 @@ from marsbullet.cli.main import main
 from marsbullet.sweep import load_sweep
 
 ROOT = Path(__file__).resolve().parents[2]
+PKG = Path(__import__("marsbullet").__file__).resolve().parent  # the package being tested
 
 SWEEPS = {
     "nomap": 'command = "explore"\n[grid]\nmap = ["random", "nope/missing.npy"]\n',
@@ -268,6 +269,19 @@ ROWS = [
     ("calibrate --out {tmp}/file.txt/table.json", "--out"),
     ("calibrate --docs {tmp}/missing.md", "--docs"),
     ("calibrate --docs README.md", "--docs"),
+    # nothing is written inside the installed package, by any command
+    ("calibrate --out {pkg}/assets/terrain/hazard_costs.json", "--out"),
+    ("explore --map random --size 16x16 --trace {pkg}/trace.npz", "--trace"),
+    ("explore --map random --size 16x16 --video {pkg}/v.mp4", "--video"),
+    ("sweep {tmp}/ok.toml --out {pkg}/store", "--out"),
+    ("report {tmp}/store --out {pkg}/report", "--out"),
+    ("reproduce anomaly --seeds 1 --out {pkg}/results", "--out"),
+    ("render {tmp}/trace.npz --out {pkg}/v.mp4", "--out"),
+    # two outputs of one run, or an output and an input, naming one file
+    ("explore --map random --size 16x16 --trace {tmp}/same.mp4 --video {tmp}/same.mp4", "--video"),
+    ("explore --map {tmp}/okmap.npy --trace {tmp}/okmap.npy", "--trace"),
+    ("anomaly --steps 2 --map {tmp}/okmap.npy --video {tmp}/okmap.npy", "--video"),
+    ("render {tmp}/trace_as.mp4 --out {tmp}/trace_as.mp4", "--out"),
 ]
 
 
@@ -291,10 +305,12 @@ def tmp(tmp_path_factory) -> Path:
     big = np.lib.format.open_memmap(d / "big.npy", "w+", np.uint8, (3000, 3000))
     del big
     (d / "file.txt").write_text("in the way\n")
+    np.save(d / "okmap.npy", np.ones((40, 40), np.uint8))
     for name, text in SWEEPS.items():
         (d / f"{name}.toml").write_text(text.format(tmp=d))
     argv = ["explore", "--map", "random", "--size", "12x12", "--trace", str(d / "trace.npz")]
     assert main(argv) == 0
+    (d / "trace_as.mp4").write_bytes((d / "trace.npz").read_bytes())
     make_issue_23_inputs(d)
     assert main(["sweep", str(d / "ok.toml"), "--out", str(d / "store"), "--workers", "0"]) == 0
     return d
@@ -398,7 +414,7 @@ def make_issue_23_inputs(d: Path) -> None:
 @pytest.mark.parametrize("row, option", ROWS, ids=[r for r, _ in ROWS])
 def test_bad_input_exits_2_naming_the_option(row, option, tmp, capfd, monkeypatch):
     monkeypatch.delenv("DISPLAY", raising=False)
-    argv = [a.format(tmp=tmp) for a in row.split()]
+    argv = [a.format(tmp=tmp, pkg=PKG) for a in row.split()]
     user_files = sorted(p.name for p in (tmp / "userfiles").iterdir())
     capfd.readouterr()
     status = _exit(argv)

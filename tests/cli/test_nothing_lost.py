@@ -1,0 +1,143 @@
+"""Fault tests: no command loses what it computed or what the user had.
+
+The installed package is read-only data; a cost table that cannot price every level is never
+written; outputs are checked against each other and against the inputs before the run; a failure
+after the work is exit status 3 (partial), not 2.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from marsbullet.cli.main import main
+
+ROOT = Path(__file__).resolve().parents[2]
+SHIPPED = ROOT / "assets" / "terrain" / "hazard_costs.json"
+
+
+def _exit(argv: list[str]) -> int:
+    try:
+        return main(argv)
+    except SystemExit as exc:
+        return int(exc.code or 0)
+
+
+def _table(never_crossed: int | None = None) -> dict:
+    table = json.loads(SHIPPED.read_text())
+    if never_crossed is not None:
+        row = table["levels"][str(never_crossed)]
+        row.update(crossed=0, success_rate=0.0, mean_speed=0.0)
+    return table
+
+
+@pytest.fixture
+def fake_trials(monkeypatch):
+    """``calibrate`` without the trials: the table they would give, chosen by the test."""
+    from marsbullet.bodies.physics import traversability
+
+    made = {}
+
+    def fake(lanes, progress=None):
+        made["lanes"] = lanes
+        made.get("during", lambda: None)()  # what happens to the machine while trials run
+        return made["table"]
+
+    monkeypatch.setattr(traversability, "calibrate", fake)
+    return made
+
+
+def test_calibrate_writes_a_user_path_by_default_never_the_package(
+    fake_trials, tmp_path, monkeypatch, capfd
+):
+    from marsbullet.cli.calibrate import DEFAULT_OUT
+
+    shipped = SHIPPED.read_bytes()
+    fake_trials["table"] = _table()
+    monkeypatch.chdir(tmp_path)
+    assert main(["calibrate", "--lanes", "2"]) == 0
+    assert not DEFAULT_OUT.is_absolute()
+    assert json.loads((tmp_path / DEFAULT_OUT).read_text())["levels"]["4"]["crossed"] == 10
+    assert SHIPPED.read_bytes() == shipped
+    capfd.readouterr()
+
+
+def test_a_table_that_cannot_price_every_level_is_printed_not_written(fake_trials, tmp_path, capfd):
+    out = tmp_path / "costs.json"
+    out.write_text('{"mine": true}\n')
+    fake_trials["table"] = _table(never_crossed=4)
+    capfd.readouterr()
+    assert main(["calibrate", "--lanes", "1", "--out", str(out)]) == 3
+    captured = capfd.readouterr()
+    assert out.read_text() == '{"mine": true}\n'  # the old table kept
+    assert "level 4 was never crossed" in captured.err and "not written" in captured.err
+    assert "Traceback" not in captured.err
+    assert captured.out.startswith("level  crossed")  # the measurement is still shown
+
+
+def test_calibrate_docs_failing_after_the_trials_is_partial(fake_trials, tmp_path, capfd):
+    from marsbullet.bodies.physics.traversability import DOCS_WHO
+    from marsbullet.core.docblocks import markers
+
+    page = tmp_path / "physics.md"
+    begin, end = markers(DOCS_WHO)
+    page.write_text(f"# page\n{begin}\nold\n{end}\n")
+    fake_trials["table"] = _table()
+    fake_trials["during"] = page.unlink  # the page vanishes while the trials run
+    out = tmp_path / "t.json"
+    assert main(["calibrate", "--out", str(out), "--docs", str(page)]) == 3
+    err = capfd.readouterr().err
+    assert out.is_file() and "--docs" in err and "Traceback" not in err
+
+
+def test_a_read_only_docs_page_is_refused_before_the_trials(fake_trials, tmp_path, capfd):
+    from marsbullet.bodies.physics.traversability import DOCS_WHO
+    from marsbullet.core.docblocks import markers
+
+    page = tmp_path / "physics.md"
+    begin, end = markers(DOCS_WHO)
+    page.write_text(f"{begin}\nold\n{end}\n")
+    page.chmod(0o444)
+    fake_trials["table"] = _table()
+    try:
+        status = _exit(["calibrate", "--out", str(tmp_path / "t.json"), "--docs", str(page)])
+    finally:
+        page.chmod(0o644)
+    assert status == 2 and "lanes" not in fake_trials  # no trial ran
+    assert "--docs" in capfd.readouterr().err
+
+
+def test_docs_blocks_are_written_atomically(tmp_path, monkeypatch):
+    from marsbullet.core import paths
+    from marsbullet.core.docblocks import markers, write_block
+
+    page = tmp_path / "p.md"
+    begin, end = markers("x")
+    page.write_text(f"head\n{begin}\nold\n{end}\ntail\n")
+    page.chmod(0o640)
+
+    def broken(src, dst):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(paths.os, "replace", broken)
+    with pytest.raises(OSError):
+        write_block(page, "x", "new")
+    assert page.read_text() == f"head\n{begin}\nold\n{end}\ntail\n"  # the old page, whole
+    assert not list(tmp_path.glob(".*.tmp-*"))
+    monkeypatch.undo()
+    write_block(page, "x", "new")
+    assert page.read_text() == f"head\n{begin}\nnew\n{end}\ntail\n"
+    assert page.stat().st_mode & 0o777 == 0o640
+
+
+def test_no_writer_writes_inside_the_package(tmp_path):
+    from marsbullet.core.errors import InputError
+    from marsbullet.core.paths import atomic_write, outside_package
+
+    pkg = Path(__import__("marsbullet").__file__).resolve().parent
+    with pytest.raises(InputError, match="inside the installed marsbullet package"):
+        atomic_write(pkg / "terrain" / "x.json", b"{}")
+    assert not (pkg / "terrain" / "x.json").exists()
+    assert outside_package(tmp_path / "x", "--out") == tmp_path / "x"
