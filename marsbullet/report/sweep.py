@@ -419,7 +419,7 @@ def series_matrix(values: list[Any], pad: str) -> np.ndarray:
 
 
 # Numeric lists that are sets, not series over time: the robots lost, the fault specs echoed.
-NOT_SERIES = frozenset({"lost_robots", "faults"})
+NOT_SERIES = frozenset({"lost_robots", "stranded_robots", "faults"})
 
 
 def series_columns(runs: pd.DataFrame) -> list[str]:
@@ -443,18 +443,22 @@ def series_columns(runs: pd.DataFrame) -> list[str]:
 
 def plot_series(
     runs: pd.DataFrame, column: str, hue: str | None, panels: list[str], pad: str, path: Path
-) -> Path:
-    """Median over runs of a series with its interquartile band."""
+) -> Path | None:
+    """Median over runs of a series with its interquartile band; None (no figure) when no run
+    has a sample of it. A group whose runs all have empty series (e.g. one body of a mixed
+    sweep) draws no line."""
     import matplotlib.pyplot as plt
     from matplotlib.ticker import MaxNLocator
 
     groups = _panels(runs, panels)
     fig, axes = _grid(len(groups))
+    drawn = 0
     for ax, (values, group) in zip(axes, groups, strict=False):
         for hv, sub in group.groupby(hue, sort=True) if hue else [(None, group)]:
-            cells = [v for v in sub[column] if isinstance(v, (list, np.ndarray))]
+            cells = [v for v in sub[column] if isinstance(v, (list, np.ndarray)) and len(v)]
             if not cells:
                 continue
+            drawn += 1
             m = series_matrix(cells, pad)
             with warnings.catch_warnings():  # all-NaN columns (pad="nan") are fine: gaps
                 warnings.simplefilter("ignore", RuntimeWarning)
@@ -467,7 +471,11 @@ def plot_series(
         ax.set_xlabel("sample")
         ax.xaxis.set_major_locator(MaxNLocator(integer=True))  # samples are whole numbers
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=7)
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(fontsize=7)
+    if not drawn:
+        plt.close(fig)
+        return None
     axes[0].set_ylabel(f"{column} (median, IQR)")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
@@ -630,7 +638,9 @@ def build_report(
             for item in order:  # the study's own first, the figures in the order shown
                 if item in series:
                     path = report.out / f"{name}_{_slug(item)}_series.png"
-                    figs.append(plot_series(runs, item, h_series, panels_series, pad, path))
+                    drawn = plot_series(runs, item, h_series, panels_series, pad, path)
+                    if drawn is not None:
+                        figs.append(drawn)
                 elif x_col is not None:
                     path = report.out / f"{name}_{_slug(item)}_vs_{_slug(_label(x_col))}.png"
                     figs.append(plot_metric(frame, item, x_col, h_metric, panels_metric, path))

@@ -177,3 +177,64 @@ def test_sweep_file_metrics_must_be_names(tmp_path, fake_command, value):
     with pytest.raises(InputError) as err:
         load_sweep(write(tmp_path, f'command = "fake"\nmetrics = {value}\n'))
     assert err.value.field == "metrics"
+
+
+def test_a_series_empty_in_every_run_of_a_group_draws_no_line(tmp_path):
+    from marsbullet.report.sweep import plot_series
+
+    runs = pd.DataFrame(
+        {
+            "body": ["grid", "grid", "physics", "physics"],
+            "strategy": ["base", "rendezvous", "base", "rendezvous"],
+            "lost": [[], [], [], [3.0]],  # only one physics run has a sample
+        }
+    )
+    path = plot_series(runs, "lost", "strategy", ["body"], "nan", tmp_path / "s.png")
+    assert path == tmp_path / "s.png" and path.stat().st_size > 0
+    nothing = runs.assign(lost=[[], [], [], []])
+    assert plot_series(nothing, "lost", "strategy", ["body"], "nan", tmp_path / "n.png") is None
+    assert not (tmp_path / "n.png").exists()
+
+
+MIXED_EXPLORE = """
+command = "explore"
+seeds = 1
+[fixed]
+map = "random"
+size = [16, 16]
+robots = 2
+connection_time = 40.0
+[grid]
+body = ["grid", "physics"]
+strategy = ["base", "rendezvous"]
+"""
+MIXED_ANOMALY = """
+command = "anomaly"
+seeds = 1
+[fixed]
+steps = 30
+[grid]
+share = [true, false]
+"""
+
+
+def test_a_store_mixing_bodies_strategies_and_commands_reports(tmp_path, capfd):
+    # Seed 0 of this sweep strands a physics rover in one strategy only: a list metric empty
+    # in whole groups (the grid body's), which once crashed the series figures.
+    store, out = tmp_path / "store", tmp_path / "report"
+    for name, text in (("ex", MIXED_EXPLORE), ("an", MIXED_ANOMALY)):
+        (tmp_path / f"{name}.toml").write_text(text)
+        argv = ["sweep", str(tmp_path / f"{name}.toml"), "--out", str(store), "--workers", "0"]
+        assert main([*argv, "--keep-traces"]) == 0
+    capfd.readouterr()
+    assert main(["report", str(store), "--html", "--out", str(out)]) == 0
+    err = capfd.readouterr().err
+    assert "Traceback" not in err
+    md = (out / "explore.md").read_text()
+    assert "Swept: `body`, `strategy`" in md
+    status = pd.read_csv(out / "explore_status.csv")
+    assert status["ok"].sum() == 4 and len(status) == 4
+    assert (out / "anomaly.md").is_file() and (out / "index.html").stat().st_size > 0
+    assert list(out.glob("explore_*_series.png"))
+    html = (out / "index.html").read_text()
+    assert "body None" not in html and html.count("<video") >= 4
