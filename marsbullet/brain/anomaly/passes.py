@@ -663,9 +663,11 @@ def _sigma_per_reading(series: Series, sigma: float | None, floor: float) -> np.
     return out
 
 
-def _polarity(series: Series) -> float:
-    base = np.array([np.median(series.value[series.mill == m]) for m in series.mill])
-    dev = series.value - base
+def _polarity(series: Series, standing: bool) -> float:
+    """The devils' sign: of the largest departure from a mill's median for standing mills
+    (their median is the offset), of the largest reading for roving ones (their median is
+    the field where they went)."""
+    dev = series.value - _baselines(series) if standing else series.value
     return 1.0 if dev[np.argmax(np.abs(dev))] >= 0 else -1.0
 
 
@@ -684,6 +686,7 @@ class PassFitter:
         wind_deg: the expected direction of travel [deg from +x]; None: any. Mills on one
             line cannot tell a track from its mirror image in that line (every distance to
             the line is the same): the wind decides, and a line array needs it.
+        rel_error: added to the reading error, times |reading| (model error near a devil).
     """
 
     model: str = "image_charge"
@@ -695,14 +698,18 @@ class PassFitter:
     max_per_mill: int = 150
     sigma_floor: float = 1e-3
     wind_deg: float | None = None
+    rel_error: float = 0.0
 
     def prepare(self, series: Series) -> tuple[Series, np.ndarray, SourceModel]:
         keep = np.ones(len(series), bool)
         if self.saturation is not None:
             keep = np.abs(series.value) < self.saturation
         s = series.take(np.flatnonzero(keep))
-        sigma = _sigma_per_reading(s, self.sigma, self.sigma_floor)
-        model = SourceModel(self.model, self.motion, polarity=_polarity(s) if len(s) else 1.0)
+        sigma = _sigma_per_reading(s, self.sigma, self.sigma_floor) + self.rel_error * np.abs(
+            s.value
+        )
+        pol = _polarity(s, self.motion) if len(s) else 1.0
+        model = SourceModel(self.model, self.motion, polarity=pol)
         return s, sigma, model
 
     def fit(
@@ -713,8 +720,8 @@ class PassFitter:
         speed_hint: float | None = None,
     ) -> Selection:
         """Sources in ``series``; ``t_ref`` defaults to the strongest residual's time.
-        ``candidates``: static start positions (C, 2) or tracks (C, 4) for the first source;
-        later sources (and the first, without candidates) start from the residual grid."""
+        ``candidates``: static start positions (C, 2) or tracks (C, 4), offered for every
+        source besides the grid about the strongest residual."""
         s, sigma, model = self.prepare(series)
         if len(s) < 4:
             return Selection((), None)
@@ -722,30 +729,29 @@ class PassFitter:
             dev = np.abs(s.value - _baselines(s))
             t_ref = float(s.t[int(np.argmax(dev))])
         small = _decimate(s, self.max_per_mill)
-        small_sigma = _sigma_per_reading(small, self.sigma, self.sigma_floor)
-        if self.sigma is None:  # the full series' per-mill estimates (decimation inflates diffs)
-            per = {int(m): float(sigma[s.mill == m][0]) for m in s.mills}
-            small_sigma = np.array([per[int(m)] for m in small.mill])
+        # the full series' per-mill errors (decimation would inflate the first differences)
+        per = {int(m): float(np.min(sigma[s.mill == m])) for m in s.mills}
+        small_sigma = np.array([per[int(m)] for m in small.mill]) + self.rel_error * np.abs(
+            small.value
+        )
 
         def new_source(residual: np.ndarray, prev: SourceFit | None) -> list[np.ndarray]:
             res_small = _residual_on(small, s, residual)
-            if candidates is not None and prev is None:
-                cand = candidates
-            else:
-                dev = np.abs(res_small - _baselines(small, res_small))
-                i = int(np.argmax(dev))
-                centre = small.xy[i]
-                if self.motion:
-                    t_peak = float(small.t[i])
-                    cand = track_candidates(centre, speed_hint, wind_deg=self.wind_deg)
-                    # candidates pass the peak mill at its residual peak: move them to t_ref
-                    cand = cand.copy()
-                    cand[:, 0] -= cand[:, 2] * (t_peak - t_ref)
-                    cand[:, 1] -= cand[:, 3] * (t_peak - t_ref)
-                else:
-                    g = np.arange(-60.0, 60.1, 6.0)
-                    gx, gy = np.meshgrid(g, g)
-                    cand = np.column_stack([gx.ravel(), gy.ravel()]) + centre
+            dev = np.abs(res_small - _baselines(small, res_small))
+            i = int(np.argmax(dev))
+            centre = small.xy[i]
+            if self.motion:
+                t_peak = float(small.t[i])
+                cand = track_candidates(centre, speed_hint, wind_deg=self.wind_deg)
+                # candidates pass the peak mill at its residual peak: move them to t_ref
+                cand[:, 0] -= cand[:, 2] * (t_peak - t_ref)
+                cand[:, 1] -= cand[:, 3] * (t_peak - t_ref)
+            else:  # static: a grid about the strongest residual, and the given candidates
+                g = np.arange(-60.0, 60.1, 6.0)
+                gx, gy = np.meshgrid(g, g)
+                cand = np.column_stack([gx.ravel(), gy.ravel()]) + centre
+            if candidates is not None and len(candidates):
+                cand = np.concatenate([np.asarray(candidates, float), cand[:, : cand.shape[1]]])
             return grid_start(small, res_small, model, t_ref, cand, small_sigma, self.h_guess)
 
         return select_sources(s, model, t_ref, sigma, new_source, self.k_max, small, small_sigma)
