@@ -75,3 +75,82 @@ def static_matching(
         "misses": m.misses,
         "false_detections": m.false,
     }
+
+
+def closest_approach(devil, point: Sequence[float]) -> float:
+    """Time [s] the devil's axis passes closest to ``point`` (its t_start if static), within
+    its lifetime."""
+    v2 = devil.vx**2 + devil.vy**2
+    if v2 == 0:
+        return devil.t_start
+    t = devil.t_start + ((point[0] - devil.x) * devil.vx + (point[1] - devil.y) * devil.vy) / v2
+    end = devil.t_start + devil.lifetime
+    return float(min(max(t, devil.t_start), end if math.isfinite(end) else t))
+
+
+def score_passes(
+    tracks: Sequence,
+    devils: Sequence,
+    centre: Sequence[float],
+    window: tuple[float, float],
+    gate: float,
+) -> dict[str, object]:
+    """Every devil against the fitted ``tracks`` (:class:`~marsbullet.brain.anomaly.passes.
+    Source`): each devil is taken at its closest approach to the array's ``centre`` (time
+    t_ca, distance ``miss``); a track's error for that devil is the distance between the two
+    positions at t_ca; tracks and devils are paired by the Hungarian assignment on it within
+    ``gate`` m. Devils whose closest approach falls outside ``window`` (the run's time) are
+    scored too but flagged ``in_window`` false. Errors: track [m], speed (relative), heading
+    [deg], strength (relative, the model's units) and, for the image-charge model, the charge
+    (Q ~ E0 H^2, relative)."""
+    t_ca = [closest_approach(d, centre) for d in devils]
+    p_true = np.array([d.position(t) for d, t in zip(devils, t_ca, strict=True)]).reshape(-1, 2)
+    cost = np.full((len(tracks), len(devils)), np.inf)
+    for i, s in enumerate(tracks):
+        for j, t in enumerate(t_ca):
+            cost[i, j] = float(np.hypot(*(s.position(t) - p_true[j])))
+    pairs: list[tuple[int, int, float]] = []
+    if len(tracks) and len(devils):
+        big = 1e9
+        rows, cols = linear_sum_assignment(np.where(cost <= gate, cost, big))
+        pairs = [(int(i), int(j), float(cost[i, j])) for i, j in zip(rows, cols, strict=True)]
+        pairs = [q for q in pairs if q[2] <= gate]
+    by_devil = {j: (i, d) for i, j, d in pairs}
+    rows_out = []
+    for j, d in enumerate(devils):
+        miss = float(np.hypot(*(p_true[j] - np.asarray(centre, float))))
+        row: dict[str, object] = {
+            "devil": j,
+            "t_ca": t_ca[j],
+            "miss": miss,
+            "speed": math.hypot(d.vx, d.vy),
+            "in_window": bool(window[0] <= t_ca[j] <= window[1]),
+            "found": j in by_devil,
+        }
+        if j in by_devil:
+            i, err = by_devil[j]
+            s = tracks[i]
+            true_speed = math.hypot(d.vx, d.vy)
+            row.update(
+                {
+                    "track": i,
+                    "track_error": err,
+                    "speed_error": relative(s.speed, true_speed) if true_speed > 0 else None,
+                    "heading_error_deg": angle_gap_deg(
+                        s.heading_deg, math.degrees(math.atan2(d.vy, d.vx))
+                    )
+                    if true_speed > 0
+                    else None,
+                    "strength_error": relative(s.strength, d.strength),
+                    "charge_error": None
+                    if s.height is None
+                    else relative(s.strength * s.height**2, d.strength * d.height**2),
+                }
+            )
+        rows_out.append(row)
+    matched = {i for i, _, _ in pairs}
+    return {
+        "devils": rows_out,
+        "found": len(tracks),
+        "false_detections": [i for i in range(len(tracks)) if i not in matched],
+    }

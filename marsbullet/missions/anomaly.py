@@ -22,9 +22,13 @@ from typing import Any, Literal
 
 import numpy as np
 from pydantic import Field as PField
+from pydantic import ValidationInfo, field_validator
 
 from marsbullet.bodies.grid.anomaly import GridAnomalyBody
 from marsbullet.brain.anomaly import AnomalyTeam, GradientPolicy, make_estimator
+from marsbullet.brain.anomaly.array import ArrayTeam, formation_posts
+from marsbullet.brain.anomaly.multi import MultiSource
+from marsbullet.brain.anomaly.passes import PassFitter
 from marsbullet.core.config import StrictModel
 from marsbullet.core.errors import InputError
 from marsbullet.core.seeding import Streams, check_seed
@@ -36,6 +40,7 @@ from marsbullet.episode.anomaly import (
     round_value,
     score_step,
 )
+from marsbullet.episode.devils import score_passes, static_matching
 from marsbullet.episode.hooks import EventLog
 from marsbullet.fields import (
     MARS_BREAKDOWN_V_PER_M,
@@ -67,11 +72,34 @@ class Params(StrictModel):
 
     robots: int = PField(2, ge=1, le=50, description="number of robots (1-50)")
     share: bool = PField(True, description="share gradients and readings between robots")
-    estimator: Literal["extended_gradients", "nls", "nls_moving"] = PField(
+    estimator: Literal["extended_gradients", "nls", "nls_moving", "multi", "passes"] = PField(
         "extended_gradients",
         description="extended_gradients (the paper) | nls (least squares) | nls_moving "
-        "(least squares with a moving devil)",
+        "(least squares with a moving devil) | multi (several static devils, K by BIC) | "
+        "passes (tracks of passing devils from standing mills; --strategy array)",
     )
+    strategy: Literal["gradient", "array"] = PField(
+        "gradient",
+        validate_default=True,  # the estimator check runs for the default strategy too
+        description="gradient: the paper's gradient chase | array: drive to a formation, park "
+        "and listen (grid body; --estimator passes)",
+    )
+    formation: Literal["line", "triangle", "grid"] = PField(
+        "line",
+        description="array: line (across the wind) | triangle | grid (a spread lattice)",
+    )
+    formation_spacing: float = PField(25.0, gt=0, description="array: spacing of the posts [m]")
+    wind_deg: float = PField(
+        0.0,
+        ge=-360,
+        le=360,
+        description="array: expected direction devils travel [deg from +x]; the line stands "
+        "across it",
+    )
+    array_centre: tuple[float, float] | None = PField(
+        None, description="array: centre of the formation [m]; none: the map's centre"
+    )
+    k_max: int = PField(4, ge=1, le=8, description="multi, passes: most devils in one fit")
     field: Literal["paper", "physical"] = PField(
         "paper", description="field model: paper (S/r^2, capped) | physical (image charge)"
     )
@@ -182,12 +210,51 @@ class Params(StrictModel):
         le=3600,
         description="physics: longest drive of one step [s] before it is cut off",
     )
-    mill_rate: float = PField(20.0, gt=0, description="physics: field-mill sample rate [Hz]")
+    mill_rate: float = PField(
+        20.0,
+        gt=0,
+        le=1000,
+        description="field-mill sample rate [Hz]: physics, and the array's parked mills",
+    )
     mill_lag: float = PField(0.1, ge=0, description="physics: field-mill response time [s]")
     # output
     record_tracks: bool = PField(
         True, description="record tracks and per-step predictions in the run record"
     )
+
+    @field_validator("strategy")
+    @classmethod
+    def _strategy_and_estimator(cls, value: str, info: ValidationInfo) -> str:
+        estimator = info.data.get("estimator", "extended_gradients")
+        if value == "array" and estimator != "passes":
+            raise ValueError("the array's estimator is the pass fit: give --estimator passes")
+        if value == "gradient" and estimator == "passes":
+            raise ValueError("passes needs standing mills: give --strategy array")
+        return value
+
+    @field_validator("body")
+    @classmethod
+    def _array_on_grid(cls, value: str, info: ValidationInfo) -> str:
+        if value == "physics" and info.data.get("strategy") == "array":
+            raise ValueError(
+                "the array runs on the grid body: a physics step with every rover parked "
+                "does not advance the world's clock, so parked rovers cannot listen"
+            )
+        return value
+
+    def model_dump(self, **kwargs: Any) -> dict[str, Any]:
+        # The array's and the multi-source fits' parameters at their defaults are left out:
+        # the dump (run record, sweep run keys) of every earlier run stays what it was.
+        out = super().model_dump(**kwargs)
+        for name in ARRAY_PARAMS:
+            if getattr(self, name) == Params.model_fields[name].default:
+                out.pop(name, None)
+        return out
+
+
+#: Parameters added with the array strategy and the multi-source fits (dropped from dumps at
+#: their defaults).
+ARRAY_PARAMS = ("strategy", "formation", "formation_spacing", "wind_deg", "array_centre", "k_max")
 
 
 def start_cells(n: int, width: int, height: int, radius_frac: float) -> list[tuple[int, int]]:
@@ -240,6 +307,46 @@ def _devils(p: Params, streams: Streams) -> list[DustDevil]:
     return out
 
 
+def _saturation(p: Params) -> float:
+    sat = 0.98 * (p.cap * p.mill_gain - p.mill_offset - 3.0 * p.mill_sigma)
+    if p.mill_range is not None:
+        sat = min(sat, 0.999 * p.mill_range)
+    return sat
+
+
+def _model(p: Params) -> str:
+    if p.nls_model != "auto":
+        return p.nls_model
+    return "inverse_square" if p.field == "paper" else "image_charge"
+
+
+def _pass_fitter(p: Params) -> PassFitter:
+    sat = _saturation(p)
+    return PassFitter(
+        model=_model(p),
+        sigma=None,  # each mill's noise, from its own series
+        saturation=sat if sat > 0 else None,
+        k_max=p.k_max,
+        sigma_floor=max(1e-3 * max(sat, 0.0), 1e-3),
+        # mills on one line cannot tell a track from its mirror image: the wind decides
+        wind_deg=p.wind_deg if p.formation == "line" else None,
+    )
+
+
+def array_posts(p: Params) -> np.ndarray:
+    """The array's posts [m] (InputError naming ``formation_spacing`` if one is off the map)."""
+    w, h = p.width * p.cell_size, p.height * p.cell_size
+    centre = (w / 2, h / 2) if p.array_centre is None else p.array_centre
+    posts = formation_posts(p.formation, p.robots, centre, p.formation_spacing, p.wind_deg)
+    if ((posts < 0) | (posts >= [w, h])).any():
+        raise InputError(
+            "formation_spacing",
+            f"a {p.formation} of {p.robots} posts {p.formation_spacing:g} m apart about "
+            f"({centre[0]:g}, {centre[1]:g}) leaves the {w:g} x {h:g} m map",
+        )
+    return posts
+
+
 def _estimator(p: Params):
     if p.estimator == "extended_gradients":
         return make_estimator(
@@ -254,21 +361,42 @@ def _estimator(p: Params):
             cluster_choice=p.cluster_choice,
             magnitude=p.magnitude,
         )
-    model = p.nls_model
-    if model == "auto":
-        model = "inverse_square" if p.field == "paper" else "image_charge"
+    model = _model(p)
     # Readings at the cap (field core or breakdown) or the mill's range carry no shape: censor
     # everything at or above the lowest value a mill inside the capped core can show
     # (gain·cap − |offset| − 3 sigma), with 2 % margin for cells just outside the core.
-    sat = 0.98 * (p.cap * p.mill_gain - p.mill_offset - 3.0 * p.mill_sigma)
-    if p.mill_range is not None:
-        sat = min(sat, 0.999 * p.mill_range)
+    sat = _saturation(p)
+    if p.estimator == "multi":
+        return MultiSource(
+            model=model,
+            sigma=max(p.mill_sigma, 1e-3 * max(sat, 0.0), 1e-3),
+            saturation=sat if sat > 0 else None,
+            k_max=p.k_max,
+            scaling_factor=p.scaling_factor,
+            eps=p.eps,
+            min_samples=p.min_samples,
+        )
     return make_estimator(
         p.estimator,
         model=model,
         saturation=sat if sat > 0 else None,
         sigma=max(p.mill_sigma, 1e-3 * max(sat, 0.0), 1e-3),
     )
+
+
+#: A found source farther than this from every devil [m] is a false detection.
+PASS_GATE = 50.0
+
+
+def _rounded(obj: Any) -> Any:
+    """``obj`` with every float rounded for the record (strict JSON, no -0.0)."""
+    if isinstance(obj, dict):
+        return {k: _rounded(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_rounded(v) for v in obj]
+    if isinstance(obj, bool) or obj is None or isinstance(obj, (int, str)):
+        return obj
+    return round_value(float(obj))
 
 
 def _devil_json(d: DustDevil) -> dict[str, Any]:
@@ -331,6 +459,8 @@ def check(params: Params, maps=None) -> None:
     terrain, p = _terrain(params, maps)
     _check_terrain(p, terrain)
     _devils(p, Streams(0))
+    if p.strategy == "array":
+        array_posts(p)
 
 
 def input_files(params: Params) -> dict[str, str]:
@@ -374,6 +504,7 @@ def prepare(params: Params, seed: int, hooks: Sequence[Hook] = ()) -> PreparedRu
             cell_size=p.cell_size,
             step_seconds=p.step_seconds,
             passable=None if terrain is None else terrain.passable,
+            listen_rate=p.mill_rate if p.strategy == "array" else None,
         )
         grid_extra = (
             {}
@@ -385,18 +516,22 @@ def prepare(params: Params, seed: int, hooks: Sequence[Hook] = ()) -> PreparedRu
             return grid_extra
 
     policy_rngs = [streams.rng("policy", i) for i in range(p.robots)]
-    estimator = _estimator(p)
-    comparable = estimator.strength_model == (
-        "inverse_square" if p.field == "paper" else "image_charge"
-    )
-    team = AnomalyTeam(
-        p.robots,
-        GradientPolicy(p.p_random, p.deviation_deg),
-        estimator,
-        p.share,
-        cell_size=p.cell_size,
-        grad_radius=p.grad_radius,
-    )
+    field_model = "inverse_square" if p.field == "paper" else "image_charge"
+    if p.strategy == "array":
+        posts = array_posts(p)
+        team = ArrayTeam(posts, _pass_fitter(p), cell_size=p.cell_size)
+        comparable = _model(p) == field_model
+    else:
+        estimator = _estimator(p)
+        comparable = estimator.strength_model == field_model
+        team = AnomalyTeam(
+            p.robots,
+            GradientPolicy(p.p_random, p.deviation_deg),
+            estimator,
+            p.share,
+            cell_size=p.cell_size,
+            grad_radius=p.grad_radius,
+        )
     episode = AnomalyEpisode(team, body, policy_rngs, p.steps)
     episode.field = field  # ground truth, for hooks that score (never read by the brain)
     recorder = AnomalyRecorder(field, comparable, tracks=p.record_tracks)
@@ -419,7 +554,34 @@ def prepare(params: Params, seed: int, hooks: Sequence[Hook] = ()) -> PreparedRu
             "series": series,
             "events": events.to_json(),
             **extra(),
+            **several(),
         }
+
+    def several() -> dict[str, Any]:
+        """The array's tracks and the multi-source fit's sources, matched to the devils."""
+        if p.strategy == "array":
+            team.finish()
+            centre = team.posts.mean(axis=0)
+            return {
+                "posts": [[round_value(x), round_value(y)] for x, y in team.posts],
+                "passes": [_rounded(s.to_json()) for s in team.tracks],
+                "pass_fits": [_rounded(f) for f in team.fits],
+                "pass_scores": _rounded(
+                    score_passes(team.tracks, devils, centre, (0.0, episode.time), PASS_GATE)
+                ),
+            }
+        if p.estimator == "multi":
+            last = episode.predictions
+            sources = next((q.info["sources"] for q in last if "sources" in q.info), [])
+            return {
+                "sources": [_rounded(s) for s in sources],
+                "source_scores": _rounded(
+                    static_matching(
+                        sources, field.active_devils(episode.time), episode.time, PASS_GATE
+                    )
+                ),
+            }
+        return {}
 
     return PreparedRun(episode, [recorder, events, *hooks], p.steps, recorder, record, resources)
 

@@ -437,7 +437,9 @@ def fit_sources(
 
     # Levenberg-Marquardt (MINPACK's QR; trf's SVD of a 20,000-row Jacobian costs 10x more).
     # Log strength and log height keep those positive without bounds.
-    sol = least_squares(resid, p0, jac=jac, method="lm", x_scale="jac", max_nfev=max_nfev)
+    sol = least_squares(
+        resid, p0, jac=jac, method="lm", x_scale="jac", max_nfev=max_nfev, ftol=1e-6, xtol=1e-6
+    )
     chi2 = float(2.0 * sol.cost)
     n_par = len(p0)
     jac = sol.jac
@@ -603,8 +605,9 @@ def select_sources(
 ) -> Selection:
     """Fit K = 1..``k_max`` sources, each K started from the K-1 solution plus the starts
     ``new_source(residual, previous_fit)`` proposes for one more source (the best of them kept),
-    and choose K by BIC. Stops adding once BIC has risen twice in a row. The starts compete on
-    ``small`` (a decimated copy of ``series``, errors ``small_sigma``) when given."""
+    and choose K by BIC. Stops adding once BIC has risen twice in a row. With ``small`` (a
+    decimated copy of ``series``, errors ``small_sigma``) the K are fitted and chosen on it and
+    only the chosen K is refitted on every reading."""
     if small is None:
         small, small_sigma = series, sigma
     fits: list[SourceFit] = []
@@ -627,15 +630,11 @@ def select_sources(
             offsets0 = off
         best = None
         for start in new_source(residual, prev):
-            # starts compete on the decimated readings; the winner is refitted on all of them
             fit = fit_sources(small, [*base, start], model, t_ref, small_sigma, offsets0)
             if best is None or fit.chi2 < best.chi2:
                 best = fit
         if best is None:
             break
-        best = fit_sources(
-            series, _split(best.p, model, best.k), model, t_ref, sigma, best.p[best.k * n :]
-        )
         fits.append(best)
         if prev is not None and best.bic >= prev.bic:
             rises += 1
@@ -645,6 +644,10 @@ def select_sources(
             rises = 0
         prev = best
     chosen = min(fits, key=lambda f: f.bic) if fits else None
+    if chosen is not None and small is not series:  # the chosen K, on every reading
+        chosen = fit_sources(
+            series, _split(chosen.p, model, chosen.k), model, t_ref, sigma, chosen.p[chosen.k * n :]
+        )
     return Selection(tuple(fits), chosen)
 
 
@@ -683,6 +686,8 @@ class PassFitter:
         h_guess: charge height start [m] (image charge).
         motion: fit velocities (False: static sources, e.g. for a roving team's readings).
         max_per_mill: readings per mill used by the start grid search (decimated).
+        select_per_mill: readings per mill the K = 1..k_max fits are chosen on (decimated);
+            the chosen K is then refitted on every reading.
         wind_deg: the expected direction of travel [deg from +x]; None: any. Mills on one
             line cannot tell a track from its mirror image in that line (every distance to
             the line is the same): the wind decides, and a line array needs it.
@@ -696,6 +701,7 @@ class PassFitter:
     h_guess: float = 75.0
     motion: bool = True
     max_per_mill: int = 150
+    select_per_mill: int = 600
     sigma_floor: float = 1e-3
     wind_deg: float | None = None
     rel_error: float = 0.0
@@ -728,20 +734,23 @@ class PassFitter:
         if t_ref is None:
             dev = np.abs(s.value - _baselines(s))
             t_ref = float(s.t[int(np.argmax(dev))])
-        small = _decimate(s, self.max_per_mill)
+        grid = _decimate(s, self.max_per_mill)
+        small = _decimate(s, self.select_per_mill)
         # the full series' per-mill errors (decimation would inflate the first differences)
         per = {int(m): float(np.min(sigma[s.mill == m])) for m in s.mills}
-        small_sigma = np.array([per[int(m)] for m in small.mill]) + self.rel_error * np.abs(
-            small.value
-        )
+
+        def errors(sub: Series) -> np.ndarray:
+            return np.array([per[int(m)] for m in sub.mill]) + self.rel_error * np.abs(sub.value)
+
+        small_sigma, grid_sigma = errors(small), errors(grid)
 
         def new_source(residual: np.ndarray, prev: SourceFit | None) -> list[np.ndarray]:
-            res_small = _residual_on(small, s, residual)
-            dev = np.abs(res_small - _baselines(small, res_small))
+            res_grid = _residual_on(grid, s, residual)
+            dev = np.abs(res_grid - _baselines(grid, res_grid))
             i = int(np.argmax(dev))
-            centre = small.xy[i]
+            centre = grid.xy[i]
             if self.motion:
-                t_peak = float(small.t[i])
+                t_peak = float(grid.t[i])
                 cand = track_candidates(centre, speed_hint, wind_deg=self.wind_deg)
                 # candidates pass the peak mill at its residual peak: move them to t_ref
                 cand[:, 0] -= cand[:, 2] * (t_peak - t_ref)
@@ -752,7 +761,7 @@ class PassFitter:
                 cand = np.column_stack([gx.ravel(), gy.ravel()]) + centre
             if candidates is not None and len(candidates):
                 cand = np.concatenate([np.asarray(candidates, float), cand[:, : cand.shape[1]]])
-            return grid_start(small, res_small, model, t_ref, cand, small_sigma, self.h_guess)
+            return grid_start(grid, res_grid, model, t_ref, cand, grid_sigma, self.h_guess)
 
         return select_sources(s, model, t_ref, sigma, new_source, self.k_max, small, small_sigma)
 
