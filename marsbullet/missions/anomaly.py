@@ -259,6 +259,8 @@ class Params(StrictModel):
         for name in ARRAY_PARAMS:
             if getattr(self, name) == Params.model_fields[name].default:
                 out.pop(name, None)
+        if self.body == "grid" and self.fidelity == Params.model_fields["fidelity"].default:
+            out.pop("fidelity", None)  # the physics body's setting: grid records stay as they were
         return out
 
 
