@@ -64,6 +64,24 @@ def _guards(json_name: str) -> Callable[[str], str]:
     return check
 
 
+def _physics_cost(kind: str) -> str:
+    cost = load("benchmarks/physics_cost.py")
+    ref = ROOT / "experiments/physics/reference"
+    if kind == "states":
+        return cost.states_markdown(json.loads((ref / "states.json").read_text())["states"])
+    rows = json.loads((ref / "cost.json").read_text())["cost"]
+    if kind == "cost":
+        return cost.cost_markdown(rows)
+    states = json.loads((ref / "states.json").read_text())["states"]
+    return cost.targets_markdown(rows, states, cost.design_line(ref / "design_one_seed.csv"))
+
+
+def _outcome_guard() -> str:
+    mod = load("experiments/physics/outcome_guard.py")
+    rows = mod.csv_rows(ROOT / "experiments/physics/reference/outcome_guard.csv")
+    return mod.markdown(rows, mod.verdicts(rows))
+
+
 def _radio(folder: str) -> str:
     return (ROOT / "experiments" / "radio" / folder / "docs_block.md").read_text()
 
@@ -80,10 +98,15 @@ CHECKS: dict[str, Callable[[], str] | Callable[[str], str]] = {
     "python -m marsbullet.terrain.traversability_figure --docs": _traversability,
     "marsbullet reproduce radio --body grid --docs": lambda: _radio("reference_grid"),
     "marsbullet reproduce radio --quick --docs": lambda: _radio("reference_quick"),
+    "bench_physics.py --states-docs": lambda: _physics_cost("states"),
+    "bench_physics.py --cost-docs": lambda: _physics_cost("cost"),
+    "bench_physics.py --targets-docs": lambda: _physics_cost("targets"),
+    "python experiments/physics/outcome_guard.py --docs": _outcome_guard,
 }
 NEEDS_BLOCK = {
     "bench_physics.py --guards-docs": _guards("guards.json"),
     "bench_physics.py --guards-docs rovers": _guards("guards_rovers.json"),
+    "bench_physics.py --guards-docs levers": _guards("guards_levers.json"),
 }
 
 
