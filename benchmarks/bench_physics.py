@@ -42,6 +42,7 @@ from physics_cost import (
     states_table,
     write_cost_docs,
     write_states_docs,
+    write_targets_docs,
 )
 
 from marsbullet.bodies.physics import (
@@ -726,7 +727,16 @@ def main(argv: list[str] | None = None) -> None:
     p.add_argument("--cost-docs", metavar="JSON", help="write docs/physics.md's cost table")
     p.add_argument("--states", action="store_true", help="CPU per rover-period per state")
     p.add_argument("--states-docs", metavar="JSON", help="write docs/physics.md's state table")
+    p.add_argument(
+        "--targets-docs",
+        nargs=3,
+        metavar=("COST_JSON", "STATES_JSON", "DESIGN_CSV"),
+        help="write docs/physics.md's targets table from the committed cost outputs",
+    )
     args = p.parse_args(argv)
+    if args.targets_docs:
+        write_targets_docs(*args.targets_docs)
+        return
     if args.states_docs:
         write_states_docs(args.states_docs)
         return

@@ -241,6 +241,71 @@ def cost_main(args) -> list[dict]:
     return cost_table(args.cost, args.variants, log)
 
 
+# ---------------------------------------------------------------------- the targets
+TARGETS_WHO = "bench_physics.py --targets-docs"
+
+
+def targets_markdown(cost: list[dict], states: list[dict], design_line: str) -> str:
+    """The targets of the physics-cost levers, from the committed cost, state and design
+    outputs: before (levers off), after (the defaults), the target, met or by how much not."""
+    runs = {(r["run"], r["variant"]): r for r in cost}
+    unit = {(r["state"], r["variant"]): r["us_per_rover_period"] for r in states}
+
+    def run_fig(run: str, key: str) -> tuple[float | None, float | None]:
+        b, a = runs.get((run, "before")), runs.get((run, "after"))
+        return (b[key] if b else None, a[key] if a else None)
+
+    rows = [
+        ("48 x 48, 3 rovers, rendezvous, ct 100: sim / CPU", *run_fig("explore48", "sim_over_cpu"),
+         ">=", 500.0, "x"),
+        ("rugged 100 x 100, rendezvous, 3 rovers, ct 400: CPU", *run_fig("rendezvous3", "cpu_s"),
+         "<=", 40.0, " s"),
+        ("rugged 100 x 100, base, 1 rover, ct 400: CPU", *run_fig("base1", "cpu_s"),
+         "<=", 60.0, " s"),
+        ("anomaly, rugged, 5 rovers, 100 steps: CPU", *run_fig("anomaly5", "cpu_s"),
+         "<=", 8.0, " s"),
+        ("parked rover, per control period", unit.get(("parked", "before")),
+         unit.get(("parked", "after")), "<=", 5.0, " µs"),
+        ("kinematic driving rover, per control period",
+         unit.get(("driving kinematically", "before")),
+         unit.get(("driving kinematically", "after")), "<=", 10.0, " µs"),
+    ]  # fmt: skip
+    head = "| figure | before | after | target | met |\n|---|---|---|---|---|\n"
+    lines = []
+    for name, before, after, op, target, u in rows:
+        if after is None:
+            met = "not measured"
+        else:
+            ok = after >= target if op == ">=" else after <= target
+            met = "yes" if ok else f"no: {after / target:.1f}x the target"
+        b = "-" if before is None else f"{before:g}{u}"
+        a = "-" if after is None else f"{after:g}{u}"
+        lines.append(f"| {name} | {b} | {a} | {op} {target:g}{u} | {met} |")
+    return head + "\n".join(lines) + f"\n\nThe validation design: {design_line}.\n"
+
+
+def design_line(design_csv: str | Path) -> str:
+    """The validation design's estimate (experiments/physics/design_estimate.py) from its CSV."""
+    import csv
+    import importlib.util
+
+    script = Path(__file__).resolve().parents[1] / "experiments" / "physics" / "design_estimate.py"
+    spec = importlib.util.spec_from_file_location("design_estimate", script)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    with Path(design_csv).open(newline="") as fh:
+        return mod.estimate(list(csv.DictReader(fh)))
+
+
+def write_targets_docs(cost_json: str, states_json: str, design_csv: str) -> None:
+    from marsbullet.core.docblocks import write_block
+
+    cost = json.loads(Path(cost_json).read_text())["cost"]
+    states = json.loads(Path(states_json).read_text())["states"]
+    docs = Path(__file__).resolve().parents[1] / "docs" / "physics.md"
+    write_block(docs, TARGETS_WHO, targets_markdown(cost, states, design_line(design_csv)))
+
+
 __all__ = [
     "LEVERS_OFF",
     "RUNS",
