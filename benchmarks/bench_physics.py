@@ -35,15 +35,7 @@ import resource
 import statistics
 import sys
 import time
-
-from physics_cost import (
-    LEVERS_OFF,
-    cost_main,
-    states_table,
-    write_cost_docs,
-    write_states_docs,
-    write_targets_docs,
-)
+from pathlib import Path
 
 from marsbullet.bodies.physics import (
     DRIVING,
@@ -54,6 +46,7 @@ from marsbullet.bodies.physics import (
     PhysicsConfig,
     PhysicsWorld,
 )
+from marsbullet.bodies.physics.config import LEVERS_OFF
 from marsbullet.bodies.physics.trials import (
     hazard_trials,
     parked_drift,
@@ -734,6 +727,17 @@ def main(argv: list[str] | None = None) -> None:
         help="write docs/physics.md's targets table from the committed cost outputs",
     )
     args = p.parse_args(argv)
+    # the whole-run cost account lives beside this script (imported here: the docs test loads
+    # this file by path, without its folder on sys.path)
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    from physics_cost import (
+        cost_main,
+        states_table,
+        write_cost_docs,
+        write_states_docs,
+        write_targets_docs,
+    )
+
     if args.targets_docs:
         write_targets_docs(*args.targets_docs)
         return

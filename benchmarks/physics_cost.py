@@ -26,7 +26,7 @@ import time
 from pathlib import Path
 
 from marsbullet.bodies.physics import PhysicsConfig
-from marsbullet.bodies.physics.config import ADAPTIVE_LEVERS
+from marsbullet.bodies.physics.config import LEVERS_OFF
 from marsbullet.bodies.physics.cost import STATES
 
 COST_WHO = "bench_physics.py --cost-docs"  # its block's markers in docs/physics.md
@@ -43,9 +43,6 @@ RUNS = {
     "anomaly5": ("anomaly", {"map": "rugged", "robots": 5, "steps": 100,
                              "record_tracks": False}),
 }  # fmt: skip
-LEVERS_OFF = {"freeze_parked": False, "near_rule": "gap", "kinematic_manoeuvres": False,
-              "skip_idle_physics": False}  # fmt: skip
-assert set(LEVERS_OFF) == set(ADAPTIVE_LEVERS)
 PARTS = ("physics", "rovers", "supervisor", "sensing", "links", "mills", "transfers")
 
 

@@ -36,6 +36,14 @@ MAX_CONTROL_PERIOD = 10.0
 #: The settings that act only under fidelity "adaptive" (a fidelity "full" run, such as the
 #: hazard trials of ``marsbullet calibrate``, is the same whatever they are)
 ADAPTIVE_LEVERS = ("freeze_parked", "near_rule", "kinematic_manoeuvres", "skip_idle_physics")
+#: The four levers off: adaptive fidelity as it was before them, byte for byte
+#: (``PhysicsConfig(fidelity="adaptive", **LEVERS_OFF)``)
+LEVERS_OFF = {
+    "freeze_parked": False,
+    "near_rule": "gap",
+    "kinematic_manoeuvres": False,
+    "skip_idle_physics": False,
+}
 
 
 @dataclass(frozen=True)
