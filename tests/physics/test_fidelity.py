@@ -267,3 +267,22 @@ def test_mill_samples_on_the_kinematic_path_match_full_physics():
     # mid-period samples lie between the period's end samples (interpolated, not held)
     xs = [r.x for r in kin]
     assert all(a < b for a, b in itertools.pairwise(xs[len(xs) // 4 : len(xs) // 2]))
+
+
+def test_kinematic_driving_on_a_slope_keeps_the_commanded_speed_along_the_surface():
+    hazard = np.ones((9, 30), np.uint8)
+    ramp = np.tile(np.linspace(0.0, 10.0, 30), (9, 1))
+    with PhysicsWorld(hand_map(hazard, ramp), ADAPTIVE, seed=1) as world:
+        h = world.heightfield.height_xy
+        slope = (h(20.0, 4.5) - h(10.0, 4.5)) / 10.0
+        assert slope > 0.1, slope  # steep enough that the correction is 0.5 % or more
+        rover = world.add_rover((3, 4))
+        world.settle(1.0)
+        rover.follow([(28.0, 4.5)])
+        world.run(6.0)
+        assert rover.kinematic and rover.drive.v == pytest.approx(0.2)
+        x0 = rover.pose.x
+        world.run(20.0)
+        assert rover.kinematic
+        run = rover.pose.x - x0  # metres over the ground's plan
+        assert run * math.sqrt(1.0 + slope * slope) == pytest.approx(0.2 * 20.0, rel=2e-3)
