@@ -72,6 +72,9 @@ def _radio(folder: str) -> str:
 CHECKS: dict[str, Callable[[], str] | Callable[[str], str]] = {
     "python experiments/exploration/odd_teams.py --docs": _odd_teams,
     "python experiments/radio/attribution.py --docs": _attribution,
+    "python experiments/exploration/many_maps.py --docs": lambda: (
+        lambda m: m.docs_table(m.read_rows(m.OUT / "many_maps.csv"))
+    )(load("experiments/exploration/many_maps.py")),
     "python experiments/learning/report.py --docs": lambda: load(
         "experiments/learning/report.py"
     ).table(),

@@ -259,7 +259,11 @@ def findings_markdown(
         if old:
             cells.append(_old_verdict(old, str(f["finding"])))
         body.append(cells)
-    return markdown_table("### Findings: the analysis plan's verdicts", head, body)
+    table = markdown_table("### Findings: the analysis plan's verdicts", head, body)
+    return table + (
+        "\nEvery verdict holds for the one map its seeds ran on; the grid's findings over 20 "
+        'generated maps: docs/studies/validation.md, "One map or many".\n'
+    )
 
 
 def _old_verdict(old: Mapping[str, str], finding: str) -> str:
