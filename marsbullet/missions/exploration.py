@@ -298,6 +298,24 @@ def build_terrain(params: Params, streams: Streams, maps: MapCache | None = None
     return load_cached(params.map, maps, "map")
 
 
+def radio_heights(params: Params, shape: tuple[int, int]):
+    """The heightfield settings a run's radio sees: the physics body's heights, or, for the
+    grid body where those would not fit (the paper's 100 m cells: 10 km a side), the same field
+    sampled as finely as fits, its level-5 blocks at least one sample spacing tall (walls
+    stay >= 45 deg). The grid drives on none of it; only its link model reads it."""
+    from marsbullet.terrain.heightfield import BLOCK_HEIGHT, MAX_VERTICES, HeightfieldConfig
+
+    config = HeightfieldConfig(cell_size=params.cell_size)
+    h, w = shape
+    if params.body == "physics" or h * w * config.subcells**2 <= MAX_VERTICES:
+        return config
+    k = max(1, math.isqrt(MAX_VERTICES // (h * w)))
+    spacing = params.cell_size / k
+    return HeightfieldConfig(
+        cell_size=params.cell_size, vertex_spacing=spacing, block_height=max(BLOCK_HEIGHT, spacing)
+    )
+
+
 def check_terrain(params: Params, terrain: TerrainMap) -> None:
     """What a run needs of its map: a passable start cell (the map centre, where the robots and
     the base station start), and for the physics body a heightfield of a size that fits."""
@@ -309,19 +327,19 @@ def check_terrain(params: Params, terrain: TerrainMap) -> None:
             "there is nothing the robots could explore",
         )
     if params.body == "physics" or params.radio != "paper":  # heights: the radio's too
-        from marsbullet.terrain.heightfield import HeightfieldConfig, check_size
+        from marsbullet.terrain.heightfield import check_size
 
-        check_size(terrain.shape, HeightfieldConfig(cell_size=params.cell_size))
+        check_size(terrain.shape, radio_heights(params, terrain.shape))
 
 
 def check(params: Params, maps: MapCache | None = None) -> None:
     """The run's input checks without running (a sweep calls it for every parameter set)."""
     if params.map == "random":  # generated from the seed; only its size can be checked
         if params.body == "physics" or params.radio != "paper":
-            from marsbullet.terrain.heightfield import HeightfieldConfig, check_size
+            from marsbullet.terrain.heightfield import check_size
 
             w, h = params.size
-            check_size((h, w), HeightfieldConfig(cell_size=params.cell_size))
+            check_size((h, w), radio_heights(params, (h, w)))
         return
     check_terrain(params, build_terrain(params, Streams(0), maps))
 
@@ -364,11 +382,10 @@ def prepare(
     if params.body == "grid":
         links = None
         if params.radio != "paper":
-            from marsbullet.terrain.heightfield import HeightfieldConfig
             from marsbullet.terrain.link import radio_heightfield
 
             # the heights the physics body would drive on, so both bodies' links agree
-            heights = radio_heightfield(terrain, HeightfieldConfig(cell_size=params.cell_size))
+            heights = radio_heightfield(terrain, radio_heights(params, terrain.shape))
             links = _link_model(params, heights, streams)
         body = GridExplorationBody(
             (h, w),

@@ -110,8 +110,11 @@ def test_radio_line_of_sight_chooses_the_links_the_model_decides(sight, short, l
 def test_a_radio_checks_that_the_heights_fit_before_a_grid_run():
     from marsbullet.missions.exploration import check
 
-    big = Params(map="random", size=(1000, 1000), radio="uhf")
+    # the physics body drives on its heights: they must fit as they are
+    big = Params(map="random", size=(1000, 1000), radio="uhf", body="physics")
     with pytest.raises(InputError) as exc:
         check(big)
     assert exc.value.field == "cell_size"
     check(Params(map="random", size=(1000, 1000)))  # the paper's radio needs no heights
+    # the grid's radio samples a map more coarsely where the physics heights do not fit
+    check(Params(map="random", size=(1000, 1000), radio="uhf"))
