@@ -142,6 +142,10 @@ def main(argv: list[str] | None = None) -> int:
         sys.stderr.write(f"marsbullet {args.command}: error: {exc}\n")
         return exc.exit_status
     except KeyboardInterrupt:
+        if argv is None and threading.current_thread() is threading.main_thread():
+            # the command's own process (not a caller of main()): one line, and a second
+            # Ctrl-C must not interrupt the process pool's shutdown at exit
+            signal.signal(signal.SIGINT, signal.SIG_IGN)
         sys.stderr.write("interrupted\n")
         return 130
     except OSError as exc:  # the environment, not the code: stdout closed or full, a disk, ...

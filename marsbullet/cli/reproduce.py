@@ -182,6 +182,14 @@ def handle(args: argparse.Namespace) -> int:
         raise InputError("--docs", f"{docs} is not a file")
     if args.out is not None and not args.out.strip():
         raise InputError("--out", "expected a folder name, got an empty string")
+    if args.study == "validation":  # what the study reads and rewrites, before any work
+        from marsbullet.cli.report_only import check_docs_page, check_report_only
+
+        folder = Path(args.out) if args.out else Path("results") / args.study
+        if args.report_only:
+            check_report_only(folder, docs)
+        elif docs is not None:
+            check_docs_page(folder, docs)
     out = claim_out(Path(args.out) if args.out else Path("results") / args.study, args.study)
     if args.study == "risk":
         from marsbullet.studies.risk import reproduce as risk
@@ -198,9 +206,16 @@ def handle(args: argparse.Namespace) -> int:
         )
         sys.stdout.write(f"wrote {out}/: {', '.join(files)}\n")
         if docs is not None:
+            from marsbullet.core.errors import EXIT_PARTIAL
             from marsbullet.report.validation import write_docs
 
-            parts = write_docs(out, Path(docs))
+            try:
+                parts = write_docs(out, Path(docs))
+            except OSError as exc:  # the study's outputs are written: partial, not bad input
+                reason = exc.strerror or exc
+                sys.stderr.write(f"marsbullet reproduce: error: --docs: cannot rewrite {docs}: "
+                                 f"{reason} (the study's outputs are written)\n")  # fmt: skip
+                return EXIT_PARTIAL
             sys.stdout.write(f"rewrote {docs}: {', '.join(parts) or 'no block of ' + out.name}\n")
         return 0
     if args.study == "radio":

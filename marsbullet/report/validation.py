@@ -488,7 +488,10 @@ def write_docs(folder: Path, page: Path) -> list[str]:
             _, tail = rest.split(end, 1)
             text = f"{head}{begin}\n{body}{end}{tail}"
             done.append(part)
-    page.write_text(text, encoding="utf-8")
+    if done:  # whole or not at all, like every other output
+        from marsbullet.core.paths import atomic_write
+
+        atomic_write(page, text.encode("utf-8"))
     return done
 
 

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import multiprocessing as mp
 import os
+import signal
 import threading
 import time
 from collections import deque
@@ -58,6 +59,9 @@ def _init_worker(parent: int) -> None:
     killed (``kill -9``); without this it would sleep forever as an orphan.
     """
     quiet_native_output()
+    # Ctrl-C reaches the whole foreground group: the sweep's process decides (it ends the
+    # workers), so a worker idle in the pool's queue never prints a KeyboardInterrupt traceback.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
     def watch() -> None:
         while os.getppid() == parent:

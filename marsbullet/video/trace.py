@@ -47,7 +47,8 @@ from marsbullet.episode.loop import Episode, Hook, Outcome
 
 FORMAT = "marsbullet-trace"
 VERSION = 1
-MODES = ("explore", "to_base", "to_meeting", "lost", "stranded")
+# new modes go at the end: a trace's mode numbers index this list (saved in its header)
+MODES = ("explore", "to_base", "to_meeting", "lost", "stranded", "exchanging")
 EVENT_KINDS = tuple(k.value for k in EventKind if k is not EventKind.PREDICTION)
 NO_PARTNER = -2
 
@@ -503,9 +504,28 @@ def validate_trace(path: str | Path, header: dict[str, Any], arrays: dict[str, n
     time = arr("time", "f", (t,))
     if not np.isfinite(time).all():
         raise _bad(path, "'time' holds NaN or infinite values")
-    arr("pos", "f", (t, n, 3))
-    arr("yaw", "f", (t, n))
-    arr("quat", "f", (t, n, 4), optional=True)
+    for name, axis in (("tick", ticks), ("time", time)):
+        back = np.flatnonzero(np.diff(axis) < 0)
+        if back.size:
+            raise _bad(path, f"{name!r} runs backwards at sample {int(back[0]) + 1}")
+    # positions on (or near) the map: a renderer maps them to pixels
+    reach = 10.0 * max(h, w) * float(header["cell_size"]) + 100.0
+    for name, dims, bound in (("pos", (t, n, 3), None), ("yaw", (t, n), 1e6),
+                              ("quat", (t, n, 4), 2.0)):  # fmt: skip
+        a = arr(name, "f", dims, optional=name == "quat")
+        if a is None:
+            continue
+        with np.errstate(invalid="ignore", over="ignore"):  # float16 arrays, huge values
+            finite = np.isfinite(a).all()
+            if name == "pos":
+                inside = finite and bool((np.abs(a[..., :2]) <= reach).all())
+                inside = inside and bool((np.abs(a[..., 2]) <= 1e6).all())
+            else:
+                inside = finite and bool((np.abs(a) <= bound).all())
+        if not finite:
+            raise _bad(path, f"{name!r} holds NaN or infinite values")
+        if not inside:
+            raise _bad(path, f"{name!r} holds values far outside the map")
     arr("hazard", "iu", (h, w))
     arr("heights", "f", (h, w), optional=header["body"] != "physics")
 

@@ -245,6 +245,9 @@ ROWS = [
     ("render {tmp}/tr_badmode.npz --out {tmp}/v.mp4", "trace"),
     ("render {tmp}/tr_badshape.npz --out {tmp}/v.mp4", "trace"),
     ("render {tmp}/tr_nantime.npz --out {tmp}/v.mp4", "trace"),
+    ("render {tmp}/tr_nanpos.npz --out {tmp}/v.mp4", "'pos'"),
+    ("render {tmp}/tr_farpos.npz --out {tmp}/v.mp4", "'pos'"),
+    ("render {tmp}/tr_backtime.npz --out {tmp}/v.mp4", "backwards"),
     ("render {tmp}/tr_pickle.npz --out {tmp}/v.mp4", "trace"),
     ("render {tmp}/fifo.npz --out {tmp}/v.mp4", "trace"),
     ("render {tmp} --out {tmp}/v.mp4", "trace"),
@@ -269,6 +272,16 @@ ROWS = [
     ("calibrate --out {tmp}/file.txt/table.json", "--out"),
     ("calibrate --docs {tmp}/missing.md", "--docs"),
     ("calibrate --docs README.md", "--docs"),
+    # report-only reads a folder of runs: damaged, empty or missing, refused before any work
+    ("reproduce validation --report-only --out {tmp}/v_trunc", "runs.csv"),
+    ("reproduce validation --report-only --out {tmp}/v_garbage", "line 6"),
+    ("reproduce validation --report-only --out {tmp}/v_text", "column 'steps'"),
+    ("reproduce validation --report-only --out {tmp}/v_header", "runs.csv"),
+    ("reproduce validation --report-only --out {tmp}/v_summary", "summary.json"),
+    ("reproduce validation --report-only --out {tmp}/userfiles", "--out"),
+    ("reproduce validation --report-only --out {tmp}/v_none", "--out"),
+    ("reproduce validation --report-only --out {tmp}/v_ok --docs {tmp}/file.txt", "--docs"),
+    ("reproduce validation --out {tmp}/v_ok --docs {tmp}/file.txt", "--docs"),
     # nothing is written inside the installed package, by any command
     ("calibrate --out {pkg}/assets/terrain/hazard_costs.json", "--out"),
     ("explore --map random --size 16x16 --trace {pkg}/trace.npz", "--trace"),
@@ -382,6 +395,9 @@ def make_issue_23_inputs(d: Path) -> None:
         "badmode": {**data, "mode": np.full_like(data["mode"], 100)},
         "badshape": {**data, "pos": data["pos"][:, :, :2]},
         "nantime": {**data, "time": np.full_like(data["time"], np.nan)},
+        "nanpos": {**data, "pos": np.where(np.arange(t)[:, None, None] == 1, np.nan, data["pos"])},
+        "farpos": {**data, "pos": data["pos"] + np.float32(1e30)},
+        "backtime": {**data, "time": data["time"][::-1].copy()},
         "pickle": {**data, "pos": np.array([object()] * t, dtype=object)},
     }
     for name, arrays in variants.items():
@@ -404,6 +420,23 @@ def make_issue_23_inputs(d: Path) -> None:
     (d / "fs" / "manifest.jsonl").mkdir()
     key = load_sweep(d / "ok.toml").tasks[0].key
     (d / "fsrun" / "runs" / key[:2] / f"{key}.json").mkdir(parents=True)
+    # report-only folders: a good one, and its runs.csv damaged every way
+    runs = (ROOT / "experiments" / "validation" / "reference_quick" / "runs.csv").read_text()
+    lines = runs.splitlines(keepends=True)
+    damaged = {
+        "v_ok": runs,
+        "v_trunc": "".join(lines[:10]) + lines[10][:20],
+        "v_garbage": "".join(lines[:5]) + "garbage,line\n" + "".join(lines[6:]),
+        "v_text": runs.replace(
+            lines[3], lines[3].replace(",ok,completed,True,", ",ok,completed,True,x")
+        ),
+        "v_header": "sweep,body\n" + "".join(lines[1:]),
+        "v_summary": runs,
+    }
+    for name, text in damaged.items():
+        (d / name).mkdir()
+        (d / name / "runs.csv").write_text(text)
+    (d / "v_summary" / "summary.json").write_text("[1, 2")
     # folders reproduce must not write into
     (d / "userfiles").mkdir()
     (d / "userfiles" / "summary.json").write_text('{"mine": true}\n')

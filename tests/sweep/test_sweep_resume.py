@@ -98,3 +98,39 @@ def test_kill_9_mid_sweep_then_resume_runs_everything_exactly_once(tmp_path, fak
     fresh = load_summary(out).sort_values(["command", "key"]).reset_index(drop=True)
     assert len(table) == len(sweep.tasks) and (table["status"] == "ok").all()
     assert table.equals(fresh[table.columns])
+
+
+INTERRUPTED = """
+name = "interrupted"
+command = "fake"
+seeds = 1
+[grid]
+sleep_s = [0.0, 30.0]
+"""
+
+
+def test_ctrl_c_of_a_process_pool_sweep_prints_one_line(tmp_path, fake_command):
+    # Ctrl-C reaches the whole foreground group, workers included; only the parent may speak.
+    # One worker is busy, the other idle in the pool's queue (where an interrupt once gave a
+    # traceback per idle worker).
+    path = write(tmp_path, INTERRUPTED)
+    out = tmp_path / "out"
+    store = ResultStore(out)
+    args = (str(path), "--out", str(out), "--workers", "2", "--no-progress")
+    proc = subprocess.Popen(_cli(*args), start_new_session=True, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 60
+        while not out.exists() or len(store.keys()) < 1:  # the short run is done
+            assert time.monotonic() < deadline and proc.poll() is None, "no progress"
+            time.sleep(0.05)
+        time.sleep(0.5)
+        os.killpg(proc.pid, signal.SIGINT)
+        err = proc.communicate(timeout=60)[1]
+    finally:
+        try:
+            os.killpg(proc.pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+    assert proc.returncode == 130, err
+    assert "Traceback" not in err and "KeyboardInterrupt" not in err, err
+    assert err.strip().splitlines()[-1] == "interrupted", err

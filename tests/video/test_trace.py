@@ -81,3 +81,52 @@ def test_not_a_trace(tmp_path):
     np.savez(tmp_path / "x.npz", a=np.zeros(3))
     with pytest.raises(InputError):
         load_trace(tmp_path / "x.npz")
+
+
+def _as_record_events(tr) -> list[dict]:
+    out = []
+    for e in tr.events():
+        d = {"tick": e.tick, "kind": e.kind.value, "robot": e.robot}
+        for name in ("partner", "cell", "value"):
+            if getattr(e, name) is not None:
+                d[name] = getattr(e, name)
+        out.append(d)
+    return out
+
+
+@pytest.mark.parametrize("strategy", ["base", "rendezvous"])
+def test_trace_events_are_the_records_events_field_by_field(strategy, tmp_path):
+    # partners included: the base's exchanges (partner BASE) and the pairs' (a robot id)
+    from marsbullet.missions import exploration
+
+    params = {"map": "random", "size": (12, 12), "robots": 2, "strategy": strategy}
+    record = _same_record(exploration, {**params, "connection_time": 40}, tmp_path)
+    events = _as_record_events(load_trace(tmp_path / "t.npz"))
+    for e in events:  # values are stored as float32
+        if "value" in e:
+            e["value"] = pytest.approx(e["value"], rel=1e-6)
+    assert events == record["events"]
+    assert any("partner" in e for e in record["events"])
+
+
+def test_every_robot_mode_of_the_brain_can_be_traced():
+    from marsbullet.brain.exploration.mission import Mode
+    from marsbullet.video.trace import MODES
+
+    assert {m.value for m in Mode} <= set(MODES)
+    assert MODES[:5] == ("explore", "to_base", "to_meeting", "lost", "stranded")  # old traces
+
+
+def test_a_traced_run_with_timed_exchanges_renders(tmp_path):
+    from marsbullet.cli.main import main
+
+    trace, video = tmp_path / "t.npz", tmp_path / "t.mp4"
+    argv = "explore --map random --size 12x12 --robots 2 --exchange timed --radio uhf"
+    argv = [*argv.split(), "--connection-time", "40", "--trace", str(trace)]
+    assert main(argv) == 0
+    tr = load_trace(trace)
+    assert "exchanging" in tr.header["modes"]
+    exchanging = tr.header["modes"].index("exchanging")
+    assert (tr["mode"] == exchanging).any()  # the run did spend samples exchanging
+    assert main(["render", str(trace), "--out", str(video), "--size", "160x120"]) == 0
+    assert video.stat().st_size > 0
