@@ -93,18 +93,20 @@ def test_the_calibrate_command_writes_the_table(tmp_path, capsys):  # ~4 s: 5 wo
     from marsbullet.cli.main import main
 
     out = tmp_path / "costs.json"
-    assert main(["calibrate", "--lanes", "1", "--out", str(out)]) == 0
+    status = main(["calibrate", "--lanes", "1", "--out", str(out)])
     cap = capsys.readouterr()
     assert sum(line.startswith("level ") for line in cap.err.splitlines()) == 5
     assert "lanes a level: 1, " in cap.out and cap.out.count("\n") == 7
+    level_4 = next(line for line in cap.out.splitlines() if line.startswith("    4"))
+    if " 0/1 " in level_4:  # one lane may well strand on level 4: a table that prices no level 4
+        assert status == 3 and not out.exists()  # is shown, never written
+        assert "level 4 was never crossed" in cap.err
+        return
+    assert status == 0
     table = json.loads(out.read_text())
     assert table["command"] == "marsbullet calibrate --lanes 1" and table["lanes"] == 1
     assert table["levels"]["1"]["crossed"] == 1 and table["levels"]["5"]["crossed"] == 0
-    if table["levels"]["4"]["crossed"]:  # one lane may well strand on level 4
-        assert len(hazard_costs(out)) == 4
-    else:
-        with pytest.raises(ValueError, match="level 4 was never crossed"):
-            hazard_costs(out)
+    assert len(hazard_costs(out)) == 4
 
 
 def test_the_docs_table_is_the_committed_table():
