@@ -141,3 +141,21 @@ def test_no_writer_writes_inside_the_package(tmp_path):
         atomic_write(pkg / "terrain" / "x.json", b"{}")
     assert not (pkg / "terrain" / "x.json").exists()
     assert outside_package(tmp_path / "x", "--out") == tmp_path / "x"
+
+
+@pytest.mark.parametrize("huge", [1e9, 1e300])
+def test_a_huge_range_costs_no_more_than_the_whole_map(huge):
+    # every pair of cells of a 16 x 16 map is within 32 cells: a larger range is the same run
+    import time
+
+    from marsbullet.missions import exploration
+
+    base = {"map": "random", "size": (16, 16), "robots": 3, "meeting": "link", "radio": "uhf"}
+    t0 = time.process_time()
+    huge_run = exploration.run(exploration.Params(**base, short_range=huge), 1)
+    assert time.process_time() - t0 < 10.0
+    whole_map = exploration.run(exploration.Params(**base, short_range=32.0), 1)
+    for record in (huge_run, whole_map):
+        record.pop("params")
+        record.pop("timing", None)
+    assert huge_run == whole_map

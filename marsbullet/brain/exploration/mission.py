@@ -213,12 +213,15 @@ class ExplorationBrain:
         # meeting = "link": does the body's radio model predict the data link up between
         # robots on these two cells? (None: range only)
         self._meeting_link = meeting_link or self._in_meeting_range
-        r = math.floor(config.meeting_range)
+        # offsets beyond the map's size never join two of its cells: a huge range costs no more
+        # than the whole map
+        reach = min(config.meeting_range, float(sum(self.shape)))  # past any two map cells
+        r = min(math.floor(reach), max(self.shape) - 1)
         self._meeting_window = sorted(
             (dx * dx + dy * dy, dy, dx)
             for dy in range(-r, r + 1)
             for dx in range(-r, r + 1)
-            if dx * dx + dy * dy <= config.meeting_range**2 + 1e-9
+            if dx * dx + dy * dy <= reach**2 + 1e-9
         )
         # keep_out: cells the body's traversability map forbids (the physics body; the grid
         # drives every passable cell). The robots learn them as obstacles when they see them;
