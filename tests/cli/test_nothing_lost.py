@@ -159,3 +159,19 @@ def test_a_huge_range_costs_no_more_than_the_whole_map(huge):
         record.pop("params")
         record.pop("timing", None)
     assert huge_run == whole_map
+
+
+@pytest.mark.parametrize(
+    "folder, study",
+    [("radio/reference_quick", "radio"), ("radio/reference_grid", "radio"),
+     ("validation/reference_quick", "validation")],
+)  # fmt: skip
+def test_the_docs_regenerate_commands_accept_copies_of_their_folders(folder, study, tmp_path):
+    # docs/radio.md and docs/validation.md regenerate their blocks with `--out` at these folders
+    import shutil
+
+    from marsbullet.cli.reproduce import claim_out
+
+    copy = tmp_path / "copy"
+    shutil.copytree(ROOT / "experiments" / folder, copy)
+    assert claim_out(copy, study) == copy
