@@ -98,6 +98,38 @@ def _model_bools(model: type[BaseModel], data: dict[str, Any], prefix: str = "")
             _numeric_bool(info.annotation, value, prefix + name)
 
 
+def _describe(annotation: Any) -> list[str]:
+    """What a value of ``annotation`` may be, in the words of the docs (true, none, 'data')."""
+    import types
+    import typing
+
+    origin = typing.get_origin(annotation)
+    if origin in (typing.Union, types.UnionType):
+        return [part for arg in typing.get_args(annotation) for part in _describe(arg)]
+    if origin is typing.Literal:
+        return [
+            repr(v) if isinstance(v, str) else str(v).lower() for v in typing.get_args(annotation)
+        ]
+    if annotation is type(None):
+        return ["none"]
+    if annotation is bool:
+        return ["true", "false"]
+    words = {int: "an integer", float: "a number", str: "a string"}
+    return [words.get(annotation, getattr(annotation, "__name__", str(annotation)))]
+
+
+def _union_field(model: type[BaseModel], loc: tuple) -> tuple[str, str] | None:
+    """(field, allowed values) when pydantic names a branch of a union field's type (``x.bool``)
+    instead of the field; None otherwise."""
+    if len(loc) < 2 or not isinstance(loc[0], str) or not isinstance(loc[1], str):
+        return None
+    info = model.model_fields.get(loc[0])
+    if info is None or get_origin(info.annotation) not in (Union, types.UnionType):
+        return None
+    allowed = list(dict.fromkeys(_describe(info.annotation)))
+    return loc[0], "one of " + ", ".join(allowed)
+
+
 def validate(model: type[M], data: dict[str, Any]) -> M:
     """Build ``model`` from ``data`` or raise an InputError naming the bad field."""
     if isinstance(data, dict):
@@ -108,6 +140,10 @@ def validate(model: type[M], data: dict[str, Any]) -> M:
         err = exc.errors()[0]
         field = ".".join(str(p) for p in err["loc"]) or model.__name__
         msg = err["msg"]
+        union = _union_field(model, err["loc"])
+        if union is not None:  # one line on the field and what it takes, not on pydantic's branch
+            name, allowed = union
+            raise InputError(name, f"expected {allowed}, got {err.get('input')!r}") from None
         if err["type"] == "extra_forbidden":
             msg = "unknown parameter"
         elif err["type"] == "value_error" and "error" in err.get("ctx", {}):

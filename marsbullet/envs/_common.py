@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+import math
+import numbers
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -24,11 +26,13 @@ def check_action(
             f"action {action!r} for agent {agent!r}, which is not in agents "
             f"(agents now: {', '.join(live) or 'none'})"
         )
-    try:
-        a = int(action)
-    except (TypeError, ValueError):
-        raise ActionError(f"action {action!r} for agent {agent!r} is not an integer") from None
-    if a != action or mask is None or not 0 <= a < mask.size:
+    if isinstance(action, np.ndarray) and action.ndim == 0:
+        action = action[()]  # a 0-d array from a policy: its one value
+    if isinstance(action, bool) or not isinstance(action, numbers.Integral):
+        # 4.0 or True is not an action: the same rule as every integer input (docs/learning.md)
+        raise ActionError(f"action {action!r} for agent {agent!r} is not an integer")
+    a = int(action)
+    if mask is None or not 0 <= a < mask.size:
         n = 0 if mask is None else mask.size
         raise ActionError(f"action {action!r} for agent {agent!r} is outside 0..{n - 1}")
     if not mask[a]:
@@ -42,8 +46,10 @@ def check_action(
 
 def next_seed(seed: int | None, last: int | None) -> int:
     """The run seed of a reset: the one given; else the last one + 1; else fresh entropy."""
-    if seed is not None:
-        return int(seed)
+    if seed is not None:  # the seed rule of every entry point (CLI, sweep files, run())
+        from marsbullet.core.seeding import check_seed
+
+        return check_seed(seed, "seed")
     if last is not None:
         return last + 1
     return int(np.random.SeedSequence().entropy % (2**31))
@@ -101,11 +107,74 @@ class EpisodeDriver:
         self.prepared.close()
 
 
+def check_actions(actions: Any) -> Mapping[str, Any]:
+    """``step``'s argument: a mapping agent -> action (ActionError otherwise)."""
+    if not isinstance(actions, Mapping):
+        raise ActionError(
+            f"step() takes a dict of agent -> action, got {type(actions).__name__} {actions!r}"
+        )
+    return actions
+
+
+def env_int(name: str, value: Any, lo: int = 1, hi: int | None = None) -> int:
+    """An environment argument that is a whole number in lo..hi (bools are not numbers);
+    ValueError naming it otherwise."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
+        raise ValueError(f"{name} must be a whole number, got {value!r}")
+    if value < lo or (hi is not None and value > hi):
+        bound = f"{lo}..{hi}" if hi is not None else f">= {lo}"
+        raise ValueError(f"{name} must be {bound}, got {value}")
+    return int(value)
+
+
+def env_float(name: str, value: Any, positive: bool = False) -> float:
+    """An environment argument that is a finite number (``positive``: > 0)."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise ValueError(f"{name} must be a number, got {value!r}")
+    if not math.isfinite(value) or (positive and value <= 0):
+        raise ValueError(f"{name} must be a finite{' positive' if positive else ''} number, "
+                         f"got {value}")  # fmt: skip
+    return float(value)
+
+
+def env_hooks(hooks: Any) -> list:
+    """``hooks``: a sequence of :class:`~marsbullet.episode.Hook` (ValueError otherwise)."""
+    from marsbullet.episode import Hook
+
+    if isinstance(hooks, (str, bytes)) or not isinstance(hooks, Sequence):
+        raise ValueError(f"hooks must be a sequence of Hook objects, got {hooks!r}")
+    for h in hooks:
+        if not isinstance(h, Hook):
+            raise ValueError(f"hooks must hold Hook objects, got {h!r}")
+    return list(hooks)
+
+
+def env_render(render_mode: Any, render_size: Any) -> tuple[Any, tuple[int, int]]:
+    """``render_mode`` None or "rgb_array", ``render_size`` (W, H) in pixels, 16..4096 each."""
+    if render_mode not in (None, "rgb_array"):
+        raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
+    if not (isinstance(render_size, (tuple, list)) and len(render_size) == 2):
+        raise ValueError(f"render_size must be (width, height), got {render_size!r}")
+    w, h = (env_int("render_size", v, 16, 4096) for v in render_size)
+    return render_mode, (w, h)
+
+
 def agent_names(n: int) -> list[str]:
     return [f"rover_{k}" for k in range(n)]
 
 
-__all__ = ["ActionError", "EpisodeDriver", "agent_names", "check_action", "next_seed"]
+__all__ = [
+    "ActionError",
+    "EpisodeDriver",
+    "agent_names",
+    "check_action",
+    "check_actions",
+    "env_float",
+    "env_hooks",
+    "env_int",
+    "env_render",
+    "next_seed",
+]
 
 
 class DriverMethods:

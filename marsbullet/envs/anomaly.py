@@ -22,6 +22,11 @@ from marsbullet.envs._common import (
     EpisodeDriver,
     agent_names,
     check_action,
+    check_actions,
+    env_float,
+    env_hooks,
+    env_int,
+    env_render,
     next_seed,
 )
 from marsbullet.episode import Hook
@@ -74,10 +79,10 @@ class AnomalyEnv(DriverMethods, ParallelEnv):
         **params: Any,
     ) -> None:
         self.params = anomaly.Params(**params)
-        if readings < 1 or scale <= 0:
-            raise ValueError("readings must be >= 1 and scale > 0")
-        if render_mode not in (None, "rgb_array"):
-            raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
+        readings = env_int("readings", readings, 1, 4096)
+        scale = env_float("scale", scale, positive=True)
+        hooks = env_hooks(hooks)
+        render_mode, render_size = env_render(render_mode, render_size)
         self.n_readings, self.scale = readings, scale
         self.extra_hooks = list(hooks)
         self.render_mode, self.render_size = render_mode, render_size
@@ -135,7 +140,7 @@ class AnomalyEnv(DriverMethods, ParallelEnv):
         if driver is None or not self.agents:
             raise ActionError("step() before reset() or after the episode ended")
         orders = {}
-        for agent, action in actions.items():
+        for agent, action in check_actions(actions).items():
             k = self._index.get(agent, -1)
             mask = self._mask(k) if agent in self.agents else None
             orders[k] = NEIGHBOURS[

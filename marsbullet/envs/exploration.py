@@ -22,6 +22,11 @@ from marsbullet.envs._common import (
     EpisodeDriver,
     agent_names,
     check_action,
+    check_actions,
+    env_float,
+    env_hooks,
+    env_int,
+    env_render,
     next_seed,
 )
 from marsbullet.episode import Hook, Termination
@@ -113,12 +118,18 @@ class ExplorationEnv(DriverMethods, ParallelEnv):
         **params: Any,
     ) -> None:
         self.params = exploration.Params(**params)
-        if targets < 1 or view_radius < 1 or spread < 1:
-            raise ValueError("targets, view_radius and spread must be >= 1")
-        if decision_interval is not None and decision_interval < 1:
-            raise ValueError(f"decision_interval must be >= 1 or None, got {decision_interval}")
-        if render_mode not in (None, "rgb_array"):
-            raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
+        # checked here, each named: past this point a bad value fails deep in a library
+        targets = env_int("targets", targets, 1, 64)
+        side = max(self.params.size) if self.params.size else 2000
+        view_radius = env_int("view_radius", view_radius, 1, side)  # a crop beyond the map: no
+        spread = env_int("spread", spread, 1, side)
+        if decision_interval is not None:
+            decision_interval = env_int("decision_interval", decision_interval)
+        reward_cells = env_float("reward_cells", reward_cells)
+        reward_data = env_float("reward_data", reward_data)
+        move_cost = env_float("move_cost", move_cost)
+        hooks = env_hooks(hooks)
+        render_mode, render_size = env_render(render_mode, render_size)
         self.n_targets, self.view_radius, self.spread = targets, view_radius, spread
         self.reach = 2 * view_radius  # targets lie within this many moves past the nearest
         self.decision_interval = decision_interval
@@ -194,7 +205,7 @@ class ExplorationEnv(DriverMethods, ParallelEnv):
             raise ActionError("step() before reset() or after the episode ended")
         brain = self.brain
         orders = []
-        for agent, action in actions.items():
+        for agent, action in check_actions(actions).items():
             k = self._index.get(agent, -1)
             mask = self._mask(k) if agent in self.agents else None
             a = check_action(agent, action, self.agents, mask, self.action_meaning)

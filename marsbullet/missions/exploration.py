@@ -249,6 +249,38 @@ class Params(StrictModel):
             )
         return value
 
+    # Options that would change nothing are refused, as a power for radio paper is: each would
+    # only give an identical run a new key (one rule, docs/sweeps.md "Options that change
+    # nothing"). A value equal to the default is never refused: it changes nothing either way.
+    @field_validator("data_unit")
+    @classmethod
+    def _unit_needs_timed(cls, value: float, info: ValidationInfo) -> float:
+        if value != 100_000.0 and info.data.get("exchange", "instant") == "instant":
+            raise ValueError("a data unit's size only matters to timed exchanges (exchange timed)")
+        return value
+
+    @field_validator("meeting")
+    @classmethod
+    def _meetings_need_rendezvous(cls, value: str, info: ValidationInfo) -> str:
+        strategy = info.data.get("strategy", "rendezvous")
+        if value != "paper" and strategy != "rendezvous":
+            raise ValueError(f"strategy {strategy} has no meetings: meeting link needs rendezvous")
+        return value
+
+    @field_validator("line_of_sight")
+    @classmethod
+    def _sight_needs_terrain(cls, value: bool, info: ValidationInfo) -> bool:
+        if value and info.data.get("body", "grid") == "grid":
+            raise ValueError("the grid body senses a disk: line of sight needs body physics")
+        return value
+
+    @field_validator("fidelity")
+    @classmethod
+    def _fidelity_needs_physics(cls, value: str, info: ValidationInfo) -> str:
+        if value != "adaptive" and info.data.get("body", "grid") == "grid":
+            raise ValueError("the grid body has no contacts: fidelity full needs body physics")
+        return value
+
     def model_dump(self, **kwargs: Any) -> dict[str, Any]:
         # No faults, the paper's radio: the dump (run record, sweep run keys) stays what it
         # was before faults and radios.

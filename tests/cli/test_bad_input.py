@@ -63,6 +63,9 @@ SWEEPS = {
     "losetwice": 'command = "explore"\n[fixed]\nfaults = ["lose:0@3", "lose:0@9"]\n',
     "textmap": 'command = "explore"\n[fixed]\nmap = "{tmp}/text.npy"\n',
     "bombmap": 'command = "explore"\n[fixed]\nmap = "{tmp}/bomb.npz"\n',
+    "unionsight": 'command = "explore"\n[fixed]\nradio_line_of_sight = "Data"\n',
+    "noopmeeting": 'command = "explore"\n[fixed]\nstrategy = "none"\nmeeting = "link"\n',
+    "noopfidelity": 'command = "explore"\n[grid]\nfidelity = ["adaptive", "full"]\n',
 }
 
 # (argv with {tmp} for the fixture folder, what stderr must name)
@@ -282,6 +285,16 @@ ROWS = [
     ("reproduce validation --report-only --out {tmp}/v_none", "--out"),
     ("reproduce validation --report-only --out {tmp}/v_ok --docs {tmp}/file.txt", "--docs"),
     ("reproduce validation --out {tmp}/v_ok --docs {tmp}/file.txt", "--docs"),
+    # options that would change nothing are refused (as --radio-power with radio paper is)
+    ("explore --data-unit 5", "--data-unit"),
+    ("explore --meeting link --strategy base", "--meeting"),
+    ("explore --meeting link --strategy none", "--meeting"),
+    ("explore --fidelity full", "--fidelity"),
+    ("explore --line-of-sight", "--line-of-sight"),
+    ("sweep {tmp}/noopmeeting.toml --out {tmp}/s35", "fixed.meeting"),
+    ("sweep {tmp}/noopfidelity.toml --out {tmp}/s36", "grid.fidelity"),
+    # a union's errors name the field and its values, not pydantic's branch
+    ("sweep {tmp}/unionsight.toml --out {tmp}/s37", "radio_line_of_sight: expected one of true"),
     # nothing is written inside the installed package, by any command
     ("calibrate --out {pkg}/assets/terrain/hazard_costs.json", "--out"),
     ("explore --map random --size 16x16 --trace {pkg}/trace.npz", "--trace"),
