@@ -236,3 +236,50 @@ def test_params_are_keyword_arguments_and_checked():
         AnomalyEnv(nonsense=1)
     with pytest.raises(ValueError, match="one rover, got robots=2"):
         SingleRoverEnv(robots=2)
+
+
+@pytest.mark.parametrize("seed", [True, "7", 2.9, -1, 2**63])
+def test_reset_takes_seeds_by_the_one_seed_rule(seed):
+    env = ExplorationEnv(**SMALL)
+    with pytest.raises(ValueError, match="seed"):
+        env.reset(seed=seed)
+    obs, _ = env.reset(seed=np.int64(3))  # numpy integers are integers
+    assert env._seed == 3 and type(env._seed) is int and obs
+
+
+@pytest.mark.parametrize(
+    "kwargs, name",
+    [({"targets": 2.5}, "targets"), ({"targets": True}, "targets"),
+     ({"view_radius": True}, "view_radius"), ({"spread": 0}, "spread"),
+     ({"decision_interval": 1.5}, "decision_interval"), ({"reward_cells": float("nan")},
+     "reward_cells"), ({"move_cost": float("inf")}, "move_cost"), ({"reward_data": "1"},
+     "reward_data"), ({"hooks": [1]}, "hooks"), ({"hooks": None}, "hooks"),
+     ({"render_size": (0, 0)}, "render_size"), ({"render_size": 640}, "render_size"),
+     ({"render_size": (640.5, 480)}, "render_size"), ({"view_radius": 10**9}, "view_radius")],
+)  # fmt: skip
+def test_env_arguments_are_checked_at_the_boundary(kwargs, name):
+    with pytest.raises(ValueError, match=name):
+        ExplorationEnv(**SMALL, **kwargs)
+
+
+@pytest.mark.parametrize(
+    "kwargs, name",
+    [({"readings": 1.0}, "readings"), ({"scale": float("nan")}, "scale"),
+     ({"hooks": [object()]}, "hooks"), ({"render_size": (8, 8)}, "render_size")],
+)  # fmt: skip
+def test_anomaly_env_arguments_are_checked_at_the_boundary(kwargs, name):
+    with pytest.raises(ValueError, match=name):
+        AnomalyEnv(**SMALL_ANOMALY, **kwargs)
+
+
+def test_non_integer_actions_and_steps_are_refused():
+    env = ExplorationEnv(**SMALL)
+    env.reset(seed=0)
+    agent = env.agents[0]
+    for bad in (float(env.KEEP), True, np.float64(env.KEEP)):
+        with pytest.raises(ActionError, match="is not an integer"):
+            env.step({agent: bad})
+    with pytest.raises(ActionError, match="dict of agent -> action"):
+        env.step([env.KEEP, env.KEEP])
+    env.step({agent: np.int64(env.KEEP)})  # numpy integers, and 0-d arrays, are actions
+    env.step({agent: np.array(env.KEEP)})
