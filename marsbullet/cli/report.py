@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -40,9 +41,27 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.set_defaults(handler=_handle)
 
 
+def _check_traces(root: Path) -> None:
+    """Before any work: every kept trace a run's ``--html`` would show is readable (InputError
+    naming it); traces of no run of the store are said once each and left out."""
+    from marsbullet.report.html import _run_params, run_traces
+    from marsbullet.video.trace import load_trace
+
+    params = _run_params(root)
+    shown, orphans = run_traces(root, set(params) if params else None)
+    for trace in orphans:
+        sys.stderr.write(f"marsbullet report: {trace}: no run of the store has this key; "
+                         "not shown\n")  # fmt: skip
+    for trace in shown:
+        load_trace(trace)  # bounded and validated; the page would fail on it after the report
+
+
 def _handle(args: argparse.Namespace) -> int:
+    from marsbullet.core.errors import EXIT_PARTIAL, InputError
     from marsbullet.report.sweep import build_report
 
+    if args.html:
+        _check_traces(Path(args.dir))
     report = build_report(
         args.dir, args.out, x=args.x, hue=args.hue, pad=args.pad, figures=not args.no_figures
     )
@@ -53,6 +72,12 @@ def _handle(args: argparse.Namespace) -> int:
     if args.html:
         from marsbullet.report.html import build_html
 
-        page = build_html(args.dir, report=report)
+        try:
+            page = build_html(args.dir, report=report)
+        except (OSError, InputError) as exc:  # the Markdown report is written: partial
+            reason = getattr(exc, "strerror", None) or exc
+            sys.stderr.write(f"marsbullet report: error: --html: {reason} (the tables and "
+                             "figures are written)\n")  # fmt: skip
+            return EXIT_PARTIAL
         sys.stderr.write(f"{page}\n")
     return 0

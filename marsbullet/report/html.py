@@ -145,15 +145,28 @@ def _run_params(root: Path) -> dict[str, dict[str, Any]]:
     return out
 
 
+def run_traces(root: Path, keys: set[str] | None = None) -> tuple[list[Path], list[Path]]:
+    """The kept traces of ``root/traces`` (not dotfiles: temporary names of writers killed
+    mid-trace): (those of a run in ``keys``, those of no run). ``keys`` None: every trace is a
+    run's (a folder of traces without a store)."""
+    traces = sorted(p for p in (root / "traces").glob("*.npz") if not p.name.startswith("."))
+    if keys is None:
+        return traces, []
+    return [p for p in traces if p.stem in keys], [p for p in traces if p.stem not in keys]
+
+
 def render_videos(
-    root: Path, out: Path, view: str = "top", size: tuple[int, int] = (480, 360)
+    root: Path,
+    out: Path,
+    view: str = "top",
+    size: tuple[int, int] = (480, 360),
+    keys: set[str] | None = None,
 ) -> list[tuple[Path, str]]:
-    """Render every ``root/traces/*.npz`` to ``out/videos/<key>.mp4`` (kept if newer than its
-    trace); returns (video, key) pairs."""
+    """Render the traces of ``root/traces`` whose key is a run's (``keys``; None: all) to
+    ``out/videos/<key>.mp4`` (kept if newer than its trace); returns (video, key) pairs."""
     from marsbullet.video.render import render_trace
 
-    # not a dotfile: a temporary name of a writer killed mid-trace
-    traces = sorted(p for p in (root / "traces").glob("*.npz") if not p.name.startswith("."))
+    traces, _ = run_traces(root, keys)
     done = []
     for trace in traces:
         video = out / "videos" / f"{trace.stem}.mp4"
@@ -179,7 +192,7 @@ def build_html(
     # tables follow, folded (one click opens them).
     if videos:
         params = _run_params(root)
-        pairs = render_videos(root, page_dir)
+        pairs = render_videos(root, page_dir, keys=set(params) if params else None)
         if pairs:
             body.append("<h2>videos</h2>")
         shown = [params.get(key, {}) for _, key in pairs]

@@ -170,6 +170,7 @@ ROWS = [
     ("report {tmp}/store --out /proc/no/report", "--out"),
     ("report {tmp}/store --out {tmp}/file.txt", "--out"),
     ("report {tmp}/nostore", "nostore"),
+    ("report {tmp}/store_badtrace --html --out {tmp}/rep_bt", "trace"),
     # reproduce
     ("reproduce --seeds 100000000 --out {tmp}/r1", "--seeds"),
     ("reproduce anomaly --seeds 0 --out {tmp}/r2", "--seeds"),
@@ -339,6 +340,12 @@ def tmp(tmp_path_factory) -> Path:
     (d / "trace_as.mp4").write_bytes((d / "trace.npz").read_bytes())
     make_issue_23_inputs(d)
     assert main(["sweep", str(d / "ok.toml"), "--out", str(d / "store"), "--workers", "0"]) == 0
+    import shutil
+
+    shutil.copytree(d / "store", d / "store_badtrace")  # a run's kept trace, damaged
+    (d / "store_badtrace" / "traces").mkdir()
+    key = load_sweep(d / "ok.toml").tasks[0].key
+    (d / "store_badtrace" / "traces" / f"{key}.npz").write_bytes((d / "tr_trunc.npz").read_bytes())
     return d
 
 

@@ -175,3 +175,43 @@ def test_the_docs_regenerate_commands_accept_copies_of_their_folders(folder, stu
     copy = tmp_path / "copy"
     shutil.copytree(ROOT / "experiments" / folder, copy)
     assert claim_out(copy, study) == copy
+
+
+@pytest.fixture(scope="module")
+def small_store(tmp_path_factory) -> tuple[Path, str]:
+    from marsbullet.sweep import load_sweep
+
+    d = tmp_path_factory.mktemp("store")
+    (d / "ok.toml").write_text('command = "explore"\n[fixed]\nmap = "random"\nsize = [12, 12]\n')
+    argv = ["sweep", str(d / "ok.toml"), "--out", str(d / "store"), "--workers", "0"]
+    assert main([*argv, "--keep-traces"]) == 0
+    return d / "store", load_sweep(d / "ok.toml").tasks[0].key
+
+
+def test_report_html_leaves_out_a_trace_of_no_run(small_store, tmp_path, capfd):
+    import shutil
+
+    store, key = small_store
+    copy = tmp_path / "store"
+    shutil.copytree(store, copy)
+    shutil.copy(copy / "traces" / f"{key}.npz", copy / "traces" / f"{'0' * len(key)}.npz")
+    capfd.readouterr()
+    assert main(["report", str(copy), "--html", "--out", str(tmp_path / "r")]) == 0
+    err = capfd.readouterr().err
+    assert err.count("no run of the store has this key") == 1 and "0" * len(key) in err
+    page = (tmp_path / "r" / "index.html").read_text()
+    assert page.count("<video") == 1 and "body None" not in page
+
+
+def test_report_html_failing_after_the_tables_is_partial(small_store, tmp_path, monkeypatch, capfd):
+    from marsbullet.report import html
+
+    def full(*args, **kwargs):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(html, "build_html", full)
+    store, _ = small_store
+    capfd.readouterr()
+    assert main(["report", str(store), "--html", "--out", str(tmp_path / "r")]) == 3
+    err = capfd.readouterr().err
+    assert "--html: No space left on device" in err and (tmp_path / "r" / "index.md").is_file()
