@@ -19,7 +19,7 @@ from __future__ import annotations
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from enum import StrEnum
-from typing import Protocol
+from typing import Any, Protocol
 
 from marsbullet.brain.events import Event
 
@@ -70,6 +70,27 @@ class Hook:
 
 
 HOOK_NAMES = ("on_start", "before_tick", "after_tick", "on_event", "on_end")
+
+
+def check_run_inputs(params: Any, model: type, hooks: Any) -> tuple[Any, list[Hook]]:
+    """A run command's Python arguments checked at its boundary: ``params`` a ``model``
+    instance (a dict is built through it, so its errors name the field), ``hooks`` a sequence
+    of :class:`Hook`; InputError naming ``params`` or ``hooks`` otherwise."""
+    from collections.abc import Mapping
+
+    from marsbullet.core.config import validate
+    from marsbullet.core.errors import InputError
+
+    if isinstance(params, Mapping):
+        params = validate(model, dict(params))
+    elif not isinstance(params, model):
+        raise InputError("params", f"expected {model.__module__}.Params, got {params!r}")
+    if isinstance(hooks, (str, bytes)) or not isinstance(hooks, Sequence):
+        raise InputError("hooks", f"expected a sequence of Hook objects, got {hooks!r}")
+    for hook in hooks:
+        if not isinstance(hook, Hook):
+            raise InputError("hooks", f"expected Hook objects, got {hook!r}")
+    return params, list(hooks)
 
 
 def _bound(hooks: Sequence[Hook], name: str) -> list:

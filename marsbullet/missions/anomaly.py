@@ -348,6 +348,9 @@ def run(params: Params, seed: int, hooks: Sequence[Hook] = ()) -> dict[str, Any]
 def prepare(params: Params, seed: int, hooks: Sequence[Hook] = ()) -> PreparedRun:
     """Field, team, body and hooks of one run, ready for the episode loop."""
     seed = check_seed(seed)  # the Python API too: a bool is no seed, numpy ints become int
+    from marsbullet.episode.loop import check_run_inputs
+
+    params, hooks = check_run_inputs(params, Params, hooks)  # named errors, not deep ones
     terrain, p = _terrain(params)
     _check_terrain(p, terrain)
     streams = Streams(seed)

@@ -190,6 +190,9 @@ def run(params: Params, seed: int, hooks: Sequence[Hook] = ()) -> dict[str, Any]
     from marsbullet.core.seeding import check_seed
 
     seed = check_seed(seed)  # the Python API too: a bool is no seed, numpy ints become int
+    from marsbullet.episode.loop import check_run_inputs
+
+    params, hooks = check_run_inputs(params, Params, hooks)  # named errors, not deep ones
     terrain, model, config, hf = _prepare(params)
     from marsbullet.bodies.physics.control import DriveLimits
     from marsbullet.bodies.physics.world import PhysicsWorld

@@ -384,6 +384,9 @@ def prepare(
     ``physics``: the physics body's settings (None: the defaults with the run's fidelity; the
     speed benchmark times one lever at a time with it)."""
     seed = check_seed(seed)  # the Python API too: a bool is no seed, numpy ints become int
+    from marsbullet.episode.loop import check_run_inputs
+
+    params, hooks = check_run_inputs(params, Params, hooks)  # named errors, not deep ones
     streams = Streams(seed)
     terrain = build_terrain(params, streams)
     check_terrain(params, terrain)

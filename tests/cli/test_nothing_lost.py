@@ -215,3 +215,20 @@ def test_report_html_failing_after_the_tables_is_partial(small_store, tmp_path, 
     assert main(["report", str(store), "--html", "--out", str(tmp_path / "r")]) == 3
     err = capfd.readouterr().err
     assert "--html: No space left on device" in err and (tmp_path / "r" / "index.md").is_file()
+
+
+@pytest.mark.parametrize("command", ["exploration", "anomaly", "drive"])
+def test_run_arguments_are_checked_at_the_boundary(command):
+    import importlib
+
+    from marsbullet.core.errors import InputError
+
+    module = importlib.import_module(f"marsbullet.missions.{command}")
+    with pytest.raises(InputError, match="^params: expected"):
+        module.run(3, 0)
+    with pytest.raises(InputError, match="^hooks: expected a sequence"):
+        module.run(module.Params(), 0, hooks=None)
+    with pytest.raises(InputError, match="^hooks: expected Hook objects, got 1"):
+        module.run(module.Params(), 0, hooks=[1])
+    with pytest.raises(InputError, match="^robots"):  # a dict goes through Params: named
+        module.run({"robots": True}, 0)
