@@ -8,6 +8,7 @@ after the work is exit status 3 (partial), not 2.
 from __future__ import annotations
 
 import json
+import os
 from pathlib import Path
 
 import pytest
@@ -232,3 +233,31 @@ def test_run_arguments_are_checked_at_the_boundary(command):
         module.run(module.Params(), 0, hooks=[1])
     with pytest.raises(InputError, match="^robots"):  # a dict goes through Params: named
         module.run({"robots": True}, 0)
+
+
+def test_clean_stale_removes_only_the_files_of_dead_writers(tmp_path):
+    import subprocess
+    import sys
+
+    from marsbullet.core.paths import clean_stale
+
+    dead = subprocess.Popen([sys.executable, "-c", "pass"])
+    dead.wait()  # its pid is no longer alive
+    live = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(30)"])
+    try:
+        files = {
+            "mine": tmp_path / f".runs.csv.tmp-{os.getpid()}",
+            "live": tmp_path / f".trace.npz.tmp-{live.pid}",
+            "dead": tmp_path / f".video.mp4.tmp-{dead.pid}",
+        }
+        for path in files.values():
+            path.write_bytes(b"half written")
+        (tmp_path / "runs.csv").write_text("a finished file\n")
+        assert clean_stale(tmp_path) == 1
+        assert not files["dead"].exists()
+        assert files["mine"].exists() and files["live"].exists()  # writers still at work
+        assert (tmp_path / "runs.csv").exists()
+        assert clean_stale(tmp_path, everyone=True) == 2  # a folder this process holds locked
+    finally:
+        live.kill()
+        live.wait()
