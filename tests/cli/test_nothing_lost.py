@@ -225,13 +225,13 @@ def test_run_arguments_are_checked_at_the_boundary(command):
     from marsbullet.core.errors import InputError
 
     module = importlib.import_module(f"marsbullet.missions.{command}")
-    with pytest.raises(InputError, match="^params: expected"):
+    with pytest.raises(InputError, match=r"^params: expected"):
         module.run(3, 0)
-    with pytest.raises(InputError, match="^hooks: expected a sequence"):
+    with pytest.raises(InputError, match=r"^hooks: expected a sequence"):
         module.run(module.Params(), 0, hooks=None)
-    with pytest.raises(InputError, match="^hooks: expected Hook objects, got 1"):
+    with pytest.raises(InputError, match=r"^hooks: expected Hook objects, got 1"):
         module.run(module.Params(), 0, hooks=[1])
-    with pytest.raises(InputError, match="^robots"):  # a dict goes through Params: named
+    with pytest.raises(InputError, match=r"^robots"):  # a dict goes through Params: named
         module.run({"robots": True}, 0)
 
 
