@@ -104,13 +104,11 @@ def check_pairs_csv(path: Path) -> int:
     return n
 
 
-def _committed_runs(stores: Path) -> int:
+def _committed_runs(stores: Path) -> bool:
+    """Whether any store under ``stores`` holds a finished run (its keys: no record is read)."""
     from marsbullet.sweep import ResultStore
 
-    n = 0
-    for manifest in stores.glob("*/manifest.jsonl"):
-        n += sum(1 for _ in ResultStore(manifest.parent).commits())
-    return n
+    return any(ResultStore(m.parent).keys() for m in stores.glob("*/manifest.jsonl"))
 
 
 def check_report_only(out: Path, docs: str | None) -> None:

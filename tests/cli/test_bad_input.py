@@ -284,6 +284,7 @@ ROWS = [
     ("reproduce validation --report-only --out {tmp}/v_summary", "summary.json"),
     ("reproduce validation --report-only --out {tmp}/userfiles", "--out"),
     ("reproduce validation --report-only --out {tmp}/v_none", "--out"),
+    ("reproduce validation --report-only --out {tmp}/v_stores", "no finished runs"),
     ("reproduce validation --report-only --out {tmp}/v_ok --docs {tmp}/file.txt", "--docs"),
     ("reproduce validation --out {tmp}/v_ok --docs {tmp}/file.txt", "--docs"),
     # options that would change nothing are refused (as --radio-power with radio paper is)
@@ -457,6 +458,7 @@ def make_issue_23_inputs(d: Path) -> None:
         (d / name).mkdir()
         (d / name / "runs.csv").write_text(text)
     (d / "v_summary" / "summary.json").write_text("[1, 2")
+    (d / "v_stores" / "stores" / "exploration").mkdir(parents=True)  # a study that ran nothing
     # folders reproduce must not write into
     (d / "userfiles").mkdir()
     (d / "userfiles" / "summary.json").write_text('{"mine": true}\n')
