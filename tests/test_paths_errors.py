@@ -135,14 +135,14 @@ RUNS = ROOT / "experiments" / "validation" / "reference_quick" / "runs.csv"
 
 @pytest.mark.parametrize(
     "change, says",
-    [(lambda L: L[:10] + [L[10][:20]], "line 11, column"),
-     (lambda L: L[:5] + ["garbage,line\n"] + L[6:], "line 6, column 'strategy': 2 fields"),
-     (lambda L: [L[0]] + [L[1].replace("exploration,", "nonsense,", 1)] + L[2:], "column 'sweep'"),
-     (lambda L: [L[0]] + [L[1].replace(",ok,completed,True,", ",ok,completed,Yes,")] + L[2:],
+    [(lambda L: [*L[:10], L[10][:20]], "line 11, column"),
+     (lambda L: [*L[:5], "garbage,line\n", *L[6:]], "line 6, column 'strategy': 2 fields"),
+     (lambda L: [L[0], L[1].replace("exploration,", "nonsense,", 1), *L[2:]], "column 'sweep'"),
+     (lambda L: [L[0], L[1].replace(",ok,completed,True,", ",ok,completed,Yes,"), *L[2:]],
       "column 'completed'"),
-     (lambda L: [L[0]] + [L[1].replace(",ok,completed,True,", ",ok,completed,True,inf")] + L[2:],
+     (lambda L: [L[0], L[1].replace(",ok,completed,True,", ",ok,completed,True,inf"), *L[2:]],
       "column 'steps'"),
-     (lambda L: ["sweep,body\n"] + L[1:], "no column 'status'"),
+     (lambda L: ["sweep,body\n", *L[1:]], "no column 'status'"),
      (lambda L: [], "empty file"),
      (lambda L: [L[0]], "no runs")],
 )  # fmt: skip
