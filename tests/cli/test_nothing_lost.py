@@ -8,6 +8,7 @@ after the work is exit status 3 (partial), not 2.
 from __future__ import annotations
 
 import json
+import os
 from pathlib import Path
 
 import pytest
@@ -141,3 +142,122 @@ def test_no_writer_writes_inside_the_package(tmp_path):
         atomic_write(pkg / "terrain" / "x.json", b"{}")
     assert not (pkg / "terrain" / "x.json").exists()
     assert outside_package(tmp_path / "x", "--out") == tmp_path / "x"
+
+
+@pytest.mark.parametrize("huge", [1e9, 1e300])
+def test_a_huge_range_costs_no_more_than_the_whole_map(huge):
+    # every pair of cells of a 16 x 16 map is within 32 cells: a larger range is the same run
+    import time
+
+    from marsbullet.missions import exploration
+
+    base = {"map": "random", "size": (16, 16), "robots": 3, "meeting": "link", "radio": "uhf"}
+    t0 = time.process_time()
+    huge_run = exploration.run(exploration.Params(**base, short_range=huge), 1)
+    assert time.process_time() - t0 < 10.0
+    whole_map = exploration.run(exploration.Params(**base, short_range=32.0), 1)
+    for record in (huge_run, whole_map):
+        record.pop("params")
+        record.pop("timing", None)
+    assert huge_run == whole_map
+
+
+@pytest.mark.parametrize(
+    "folder, study",
+    [("radio/reference_quick", "radio"), ("radio/reference_grid", "radio"),
+     ("validation/reference_quick", "validation")],
+)  # fmt: skip
+def test_the_docs_regenerate_commands_accept_copies_of_their_folders(folder, study, tmp_path):
+    # docs/radio.md and docs/validation.md regenerate their blocks with `--out` at these folders
+    import shutil
+
+    from marsbullet.cli.reproduce import claim_out
+
+    copy = tmp_path / "copy"
+    shutil.copytree(ROOT / "experiments" / folder, copy)
+    assert claim_out(copy, study) == copy
+
+
+@pytest.fixture(scope="module")
+def small_store(tmp_path_factory) -> tuple[Path, str]:
+    from marsbullet.sweep import load_sweep
+
+    d = tmp_path_factory.mktemp("store")
+    (d / "ok.toml").write_text('command = "explore"\n[fixed]\nmap = "random"\nsize = [12, 12]\n')
+    argv = ["sweep", str(d / "ok.toml"), "--out", str(d / "store"), "--workers", "0"]
+    assert main([*argv, "--keep-traces"]) == 0
+    return d / "store", load_sweep(d / "ok.toml").tasks[0].key
+
+
+def test_report_html_leaves_out_a_trace_of_no_run(small_store, tmp_path, capfd):
+    import shutil
+
+    store, key = small_store
+    copy = tmp_path / "store"
+    shutil.copytree(store, copy)
+    shutil.copy(copy / "traces" / f"{key}.npz", copy / "traces" / f"{'0' * len(key)}.npz")
+    capfd.readouterr()
+    assert main(["report", str(copy), "--html", "--out", str(tmp_path / "r")]) == 0
+    err = capfd.readouterr().err
+    assert err.count("no run of the store has this key") == 1 and "0" * len(key) in err
+    page = (tmp_path / "r" / "index.html").read_text()
+    assert page.count("<video") == 1 and "body None" not in page
+
+
+def test_report_html_failing_after_the_tables_is_partial(small_store, tmp_path, monkeypatch, capfd):
+    from marsbullet.report import html
+
+    def full(*args, **kwargs):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(html, "build_html", full)
+    store, _ = small_store
+    capfd.readouterr()
+    assert main(["report", str(store), "--html", "--out", str(tmp_path / "r")]) == 3
+    err = capfd.readouterr().err
+    assert "--html: No space left on device" in err and (tmp_path / "r" / "index.md").is_file()
+
+
+@pytest.mark.parametrize("command", ["exploration", "anomaly", "drive"])
+def test_run_arguments_are_checked_at_the_boundary(command):
+    import importlib
+
+    from marsbullet.core.errors import InputError
+
+    module = importlib.import_module(f"marsbullet.missions.{command}")
+    with pytest.raises(InputError, match=r"^params: expected"):
+        module.run(3, 0)
+    with pytest.raises(InputError, match=r"^hooks: expected a sequence"):
+        module.run(module.Params(), 0, hooks=None)
+    with pytest.raises(InputError, match=r"^hooks: expected Hook objects, got 1"):
+        module.run(module.Params(), 0, hooks=[1])
+    with pytest.raises(InputError, match=r"^robots"):  # a dict goes through Params: named
+        module.run({"robots": True}, 0)
+
+
+def test_clean_stale_removes_only_the_files_of_dead_writers(tmp_path):
+    import subprocess
+    import sys
+
+    from marsbullet.core.paths import clean_stale
+
+    dead = subprocess.Popen([sys.executable, "-c", "pass"])
+    dead.wait()  # its pid is no longer alive
+    live = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(30)"])
+    try:
+        files = {
+            "mine": tmp_path / f".runs.csv.tmp-{os.getpid()}",
+            "live": tmp_path / f".trace.npz.tmp-{live.pid}",
+            "dead": tmp_path / f".video.mp4.tmp-{dead.pid}",
+        }
+        for path in files.values():
+            path.write_bytes(b"half written")
+        (tmp_path / "runs.csv").write_text("a finished file\n")
+        assert clean_stale(tmp_path) == 1
+        assert not files["dead"].exists()
+        assert files["mine"].exists() and files["live"].exists()  # writers still at work
+        assert (tmp_path / "runs.csv").exists()
+        assert clean_stale(tmp_path, everyone=True) == 2  # a folder this process holds locked
+    finally:
+        live.kill()
+        live.wait()
