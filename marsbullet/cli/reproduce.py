@@ -37,6 +37,12 @@ STUDY_HELP = {
         "radio, with the paper's and link-aware meeting points -> radio.md, verdicts.csv, "
         "radio_effects.png (docs/radio.md)",
     ),
+    "devils": (
+        "passing and several dust devils, a sol-long campaign",
+        "devils at 5-20 m/s tracked by a standing array of mills (line, triangle, grid) vs the "
+        "gradient chase, two devils at once, and a campaign of sols at the Martian devil rate "
+        "-> targets.md, runs.csv, figures (docs/anomaly.md)",
+    ),
     "validation": (
         "the paper's findings on grid vs physics",
         "every paper finding paired on the grid and the physics body -> verdicts.csv/.md "
@@ -85,7 +91,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--docs",
         default=None,
         help="validation: also rewrite the blocks of this page (docs/validation.md) generated "
-        "from the output folder (by its name: reference, reference_quick, ...)",
+        "from the output folder (by its name: reference, reference_quick, ...); radio, "
+        "devils: rewrite the study's block of the page",
     )
     p.set_defaults(handler=handle)
 
@@ -171,8 +178,15 @@ def handle(args: argparse.Namespace) -> int:
                 "--body", "every arm is compared with the grid's paper runs: include grid"
             )
     docs = getattr(args, "docs", None)
-    if docs is not None and args.study not in ("validation", "radio"):
-        raise InputError("--docs", "only the validation and radio studies write docs blocks")
+    if docs is not None and args.study not in ("validation", "radio", "devils"):
+        raise InputError(
+            "--docs", "only the validation, radio and devils studies write docs blocks"
+        )
+    if docs is not None and args.study == "devils":
+        from marsbullet.core.docblocks import read_page
+        from marsbullet.studies.devils import docs_block as devils_block
+
+        read_page(docs, devils_block(args.quick))  # before the runs: fail now, not after them
     if docs is not None and args.study == "radio":
         from marsbullet.core.docblocks import read_page
         from marsbullet.studies.radio import docs_block
@@ -208,6 +222,13 @@ def handle(args: argparse.Namespace) -> int:
 
         files = radio(out, args.quick, args.workers, args.backend, docs=docs, bodies=bodies)
         sys.stdout.write((out / "radio.md").read_text())
+        sys.stdout.write(f"\nwrote {out}/: {', '.join(files)}\n")
+        return 0
+    if args.study == "devils":
+        from marsbullet.studies.devils import reproduce as devils
+
+        files = devils(out, args.quick, args.workers, docs=docs)
+        sys.stdout.write((out / "targets.md").read_text())
         sys.stdout.write(f"\nwrote {out}/: {', '.join(files)}\n")
         return 0
     if args.study == "anomaly":

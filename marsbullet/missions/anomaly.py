@@ -369,7 +369,9 @@ def _estimator(p: Params):
     if p.estimator == "multi":
         return MultiSource(
             model=model,
-            sigma=max(p.mill_sigma, 1e-3 * max(sat, 0.0), 1e-3),
+            # the mill's own noise: the fit's model is the field's, so no model error is added
+            sigma=p.mill_sigma if p.mill_sigma > 0 else max(1e-3 * max(sat, 0.0), 1e-3),
+            rel_error=0.0,
             saturation=sat if sat > 0 else None,
             k_max=p.k_max,
             scaling_factor=p.scaling_factor,

@@ -62,7 +62,7 @@ class MultiSource:
     saturation: float | None = 20_000.0
     k_max: int = 4
     h_guess: float = 75.0
-    refit_every: int = 5
+    refit_every: int = 10
     scaling_factor: float = 5.0
     eps: float = 1.0
     min_samples: int = 2

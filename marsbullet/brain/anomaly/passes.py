@@ -553,8 +553,9 @@ def grid_start(
         r2 = (series.xy[None, :, 0] - sx) ** 2 + (series.xy[None, :, 1] - sy) ** 2
         cols = model.polarity * model.profile(r2, 1.0, h)
         chi2, a = _linear_solve(cols, mill_index, len(mills), residual, 1.0 / sigma)
+        chi2 = np.where(a > 0, chi2, np.inf)  # a source of the devils' own polarity only
         for i in np.argsort(chi2)[: 4 * top]:
-            if a[i] > 0:
+            if np.isfinite(chi2[i]):
                 best.append((float(chi2[i]), np.concatenate([c[i], [a[i]]])))
     best.sort(key=lambda b: b[0])
     out: list[np.ndarray] = []
@@ -614,7 +615,10 @@ def select_sources(
     prev: SourceFit | None = None
     n = model.per_source
     rises = 0
-    for _k in range(1, k_max + 1):
+    n_mills = len(np.unique(series.mill))
+    for k in range(1, k_max + 1):
+        if k * n + n_mills >= len(small):  # more parameters than readings: no fit
+            break
         if prev is None:
             residual = series.value - np.median(series.value)
             base = []
@@ -636,6 +640,11 @@ def select_sources(
         if best is None:
             break
         fits.append(best)
+        pruned = _prune(best, small, model, t_ref, small_sigma)
+        if pruned is not None:  # a source that explains nothing detectable: fit without it
+            fits.append(pruned)
+            if pruned.bic < best.bic:
+                best = pruned
         if prev is not None and best.bic >= prev.bic:
             rises += 1
             if rises >= 2:
@@ -649,6 +658,23 @@ def select_sources(
             series, _split(chosen.p, model, chosen.k), model, t_ref, sigma, chosen.p[chosen.k * n :]
         )
     return Selection(tuple(fits), chosen)
+
+
+def _prune(
+    fit: SourceFit, series: Series, model: SourceModel, t_ref: float, sigma: np.ndarray
+) -> SourceFit | None:
+    """The fit refitted without its null sources (whose field nowhere reaches 3 reading errors),
+    or None when every source is seen."""
+    n = model.per_source
+    dt = series.t - t_ref
+    keep = [
+        q
+        for q in _split(fit.p, model, fit.k)
+        if np.max(np.abs(model.source_field(q, series.xy, dt)) / sigma) >= 3.0
+    ]
+    if len(keep) == fit.k or not keep:
+        return None
+    return fit_sources(series, keep, model, t_ref, sigma, fit.p[fit.k * n :])
 
 
 def _sigma_per_reading(series: Series, sigma: float | None, floor: float) -> np.ndarray:
@@ -746,7 +772,8 @@ class PassFitter:
 
         def new_source(residual: np.ndarray, prev: SourceFit | None) -> list[np.ndarray]:
             res_grid = _residual_on(grid, s, residual)
-            dev = np.abs(res_grid - _baselines(grid, res_grid))
+            # the strongest residual of the devils' polarity: where one more source is wanted
+            dev = model.polarity * (res_grid - _baselines(grid, res_grid))
             i = int(np.argmax(dev))
             centre = grid.xy[i]
             if self.motion:
