@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import csv
+import json
 import math
 from pathlib import Path
 
@@ -11,7 +13,7 @@ import pytest
 from marsbullet.cli.main import main
 from marsbullet.episode.devils import closest_approach
 from marsbullet.fields.placement import DevilPlacement
-from marsbullet.report.devils import markdown_targets, target_rows
+from marsbullet.report.devils import docs_text, markdown_targets, target_rows
 from marsbullet.studies import devils as study
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -78,10 +80,34 @@ def test_reproduce_devils_refuses_a_page_without_its_block(tmp_path, capfd):
     assert code == 2 and "--docs" in capfd.readouterr().err
 
 
-@pytest.mark.skipif(not REFERENCE.is_dir(), reason="no committed reference")
-def test_the_committed_docs_block_matches_the_committed_reference():
+@pytest.mark.parametrize("folder, quick", [("devils_quick", True), ("devils", False)])
+def test_the_committed_docs_blocks_match_the_committed_references(folder, quick):
     from marsbullet.core.docblocks import block
 
+    ref = REFERENCE.parent / folder
+    if not ref.is_dir() and not quick:
+        pytest.skip("the full design's reference is not committed")
     page = (ROOT / "docs" / "anomaly.md").read_text()
-    expected = (REFERENCE / "docs_block.md").read_text().strip("\n")
-    assert block(page, study.docs_block(False)) == expected
+    expected = (ref / "docs_block.md").read_text().strip("\n")
+    assert block(page, study.docs_block(quick)) == expected
+    # and the block is what the study's analysis of the committed rows writes
+    rows = [_typed(r) for r in csv.DictReader((ref / "runs.csv").open())]
+    summary = json.loads((ref / "summary.json").read_text())
+    camp = [r for r in rows if r["part"] == "campaign"]
+    assert docs_text(target_rows(rows), camp, summary).strip("\n") == expected
+
+
+def _typed(row: dict[str, str]) -> dict:
+    out: dict = {}
+    for k, v in row.items():
+        if v == "":
+            out[k] = None
+        elif v in ("True", "False"):
+            out[k] = v == "True"
+        elif k in ("seed", "devil", "tracks_found", "false_detections"):
+            out[k] = int(v)
+        elif k in ("part", "arm"):
+            out[k] = v
+        else:
+            out[k] = float(v)
+    return out
