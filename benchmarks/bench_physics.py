@@ -6,7 +6,7 @@
     python benchmarks/bench_physics.py --memory         # peak RSS per scene + leak check
     python benchmarks/bench_physics.py --breakdown      # overhead per feature, 5 rovers
     python benchmarks/bench_physics.py --knobs          # speed AND accuracy per physics knob
-    python benchmarks/bench_physics.py --guards         # the accuracy guards per lever (issue 18)
+    python benchmarks/bench_physics.py --guards         # the accuracy guards per lever
     python benchmarks/bench_physics.py --quick-study DIR  # a --quick study vs its reference
     python benchmarks/bench_physics.py --cost RUN...     # the cost account of whole runs
     python benchmarks/bench_physics.py --states         # CPU per rover-period per state

@@ -4,7 +4,7 @@
 
 Drives one rover (physics defaults, full fidelity) on the canonical map at the exploration
 heightfield (2 m cells) from two poses inside cell (92, 12), as the lone run's trace had them
-(seed 0, ~30,400 s of sim time; docs/physics.md, "Checks of the rovers"):
+(seed 0, ~30,400 s of sim time; docs/studies/physics.md, "Checks of the redesigned rovers"):
 
 * ``parked``: where the rover stood after each recovery, (184.45, 25.0) m, heading 42 deg,
   driving north-east to (93, 13)'s centre, the way the brain's re-plans sent it;

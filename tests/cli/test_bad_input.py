@@ -53,7 +53,6 @@ SWEEPS = {
     "anomalymap": 'command = "anomaly"\n[fixed]\nmap = "{tmp}/blocked.npy"\n',
     "devilout": 'command = "anomaly"\n[fixed]\ndevil_list = [{{x = 5000.0, y = 3.0}}]\n',
     "ok": 'command = "explore"\n[fixed]\nmap = "random"\nsize = [16, 16]\n',
-    # issue 23
     "deep": 'command = "explore"\n[fixed]\nstarts = ' + "[" * 5000 + "]" * 5000 + "\n",
     "escape": 'name = "\\u001b[2J\\u001b[31mred"\ncommand = "explore"\n',
     "bigseed": 'command = "explore"\nseeds = [9223372036854775808]\n',
@@ -193,7 +192,7 @@ ROWS = [
     ("render {tmp}/trace.npz --out /proc/no/v.mp4", "--out"),
     ("render {tmp}/trace.npz --out {tmp}/file.txt/v.mp4", "--out"),
     ("render {tmp}/file.txt --out {tmp}/v.mp4", "trace"),
-    # issue 23: outputs proven writable before the run
+    # outputs proven writable before the run
     ("explore --map random --size 16x16 --trace /dev/full", "--trace"),
     ("explore --map random --size 16x16 --video /dev/full", "--video"),
     ("explore --map random --size 16x16 --video {tmp}/v.avi", "--video"),
@@ -207,10 +206,10 @@ ROWS = [
     ("sweep {tmp}/ok.toml --out {tmp}/kt --keep-traces", "--keep-traces"),
     ("sweep {tmp}/ok.toml --out {tmp}/fs", "--out"),
     ("sweep {tmp}/ok.toml --out {tmp}/fsrun", "--out"),
-    # issue 23: reproduce never writes over a user's files
+    # reproduce never writes over a user's files
     ("reproduce anomaly --seeds 1 --out {tmp}/userfiles", "--out"),
     ("reproduce --seeds 1 --out {tmp}/anomalyout", "--out"),
-    # issue 23: maps read bounded, and said what they are
+    # maps read bounded, and said what they are
     ("explore --map {tmp}/text.npy", "--map"),
     ("explore --map {tmp}/dir.npy", "--map"),
     ("explore --map {tmp}/fifo.npy", "--map"),
@@ -221,7 +220,7 @@ ROWS = [
     ("explore --map {tmp}/metanull.npz --body physics", "--map"),
     ("drive --map {tmp}/nan.npz", "--map"),
     ("anomaly --map {tmp}/fifo.npy", "--map"),
-    # issue 23: non-finite or overflowing costs, physics steps without end, a robot lost twice
+    # non-finite or overflowing costs, physics steps without end, a robot lost twice
     ("explore --hazard-costs 1e308,1,1,1", "--hazard-costs"),
     ("explore --body physics --physics-hazard-costs 1,1e300,1,1", "--physics-hazard-costs"),
     ("explore --fault lose:0@3 --fault lose:0@9", "--fault"),
@@ -230,10 +229,10 @@ ROWS = [
     ("drive --control-period 1e-9", "--control-period"),
     ("drive --control-period 1000", "--control-period"),
     ("explore --seed 9223372036854775808", "--seed"),
-    # issue 23: deep nesting
+    # deep nesting
     ("anomaly --devil-list " + "[" * 5000 + "]" * 5000, "--devil-list"),
     ("anomaly --devil x=" + "[" * 5000, "--devil"),
-    # issue 23: every malformed trace
+    # every malformed trace
     ("render {tmp}/tr_trunc.npz --out {tmp}/v.mp4", "trace"),
     ("render {tmp}/tr_corrupt.npz --out {tmp}/v.mp4", "trace"),
     ("render {tmp}/tr_notutf8.npz --out {tmp}/v.mp4", "trace"),
@@ -255,7 +254,7 @@ ROWS = [
     ("render {tmp}/tr_pickle.npz --out {tmp}/v.mp4", "trace"),
     ("render {tmp}/fifo.npz --out {tmp}/v.mp4", "trace"),
     ("render {tmp} --out {tmp}/v.mp4", "trace"),
-    # issue 23: sweep files
+    # sweep files
     ("sweep {tmp}/deep.toml --out {tmp}/s24", "deep.toml"),
     ("sweep {tmp}/escape.toml --out {tmp}/s25", "name"),
     ("sweep {tmp}/bigseed.toml --out {tmp}/s26", "seeds"),
@@ -267,7 +266,7 @@ ROWS = [
     ("sweep {tmp}/bombmap.toml --out {tmp}/s32", "fixed.map"),
     ("sweep {tmp}/fifo --out {tmp}/s33", "fifo"),
     ("sweep {tmp} --out {tmp}/s34", "sweep file"),
-    # issue 19: the cost-table calibration checks its flags before any trial
+    # the cost-table calibration checks its flags before any trial
     ("calibrate --lanes 0", "--lanes"),
     ("calibrate --lanes x", "--lanes"),
     ("calibrate --lanes 100000", "--lanes"),
@@ -377,7 +376,7 @@ def _savez(path: Path, arrays: dict[str, np.ndarray]) -> None:
 
 
 def make_issue_23_inputs(d: Path) -> None:
-    """Maps, traces, folders and FIFOs that a careful user or a hostile input gives (issue 23)."""
+    """Maps, traces, folders and FIFOs that a careful user or a hostile input gives."""
     (d / "text.npy").write_text("1 1 1\n1 1 1\n")
     (d / "dir.npy").mkdir()
     for fifo in ("fifo", "fifo.npy", "fifo.npz", "fifo.mp4"):
@@ -622,7 +621,7 @@ def test_heavy_bad_input_fails_fast_in_bounded_memory(row, option, tmp):
     assert cpu < 8.0
 
 
-# -- issue 23: the Python API, streams, and inputs accepted on purpose -----------------------------
+# -- the Python API, streams, and inputs accepted on purpose -----------------------------
 
 
 def test_the_python_api_refuses_bools_and_takes_numpy_seeds_as_int():

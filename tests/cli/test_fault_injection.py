@@ -1,7 +1,7 @@
 """Fault injection, beside the bad-input table: kill -9 at random points of a sweep with
 ``--keep-traces`` and of a run with ``--video``, a disk filling up, a folder turning unusable
 mid-run. Each asserts that every finished run survives (its record printed, or committed) and
-that nothing half-written is left under a final name (issue 23)."""
+that nothing half-written is left under a final name."""
 
 from __future__ import annotations
 

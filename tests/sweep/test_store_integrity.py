@@ -1,5 +1,5 @@
 """Stores keyed on content, commit records cross-checked with their Parquet rows, seeds bounded
-before any run (issue 23)."""
+before any run."""
 
 from __future__ import annotations
 

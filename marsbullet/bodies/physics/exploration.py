@@ -64,8 +64,8 @@ CONTACT_GAP = 1.0  # stuck with another rover this close: it was the rover, not 
 # A rover the terrain stopped remembers where (its last STUCK_MEMORY spots): a re-drive whose
 # first stretch passes within STUCK_CLEARANCE of one goes round it, DETOUR_OFFSET to the side
 # on drivable ground. Re-driving the same line from the end of the recovery failed the same
-# way every time (the lone base-station rover at cell (92, 12), issue 19: its caster dropped
-# into one dip on that line; 0.4 m to the side it drove out).
+# way every time (the lone base-station rover at cell (92, 12) of the canonical map: its
+# caster dropped into one dip on that line; 0.4 m to the side it drove out).
 STUCK_MEMORY = 4
 STUCK_CLEARANCE = 0.5  # [m]
 DETOUR_OFFSET = 0.9  # [m]: a footprint diameter beside the spot
@@ -485,7 +485,7 @@ class PhysicsExplorationBody:
             # The side away from j has no room (keep-out ground, or the map's rim): a standing
             # j is passed on its other side if that one has room. In a column on the map's
             # edge the away side is often over the rim; refused there, the two rovers squeezed
-            # past in contact and one was pushed off the map (issue 19).
+            # past in contact and one was pushed off the map.
             other = 0.0 if self._moving(j) else self._far_side(k, j)
             if other and self._clear_to_pass(k, other):
                 self._traffic[k] = ("pass", j, other)

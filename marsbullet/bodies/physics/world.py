@@ -68,7 +68,7 @@ REACH_MARGIN = 0.1  # [m]
 STATION_RADIUS = 0.71  # [m] the base station's 1 m x 1 m box, about its centre
 # [m] of ground beyond the map's edge, the edge's heights carried on (collision shape only): a
 # rover pushed over the edge stands on ground and drives back, instead of falling off the end
-# of the heightfield (issue 19). The map, its cells and every height lookup are unchanged.
+# of the heightfield. The map, its cells and every height lookup are unchanged.
 APRON = 2.0
 
 
