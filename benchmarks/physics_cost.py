@@ -294,13 +294,47 @@ def design_line(design_csv: str | Path) -> str:
         return mod.estimate(list(csv.DictReader(fh)))
 
 
+def design_from_cost(cost: list[dict], seeds: int = 20, workers: int = 2) -> str:
+    """The validation design's wall estimated from the seed-0 cost runs alone (when one seed of
+    every configuration was not run through the sweep): each of the exploration part's 10
+    physics configurations at its measured CPU (2 and 4 rovers: the mean of their neighbours),
+    the terrain part's 6 configurations it does not share with it at the 3- and 5-rover
+    exploration runs' CPU, the anomaly part's 8 physics configurations at the rugged 5-rover
+    run's. A model, not a measurement: the table says which."""
+    after = {r["run"]: r["cpu_s"] for r in cost if r["variant"] == "after"}
+    need = [f"{s}{n}" for s in ("base", "rendezvous") for n in (1, 3, 5)] + ["anomaly5"]
+    missing = [n for n in need if n not in after]
+    if missing:
+        return f"not estimated (no seed-0 cost run of {', '.join(missing)})"
+    explore = 0.0
+    for s in ("base", "rendezvous"):
+        one, three, five = after[f"{s}1"], after[f"{s}3"], after[f"{s}5"]
+        explore += one + three + five + (one + three) / 2 + (three + five) / 2
+    # both radios range-only: base and rendezvous at 3 and 5 rovers; the data-only sight arm:
+    # rendezvous at 3 and 5
+    terrain = sum(after[f"{s}{n}"] for s in ("base", "rendezvous") for n in (3, 5))
+    terrain += after["rendezvous3"] + after["rendezvous5"]
+    anomaly = 8 * after["anomaly5"]
+    cpu = explore + terrain + anomaly
+    return (
+        f"estimated from the seed-0 cost runs above (a model: 2- and 4-rover runs as the mean "
+        f"of their neighbours, the terrain part's 6 own configurations as the exploration "
+        f"runs with as many rovers, the 8 anomaly configurations as the rugged 5-rover run): "
+        f"{cpu:.0f} s of CPU per seed, {seeds} seeds on {workers} workers: "
+        f"{seeds * cpu / workers / 3600:.1f} h of wall (target 2 h)"
+    )
+
+
 def write_targets_docs(cost_json: str, states_json: str, design_csv: str) -> None:
+    """``design_csv``: the one-seed design runs (design_estimate.py), or ``model`` for
+    :func:`design_from_cost`."""
     from marsbullet.core.docblocks import write_block
 
     cost = json.loads(Path(cost_json).read_text())["cost"]
     states = json.loads(Path(states_json).read_text())["states"]
+    line = design_from_cost(cost) if design_csv == "model" else design_line(design_csv)
     docs = Path(__file__).resolve().parents[1] / "docs" / "physics.md"
-    write_block(docs, TARGETS_WHO, targets_markdown(cost, states, design_line(design_csv)))
+    write_block(docs, TARGETS_WHO, targets_markdown(cost, states, line))
 
 
 __all__ = [
@@ -309,8 +343,13 @@ __all__ = [
     "cost_main",
     "cost_markdown",
     "cost_run",
+    "design_from_cost",
+    "design_line",
+    "states_markdown",
     "states_table",
+    "targets_markdown",
     "variant",
     "write_cost_docs",
     "write_states_docs",
+    "write_targets_docs",
 ]

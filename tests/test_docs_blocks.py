@@ -73,7 +73,9 @@ def _physics_cost(kind: str) -> str:
     if kind == "cost":
         return cost.cost_markdown(rows)
     states = json.loads((ref / "states.json").read_text())["states"]
-    return cost.targets_markdown(rows, states, cost.design_line(ref / "design_one_seed.csv"))
+    design = ref / "design_one_seed.csv"
+    line = cost.design_line(design) if design.exists() else cost.design_from_cost(rows)
+    return cost.targets_markdown(rows, states, line)
 
 
 def _outcome_guard() -> str:
