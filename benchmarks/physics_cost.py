@@ -9,8 +9,9 @@ Named runs: ``explore48`` (48 x 48 random map, 3 rovers, rendezvous, connectionT
 0: the speed scene), ``base1`` / ``base3`` / ``base5`` / ``rendezvous1`` / ``rendezvous3`` /
 ``rendezvous5`` (the validation design's exploration runs: the rugged 100 x 100 map,
 connectionTime 400, seed 0) and ``anomaly5`` (the rugged map, 5 rovers, 100 steps, seed 0).
-Variants: ``after`` (the defaults), ``before`` (adaptive fidelity with its four levers off: the
-physics of before they existed, byte for byte) and ``full`` (fidelity full).
+Variants: ``after`` (the defaults), ``after+moves`` (the defaults with kinematic manoeuvres on),
+``before`` (adaptive fidelity with its four levers off: the physics of before they existed, byte
+for byte) and ``full`` (fidelity full).
 
 The CPU of a run is ``time.process_time`` around it; the parts inside are wall-clock
 ``perf_counter`` seconds kept by the world (bodies/physics/cost.py), which agree with CPU when
@@ -50,11 +51,13 @@ def variant(name: str) -> tuple[str, PhysicsConfig]:
     """(fidelity, physics settings) of a variant name."""
     if name == "after":
         return "adaptive", PhysicsConfig(fidelity="adaptive")
+    if name == "after+moves":  # the defaults with kinematic manoeuvres on
+        return "adaptive", PhysicsConfig(fidelity="adaptive", kinematic_manoeuvres=True)
     if name == "before":
         return "adaptive", PhysicsConfig(fidelity="adaptive", **LEVERS_OFF)
     if name == "full":
         return "full", PhysicsConfig(fidelity="full")
-    raise SystemExit(f"--variants: unknown variant {name!r} (after, before, full)")
+    raise SystemExit(f"--variants: unknown variant {name!r} (after, after+moves, before, full)")
 
 
 def cost_run(run: str, variant_name: str, seed: int = 0) -> dict:
@@ -124,7 +127,10 @@ def cost_markdown(rows: list[dict]) -> str:
         "+ sensing + links / brain and rest [s] |\n|---|---|---|---|---|---|---|---|---|---|\n"
     )
     lines = []
+    paired = {r["run"] for r in rows if r["variant"] == "before"}
     for r in rows:
+        if r["run"] not in paired:  # after-only rows feed the design estimate
+            continue
         rp = r["rover_periods"]
         total = sum(rp.values()) or 1
 
@@ -249,7 +255,8 @@ def targets_markdown(cost: list[dict], states: list[dict], design_line: str) -> 
     unit = {(r["state"], r["variant"]): r["us_per_rover_period"] for r in states}
 
     def run_fig(run: str, key: str) -> tuple[float | None, float | None]:
-        b, a = runs.get((run, "before")), runs.get((run, "after"))
+        b = runs.get((run, "before"))
+        a = runs.get((run, "after")) or runs.get((run, "after+moves"))
         return (b[key] if b else None, a[key] if a else None)
 
     rows = [
@@ -267,7 +274,10 @@ def targets_markdown(cost: list[dict], states: list[dict], design_line: str) -> 
          unit.get(("driving kinematically", "before")),
          unit.get(("driving kinematically", "after")), "<=", 10.0, " µs"),
     ]  # fmt: skip
-    head = "| figure | before | after | target | met |\n|---|---|---|---|---|\n"
+    head = (
+        "| figure | before (levers off) | after (whole runs: after+moves, the defaults with "
+        "kinematic manoeuvres on) | target | met |\n|---|---|---|---|---|\n"
+    )
     lines = []
     for name, before, after, op, target, u in rows:
         if after is None:
@@ -301,7 +311,7 @@ def design_from_cost(cost: list[dict], seeds: int = 20, workers: int = 2) -> str
     the terrain part's 6 configurations it does not share with it at the 3- and 5-rover
     exploration runs' CPU, the anomaly part's 8 physics configurations at the rugged 5-rover
     run's. A model, not a measurement: the table says which."""
-    after = {r["run"]: r["cpu_s"] for r in cost if r["variant"] == "after"}
+    after = {r["run"]: r["cpu_s"] for r in cost if r["variant"] in ("after", "after+moves")}
     need = [f"{s}{n}" for s in ("base", "rendezvous") for n in (1, 3, 5)] + ["anomaly5"]
     missing = [n for n in need if n not in after]
     if missing:

@@ -84,6 +84,14 @@ def _outcome_guard() -> str:
     return mod.markdown(rows, mod.verdicts(rows))
 
 
+def _stall_check(csv_name: str) -> Callable[[], str]:
+    def table() -> str:
+        mod = load("experiments/physics/summarise_runs.py")
+        return mod.docs_table(ROOT / "experiments/physics/reference" / csv_name)
+
+    return table
+
+
 def _radio(folder: str) -> str:
     return (ROOT / "experiments" / "radio" / folder / "docs_block.md").read_text()
 
@@ -103,10 +111,18 @@ CHECKS: dict[str, Callable[[], str] | Callable[[str], str]] = {
     "python -m marsbullet.terrain.traversability_figure --docs": _traversability,
     "marsbullet reproduce radio --body grid --docs": lambda: _radio("reference_grid"),
     "marsbullet reproduce radio --quick --docs": lambda: _radio("reference_quick"),
+    # the committed study output (tests/report/test_devils_study.py re-derives it from runs.csv)
+    "marsbullet reproduce devils --quick": lambda: (
+        ROOT / "experiments/anomaly/reference/devils_quick/docs_block.md"
+    ).read_text(),
     "bench_physics.py --states-docs": lambda: _physics_cost("states"),
     "bench_physics.py --cost-docs": lambda: _physics_cost("cost"),
     "bench_physics.py --targets-docs": lambda: _physics_cost("targets"),
     "python experiments/physics/outcome_guard.py --docs": _outcome_guard,
+    "python experiments/physics/summarise_runs.py --docs manoeuvres": _stall_check(
+        "stall_check_manoeuvres.csv"
+    ),
+    "python experiments/physics/summarise_runs.py --docs default": _stall_check("stall_check.csv"),
 }
 NEEDS_BLOCK = {
     "bench_physics.py --guards-docs": _guards("guards.json"),

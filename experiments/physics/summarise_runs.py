@@ -1,6 +1,7 @@
 """One row per physics exploration run of one or more sweep stores: how it ended, its rovers.
 
     python experiments/physics/summarise_runs.py STORE [STORE ...] --out FILE.csv
+    python experiments/physics/summarise_runs.py --docs PAGE --block NAME FILE.csv
 
 For each run (finished or failed): its parameters (size, robots, strategy, line of sight,
 seed), status, termination, stall reason, rovers tipped / fallen through the terrain /
@@ -54,11 +55,52 @@ def rows(store: Path) -> list[dict]:
     return sorted(out, key=lambda x: tuple(str(x[k]) for k in COLUMNS[:5]))
 
 
+WHO = "python experiments/physics/summarise_runs.py --docs"
+
+
+def docs_table(path: Path) -> str:
+    """How the runs of a committed summary ended, and every run that did not complete."""
+    with path.open(newline="") as fh:
+        table = list(csv.DictReader(fh))
+    ends = Counter(r["termination"] for r in table if r["status"] == "ok")
+    cpu = sum(float(r["cpu_s"] or 0) for r in table)
+    lost = Counter(x.split("@")[0] for r in table for x in r["lost"].split("; ") if x)
+    head = (
+        f"{len(table)} runs ({sum(int(r['robots']) for r in table)} rovers): "
+        f"{', '.join(f'{n} {k}' for k, n in sorted(ends.items()))}; rovers tipped "
+        f"{sum(int(r['tipped'] or 0) for r in table)}, fallen through "
+        f"{sum(int(r['fell_through_terrain'] or 0) for r in table)}, lost by cause "
+        f"{dict(lost) or 'none'}; {cpu:.0f} s of CPU in all.\n"
+    )
+    bad = [r for r in table if r["termination"] != "completed"]
+    if not bad:
+        return head
+    rows = "\n".join(
+        f"| {r['size']} | {r['robots']} | {r['strategy']} | {r['line_of_sight']} | {r['seed']} "
+        f"| {r['termination']}: {r['stall_reason']} | {r['lost'] or '-'} |"
+        for r in bad
+    )
+    return (
+        head + "\n| map | rovers | strategy | line of sight | seed | end | lost |\n"
+        "|---|---|---|---|---|---|---|\n" + rows + "\n"
+    )
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("stores", nargs="+", type=Path)
-    ap.add_argument("--out", type=Path, required=True)
+    ap.add_argument("--out", type=Path)
+    ap.add_argument("--docs", type=Path, help="write FILE.csv's table into this page's block")
+    ap.add_argument("--block", default="", help="--docs: the block's name")
     args = ap.parse_args(argv)
+    if args.docs:
+        from marsbullet.core.docblocks import write_block
+
+        who = f"{WHO} {args.block}".strip()
+        write_block(args.docs, who, docs_table(args.stores[0]))
+        return 0
+    if args.out is None:
+        ap.error("--out is required (or --docs)")
     table = [row for s in args.stores for row in rows(s)]
     args.out.parent.mkdir(parents=True, exist_ok=True)
     with args.out.open("w", newline="") as fh:

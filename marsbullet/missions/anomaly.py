@@ -252,6 +252,14 @@ class Params(StrictModel):
             )
         return value
 
+    @field_validator("fidelity")
+    @classmethod
+    def _fidelity_needs_physics(cls, value: str, info: ValidationInfo) -> str:
+        # an option that changes nothing is refused, not silently keyed (docs/sweeps.md)
+        if value != "adaptive" and info.data.get("body", "grid") == "grid":
+            raise ValueError("the grid body has no contacts: fidelity full needs body physics")
+        return value
+
     def model_dump(self, **kwargs: Any) -> dict[str, Any]:
         # The array's and the multi-source fits' parameters at their defaults are left out:
         # the dump (run record, sweep run keys) of every earlier run stays what it was.

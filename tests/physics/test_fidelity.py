@@ -167,8 +167,9 @@ def test_adaptive_worlds_are_deterministic():
 def test_the_closed_form_guards_hold_on_the_default_physics():
     assert abs(straight_drive(ADAPTIVE)) < 2.0  # percent of v*T, kinematic on flat ground
     assert abs(straight_drive(PhysicsConfig())) < 2.0  # and simulated in full
-    assert abs(turn_on_the_spot(ADAPTIVE)) < 0.1  # degrees: on flat ground it is kinematic
-    assert abs(turn_on_the_spot(dataclasses.replace(ADAPTIVE, kinematic_manoeuvres=False))) < 2
+    # degrees: kinematic on flat ground with kinematic manoeuvres, simulated in full without
+    assert abs(turn_on_the_spot(dataclasses.replace(ADAPTIVE, kinematic_manoeuvres=True))) < 0.1
+    assert abs(turn_on_the_spot(ADAPTIVE)) < 2
     # 10 solver iterations (the old default) turn 5 % short of the command
     assert turn_on_the_spot(PhysicsConfig(solver_iterations=10)) < -3.0
 

@@ -84,8 +84,10 @@ class PhysicsConfig:
     near_rule: Literal["gap", "swept"] = "swept"
     # on benign ground, turns on the spot along the path, the supervisor's direct commands and
     # reversing along the track are moved kinematically too (diff-drive kinematics are exact
-    # there); False: only driving forward along the path is
-    kinematic_manoeuvres: bool = True
+    # there); False: only driving forward along the path is. Off by default: with it on, 2 of
+    # the 72 stall-check runs ended stalled (a 5-rover traffic jam, a lone rover stranded while
+    # recovering) that complete with it off (docs/physics.md, "Cost of physics")
+    kinematic_manoeuvres: bool = False
     # no stepSimulation in a period where no body is in the contact world (every rover frozen,
     # kinematic or gone): nothing there could move
     skip_idle_physics: bool = True
@@ -111,6 +113,17 @@ class PhysicsConfig:
                 f"{self.control_period:g} s is not a whole multiple of the physics step "
                 f"{self.physics_dt:g} s",
             )
+        for name in ("solver_iterations", "substeps", "kinematic_level"):
+            if isinstance(getattr(self, name), bool):  # a bool is an int to Python, not here
+                raise InputError(name, f"must be an integer, got {getattr(self, name)!r}")
+        if not (math.isfinite(self.terrain_friction) and 0.0 < self.terrain_friction <= 10.0):
+            raise InputError(
+                "terrain_friction",
+                f"must be in (0, 10] (a multiplier), got {self.terrain_friction}",
+            )
+        for name in ("gui", "renderer", "implicit_cylinders", "sleep_parked"):
+            if not isinstance(getattr(self, name), bool):
+                raise InputError(name, f"must be true or false, got {getattr(self, name)!r}")
         if not (isinstance(self.solver_iterations, int) and 1 <= self.solver_iterations <= 1000):
             raise InputError("solver_iterations", "must be an integer in 1..1000")
         if not (isinstance(self.substeps, int) and 1 <= self.substeps <= 100):
