@@ -327,16 +327,11 @@ class Rover:
     def _freeze_body(self) -> None:
         """Out of the contact world where it stands: no collisions, asleep, never woken by
         PyBullet (a sleeping rover on the terrain keeps its contacts: _to_kinematic)."""
-        c, pb = self.world.client, self.world.pb
         if self.kinematic:  # already out of collision and asleep
             self._sync_body()
             self.kinematic = False
         else:
-            for link in self._links:
-                c.setCollisionFilterGroupMask(self.body, link, 0, 0)
-            c.changeDynamics(self.body, -1, activationState=pb.ACTIVATION_STATE_ENABLE_SLEEPING)
-            c.changeDynamics(self.body, -1, activationState=pb.ACTIVATION_STATE_SLEEP)
-            c.changeDynamics(self.body, -1, activationState=pb.ACTIVATION_STATE_DISABLE_WAKEUP)
+            self._leave_contacts()
         self.drive.reset()
         self._frozen_at = self._get_pose(self.body)
         self.frozen = True
@@ -346,22 +341,36 @@ class Rover:
     def _thaw(self) -> None:
         """Back into the contact world at the exact pose it froze at, at rest; the motors (or
         the brake) are sent afresh."""
-        c, pb = self.world.client, self.world.pb
+        c = self.world.client
         position, q = self._frozen_at
         self._reset_base(self.body, position, q)
         self._reset_velocity(self.body, _ZERO, _ZERO)
         for joint in self._wheels:
             self._set_joint(self.body, joint, c.getJointState(self.body, joint)[0], 0.0)
+        self._join_contacts()
+        # no hold in full physics after it (unlike a hand-back from kinematic driving): it
+        # stands where the contacts (or the terrain, for a kinematic stop) left it at rest
+        self.frozen = False
+        self._last_wheels = None
+
+    def _leave_contacts(self) -> None:
+        """Out of every collision and asleep for good: no contacts, (almost) no solver work."""
+        c, pb = self.world.client, self.world.pb
+        for link in self._links:
+            c.setCollisionFilterGroupMask(self.body, link, 0, 0)
+        c.changeDynamics(self.body, -1, activationState=pb.ACTIVATION_STATE_ENABLE_SLEEPING)
+        c.changeDynamics(self.body, -1, activationState=pb.ACTIVATION_STATE_SLEEP)
+        c.changeDynamics(self.body, -1, activationState=pb.ACTIVATION_STATE_DISABLE_WAKEUP)
+
+    def _join_contacts(self) -> None:
+        """Back into the collision world, awake (and never sleeping unless parked rovers may)."""
+        c, pb = self.world.client, self.world.pb
         for link in self._links:
             c.setCollisionFilterGroupMask(self.body, link, BODY_GROUP, -1)
         c.changeDynamics(self.body, -1, activationState=pb.ACTIVATION_STATE_ENABLE_WAKEUP)
         if not self._can_sleep:
             c.changeDynamics(self.body, -1, activationState=pb.ACTIVATION_STATE_DISABLE_SLEEPING)
         c.changeDynamics(self.body, -1, activationState=pb.ACTIVATION_STATE_WAKE_UP)
-        # no hold in full physics after it (unlike a hand-back from kinematic driving): it
-        # stands where the contacts (or the terrain, for a kinematic stop) left it at rest
-        self.frozen = False
-        self._last_wheels = None
 
     def _brake(self) -> None:
         """Parking brake: hold the wheels' current angles (a zero-velocity servo creeps)."""
@@ -469,7 +478,7 @@ class Rover:
         """Hand over to kinematic driving: motors off, the body at rest, out of every collision
         and asleep, so it costs no contacts and (almost) no solver work. PyBullet's sleeping
         alone does not do it: a sleeping rover on the terrain keeps its contacts (measured)."""
-        c, pb = self.world.client, self.world.pb
+        c = self.world.client
         self._set_motors(
             self.body,
             self._wheels,
@@ -480,18 +489,14 @@ class Rover:
         # the base is put at rest by every kinematic step; the wheels stop here
         for joint in self._wheels:
             self._set_joint(self.body, joint, c.getJointState(self.body, joint)[0], 0.0)
-        for link in self._links:
-            c.setCollisionFilterGroupMask(self.body, link, 0, 0)
-        c.changeDynamics(self.body, -1, activationState=pb.ACTIVATION_STATE_ENABLE_SLEEPING)
-        c.changeDynamics(self.body, -1, activationState=pb.ACTIVATION_STATE_SLEEP)
-        c.changeDynamics(self.body, -1, activationState=pb.ACTIVATION_STATE_DISABLE_WAKEUP)
+        self._leave_contacts()
         self.kinematic = True
         self._last_wheels = None
 
     def _to_full(self, left: float, right: float) -> None:
         """Hand back to full physics at the kinematic pose, moving as it was: base velocity
         along the heading and the wheels spinning at the commanded rates."""
-        c, pb = self.world.client, self.world.pb
+        c = self.world.client
         self._sync_body()
         p, v = self.pose, self.drive.v
         run = v / math.sqrt(1.0 + self._slope * self._slope)
@@ -504,12 +509,7 @@ class Rover:
         for k, joint in enumerate(self._wheels):
             angle = c.getJointState(self.body, joint)[0]
             self._set_joint(self.body, joint, angle, left if k < n else right)
-        for link in self._links:
-            c.setCollisionFilterGroupMask(self.body, link, BODY_GROUP, -1)
-        c.changeDynamics(self.body, -1, activationState=pb.ACTIVATION_STATE_ENABLE_WAKEUP)
-        if not self._can_sleep:
-            c.changeDynamics(self.body, -1, activationState=pb.ACTIVATION_STATE_DISABLE_SLEEPING)
-        c.changeDynamics(self.body, -1, activationState=pb.ACTIVATION_STATE_WAKE_UP)
+        self._join_contacts()
         self.kinematic = False
         self._full_since = self.world.time
         self._last_wheels = None  # re-send the motors (their forces were zeroed)
