@@ -145,7 +145,7 @@ def test_swept_footprints_let_parallel_rovers_drive_kinematically_but_not_closin
         world.settle(1.0)
         a.follow([(18.0, 4.5)])
         b.follow([(1.0, 4.5)])
-        reach = 2 * world._reach(a) + 0.05  # footprints this close could touch within a period
+        reach = 2 * a.reach + 0.05  # footprints this close could touch within a period
         closest, kinematic_seen = math.inf, False
         for _ in range(600):
             world.step()
@@ -199,7 +199,7 @@ def test_a_frozen_rover_rejoins_physics_before_a_moving_one_can_touch_it():
         world.settle(3.0)
         assert parked.frozen and mover.frozen
         mover.follow([(18.0, 4.5)])  # straight through the parked rover's cell
-        reach = 2 * world._reach(parked) + 0.05
+        reach = 2 * parked.reach + 0.05
         met = False
         for _ in range(700):
             world.step()

@@ -35,6 +35,7 @@ from marsbullet.bodies.physics.kinematic import (
     BELLY_MARGIN,
     FULL_HOLD,
     belly_clearance,
+    footprint_radius,
     terrain_pose,
 )
 from marsbullet.bodies.physics.radio import BODY_GROUP
@@ -130,6 +131,12 @@ class Rover:
         self._reset_velocity = c.resetBaseVelocity
         self._links = list(range(-1, c.getNumJoints(body)))
         # tip-over edges of the support polygon about the rover's centre of mass (URDF)
+        # [m] a disc about the base origin holding wheels, caster and chassis: the world's
+        # swept-footprint test (could two rovers touch within a control period?)
+        self.reach = max(
+            [footprint_radius(model.supports, model.wheel_radius)]
+            + [math.hypot(x, y) for x, y, _ in model.belly]
+        )
         self.tip = stability(model)
         self.stability = 1.0  # weakest edge's remaining share of its static tip angle
         self.track: deque[tuple[float, float]] = deque([self.pose.xy], maxlen=TRACK_LENGTH)

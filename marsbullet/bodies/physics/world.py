@@ -338,17 +338,6 @@ class PhysicsWorld:
         seconds["mills"] += (t2 - t1 - physics) + (t4 - t3)
         seconds["transfers"] += t5 - t4
 
-    def _reach(self, rover: Rover) -> float:
-        """Radius [m] of a disc about the rover's base origin that holds its wheels, caster
-        and chassis (the swept-footprint test)."""
-        radius = getattr(rover, "_reach_radius", None)
-        if radius is None:
-            m = rover.model
-            radius = footprint_radius(m.supports, m.wheel_radius)
-            radius = max([radius, *(math.hypot(x, y) for x, y, _ in m.belly)])
-            rover._reach_radius = radius
-        return radius
-
     def _touchable(self, a: int, b: int) -> bool:
         return (min(a, b), max(a, b)) not in self._no_contact
 
@@ -360,7 +349,7 @@ class PhysicsWorld:
         rovers = self.rovers
         driving = [r.status == DRIVING for r in rovers]
         speed = [r.limits.max_speed * period if r.status == DRIVING else 0.0 for r in rovers]
-        reach = [self._reach(r) + REACH_MARGIN for r in rovers]
+        reach = [r.reach + REACH_MARGIN for r in rovers]
         poses = [r.pose for r in rovers]
         ok: list[int] = []
         threats: list[bool] | None = [False] * len(rovers) if self.config.freeze_parked else None
@@ -410,7 +399,7 @@ class PhysicsWorld:
                 if not self._touchable(rover.body, mover.body):
                     continue
                 q = rover.pose
-                gap = self._reach(rover) + self._reach(mover) + REACH_MARGIN + v
+                gap = rover.reach + mover.reach + REACH_MARGIN + v
                 if (q.x - p.x) ** 2 + (q.y - p.y) ** 2 < gap * gap:
                     out[i] = True
         return out
