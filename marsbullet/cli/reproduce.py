@@ -72,7 +72,13 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="default results/<study>; a new or empty folder, or one of this study's own (resumed)",
     )
     p.add_argument("--workers", type=int, default=2, help="local worker processes (default 2)")
-    p.add_argument("--seeds", type=int, default=20, help="runs per configuration (default 20)")
+    p.add_argument(
+        "--seeds",
+        type=int,
+        default=20,
+        help="runs per configuration (default 20); validation: run the plan's first N seeds "
+        "only (a stage: a later pass with a larger N resumes the same stores)",
+    )
     p.add_argument("--quick", action="store_true", help="3 seeds per configuration")
     p.add_argument(
         "--body",
@@ -218,7 +224,13 @@ def handle(args: argparse.Namespace) -> int:
         from marsbullet.studies.validation import reproduce as validation
 
         files = validation(
-            out, args.quick, args.workers, args.backend, args.scheduler, args.report_only
+            out,
+            args.quick,
+            args.workers,
+            args.backend,
+            args.scheduler,
+            args.report_only,
+            seeds=None if args.quick else seeds,
         )
         sys.stdout.write(f"wrote {out}/: {', '.join(files)}\n")
         if docs is not None:

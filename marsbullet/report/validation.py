@@ -446,6 +446,13 @@ def runs_markdown(folder: Path) -> str:
             else "not recorded (the folder was written with --report-only)"
         ),
     ]
+    planned, passes = summary.get("plan_seeds") or {}, summary.get("passes") or []
+    if planned and any(d.get(f"{k}_seeds", v) < v for k, v in planned.items()):
+        lines.append(
+            f"* **a stage of the design**: {d['explore_seeds']} of the plan's "
+            f"{planned.get('explore')} seeds run so far, in {len(passes)} passes "
+            "(`reproduce validation --seeds N` resumes it)"
+        )
     if pairs and "crossings_per_move" in pairs[0]:  # the redesigned rovers: moves = distance
         lines.append(
             f"* cell-boundary crossings per move (2 m driven): "

@@ -23,7 +23,7 @@ import math
 import sys
 import time
 from collections import Counter, defaultdict
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -399,15 +399,32 @@ def old_verdicts(out: Path) -> dict[str, str]:
     return found
 
 
-def _run_wall(out: Path) -> float | None:
-    """The wall time of the pass that ran the folder's runs, from its earlier summary."""
+def _previous_summary(out: Path) -> dict[str, Any]:
     try:
-        prev = json.loads((out / "summary.json").read_text())
+        return json.loads((out / "summary.json").read_text())
     except (OSError, ValueError):
-        return None
+        return {}
+
+
+def _run_wall(out: Path) -> float | None:
+    """The wall time of the passes that ran the folder's runs, from its earlier summary."""
+    prev = _previous_summary(out)
     if "run_wall_s" in prev:
         return prev["run_wall_s"]
     return None if prev.get("report_only") else prev.get("wall_s")
+
+
+def _passes(out: Path, seeds: int, wall: float, report_only: bool) -> list[dict[str, Any]]:
+    """Every pass that ran runs into the folder (a study staged seed by seed, or resumed after
+    an interruption, is several): seeds asked for, wall seconds, when it ended."""
+    prev = _previous_summary(out)
+    passes = list(prev.get("passes", []))
+    if not passes and prev and not prev.get("report_only") and prev.get("wall_s") is not None:
+        passes = [{"seeds": None, "wall_s": prev["wall_s"], "ended": None}]  # before passes
+    if not report_only:
+        ended = time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())
+        passes.append({"seeds": seeds, "wall_s": round(wall, 1), "ended": ended})
+    return passes
 
 
 def analyse(d: Design, rows: list[dict[str, Any]]) -> tuple[list, list[dict], list[dict]]:
@@ -503,12 +520,22 @@ def reproduce(
     backend: str = "local",
     scheduler: str | None = None,
     report_only: bool = False,
+    seeds: int | None = None,
 ) -> list[str]:
     """Run (or resume) the study and write its tables and figures to ``out``;
     ``report_only``: write them from the runs finished so far, running nothing (a folder
-    without stores: :func:`restate` from its committed outputs)."""
+    without stores: :func:`restate` from its committed outputs). ``seeds``: run only the
+    design's first ``seeds`` seeds (a stage; a later pass with more seeds resumes the same
+    stores and runs only the seeds added), the analysis over those."""
     out.mkdir(parents=True, exist_ok=True)
-    d = design(quick, out)
+    d = planned = design(quick, out)
+    if seeds is not None and not report_only:
+        d = replace(
+            d,
+            explore_seeds=min(seeds, d.explore_seeds),
+            anomaly_seeds=min(seeds, d.anomaly_seeds),
+            terrain_seeds=min(seeds, d.terrain_seeds),
+        )
     if report_only and not (out / "stores").exists():
         return restate(out, d)
     if report_only:  # the runs as they were designed (a folder's summary says how)
@@ -568,6 +595,7 @@ def reproduce(
         for r in rs
         if "timing" in r and r["params"].get("body") == "physics"
     ]
+    passes = _passes(out, d.explore_seeds, wall, report_only)
     summary = {
         "design": _relative_paths(asdict(d), out),
         "runs_ok": {k: len(v) for k, v in recs.items()},
@@ -578,7 +606,11 @@ def reproduce(
         "rovers": rovers,
         "wall_s": round(wall, 1),
         # the runs' own wall time: a report-only pass keeps the one of the pass that ran them
-        "run_wall_s": round(wall, 1) if not report_only else _run_wall(out),
+        "run_wall_s": round(sum(p["wall_s"] for p in passes), 1) if passes else _run_wall(out),
+        "passes": passes,
+        "plan_seeds": {
+            k: getattr(planned, f"{k}_seeds") for k in ("explore", "anomaly", "terrain")
+        },
         "physics_run_wall_s": {
             "median": round(float(np.median(physics_wall)), 2) if physics_wall else None,
             "max": round(float(np.max(physics_wall)), 2) if physics_wall else None,

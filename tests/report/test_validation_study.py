@@ -292,3 +292,35 @@ def test_runs_csv_alone_re_states_the_committed_quick_verdicts(tmp_path):
     for name in ("verdicts.csv", "findings.csv", "completion.csv", "runs.csv"):
         # runs.csv too: re-stating a folder from its own runs.csv writes the same bytes
         assert (copy / name).read_text() == (root / name).read_text(), name
+
+
+def test_a_staged_study_runs_the_first_seeds_and_adds_up_its_passes(tmp_path, monkeypatch):
+    """``reproduce(seeds=N)`` runs the design's first N seeds into the same stores; each pass
+    is recorded, the run wall time is their sum, and the report says it is a stage."""
+    import json
+
+    from marsbullet.studies import validation
+
+    seen = []
+
+    def fake_run_sweeps(d, out, *args, run=True, **kwargs):
+        seen.append((d.explore_seeds, d.anomaly_seeds, d.terrain_seeds, run))
+        texts = sweep_texts(d)
+        assert all(f"seeds = {d.explore_seeds}\n" in t for t in texts.values())
+        return {"exploration": [], "anomaly": [], "terrain": []}
+
+    monkeypatch.setattr(validation, "run_sweeps", fake_run_sweeps)
+    validation.reproduce(tmp_path, seeds=1)
+    validation.reproduce(tmp_path, seeds=2)
+    assert seen == [(1, 1, 1, True), (2, 2, 2, True)]
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert [p["seeds"] for p in summary["passes"]] == [1, 2]
+    assert summary["run_wall_s"] == pytest.approx(sum(p["wall_s"] for p in summary["passes"]))
+    assert summary["plan_seeds"] == {"explore": 20, "anomaly": 20, "terrain": 20}
+    from marsbullet.report.validation import runs_markdown
+
+    assert "2 of the plan's 20 seeds run so far, in 2 passes" in runs_markdown(tmp_path)
+    # a report-only pass afterwards judges the runs by the stage's design and adds no pass
+    validation.reproduce(tmp_path, report_only=True)
+    again = json.loads((tmp_path / "summary.json").read_text())
+    assert again["design"]["explore_seeds"] == 2 and len(again["passes"]) == 2
