@@ -254,9 +254,13 @@ def targets_markdown(cost: list[dict], states: list[dict], design_line: str) -> 
     runs = {(r["run"], r["variant"]): r for r in cost}
     unit = {(r["state"], r["variant"]): r["us_per_rover_period"] for r in states}
 
+    used: set[str] = set()
+
     def run_fig(run: str, key: str) -> tuple[float | None, float | None]:
         b = runs.get((run, "before"))
         a = runs.get((run, "after")) or runs.get((run, "after+moves"))
+        if a:
+            used.add(a["variant"])
         return (b[key] if b else None, a[key] if a else None)
 
     rows = [
@@ -274,9 +278,14 @@ def targets_markdown(cost: list[dict], states: list[dict], design_line: str) -> 
          unit.get(("driving kinematically", "before")),
          unit.get(("driving kinematically", "after")), "<=", 10.0, " µs"),
     ]  # fmt: skip
+    whole = {
+        "after": "the defaults",
+        "after+moves": "after+moves, the defaults with kinematic manoeuvres on",
+    }
+    label = " and ".join(whole[v] for v in sorted(used))
     head = (
-        "| figure | before (levers off) | after (whole runs: after+moves, the defaults with "
-        "kinematic manoeuvres on) | target | met |\n|---|---|---|---|---|\n"
+        f"| figure | before (levers off) | after (whole runs: {label}) | target | met |\n"
+        "|---|---|---|---|---|\n"
     )
     lines = []
     for name, before, after, op, target, u in rows:
@@ -336,11 +345,17 @@ def design_from_cost(cost: list[dict], seeds: int = 20, workers: int = 2) -> str
 
 
 def write_targets_docs(cost_json: str, states_json: str, design_csv: str) -> None:
-    """``design_csv``: the one-seed design runs (design_estimate.py), or ``model`` for
-    :func:`design_from_cost`."""
+    """``cost_json``: one cost file or several, comma-separated (a later file's row of a run
+    and variant replaces an earlier one's); ``design_csv``: the one-seed design runs
+    (design_estimate.py), or ``model`` for :func:`design_from_cost`."""
     from marsbullet.core.docblocks import write_block
 
-    cost = json.loads(Path(cost_json).read_text())["cost"]
+    # several cost files: a later file's row of a (run, variant) replaces an earlier one's
+    rows = {}
+    for name in cost_json.split(","):
+        for r in json.loads(Path(name).read_text())["cost"]:
+            rows[(r["run"], r["variant"])] = r
+    cost = list(rows.values())
     states = json.loads(Path(states_json).read_text())["states"]
     line = design_from_cost(cost) if design_csv == "model" else design_line(design_csv)
     docs = Path(__file__).resolve().parents[1] / "docs" / "physics.md"
