@@ -29,3 +29,19 @@ def test_validate_names_unknown_field():
     with pytest.raises(InputError) as info:
         validate(_P, {"robtos": 3})
     assert info.value.field == "robtos"
+
+
+def test_a_runs_peak_memory_is_its_own_not_the_processes_earlier_peak():
+    import numpy as np
+
+    from marsbullet.core.memory import peak_mb, reset_peak
+
+    big = np.ones(40_000_000)  # 320 MB, touched: the process's peak is at least this
+    before = peak_mb()
+    del big
+    if not reset_peak():
+        pytest.skip("this platform cannot reset the peak (no /proc/self/clear_refs)")
+    start = peak_mb()
+    assert before - start > 200.0  # the window starts at today's size, not the old peak
+    small = np.ones(5_000_000)  # 40 MB more is seen in the new window
+    assert peak_mb() - start >= 0.9 * small.nbytes / 2**20

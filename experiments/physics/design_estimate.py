@@ -20,7 +20,16 @@ from pathlib import Path
 
 from marsbullet.sweep.store import ResultStore
 
-COLUMNS = ("command", "config", "seed", "status", "cpu_s", "sim_time_s", "peak_rss_mb")
+COLUMNS = (
+    "command",
+    "config",
+    "seed",
+    "status",
+    "cpu_s",
+    "sim_time_s",
+    "peak_rss_mb",
+    "peak_rss_of",
+)
 SEEDS, WORKERS = 20, 2
 
 
@@ -47,6 +56,8 @@ def store_rows(store: Path) -> list[dict]:
                 "cpu_s": round(float(c.get("cpu_s") or 0.0), 1),
                 "sim_time_s": r.get("sim_time"),
                 "peak_rss_mb": (r.get("timing") or {}).get("peak_rss_mb"),
+                # records before the per-run window hold the worker process's peak so far
+                "peak_rss_of": (r.get("timing") or {}).get("peak_rss_of", "process"),
             }
         )
     return sorted(rows, key=lambda x: (x["command"], x["config"]))
@@ -56,11 +67,17 @@ def estimate(rows: list[dict]) -> str:
     cpu = sum(float(r["cpu_s"]) for r in rows)
     rss = [float(r["peak_rss_mb"]) for r in rows if r["peak_rss_mb"] not in ("", None)]
     hours = SEEDS * cpu / WORKERS / 3600
+    own = all(r.get("peak_rss_of") == "run" for r in rows if r["peak_rss_mb"] not in ("", None))
+    peak = f"{max(rss) if rss else float('nan'):.0f} MB"
     return (
         f"{len(rows)} distinct physics configurations, one seed each: {cpu:.0f} s of CPU "
         f"({sum(r['status'] == 'ok' for r in rows)} ok); the design's {SEEDS} seeds on "
-        f"{WORKERS} workers: {hours:.2f} h of wall; peak RSS of a run "
-        f"{max(rss) if rss else float('nan'):.0f} MB"
+        f"{WORKERS} workers: {hours:.2f} h of wall; "
+        + (
+            f"peak RSS of a run {peak}"
+            if own
+            else f"peak RSS {peak} (a sweep worker's over the runs it made, not one run's own)"
+        )
     )
 
 

@@ -22,6 +22,7 @@ from marsbullet.brain.kernels import Backend
 from marsbullet.brain.planner import Planner
 from marsbullet.core.config import StrictModel
 from marsbullet.core.errors import InputError
+from marsbullet.core.memory import peak_mb, reset_peak
 from marsbullet.core.seeding import Streams, check_seed
 from marsbullet.episode import Hook, Outcome
 from marsbullet.episode.exploration import ExplorationEpisode, ExplorationRecorder
@@ -587,7 +588,6 @@ def _physics_body(params, terrain, seed, resources: ExitStack, streams: Streams,
     """The same brain on PyBullet rovers (imports PyBullet only when asked for): the body, and
     the physics figures the record adds given the brain (read while the world is open)."""
     import dataclasses
-    import resource
     import time
 
     from marsbullet.bodies.physics.config import PhysicsConfig
@@ -597,6 +597,7 @@ def _physics_body(params, terrain, seed, resources: ExitStack, streams: Streams,
     from marsbullet.terrain.heightfield import HeightfieldConfig
 
     t0 = time.perf_counter()
+    own_peak = reset_peak()  # this run's peak, not the sweep worker's over its earlier runs
     world = resources.enter_context(
         PhysicsWorld(
             terrain,
@@ -643,9 +644,10 @@ def _physics_body(params, terrain, seed, resources: ExitStack, streams: Streams,
             "kinematic_share": _kinematic_share(body.rovers),
             "timing": {
                 "wall_s": round(time.perf_counter() - t0, 3),
-                # the process's peak so far (a sweep worker's over its earlier runs too:
-                # --max-tasks-per-child 1 gives one run's own)
-                "peak_rss_mb": round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, 1),
+                # the run's own peak ("run"), or the process's so far where the platform
+                # cannot reset it ("process": a sweep worker's over its earlier runs too)
+                "peak_rss_mb": round(peak_mb(), 1),
+                "peak_rss_of": "run" if own_peak else "process",
                 # rover-periods per simulated state and seconds per part (bodies/physics/cost.py)
                 "cost": world.cost.as_dict(),
             },
