@@ -14,6 +14,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
+from marsbullet.report import inference
 from marsbullet.report.verdicts import Component
 
 BODY_COLOURS = {"grid": "#1f77b4", "physics": "#d62728"}
@@ -235,13 +236,16 @@ def findings_markdown(
     findings: Sequence[Mapping[str, Any]],
     old: Mapping[str, str] | None = None,
     post_hoc: bool = False,
+    earlier: Sequence[tuple[str, Mapping[str, str]]] = (),
 ) -> str:
     """One row per finding: the plan's verdict (components' common one, or mixed), the
     reference side's own, the runs used, and the verdict of the first rule. ``post_hoc``:
-    the runs were made before the plan's version (every verdict labelled so)."""
+    the runs were made before the plan's version (every verdict labelled so). ``earlier``:
+    (column title, finding -> verdict) of an earlier reference, one column each."""
     old = old or {}
     head = ["finding", "verdict (plan)", "reference alone", "seeds per component", "runs used"]
     head += ["verdict by the first rule"] if old else []
+    head += [title for title, _ in earlier]
     body = []
     for f in findings:
         verdict = f"**{f['verdict']}**"
@@ -258,6 +262,7 @@ def findings_markdown(
         ]
         if old:
             cells.append(_old_verdict(old, str(f["finding"])))
+        cells += [_old_verdict(verdicts, str(f["finding"])) for _, verdicts in earlier]
         body.append(cells)
     table = markdown_table("### Findings: the analysis plan's verdicts", head, body)
     return table + (
@@ -359,8 +364,447 @@ def unique_data_figure(
     plt.close(fig)
 
 
+# ---------------------------------------------------------------------- the study's own rovers
+#: A folder whose findings are set beside an earlier reference's: (folder, what it was).
+EARLIER = {
+    "reference20": (
+        "reference",
+        "5 seeds, rovers before the redesign",
+    )
+}
+LOS, RANGE, DATA = "line of sight", "range only", "line of sight, data link only"
+#: The terrain sweep's radios whose runs are not exploration runs: a line-of-sight terrain run
+#: is the exploration sweep's physics run (one run key), counted under exploration.
+OWN_TERRAIN_RADIOS = (RANGE, DATA)
+
+
+def _int(v: Any) -> int:
+    try:
+        return int(float(v))
+    except (TypeError, ValueError):
+        return 0
+
+
+def _float(v: Any) -> float:
+    try:
+        return float(v)
+    except (TypeError, ValueError):
+        return math.nan
+
+
+def rover_runs(folder: Path) -> list[dict[str, str]]:
+    """Every distinct physics run of the exploration and terrain parts of the folder's design
+    (``exploration_runs.csv``'s physics rows, ``terrain_runs.csv``'s range-only and data-link
+    rows), any status; ``sweep`` added."""
+    rows = [
+        {**r, "sweep": "exploration"}
+        for r in _read_csv(folder / "exploration_runs.csv")
+        if r["body"] == "physics"
+    ]
+    rows += [
+        {**r, "sweep": "terrain"}
+        for r in _read_csv(folder / "terrain_runs.csv")
+        if r["radios"] in OWN_TERRAIN_RADIOS
+    ]
+    return rows
+
+
+def _cause_key(loss: Mapping[str, str]) -> str:
+    level = loss.get("hazard")
+    where = f"level {level}" if level not in ("", None) else "level ?"
+    fault = str(loss.get("fault") or "").strip()
+    return f"{loss.get('manoeuvre') or '?'} on {where}" + (f" ({fault})" if fault else "")
+
+
+def targets_markdown(folder: Path) -> str:
+    """The rover targets measured on the folder's own physics exploration and terrain runs
+    (``exploration_runs.csv``, ``terrain_runs.csv``, ``lost_rovers.csv``): rover runs, rovers
+    tipped, fallen through the terrain, stranded and lost to faults, each with its causes."""
+    runs = rover_runs(folder)
+    if not runs:
+        return "No per-run tables of the exploration and terrain parts in this folder.\n"
+    ok = [r for r in runs if r["status"] == "ok"]
+    failed = [r for r in runs if r["status"] not in ("ok", "not run")]
+    rover_runs_ok = sum(_int(r["robots"]) for r in ok)
+    design = sum(_int(r["robots"]) for r in runs)
+    losses = _read_csv(folder / "lost_rovers.csv")
+    by: dict[str, list[Mapping[str, str]]] = {}
+    for loss in losses:
+        by.setdefault(str(loss.get("cause")), []).append(loss)
+
+    def count(key: str) -> int:
+        return sum(_int(r.get(key)) for r in ok)
+
+    def causes(cause: str) -> str:
+        rows = by.get(cause, [])
+        if not rows:
+            return ""
+        kinds: dict[str, int] = {}
+        for loss in rows:
+            kinds[_cause_key(loss)] = kinds.get(_cause_key(loss), 0) + 1
+        return "; ".join(f"{n} {k}" for k, n in sorted(kinds.items(), key=lambda kv: -kv[1]))
+
+    tipped, fell, stranded = count("tipped"), count("fell_through_terrain"), count("stranded")
+    faults = len(by.get("fault", []))
+    done = sum(r["completed"] == "True" for r in ok)
+    by_sweep = {
+        s: (
+            sum(1 for r in ok if r["sweep"] == s),
+            sum(_int(r["robots"]) for r in ok if r["sweep"] == s),
+        )
+        for s in ("exploration", "terrain")
+    }
+    head = ["figure", "target", "measured"]
+    body = [
+        [
+            "rover runs (a rover in a run)",
+            "≥ 300",
+            f"**{rover_runs_ok:,}** in {len(ok)} runs (exploration {by_sweep['exploration'][1]:,} "
+            f"in {by_sweep['exploration'][0]}, terrain range-only and data-link "
+            f"{by_sweep['terrain'][1]:,} in {by_sweep['terrain'][0]}) of the design's "
+            f"{design:,} in {len(runs)}"
+            + (
+                f"; {len(failed)} run{'s' * (len(failed) != 1)} failed (no record)"
+                if failed
+                else ""
+            ),
+        ],
+        [
+            "rovers tipped",
+            "0 (≤ 1, its cause explained)",
+            f"**{tipped}**" + (f": {causes('tipped')}" if tipped else ""),
+        ],
+        [
+            "rovers fallen through the terrain",
+            "0",
+            f"**{fell}**" + (f": {causes('fell_through_terrain')}" if fell else ""),
+        ],
+        [
+            "rovers stranded",
+            "counted, with causes",
+            f"**{stranded}**" + (f": {causes('stranded')}" if stranded else ""),
+        ],
+        ["rovers lost to an injected fault", "–", str(faults)],
+        ["runs completed", "–", f"{done} of {len(ok)}"],
+    ]
+    title = (
+        "### Rover targets on the study's own runs (physics exploration and terrain runs; a "
+        "terrain line-of-sight run is an exploration run, counted once)"
+    )
+    text = markdown_table(title, head, body)
+    text += (
+        "\nCauses: manoeuvre and hazard level of the rover's cell when it was lost (the fault "
+        "the rover reported, if any). Every lost rover, its run and cell: `lost_rovers.csv`; "
+        "every run's rovers: `exploration_runs.csv`, `terrain_runs.csv`.\n"
+    )
+    return text
+
+
+# ---------------------------------------------------------------------- F4 on both radios
+def _f4_seeds(
+    rows: Sequence[Mapping[str, str]], base_of: str, rdv_of: str, n: int
+) -> dict[int, tuple[float, int]]:
+    """seed -> (F4's relative effect (base - rendezvous) / base of mean unique data, rovers
+    lost in the pair) over the seeds both runs completed; ``base_of`` / ``rdv_of``: the
+    radios (or body) column values of the two arms."""
+    idx = {(r["arm"], r["strategy"], _int(r["robots"]), _int(r["seed"])): r for r in rows}
+    out = {}
+    for (arm, strategy, robots, seed), b in idx.items():
+        if (arm, strategy, robots) != (base_of, "base", n):
+            continue
+        v = idx.get((rdv_of, "rendezvous", n, seed))
+        if v is None or not all(x["status"] == "ok" and x["completed"] == "True" for x in (b, v)):
+            continue
+        mb, mv = _float(b["mean_unique"]), _float(v["mean_unique"])
+        if not (math.isfinite(mb) and math.isfinite(mv)) or mb == 0:
+            continue
+        out[seed] = ((mb - mv) / mb, _int(b.get("lost")) + _int(v.get("lost")))
+    return out
+
+
+def _f4_arms(folder: Path) -> tuple[list[dict[str, str]], dict[str, tuple[str, str]]]:
+    """Run rows with an ``arm`` column (grid; the terrain part's radios) and each F4 arm's
+    (base arm, rendezvous arm): a data-link-only rendezvous run is paired with the
+    line-of-sight base run (a base station asks over no long link)."""
+    rows = [
+        {**r, "arm": "grid"}
+        for r in _read_csv(folder / "exploration_runs.csv")
+        if r["body"] == "grid"
+    ]
+    rows += [{**r, "arm": r["radios"]} for r in _read_csv(folder / "terrain_runs.csv")]
+    arms = {
+        "grid, range only": ("grid", "grid"),
+        f"physics, {RANGE}": (RANGE, RANGE),
+        f"physics, {LOS}": (LOS, LOS),
+        f"physics, {DATA}": (LOS, DATA),
+    }
+    return rows, arms
+
+
+def _ci_cell(values: Sequence[float]) -> str:
+    m, lo, hi = inference.t_interval(list(values), 0.95)
+    if not values:
+        return "– (0)"
+    ci = f" [{lo:+.2f}, {hi:+.2f}]" if math.isfinite(lo) and math.isfinite(hi) else ""
+    return f"{m:+.2f}{ci} ({len(values)})"
+
+
+def f4_markdown(folder: Path) -> str:
+    """F4 on the physics body on both radios (the terrain part: range only, line of sight,
+    line of sight on the data link only) and on the grid, at the terrain part's robot counts:
+    relative effect with 95 % t intervals over the seeds both runs completed, over every such
+    seed and split by pairs with and without a lost rover."""
+    rows, arms = _f4_arms(folder)
+    counts = sorted({_int(r["robots"]) for r in rows if r["arm"] != "grid"})
+    if not counts:
+        return "No per-run tables of the terrain part in this folder.\n"
+    head = ["robots", "arm (base / rendezvous radios)", "every complete pair", "no rover lost"]
+    head += ["a rover lost", "pairs with a lost rover"]
+    body = []
+    for n in counts:
+        for label, (b, v) in arms.items():
+            seeds = _f4_seeds(rows, b, v, n)
+            clean = [e for e, lost in seeds.values() if not lost]
+            lossy = [e for e, lost in seeds.values() if lost]
+            arm = label if b == v else f"{label} (base: {b})"
+            body.append(
+                [
+                    str(n),
+                    arm,
+                    _ci_cell([e for e, _ in seeds.values()]),
+                    "–" if label.startswith("grid") else _ci_cell(clean),
+                    "–" if label.startswith("grid") else _ci_cell(lossy),
+                    "–" if label.startswith("grid") else f"{len(lossy)} of {len(seeds)}",
+                ]
+            )
+    title = (
+        "### F4 on both radios: (base − rendezvous) / base of the mean unique data at risk, "
+        "mean [95 % t interval] (seeds)"
+    )
+    return markdown_table(title, head, body) + (
+        "\nPer seed, over the seeds whose base and rendezvous runs both completed (> 0: the "
+        'paper\'s direction); "a rover lost": a rover of either run of the seed tipped, fell '
+        "through the terrain, stranded or was taken out. The grid's runs are the exploration "
+        "part's (radios by range alone; the grid loses no rover). Descriptive intervals, no "
+        "multiplicity correction: the plan's verdicts on these runs are T3 (range only against "
+        "line of sight) and T4 (data link only against line of sight) above.\n"
+    )
+
+
+def radio_markdown(folder: Path) -> str:
+    """F4's attribution on both bodies from the folder's paired runs: F4 per arm, then the
+    paired per-seed differences that split it into the rovers' part (physics range only -
+    grid), the radio's (physics line of sight - range only) and the request link's (line of
+    sight - line of sight on the data link only), each with a 95 % t interval."""
+    rows, arms = _f4_arms(folder)
+    counts = sorted({_int(r["robots"]) for r in rows if r["arm"] != "grid"})
+    if not counts:
+        return "No per-run tables of the terrain part in this folder.\n"
+    per = {(n, label): _f4_seeds(rows, b, v, n) for n in counts for label, (b, v) in arms.items()}
+    labels = list(arms)
+    parts = (
+        ("the rovers (physics − grid, both by range)", labels[1], labels[0]),
+        ("one ray over the terrain, both links (line of sight − range only)", labels[2], labels[1]),
+        ("the request link's ray (line of sight − data link only)", labels[2], labels[3]),
+    )
+    head = ["robots", *labels, *(p[0] for p in parts)]
+    body = []
+    for n in counts:
+        cells = [str(n)] + [_ci_cell([e for e, _ in per[(n, lab)].values()]) for lab in labels]
+        for _, a, b in parts:
+            both = sorted(set(per[(n, a)]) & set(per[(n, b)]))
+            cells.append(_ci_cell([per[(n, a)][s][0] - per[(n, b)][s][0] for s in both]))
+        body.append(cells)
+    seeds = sorted({_int(r["seed"]) for r in rows if r["status"] == "ok" and r["arm"] != "grid"})
+    title = (
+        f"F4 relative to the base runs' own data, paired by seed (`experiments/validation/"
+        f"{folder.name}`, {len(seeds)} seeds with a terrain run), mean [95 % t interval] (seeds):"
+    )
+    return (
+        title
+        + "\n\n"
+        + markdown_table("", head, body).lstrip("\n")
+        + "\nA difference is per seed, over the seeds both of its arms completed; no "
+        "multiplicity correction (the validation study's planned verdicts on the physics "
+        "half: T3, T4 in docs/validation.md).\n"
+    )
+
+
+# ---------------------------------------------------------------------- the reviewer's reading
+def plan_status(folder: Path) -> str:
+    """How the runs of the plan's design (``runs.csv``) stand: ok first, then each failure,
+    then the runs not made yet."""
+    status: dict[str, int] = {}
+    for r in _read_csv(folder / "runs.csv"):
+        status[r["status"]] = status.get(r["status"], 0) + 1
+    order = sorted(status, key=lambda k: (k != "ok", k in ("not run", NOT_COMMITTED), k))
+    named = {"not run": "not run yet"}
+    return ", ".join(f"{status[k]:,} {named.get(k, k)}" for k in order) or "none"
+
+
+NOT_COMMITTED = "not in the committed outputs"
+
+
+def _stage_line(folder: Path, summary: Mapping[str, Any]) -> str:
+    """How far the folder's runs are through the plan's design."""
+    d = summary.get("design") or {}
+    planned = summary.get("plan_seeds") or {}
+    passes = summary.get("passes") or []
+    said = plan_status(folder)
+    seeds = d.get("explore_seeds")
+    whole = planned.get("explore", seeds)
+    wall = summary.get("run_wall_s")
+    took = ""
+    if wall is not None:
+        hours = float(wall) / 3600
+        took = f"{hours:.1f} h" if hours >= 1 else f"{float(wall) / 60:.0f} min"
+        took += " of wall on 2 workers"
+    n_passes = f"{len(passes)} pass{'es' * (len(passes) != 1)}"
+    if seeds is not None and whole is not None and seeds < whole:
+        return (
+            f"**A stage of the design: seeds 0–{seeds - 1} of the plan's {whole}** on every "
+            f"sweep ({n_passes}{', ' + took if took else ''}); the plan's runs: "
+            f"{said}. The verdicts are the plan's rule on the seeds run so far — provisional "
+            f"until all {whole} seeds are in; a component with fewer than 2 complete seeds is "
+            "inconclusive by rule."
+        )
+    return (
+        f"**The whole design: {seeds} seeds** on every sweep"
+        + (f" ({n_passes}, {took})" if passes and took else "")
+        + f"; the plan's runs: {said}."
+    )
+
+
+def _p(c: Component, q: str) -> float:
+    return c.adjusted.get(q, math.nan)
+
+
+def _pfmt(v: float) -> str:
+    if not math.isfinite(v):
+        return "–"
+    return "< 0.001" if v < 0.001 else f"{v:.3f}"
+
+
+def _decides(cs: Sequence[Component]) -> str:
+    """What decides a group of components sharing a verdict (their largest adjusted p of the
+    deciding test, or what they lack)."""
+    v = cs[0].verdict
+
+    def worst(q: str) -> str:
+        return _pfmt(max(_p(c, q) for c in cs))
+
+    def best(q: str) -> str:
+        return _pfmt(min(_p(c, q) for c in cs))
+
+    if v == "holds":
+        return (
+            f"direction (p {worst('direction')}) and non-inferiority (p {worst('noninferiority')})"
+        )
+    if v == "holds in direction":
+        return (
+            f"direction (p {worst('direction')}); its size not shown (non-inferiority p "
+            f"{best('noninferiority')} at best)"
+        )
+    if v == "weakens":
+        return f"direction (p {worst('direction')}), weaker than the grid (p {worst('weakening')})"
+    if v == "vanishes":
+        return f"equivalent to 0 within the margin (p {worst('equivalence')})"
+    if v == "reverses":
+        return f"direction against the paper (p {worst('direction')})"
+    few = [c for c in cs if c.n < 2]
+    if len(few) == len(cs):
+        return "fewer than 2 complete seeds"
+    return (
+        f"no test settles it (direction p {best('direction')}, equivalence p "
+        f"{best('equivalence')} at best)" + (f"; {len(few)} with < 2 seeds" if few else "")
+    )
+
+
+def _effect(s: Any) -> str:
+    if not math.isfinite(s.relative):
+        return "–"
+    if math.isfinite(s.rel_low) and math.isfinite(s.rel_high):
+        return f"{s.relative:+.2f} [{s.rel_low:+.2f}, {s.rel_high:+.2f}]"
+    return f"{s.relative:+.2f}"
+
+
+def paper_markdown(folder: Path) -> str:
+    """What the physics body says about the paper, from the folder's verdicts.csv,
+    findings.csv, runs.csv and summary.json: the stage of the design, then per finding the
+    plan's verdict, both bodies' relative effects per component with 95 % t intervals, and what
+    decides each verdict (the paper's claims: the summary's ``claims``)."""
+    import json
+
+    from marsbullet.report.verdicts import from_row
+
+    summary = json.loads((folder / "summary.json").read_text())
+    comps = [from_row(r) for r in _read_csv(folder / "verdicts.csv")]
+    findings = _read_csv(folder / "findings.csv")
+    by: dict[str, list[Component]] = {}
+    for c in comps:
+        by.setdefault(c.finding, []).append(c)
+    lines = [_stage_line(folder, summary), ""]
+    for f in findings:
+        cs = by.get(f["finding"], [])
+        if not cs:
+            continue
+        key = f["finding"].split(" ")[0]
+        sides = " → ".join(cs[0].labels)
+        claim = (summary.get("claims") or {}).get(key, "")
+        groups: dict[str, list[Component]] = {}
+        for c in cs:
+            groups.setdefault(c.verdict, []).append(c)
+        decided = "; ".join(
+            f"{v} ({', '.join(c.component.split('=')[-1] for c in g)}): {_decides(g)}"
+            if len(cs) > 1
+            else f"{v}: {_decides(g)}"
+            for v, g in groups.items()
+        )
+        effects = "; ".join(
+            f"{c.component.split('=')[-1]}: {_effect(c.grid)} → {_effect(c.physics)}"
+            if len(cs) > 1
+            else f"{_effect(c.grid)} → {_effect(c.physics)}"
+            for c in cs
+        )
+        kind = cs[0].component.split("=")[0] if len(cs) > 1 else ""
+        rank: dict[str, list[str]] = {}
+        for c in cs:
+            if c.rank_disagrees:
+                rank.setdefault(c.rank_disagrees, []).append(c.component.split("=")[-1])
+        lines.append(
+            f"* **{f['finding']}**{' ' + claim if claim else ''}: **{f['verdict']}**. "
+            f"Relative effect, {sides}{' by ' + kind if kind else ''}: {effects}. "
+            f"Decided by: {decided}."
+            + "".join(
+                f" The signed-rank test decides {q} otherwise"
+                + (f" at {', '.join(at)}" if len(cs) > 1 else "")
+                + "."
+                for q, at in rank.items()
+            )
+        )
+    lines += [
+        "",
+        "Relative effect: the effect over the side's own baseline, > 0 the paper's direction; "
+        "95 % t intervals over the paired seeds; p-values Holm-adjusted across the report's "
+        "components (the analysis plan below).",
+    ]
+    return "\n".join(lines) + "\n"
+
+
+def no_outputs(folder: Path) -> str:
+    """The block of a folder with no outputs committed yet."""
+    return (
+        f"No outputs in `experiments/validation/{folder.name}/` yet: `sh "
+        "experiments/validation/run_staged.sh` runs the design seed by seed into it, and "
+        f"`marsbullet reproduce validation --out experiments/validation/{folder.name} "
+        "--report-only --docs PAGE` writes this block from what it holds.\n"
+    )
+
+
 # ---------------------------------------------------------------------- generated docs
-DOCS_PARTS = ("findings", "components", "completion", "runs", "rovers")
+DOCS_PARTS = (
+    "paper", "findings", "components", "completion", "runs", "rovers", "targets", "f4", "radio",
+)  # fmt: skip
 
 
 def docs_marker(folder: str, part: str, end: bool = False) -> str:
@@ -453,6 +897,8 @@ def runs_markdown(folder: Path) -> str:
             f"{planned.get('explore')} seeds run so far, in {len(passes)} passes "
             "(`reproduce validation --seeds N` resumes it)"
         )
+    if planned:  # a folder whose runs.csv lists every run of the plan's design
+        lines.append(f"* every run of the plan's design (`runs.csv`): {plan_status(folder)}")
     if pairs and "crossings_per_move" in pairs[0]:  # the redesigned rovers: moves = distance
         lines.append(
             f"* cell-boundary crossings per move (2 m driven): "
@@ -469,15 +915,28 @@ def runs_markdown(folder: Path) -> str:
 
 
 def docs_blocks(folder: Path) -> dict[str, str]:
-    """The generated blocks of docs/validation.md for one reference folder, from its
-    committed outputs (verdicts.csv, findings.csv, completion.csv, summary.json, ...)."""
+    """The generated blocks of the validation pages for one reference folder, from its
+    committed outputs (verdicts.csv, findings.csv, completion.csv, summary.json, ...); a
+    folder without outputs yet gets a block saying so."""
     from marsbullet.report.verdicts import components_markdown, from_row
 
+    if not (folder / "summary.json").is_file():
+        return dict.fromkeys(DOCS_PARTS, no_outputs(folder))
     comps = [from_row(r) for r in _read_csv(folder / "verdicts.csv")]
     late = folder_post_hoc(folder)
+    earlier = []
+    if folder.name in EARLIER:
+        name, what = EARLIER[folder.name]
+        before = folder.parent / name
+        plan_verdicts = {r["finding"]: r["verdict"] for r in _read_csv(before / "findings.csv")}
+        earlier = [
+            (f"`{name}/` ({what}): plan, post hoc", plan_verdicts),
+            (f"`{name}/`: the first rule", _old_rule(before)),
+        ]
     return {
+        "paper": paper_markdown(folder),
         "findings": findings_markdown(
-            _read_csv(folder / "findings.csv"), _old_rule(folder), post_hoc=late
+            _read_csv(folder / "findings.csv"), _old_rule(folder), post_hoc=late, earlier=earlier
         ),
         "components": components_markdown(
             comps, "Every component: both sides, 95 % t intervals", post_hoc=late
@@ -485,6 +944,9 @@ def docs_blocks(folder: Path) -> dict[str, str]:
         "completion": completion_markdown(_read_csv(folder / "completion.csv")),
         "runs": runs_markdown(folder),
         "rovers": _rovers(folder),
+        "targets": targets_markdown(folder),
+        "f4": f4_markdown(folder),
+        "radio": radio_markdown(folder),
     }
 
 

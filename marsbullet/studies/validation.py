@@ -305,9 +305,25 @@ def exploration_pairs(records: list[dict[str, Any]]) -> list[dict[str, Any]]:
     return rows
 
 
-def lost_rovers(records: list[dict[str, Any]]) -> list[dict[str, Any]]:
-    """Every physics exploration rover that left the mission, one row each: the run's
-    configuration and seed, and the body's loss record (cause, manoeuvre, hazard level...)."""
+def physics_rover_runs(
+    recs: dict[str, list[dict[str, Any]]],
+) -> list[tuple[str, dict[str, Any]]]:
+    """Every distinct physics run of the exploration and terrain sweeps, (sweep, record): the
+    terrain sweep's line-of-sight runs are the exploration sweep's physics runs (the same run
+    keys), so they count once, under exploration."""
+    out = [("exploration", r) for r in recs.get("exploration", []) if _p(r, "body") == "physics"]
+    out += [
+        ("terrain", r)
+        for r in recs.get("terrain", [])
+        if r["params"].get("radio_line_of_sight", True) is not True
+    ]
+    return out
+
+
+def lost_rovers(records: list[dict[str, Any]], sweep: str = "exploration") -> list[dict[str, Any]]:
+    """Every physics rover of ``records`` (runs of ``sweep``) that left the mission, one row
+    each: the run's sweep, radios, configuration and seed, and the body's loss record (cause,
+    manoeuvre, hazard level...)."""
     rows = []
     for r in records:
         if _p(r, "body") != "physics":
@@ -315,6 +331,8 @@ def lost_rovers(records: list[dict[str, Any]]) -> list[dict[str, Any]]:
         for loss in r.get("lost_rovers", []):
             rows.append(
                 {
+                    "sweep": sweep,
+                    "radios": RADIO_LABELS[r["params"].get("radio_line_of_sight", True)],
                     "strategy": _p(r, "strategy"),
                     "robots": _p(r, "robots"),
                     "seed": r["seed"],
@@ -477,9 +495,13 @@ def restate(out: Path, d: Design) -> list[str]:
     folder's other tables and figures, which need the raw records, stay as they are."""
     out.mkdir(parents=True, exist_ok=True)
     d = effects.design_of(d, out)
-    rows = effects.rows_from_outputs(d, out)
+    # a staged folder's runs.csv lists the whole plan (the seeds not staged yet "not run")
+    whole = whole_design(d, _previous_summary(out).get("plan_seeds") or {})
+    plan_rows = effects.rows_from_outputs(whole, out)
+    rows = stage_rows(d, plan_rows)
     version = plan_version(out)
     files, _ = write_analysis(out, d, rows, post_hoc=version < plan.VERSION)
+    effects.write_runs(plan_rows, out / "runs.csv")
     if (out / "verdicts.md").is_file():  # the older report: its verdict tables named as such
         text = (out / "verdicts.md").read_text()
         mark = " (the first rule, percentile bootstrap; the plan's verdicts: analysis.md)"
@@ -500,6 +522,7 @@ def restate(out: Path, d: Design) -> list[str]:
         for s in ("exploration", "anomaly", "terrain")
     }
     summary["restated_from_outputs"] = True
+    summary["claims"] = {f.key: f.claim for f in plan.FINDINGS}
     summary["plan_version"] = version
     summary["post_hoc"] = version < plan.VERSION
     summary["verdicts"] = {f["finding"]: f["verdict"] for f in analyse(d, rows)[1]}
@@ -511,6 +534,30 @@ def restate(out: Path, d: Design) -> list[str]:
 
     build_study_html(out)
     return [*files, "summary.json", "index.html"]
+
+
+def whole_design(d: Design, planned: Design | dict[str, int]) -> Design:
+    """``d`` (the runs a folder's design makes: a stage, or the whole plan) at the plan's
+    seeds (``planned``: the plan's design, or a summary's ``plan_seeds``), where it has fewer:
+    the design runs.csv lists, every run not staged yet ``not run``."""
+    seeds = (
+        planned
+        if isinstance(planned, dict)
+        else {k: getattr(planned, f"{k}_seeds") for k in ("explore", "anomaly", "terrain")}
+    )
+    return replace(
+        d,
+        **{
+            f"{k}_seeds": max(getattr(d, f"{k}_seeds"), int(seeds.get(k, 0)))
+            for k in ("explore", "anomaly", "terrain")
+        },
+    )
+
+
+def stage_rows(d: Design, rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """The run rows of the seeds design ``d`` runs (its first seeds of each sweep)."""
+    seeds = {"exploration": d.explore_seeds, "anomaly": d.anomaly_seeds}
+    return [r for r in rows if int(r["seed"]) < seeds.get(r["sweep"], d.terrain_seeds)]
 
 
 def reproduce(
@@ -544,14 +591,29 @@ def reproduce(
     t0 = time.perf_counter()
     recs = run_sweeps(d, out, workers, backend, scheduler, run=not report_only)
     wall = time.perf_counter() - t0
-    rows = effects.design_rows(d, out)
+    # every run of the plan's design, the seeds not staged yet "not run"; the analysis is of
+    # the seeds this folder's design (a stage) ran
+    whole = whole_design(d, planned)
+    found = effects.design_commits(whole, out)
+    plan_rows = effects.design_rows(whole, out, found)
+    rows = stage_rows(d, plan_rows)
     files, analysis_md = write_analysis(out, d, rows, post_hoc=version < plan.VERSION)
+    effects.write_runs(plan_rows, out / "runs.csv")  # over write_analysis's: the whole plan
+    for part, part_table in effects.part_rows(found, effects.map_labels(whole)).items():
+        report.write_csv(part_table, out / f"{part}_runs.csv")
+        files.append(f"{part}_runs.csv")
 
     t_rows = terrain_rows(recs["terrain"])
     report.write_csv(t_rows, out / "terrain_comm.csv")
     pairs = exploration_pairs(recs["exploration"])
     report.write_csv(pairs, out / "exploration_pairs.csv")
-    losses = lost_rovers(recs["exploration"])
+    # every rover lost from a physics run of exploration or terrain, each run once
+    runs_by_sweep = physics_rover_runs(recs)
+    losses = [
+        row
+        for name in ("exploration", "terrain")
+        for row in lost_rovers([r for s, r in runs_by_sweep if s == name], name)
+    ]
     report.write_csv(losses, out / "lost_rovers.csv")
     rovers = rover_summary(pairs, recs["exploration"])
     md = [
@@ -618,6 +680,7 @@ def reproduce(
         "verdicts": {f["finding"]: f["verdict"] for f in analyse(d, rows)[1]},
         "plan_version": version,
         "post_hoc": version < plan.VERSION,
+        "claims": {f.key: f.claim for f in plan.FINDINGS},
         "runs": {
             s: dict(Counter(r["status"] for r in rows if r["sweep"] == s))
             for s in ("exploration", "anomaly", "terrain")

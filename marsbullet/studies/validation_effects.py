@@ -142,24 +142,132 @@ def map_labels(d: Any) -> dict[str, str]:
     return {str(spec): label for label, spec in d.anomaly_maps.items()}
 
 
-def design_rows(d: Any, out: Path) -> list[dict[str, Any]]:
-    """Every run of the design from the stores under ``out/stores`` (status of each)."""
+def design_commits(d: Any, out: Path) -> list[tuple[str, dict[str, Any], int, dict | None]]:
+    """Every run of the design and its commit in the stores under ``out/stores`` (None: not
+    run): (sweep, params, seed, commit)."""
     from marsbullet.studies.validation import STORE
     from marsbullet.sweep import ResultStore
 
-    labels = map_labels(d)
-    commits: dict[str, dict[str, dict]] = {}
-    rows = []
+    commits: dict[Path, dict[str, dict]] = {}
+    found = []
     for sweep, params, seed, key in tasks(d):
         store = out / "stores" / STORE.get(sweep, sweep)
         if store not in commits:
             commits[store] = (
                 {c["key"]: c for c in ResultStore(store).commits()} if store.exists() else {}
             )
-        c = commits[store].get(key)
+        found.append((sweep, params, seed, commits[store].get(key)))
+    return found
+
+
+def design_rows(
+    d: Any, out: Path, found: list[tuple[str, dict, int, dict | None]] | None = None
+) -> list[dict[str, Any]]:
+    """Every run of the design from the stores under ``out/stores`` (status of each);
+    ``found``: :func:`design_commits` of ``d``, when already read."""
+    labels = map_labels(d)
+    rows = []
+    for sweep, params, seed, c in design_commits(d, out) if found is None else found:
         status = NOT_RUN if c is None else str(c["status"])
         rows.append(run_row(sweep, params, seed, status, c["record"] if c else None, labels))
     return rows
+
+
+#: Per-run columns of the per-part tables beside runs.csv's (``{part}_runs.csv``).
+ROVER_COLUMNS = (
+    "tipped",
+    "fell_through_terrain",
+    "stranded",
+    "lost",
+    "lost_causes",
+    "unreachable_cells",
+    "keep_out_cells",
+    "cell_crossings",
+    "distance_driven",
+    "lost_unique_data",
+    "detours",
+    "refused_passes",
+    "kinematic_share",
+    "stall_reason",
+    "peak_rss_mb",
+)
+ANOMALY_COLUMNS = (
+    "final_distance_error",
+    "final_strength_error",
+    "distance_driven",
+    "tipped",
+    "fell_through_terrain",
+    "failed_moves",
+)
+PART_COLUMNS = {
+    "exploration": ("body", "strategy", "robots", "seed", "status"),
+    "terrain": ("radios", "strategy", "robots", "seed", "status"),
+    "anomaly": ("body", "map", "robots", "share", "seed", "status"),
+}
+_METRICS = {
+    "exploration": (
+        "termination", "completed", "steps", "moves_per_cell", "path_per_cell", "mean_unique",
+        "peak_unique", "requests", "exchanges", "aborted_meetings", "sim_time_s", "wall_s",
+    ),
+    "anomaly": ("error_mean", "error_early", "sim_time_s", "wall_s"),
+}  # fmt: skip
+_METRICS["terrain"] = _METRICS["exploration"]
+
+
+def _losses(record: dict[str, Any]) -> str:
+    """Every lost rover of a run as ``cause@x,y(Lh, manoeuvre)``, ``;`` between them."""
+    out = []
+    for x in record.get("lost_rovers") or []:
+        cell = "{},{}".format(*x["cell"]) if x.get("cell") else "?"
+        out.append(f"{x.get('cause')}@{cell}(L{x.get('hazard')}, {x.get('manoeuvre')})")
+    return "; ".join(out)
+
+
+def part_rows(
+    found: list[tuple[str, dict, int, dict | None]], labels: dict[str, str]
+) -> dict[str, list[dict[str, Any]]]:
+    """One row per design run of each part (``exploration_runs.csv``, ``terrain_runs.csv``,
+    ``anomaly_runs.csv``): configuration, status, the metrics of runs.csv and, per physics
+    run, its rovers (tipped, fallen through, stranded, lost with causes) and cost."""
+    out: dict[str, list[dict[str, Any]]] = {s: [] for s in PART_COLUMNS}
+    for sweep, params, seed, c in found:
+        status = NOT_RUN if c is None else str(c["status"])
+        rec = c["record"] if c is not None and status == OK else None
+        base = run_row(sweep, params, seed, status, rec, labels)
+        row = {k: base[k] for k in (*PART_COLUMNS[sweep], *_METRICS[sweep])}
+        extra = ANOMALY_COLUMNS if sweep == "anomaly" else ROVER_COLUMNS
+        row.update(dict.fromkeys(extra, ""))
+        physics = base["body"] == "physics"
+        if rec is not None and sweep == "anomaly":
+            row.update({k: rec.get(k, "") for k in ANOMALY_COLUMNS[:3]})
+            if physics:
+                row["tipped"] = rec.get("tipped", "")
+                row["fell_through_terrain"] = rec.get("fell_through_terrain", "")
+                failed = rec.get("failed_moves") or {}
+                row["failed_moves"] = sum(int(v) for v in failed.values()) if failed else 0
+        elif rec is not None:
+            row.update(
+                unreachable_cells=rec.get("unreachable_cells", ""),
+                lost_unique_data=rec.get("lost_unique_data", ""),
+                stall_reason=rec.get("stall_reason") or "",
+            )
+            if physics:
+                row.update(
+                    tipped=rec.get("tipped", ""),
+                    fell_through_terrain=rec.get("fell_through_terrain", ""),
+                    stranded=len(rec.get("stranded_robots") or []),
+                    lost=len(rec.get("lost_rovers") or []),
+                    lost_causes=_losses(rec),
+                    keep_out_cells=(rec.get("unreachable") or {}).get("keep_out", ""),
+                    cell_crossings=rec.get("cell_crossings", ""),
+                    distance_driven=rec.get("distance_driven", ""),
+                    detours=rec.get("detours", ""),
+                    refused_passes=rec.get("refused_passes", ""),
+                    kinematic_share=rec.get("kinematic_share", ""),
+                    peak_rss_mb=(rec.get("timing") or {}).get("peak_rss_mb", ""),
+                )
+        out[sweep].append({k: _csv_value(k, v) for k, v in row.items()})
+    return out
 
 
 def _key(row: dict[str, Any]) -> tuple:
