@@ -928,7 +928,10 @@ def docs_blocks(folder: Path) -> dict[str, str]:
     if folder.name in EARLIER:
         name, what = EARLIER[folder.name]
         before = folder.parent / name
-        plan_verdicts = {r["finding"]: r["verdict"] for r in _read_csv(before / "findings.csv")}
+        plan_verdicts = {
+            r["finding"]: r["verdict"] if _int(r["runs_used"]) else "no complete pair"
+            for r in _read_csv(before / "findings.csv")
+        }
         earlier = [
             (f"`{name}/` ({what}): plan, post hoc", plan_verdicts),
             (f"`{name}/`: the first rule", _old_rule(before)),
