@@ -131,10 +131,13 @@ def rovers_markdown(summary: Mapping[str, Any], losses: Sequence[Mapping[str, An
     ]
     if losses:
         head = ["strategy", "robots", "seed", "robot", "cause", "manoeuvre", "cell", "hazard"]
+        if "sweep" in losses[0]:  # exploration and terrain runs (each run once)
+            head = ["sweep", "radios", *head]
         head += ["time"]
         head += ["fault", "peak_tilt_last_10s_deg"]
         body = [[str(row.get(h, "")) for h in head] for row in losses]
-        text.append(markdown_table("#### Lost rovers", head, body))
+        title = "#### Lost rovers" + (" (exploration and terrain runs)" if "sweep" in head else "")
+        text.append(markdown_table(title, head, body))
     return "\n".join(text)
 
 

@@ -258,6 +258,12 @@ def test_the_blocks_of_a_page_are_written_and_checked_and_a_folder_without_outpu
     assert set(docs_drift(staged, page)) == set(DOCS_PARTS)
     assert write_docs(staged, page) == list(DOCS_PARTS)
     assert docs_drift(staged, page) == []
+    rovers = docs_blocks(staged)["rovers"]
+    assert "#### Lost rovers (exploration and terrain runs)" in rovers
+    assert (
+        "| terrain | range only | rendezvous | 5 | 0 | 2 | stranded | driving | 40,12 | 3 |"
+        in rovers
+    )
     blocks = docs_blocks(tmp_path / "nothing_yet")
     assert set(blocks) == set(DOCS_PARTS)
     said = "No outputs in `experiments/validation/nothing_yet/` yet"
