@@ -939,7 +939,7 @@ def docs_blocks(folder: Path) -> dict[str, str]:
             (f"`{name}/` ({what}): plan, post hoc", plan_verdicts),
             (f"`{name}/`: the first rule", _old_rule(before)),
         ]
-    return {
+    blocks = {
         "paper": paper_markdown(folder),
         "findings": findings_markdown(
             _read_csv(folder / "findings.csv"), _old_rule(folder), post_hoc=late, earlier=earlier
@@ -954,6 +954,24 @@ def docs_blocks(folder: Path) -> dict[str, str]:
         "f4": f4_markdown(folder),
         "radio": radio_markdown(folder),
     }
+    note = stage_note(folder)  # every block of a stage says so (paper and runs: in full)
+    return {k: v if k in ("paper", "runs") or not note else note + v for k, v in blocks.items()}
+
+
+def stage_note(folder: Path) -> str:
+    """One line for the blocks of a folder that is a stage of the plan's design ("" when it
+    is the whole design, or made before stages were recorded)."""
+    import json
+
+    summary = json.loads((folder / "summary.json").read_text())
+    planned = (summary.get("plan_seeds") or {}).get("explore")
+    seeds = (summary.get("design") or {}).get("explore_seeds")
+    if planned is None or seeds is None or seeds >= planned:
+        return ""
+    return (
+        f"*A stage of the design: seeds 0–{seeds - 1} of the plan's {planned}; every figure "
+        "below is of those seeds.*\n\n"
+    )
 
 
 def folder_post_hoc(folder: Path) -> bool:

@@ -258,7 +258,12 @@ def test_the_blocks_of_a_page_are_written_and_checked_and_a_folder_without_outpu
     assert set(docs_drift(staged, page)) == set(DOCS_PARTS)
     assert write_docs(staged, page) == list(DOCS_PARTS)
     assert docs_drift(staged, page) == []
-    rovers = docs_blocks(staged)["rovers"]
+    staged_blocks = docs_blocks(staged)
+    # a stage says so in every block
+    stage = "*A stage of the design: seeds 0–2 of the plan's 20; every figure below is of"
+    assert all(staged_blocks[p].startswith(stage) for p in ("findings", "targets", "f4", "radio"))
+    assert "seeds 0–2 of the plan's 20" in staged_blocks["paper"].split("\n")[0]
+    rovers = staged_blocks["rovers"]
     assert "#### Lost rovers (exploration and terrain runs)" in rovers
     assert (
         "| terrain | range only | rendezvous | 5 | 0 | 2 | stranded | driving | 40,12 | 3 |"
