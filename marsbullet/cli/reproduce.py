@@ -96,7 +96,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--docs",
         default=None,
-        help="validation: also rewrite the blocks of this page (docs/studies/validation.md) "
+        help="validation: also rewrite the blocks of this page (docs/validation.md, docs/radio.md, "
+        "docs/studies/validation.md) "
         "generated from the output folder (by its name: reference, reference_quick, ...); "
         "radio, devils: rewrite the study's block of the page",
     )

@@ -395,18 +395,35 @@ def _float(v: Any) -> float:
         return math.nan
 
 
-def rover_runs(folder: Path) -> list[dict[str, str]]:
+def part_runs(folder: Path, part: str, whole: bool = False) -> list[dict[str, str]]:
+    """The rows of ``{part}_runs.csv`` of the seeds the folder's design runs (a stage's first
+    seeds: the table lists every seed of the plan, the ones not staged yet ``not run``, and a
+    pass under way may have finished some of them already)."""
+    import json
+
+    try:
+        d = json.loads((folder / "summary.json").read_text()).get("design") or {}
+    except (OSError, ValueError):
+        d = {}
+    key = {"exploration": "explore_seeds"}.get(part, f"{part}_seeds")
+    seeds = None if whole else d.get(key)
+    rows = _read_csv(folder / f"{part}_runs.csv")
+    return rows if seeds is None else [r for r in rows if _int(r["seed"]) < int(seeds)]
+
+
+def rover_runs(folder: Path, whole: bool = False) -> list[dict[str, str]]:
     """Every distinct physics run of the exploration and terrain parts of the folder's design
     (``exploration_runs.csv``'s physics rows, ``terrain_runs.csv``'s range-only and data-link
-    rows), any status; ``sweep`` added."""
+    rows), any status; ``sweep`` added. ``whole``: of the plan's design, not only the seeds
+    of the folder's stage."""
     rows = [
         {**r, "sweep": "exploration"}
-        for r in _read_csv(folder / "exploration_runs.csv")
+        for r in part_runs(folder, "exploration", whole)
         if r["body"] == "physics"
     ]
     rows += [
         {**r, "sweep": "terrain"}
-        for r in _read_csv(folder / "terrain_runs.csv")
+        for r in part_runs(folder, "terrain", whole)
         if r["radios"] in OWN_TERRAIN_RADIOS
     ]
     return rows
@@ -430,6 +447,8 @@ def targets_markdown(folder: Path) -> str:
     failed = [r for r in runs if r["status"] not in ("ok", "not run")]
     rover_runs_ok = sum(_int(r["robots"]) for r in ok)
     design = sum(_int(r["robots"]) for r in runs)
+    plan_runs = rover_runs(folder, whole=True)
+    planned = sum(_int(r["robots"]) for r in plan_runs)
     losses = _read_csv(folder / "lost_rovers.csv")
     by: dict[str, list[Mapping[str, str]]] = {}
     for loss in losses:
@@ -466,6 +485,11 @@ def targets_markdown(folder: Path) -> str:
             f"in {by_sweep['exploration'][0]}, terrain range-only and data-link "
             f"{by_sweep['terrain'][1]:,} in {by_sweep['terrain'][0]}) of the design's "
             f"{design:,} in {len(runs)}"
+            + (
+                f" (the whole plan's: {planned:,} in {len(plan_runs)})"
+                if len(plan_runs) > len(runs)
+                else ""
+            )
             + (
                 f"; {len(failed)} run{'s' * (len(failed) != 1)} failed (no record)"
                 if failed
@@ -529,12 +553,8 @@ def _f4_arms(folder: Path) -> tuple[list[dict[str, str]], dict[str, tuple[str, s
     """Run rows with an ``arm`` column (grid; the terrain part's radios) and each F4 arm's
     (base arm, rendezvous arm): a data-link-only rendezvous run is paired with the
     line-of-sight base run (a base station asks over no long link)."""
-    rows = [
-        {**r, "arm": "grid"}
-        for r in _read_csv(folder / "exploration_runs.csv")
-        if r["body"] == "grid"
-    ]
-    rows += [{**r, "arm": r["radios"]} for r in _read_csv(folder / "terrain_runs.csv")]
+    rows = [{**r, "arm": "grid"} for r in part_runs(folder, "exploration") if r["body"] == "grid"]
+    rows += [{**r, "arm": r["radios"]} for r in part_runs(folder, "terrain")]
     arms = {
         "grid, range only": ("grid", "grid"),
         f"physics, {RANGE}": (RANGE, RANGE),
@@ -648,6 +668,11 @@ def plan_status(folder: Path) -> str:
 NOT_COMMITTED = "not in the committed outputs"
 
 
+def _seed_span(n: int) -> str:
+    """The first ``n`` seeds: "seed 0", "seeds 0–4"."""
+    return "seed 0" if n == 1 else f"seeds 0–{n - 1}"
+
+
 def _stage_line(folder: Path, summary: Mapping[str, Any]) -> str:
     """How far the folder's runs are through the plan's design."""
     d = summary.get("design") or {}
@@ -665,7 +690,7 @@ def _stage_line(folder: Path, summary: Mapping[str, Any]) -> str:
     n_passes = f"{len(passes)} pass{'es' * (len(passes) != 1)}"
     if seeds is not None and whole is not None and seeds < whole:
         return (
-            f"**A stage of the design: seeds 0–{seeds - 1} of the plan's {whole}** on every "
+            f"**A stage of the design: {_seed_span(seeds)} of the plan's {whole}** on every "
             f"sweep ({n_passes}{', ' + took if took else ''}); the plan's runs: "
             f"{said}. The verdicts are the plan's rule on the seeds run so far — provisional "
             f"until all {whole} seeds are in; a component with fewer than 2 complete seeds is "
@@ -969,7 +994,7 @@ def stage_note(folder: Path) -> str:
     if planned is None or seeds is None or seeds >= planned:
         return ""
     return (
-        f"*A stage of the design: seeds 0–{seeds - 1} of the plan's {planned}; every figure "
+        f"*A stage of the design: {_seed_span(seeds)} of the plan's {planned}; every figure "
         "below is of those seeds.*\n\n"
     )
 

@@ -554,6 +554,29 @@ def whole_design(d: Design, planned: Design | dict[str, int]) -> Design:
     )
 
 
+def stage_in_stores(d: Design, out: Path) -> Design:
+    """``d`` cut to the seeds the stores under ``out`` hold runs of (0 to the highest seed
+    begun), for a folder whose first pass has not written its summary yet; ``d`` itself when
+    the stores hold no run."""
+    from marsbullet.sweep import ResultStore
+
+    seeds = [
+        int(c["seed"])
+        for store in sorted((out / "stores").iterdir())
+        if store.is_dir()
+        for c in ResultStore(store).commits()
+    ]
+    if not seeds:
+        return d
+    n = max(seeds) + 1
+    return replace(
+        d,
+        explore_seeds=min(n, d.explore_seeds),
+        anomaly_seeds=min(n, d.anomaly_seeds),
+        terrain_seeds=min(n, d.terrain_seeds),
+    )
+
+
 def stage_rows(d: Design, rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
     """The run rows of the seeds design ``d`` runs (its first seeds of each sweep)."""
     seeds = {"exploration": d.explore_seeds, "anomaly": d.anomaly_seeds}
@@ -585,7 +608,9 @@ def reproduce(
         )
     if report_only and not (out / "stores").exists():
         return restate(out, d)
-    if report_only:  # the runs as they were designed (a folder's summary says how)
+    if report_only and "design" not in _previous_summary(out):
+        d = stage_in_stores(d, out)  # a first pass still running: the seeds it has begun
+    elif report_only:  # the runs as they were designed (a folder's summary says how)
         d = effects.design_of(d, out)
     version = plan_version(out)  # before this pass writes its summary
     t0 = time.perf_counter()

@@ -175,9 +175,10 @@ def test_rover_targets_count_every_distinct_physics_rover_run(staged):
     md = targets_markdown(staged)
     # exploration physics: 2 strategies x (1+...+5) rovers x 3 seeds = 90 rovers in 30 runs;
     # terrain range only (base, rendezvous) and data link (rendezvous) at 3 and 5: 24 rovers
-    # in 6 runs a seed, less the timed-out run's 3 rovers; the design's: 600 + 480 in 320
+    # in 6 runs a seed, less the timed-out run's 3 rovers; the stage's 162 in 48, the plan's
+    # 600 + 480 in 200 + 120
     assert "**159** in 47 runs (exploration 90 in 30, terrain range-only and data-link 69 " in md
-    assert "in 17) of the design's 1,080 in 320; 1 run failed (no record)" in md
+    assert "in 17) of the design's 162 in 48 (the whole plan's: 1,080 in 320); 1 run failed" in md
     assert "| rovers tipped | 0 (≤ 1, its cause explained) | **1**: 1 recovering on level 4 |" in md
     assert "| rovers stranded | counted, with causes | **1**: 1 driving on level 3 |" in md
     assert "| rovers fallen through the terrain | 0 | **0** |" in md
@@ -290,3 +291,46 @@ def test_a_report_only_pass_on_the_staged_folder_writes_the_same_tables(staged, 
         assert (copy / name).read_text() == (staged / name).read_text(), name
     summary = json.loads((copy / "summary.json").read_text())
     assert summary["claims"]["F4"] == "rendezvous keeps less unique data at risk"
+
+
+def test_a_pass_under_way_shows_in_runs_csv_but_not_in_the_stages_figures(staged, tmp_path):
+    """A report-only pass while pass N+1 runs: its finished runs are listed in runs.csv, the
+    stage's figures stay those of the N seeds; with no summary yet (the first pass still
+    running) the stage is the seeds the stores have begun."""
+    import shutil
+    from dataclasses import replace
+
+    from marsbullet.report.validation import targets_markdown
+
+    copy = tmp_path / "under_way"
+    shutil.copytree(staged, copy)
+    d = replace(design(False, copy), explore_seeds=STAGE + 1)
+    (task,) = [
+        t
+        for t in parse_sweep(sweep_texts(d)["exploration"], "validation/exploration").tasks
+        if t.seed == STAGE and t.params["body"] == "physics" and t.params["robots"] == 3
+        and t.params["strategy"] == "base"
+    ]  # fmt: skip
+    rec = _record("exploration", task.params, task.seed)
+    rec.update(tipped=1, lost_rovers=[TIP])
+    ResultStore(copy / "stores" / "exploration").write(
+        task, Outcome(task.key, "ok", rec, None, 1, 1, "w")
+    )
+    before = targets_markdown(copy)
+    mp = pytest.MonkeyPatch()
+    mp.setattr(validation, "figure_4_5", lambda *a, **k: None)
+    try:
+        validation.reproduce(copy, report_only=True)
+        runs = _csv(copy / "runs.csv")
+        # the run is in both sweeps (the terrain part's line-of-sight base run): two rows
+        assert sum(r["status"] == "ok" for r in runs) == 46 * STAGE - 1 + 2
+        assert targets_markdown(copy) == before  # still the stage's 3 seeds: 1 tipped
+        assert "**1**: 1 recovering on level 4" in before
+        (copy / "summary.json").unlink()  # as if the first pass had not ended
+        validation.reproduce(copy, report_only=True)
+    finally:
+        mp.undo()
+    summary = json.loads((copy / "summary.json").read_text())
+    assert summary["design"]["explore_seeds"] == STAGE + 1
+    assert summary["plan_seeds"]["explore"] == 20
+    assert "**2**: 2 recovering on level 4" in targets_markdown(copy)
