@@ -641,7 +641,8 @@ def radio_markdown(folder: Path) -> str:
     seeds = sorted({_int(r["seed"]) for r in rows if r["status"] == "ok" and r["arm"] != "grid"})
     title = (
         f"F4 relative to the base runs' own data, paired by seed (`experiments/validation/"
-        f"{folder.name}`, {len(seeds)} seeds with a terrain run), mean [95 % t interval] (seeds):"
+        f"{folder.name}`, {len(seeds)} seed{'s' * (len(seeds) != 1)} with a terrain run), mean "
+        "[95 % t interval] (seeds):"
     )
     return (
         title
@@ -655,14 +656,18 @@ def radio_markdown(folder: Path) -> str:
 
 # ---------------------------------------------------------------------- the reviewer's reading
 def plan_status(folder: Path) -> str:
-    """How the runs of the plan's design (``runs.csv``) stand: ok first, then each failure,
-    then the runs not made yet."""
+    """How the distinct runs of the plan's design (``runs.csv``; a terrain line-of-sight row
+    is an exploration run, counted once) stand: ok first, then each failure, then the runs
+    not made yet."""
     status: dict[str, int] = {}
     for r in _read_csv(folder / "runs.csv"):
+        if r["sweep"] == "terrain" and r["radios"] == LOS:
+            continue
         status[r["status"]] = status.get(r["status"], 0) + 1
     order = sorted(status, key=lambda k: (k != "ok", k in ("not run", NOT_COMMITTED), k))
     named = {"not run": "not run yet"}
-    return ", ".join(f"{status[k]:,} {named.get(k, k)}" for k in order) or "none"
+    said = ", ".join(f"{status[k]:,} {named.get(k, k)}" for k in order)
+    return f"{said} (of {sum(status.values()):,})" if said else "none"
 
 
 NOT_COMMITTED = "not in the committed outputs"
@@ -687,7 +692,9 @@ def _stage_line(folder: Path, summary: Mapping[str, Any]) -> str:
         hours = float(wall) / 3600
         took = f"{hours:.1f} h" if hours >= 1 else f"{float(wall) / 60:.0f} min"
         took += " of wall on 2 workers"
-    n_passes = f"{len(passes)} pass{'es' * (len(passes) != 1)}"
+    n_passes = (
+        f"{len(passes)} pass{'es' * (len(passes) != 1)}" if passes else "its first pass under way"
+    )
     if seeds is not None and whole is not None and seeds < whole:
         return (
             f"**A stage of the design: {_seed_span(seeds)} of the plan's {whole}** on every "

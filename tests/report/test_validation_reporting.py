@@ -225,7 +225,8 @@ def test_the_reviewers_summary_says_the_stage_and_what_decides_each_verdict(stag
 
     md = paper_markdown(staged)
     assert md.startswith("**A stage of the design: seeds 0–2 of the plan's 20** on every sweep")
-    assert "the plan's runs: 137 ok, 1 timeout, 782 not run yet." in md
+    # distinct runs: the terrain part's 4 line-of-sight rows a seed are exploration runs
+    assert "the plan's runs: 125 ok, 1 timeout, 714 not run yet (of 840)." in md
     lines = {line.split("**")[1]: line for line in md.splitlines() if line.startswith("* **")}
     f3 = lines["F3"]
     assert "rendezvous finishes sooner: **holds**" in f3
