@@ -153,7 +153,7 @@ def effects_figure(components: Sequence[Component], path: Path) -> None:
         return
     cols = min(4, n)
     rows = int(np.ceil(n / cols))
-    fig, axes = plt.subplots(rows, cols, figsize=(3.9 * cols, 3.3 * rows), squeeze=False)
+    fig, axes = plt.subplots(rows, cols, figsize=(4.4 * cols, 3.3 * rows), squeeze=False)
     for ax in axes.ravel()[n:]:
         ax.axis("off")
     for ax, (finding, cs) in zip(axes.ravel(), by.items(), strict=False):
@@ -176,12 +176,12 @@ def effects_figure(components: Sequence[Component], path: Path) -> None:
                 else:  # one seed: no interval
                     ax.plot(x, s.relative, "o", mfc="white", color=colour, ms=4)
             ax.annotate(
-                f"{c.verdict}\nn={c.n}",
+                f"{c.verdict}\nn={c.n}".replace(" in direction", "\nin direction"),
                 (i, 1.0),
                 xycoords=("data", "axes fraction"),
                 ha="center",
                 va="bottom",
-                fontsize=7,
+                fontsize=7 if len(cs) < 5 else 6,  # five labels side by side must not touch
                 color=VERDICT_COLOURS.get(c.verdict, "black"),
             )
         if not any(c.n for c in cs):
@@ -191,7 +191,7 @@ def effects_figure(components: Sequence[Component], path: Path) -> None:
         ax.set_xlim(-0.6, len(cs) - 0.4)
         kind = cs[0].component.split("=")[0]
         ax.set_xlabel(kind if kind != cs[0].component else "", fontsize=8)
-        ax.set_title(f"{finding}", fontsize=9, pad=22)
+        ax.set_title(f"{finding}", fontsize=9, pad=30)
         ax.tick_params(axis="y", labelsize=8)
         ax.grid(axis="y", alpha=0.3)
     handles = [
