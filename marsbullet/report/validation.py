@@ -141,7 +141,7 @@ def rovers_markdown(summary: Mapping[str, Any], losses: Sequence[Mapping[str, An
     return "\n".join(text)
 
 
-def effects_figure(components: Sequence[Component], path: Path) -> None:
+def effects_figure(components: Sequence[Component], path: Path, note: str = "") -> None:
     """Per finding (one panel) and component (x), both sides' relative effects (effect / the
     side's own baseline, the scale the verdicts are decided on) with 95 % t intervals, the
     equivalence band +-margin shaded, and each component's verdict above it in its colour."""
@@ -217,7 +217,8 @@ def effects_figure(components: Sequence[Component], path: Path) -> None:
     # a component's verdict is the physics side's; the reference side's own is in the tables
     fig.suptitle(
         "Relative effect (effect / the side's own baseline; > 0 = the paper's direction), "
-        "95 % t intervals over paired seeds; verdict (Holm) above each component",
+        "95 % t intervals over paired seeds; verdict (Holm) above each component"
+        + (f"\n{note}" if note else ""),
         fontsize=10,
     )
     fig.tight_layout(rect=(0, 0.04, 1, 0.97))

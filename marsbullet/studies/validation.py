@@ -463,18 +463,19 @@ def plan_version(out: Path) -> int:
 
 
 def write_analysis(
-    out: Path, d: Design, rows: list[dict[str, Any]], post_hoc: bool = False
+    out: Path, d: Design, rows: list[dict[str, Any]], post_hoc: bool = False, stage: str = ""
 ) -> tuple[list[str], str]:
     """The plan's outputs: runs.csv, verdicts.csv (per component), findings.csv,
     completion.csv, effects.png and analysis.md; returns (files, the Markdown). ``post_hoc``:
-    the runs were made before the plan (every verdict table says so)."""
+    the runs were made before the plan (every verdict table says so); ``stage``: the line
+    the effects figure adds for a stage of the design."""
     keep_old_rule(out)
     comps, findings, completion = analyse(d, rows)
     effects.write_runs(rows, out / "runs.csv")
     report.write_csv([c.row() for c in comps], out / "verdicts.csv")
     report.write_csv(findings, out / "findings.csv")
     report.write_csv(completion, out / "completion.csv")
-    report.effects_figure(comps, out / "effects.png")
+    report.effects_figure(comps, out / "effects.png", stage)
     md = "\n".join(
         [
             report.findings_markdown(findings, old_verdicts(out), post_hoc=post_hoc),
@@ -622,7 +623,14 @@ def reproduce(
     found = effects.design_commits(whole, out)
     plan_rows = effects.design_rows(whole, out, found)
     rows = stage_rows(d, plan_rows)
-    files, analysis_md = write_analysis(out, d, rows, post_hoc=version < plan.VERSION)
+    n = d.explore_seeds
+    stage = (
+        f"a stage of the design: {'seed 0' if n == 1 else f'seeds 0-{n - 1}'} of the plan's "
+        f"{whole.explore_seeds}"
+        if n < whole.explore_seeds
+        else ""
+    )
+    files, analysis_md = write_analysis(out, d, rows, version < plan.VERSION, stage)
     effects.write_runs(plan_rows, out / "runs.csv")  # over write_analysis's: the whole plan
     for part, part_table in effects.part_rows(found, effects.map_labels(whole)).items():
         report.write_csv(part_table, out / f"{part}_runs.csv")
