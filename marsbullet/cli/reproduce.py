@@ -96,9 +96,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--docs",
         default=None,
+        action="append",
         help="validation: also rewrite the blocks of this page (docs/validation.md, docs/radio.md, "
         "docs/studies/validation.md) "
         "generated from the output folder (by its name: reference, reference_quick, ...); "
+        "repeat it for several pages; "
         "radio, devils: rewrite the study's block of the page",
     )
     p.set_defaults(handler=handle)
@@ -186,11 +188,14 @@ def handle(args: argparse.Namespace) -> int:
             raise InputError(
                 "--body", "every arm is compared with the grid's paper runs: include grid"
             )
-    docs = getattr(args, "docs", None)
+    pages = list(getattr(args, "docs", None) or [])
+    docs = pages[0] if pages else None
     if docs is not None and args.study not in ("validation", "radio", "devils"):
         raise InputError(
             "--docs", "only the validation, radio and devils studies write docs blocks"
         )
+    if len(pages) > 1 and args.study != "validation":
+        raise InputError("--docs", "only the validation study rewrites several pages")
     if docs is not None and args.study == "devils":
         from marsbullet.core.docblocks import read_page
         from marsbullet.studies.devils import docs_block as devils_block
@@ -201,8 +206,9 @@ def handle(args: argparse.Namespace) -> int:
         from marsbullet.studies.radio import docs_block
 
         read_page(docs, docs_block(args.quick, bodies))  # before the runs: fail now, not after them
-    if docs is not None and not Path(docs).is_file():
-        raise InputError("--docs", f"{docs} is not a file")
+    for page in pages:
+        if not Path(page).is_file():
+            raise InputError("--docs", f"{page} is not a file")
     if args.out is not None and not args.out.strip():
         raise InputError("--out", "expected a folder name, got an empty string")
     if args.study == "validation":  # what the study reads and rewrites, before any work
@@ -213,6 +219,8 @@ def handle(args: argparse.Namespace) -> int:
             check_report_only(folder, docs)
         elif docs is not None:
             check_docs_page(folder, docs)
+        for page in pages[1:]:
+            check_docs_page(folder, page)
     out = claim_out(Path(args.out) if args.out else Path("results") / args.study, args.study)
     if args.study == "risk":
         from marsbullet.studies.risk import reproduce as risk
@@ -234,19 +242,21 @@ def handle(args: argparse.Namespace) -> int:
             seeds=None if args.quick else seeds,
         )
         sys.stdout.write(f"wrote {out}/: {', '.join(files)}\n")
-        if docs is not None:
-            from marsbullet.core.errors import EXIT_PARTIAL
-            from marsbullet.report.validation import write_docs
+        from marsbullet.core.errors import EXIT_PARTIAL
+        from marsbullet.report.validation import write_docs
 
+        status = 0
+        for page in pages:
             try:
-                parts = write_docs(out, Path(docs))
+                parts = write_docs(out, Path(page))
             except OSError as exc:  # the study's outputs are written: partial, not bad input
                 reason = exc.strerror or exc
-                sys.stderr.write(f"marsbullet reproduce: error: --docs: cannot rewrite {docs}: "
+                sys.stderr.write(f"marsbullet reproduce: error: --docs: cannot rewrite {page}: "
                                  f"{reason} (the study's outputs are written)\n")  # fmt: skip
-                return EXIT_PARTIAL
-            sys.stdout.write(f"rewrote {docs}: {', '.join(parts) or 'no block of ' + out.name}\n")
-        return 0
+                status = EXIT_PARTIAL
+                continue
+            sys.stdout.write(f"rewrote {page}: {', '.join(parts) or 'no block of ' + out.name}\n")
+        return status
     if args.study == "radio":
         from marsbullet.studies.radio import reproduce as radio
 

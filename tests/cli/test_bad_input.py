@@ -181,6 +181,7 @@ ROWS = [
     ("reproduce validation --backend slurm --out {tmp}/r6", "--backend"),
     ("reproduce anomaly --docs README.md --out {tmp}/r7", "--docs"),
     ("reproduce validation --report-only --docs {tmp}/none.md --out {tmp}/r8", "--docs"),
+    ("reproduce radio --quick --docs README.md --docs README.md --out {tmp}/r9", "--docs"),
     # render
     ("render {tmp}/trace.npz --out {tmp}/v.mp4 --fps nan", "--fps"),
     ("render {tmp}/trace.npz --out {tmp}/v.mp4 --fps inf", "--fps"),

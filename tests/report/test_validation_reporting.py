@@ -335,3 +335,35 @@ def test_a_pass_under_way_shows_in_runs_csv_but_not_in_the_stages_figures(staged
     assert summary["design"]["explore_seeds"] == STAGE + 1
     assert summary["plan_seeds"]["explore"] == 20
     assert "**2**: 2 recovering on level 4" in targets_markdown(copy)
+
+
+def test_one_report_only_pass_rewrites_several_pages_and_checks_each_first(staged, tmp_path, capfd):
+    import shutil
+
+    from marsbullet.cli.main import main
+    from marsbullet.report.validation import docs_marker
+
+    folder = tmp_path / "reference20"
+    shutil.copytree(staged, folder)
+    for store in ("exploration", "anomaly"):  # what a sweep's start leaves in its store
+        ResultStore(folder / "stores" / store).append_manifest({"event": "start"})
+    (folder / ".marsbullet-study").write_text('{"study": "validation"}\n')
+
+    def page(name: str, part: str) -> Path:
+        path = tmp_path / name
+        begin, end = docs_marker(folder.name, part), docs_marker(folder.name, part, end=True)
+        path.write_text(f"# {name}\n\n{begin}\nold\n{end}\n")
+        return path
+
+    validation_page, radio_page = page("validation.md", "paper"), page("radio.md", "radio")
+    other = tmp_path / "other.md"
+    other.write_text("# no block of this folder\n")
+    argv = ["reproduce", "validation", "--out", str(folder), "--report-only"]
+    # a page without the folder's block is refused before any work, the first page untouched
+    assert main([*argv, "--docs", str(validation_page), "--docs", str(other)]) == 2
+    assert "--docs" in capfd.readouterr().err and "\nold\n" in validation_page.read_text()
+    assert main([*argv, "--docs", str(validation_page), "--docs", str(radio_page)]) == 0
+    out = capfd.readouterr().out
+    assert f"rewrote {validation_page}: paper" in out and f"rewrote {radio_page}: radio" in out
+    assert "A stage of the design: seeds 0–2 of the plan's 20" in validation_page.read_text()
+    assert "the request link's ray" in radio_page.read_text()
