@@ -344,18 +344,23 @@ def design_from_cost(cost: list[dict], seeds: int = 20, workers: int = 2) -> str
     )
 
 
+def load_cost(files: list[str | Path]) -> list[dict]:
+    """The cost rows of several cost files: a later file's row of a (run, variant) replaces an
+    earlier one's (a re-measurement of the defaults beside the committed before/after rows)."""
+    rows = {}
+    for name in files:
+        for r in json.loads(Path(name).read_text())["cost"]:
+            rows[(r["run"], r["variant"])] = r
+    return list(rows.values())
+
+
 def write_targets_docs(cost_json: str, states_json: str, design_csv: str) -> None:
     """``cost_json``: one cost file or several, comma-separated (a later file's row of a run
     and variant replaces an earlier one's); ``design_csv``: the one-seed design runs
     (design_estimate.py), or ``model`` for :func:`design_from_cost`."""
     from marsbullet.core.docblocks import write_block
 
-    # several cost files: a later file's row of a (run, variant) replaces an earlier one's
-    rows = {}
-    for name in cost_json.split(","):
-        for r in json.loads(Path(name).read_text())["cost"]:
-            rows[(r["run"], r["variant"])] = r
-    cost = list(rows.values())
+    cost = load_cost(cost_json.split(","))
     states = json.loads(Path(states_json).read_text())["states"]
     line = design_from_cost(cost) if design_csv == "model" else design_line(design_csv)
     docs = Path(__file__).resolve().parents[1] / "docs" / "physics.md"
@@ -370,6 +375,7 @@ __all__ = [
     "cost_run",
     "design_from_cost",
     "design_line",
+    "load_cost",
     "states_markdown",
     "states_table",
     "targets_markdown",

@@ -73,6 +73,8 @@ def _physics_cost(kind: str) -> str:
     if kind == "cost":
         return cost.cost_markdown(rows)
     states = json.loads((ref / "states.json").read_text())["states"]
+    alone = ref / "cost_defaults_alone.json"  # the final defaults' whole runs, if re-measured
+    rows = cost.load_cost([ref / "cost.json", *([alone] if alone.exists() else [])])
     design = ref / "design_one_seed.csv"
     line = cost.design_line(design) if design.exists() else cost.design_from_cost(rows)
     return cost.targets_markdown(rows, states, line)
