@@ -85,6 +85,13 @@ def register(sub: argparse._SubParsersAction) -> None:
         default=None,
         help="radio: grid | physics | grid,physics (default both): run one body's half",
     )
+    p.add_argument(
+        "--part",
+        default=None,
+        help="radio: f4 (the F4 question's arms, 2 m cells) | scale (the paper's 10 km site on "
+        "the grid: link budgets, a power sweep, timed exchanges) | f4,scale (the default; the "
+        "quick design has the F4 question alone)",
+    )
     p.add_argument("--backend", default="local", help="validation: local | dask (sweep runner)")
     p.add_argument("--scheduler", default=None, help="validation: Dask scheduler address")
     p.add_argument(
@@ -154,6 +161,14 @@ def claim_out(out: Path, study: str) -> Path:
     return out
 
 
+def _text(path: str) -> str:
+    """A page's text, or empty if it cannot be read (read_page then names the problem)."""
+    try:
+        return Path(path).read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError):
+        return ""
+
+
 def handle(args: argparse.Namespace) -> int:
     if args.study not in STUDIES:
         raise InputError("study", f"unknown study {args.study!r}; choose {', '.join(STUDIES)}")
@@ -185,6 +200,17 @@ def handle(args: argparse.Namespace) -> int:
             raise InputError(
                 "--body", "every arm is compared with the grid's paper runs: include grid"
             )
+    parts = None
+    if getattr(args, "part", None) is not None:
+        from marsbullet.studies.radio import PARTS
+
+        if args.study != "radio":
+            raise InputError("--part", "only the radio study has parts")
+        parts = tuple(x.strip() for x in args.part.split(","))
+        if not parts or any(x not in PARTS for x in parts) or len(set(parts)) < len(parts):
+            raise InputError("--part", f"expected f4, scale or f4,scale, got {args.part!r}")
+        if args.quick and "scale" in parts:
+            raise InputError("--part", "the quick design has no scale part (the full one has)")
     docs = getattr(args, "docs", None)
     if docs is not None and args.study not in ("validation", "radio", "devils"):
         raise InputError(
@@ -196,10 +222,14 @@ def handle(args: argparse.Namespace) -> int:
 
         read_page(docs, devils_block(args.quick))  # before the runs: fail now, not after them
     if docs is not None and args.study == "radio":
-        from marsbullet.core.docblocks import read_page
-        from marsbullet.studies.radio import docs_block
+        from marsbullet.core.docblocks import markers, read_page
+        from marsbullet.studies.radio import docs_block, parts_of, scale_docs_block
 
-        read_page(docs, docs_block(args.quick, bodies))  # before the runs: fail now, not after them
+        who = {"f4": docs_block(args.quick, bodies), "scale": scale_docs_block()}
+        mine = [who[x] for x in parts_of(args.quick, parts)]
+        found = [w for w in mine if markers(w)[0] in _text(docs)]
+        # before the runs: fail now, not after them (a page with none of the parts' blocks)
+        read_page(docs, (found or mine)[0])
     if docs is not None and not Path(docs).is_file():
         raise InputError("--docs", f"{docs} is not a file")
     if args.out is not None and not args.out.strip():
@@ -257,8 +287,11 @@ def handle(args: argparse.Namespace) -> int:
             docs=docs,
             bodies=bodies,
             report_only=args.report_only,
+            parts=parts,
         )
-        sys.stdout.write((out / "radio.md").read_text())
+        for name in ("radio.md", "scale_radio.md"):
+            if name in files:
+                sys.stdout.write((out / name).read_text())
         sys.stdout.write(f"\nwrote {out}/: {', '.join(files)}\n")
         return 0
     if args.study == "devils":

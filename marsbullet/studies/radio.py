@@ -273,15 +273,22 @@ def _ci(m: float, lo: float, hi: float) -> str:
     return f"{m:+.2f} [{lo:+.2f}, {hi:+.2f}]" if math.isfinite(lo) else f"{m:+.2f}"
 
 
-def figure(comps: list[Component], path: Path, bodies=BODIES) -> None:
+def figure(
+    comps: list[Component],
+    path: Path,
+    bodies=BODIES,
+    labels: list[str] | None = None,
+    reference: str = "grid, paper radio",
+) -> None:
     """Per finding (a panel): every arm's relative effect per component with its 95 %
-    interval, the reference's as a band, the equivalence margin dotted."""
+    interval, the reference's as a band, the equivalence margin dotted; ``labels``: the arms
+    (default: the F4 question's on ``bodies``)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    labels = [arm_label(a) for a in arms(bodies)[1:]]
+    labels = labels or [arm_label(a) for a in arms(bodies)[1:]]
     fig, axes = plt.subplots(len(FINDINGS), 1, figsize=(11, 3.1 * len(FINDINGS)), sharex=True)
     colours = {"holds": "tab:green", "holds in direction": "tab:cyan", "weakens": "tab:olive"}
     colours |= {"vanishes": "tab:purple"}
@@ -307,7 +314,7 @@ def figure(comps: list[Component], path: Path, bodies=BODIES) -> None:
         ax.set_ylabel(f"{key} relative effect")
         ax.set_title(
             f"{key}: {plan.finding(key).claim}\npoints: each arm's {', '.join(names)} (left to "
-            "right); grey lines: the reference's (grid, paper radio)",
+            f"right); grey lines: the reference's ({reference})",
             fontsize=8,
         )
     axes[-1].set_xticks(range(len(labels)), labels, rotation=30, ha="right", fontsize=8)
@@ -336,39 +343,61 @@ def reproduce(
     docs: str | Path | None = None,
     bodies: tuple[str, ...] = BODIES,
     report_only: bool = False,
+    parts: tuple[str, ...] | None = None,
 ) -> list[str]:
-    """Run (or resume) the study and write its tables and figure to ``out``; ``docs``: also
-    rewrite that page's block (:func:`docs_block`) with the results; ``report_only``: run
-    nothing (a folder without stores: re-stated from its committed ``runs.csv``)."""
-    from marsbullet.sweep import parse_sweep, run_sweep
-
+    """Run (or resume) the study's ``parts`` (:func:`parts_of`) and write their tables and
+    figures to ``out``; ``docs``: also rewrite each block of that page the parts fill
+    (:func:`docs_block`, :func:`scale_docs_block`); ``report_only``: run nothing (a folder
+    without stores: re-stated from its committed runs tables)."""
     out.mkdir(parents=True, exist_ok=True)
     d = design(quick, out, bodies)
-    store = out / "stores" / "radio"
-    if report_only and not store.exists():
-        files = restate(out, d)
-        if docs is not None:
-            from marsbullet.core.docblocks import write_block
+    files: list[str] = []
+    blocks: dict[str, Path] = {}
+    for part in parts_of(quick, parts):
+        if part == "f4":
+            files += _run_part(out, d, "radio", sweep_text(d), report_only, workers, backend,
+                               scheduler)  # fmt: skip
+            blocks[docs_block(quick, bodies)] = out / "docs_block.md"
+        else:
+            files += _run_part(out, d, "radio_scale", scale_sweep_text(d), report_only,
+                               workers, backend, scheduler)  # fmt: skip
+            blocks[scale_docs_block()] = out / f"{SCALE_PREFIX}docs_block.md"
+    if docs is not None:
+        from marsbullet.core.docblocks import markers, write_block
 
-            write_block(docs, docs_block(quick, bodies), (out / "docs_block.md").read_text())
-        return files
+        page = Path(docs).read_text(encoding="utf-8")
+        for who, source in blocks.items():
+            if markers(who)[0] in page:
+                write_block(docs, who, source.read_text())
+    return files
+
+
+def _run_part(
+    out: Path,
+    d: RadioDesign,
+    name: str,
+    text: str,
+    report_only: bool,
+    workers: int,
+    backend: str,
+    scheduler: str | None,
+) -> list[str]:
+    """One part: its sweep (store ``out/stores/NAME``) and its outputs."""
+    from marsbullet.sweep import parse_sweep, run_sweep
+
+    scale = name == "radio_scale"
+    store = out / "stores" / name
+    if report_only and not store.exists():
+        return restate_scale(out, d) if scale else restate(out, d)
     t0 = time.perf_counter()
     result = run_sweep(
-        parse_sweep(sweep_text(d), "radio"),
-        store,
-        backend=backend,
-        workers=workers,
-        scheduler=scheduler,
+        parse_sweep(text, name), store, backend=backend, workers=workers, scheduler=scheduler
     )
     wall = time.perf_counter() - t0
     sys.stderr.write(result.line() + f" [{wall:.0f} s]\n")
-    rows = run_rows(d, store)
-    files = write_outputs(out, d, rows, wall, store_timing(store))
-    if docs is not None:
-        from marsbullet.core.docblocks import write_block
-
-        write_block(docs, docs_block(quick, bodies), (out / "docs_block.md").read_text())
-    return files
+    if scale:
+        return write_scale_outputs(out, d, scale_rows(d, store), wall, store_timing(store))
+    return write_outputs(out, d, run_rows(d, store), wall, store_timing(store))
 
 
 def restate(out: Path, d: RadioDesign) -> list[str]:
@@ -498,3 +527,403 @@ def docs_text(
         _table("**Means** of the runs that completed, per configuration:", means(rows)),
     ]
     return "\n".join(parts)
+
+
+# ---------------------------------------------------------------------- the paper's scale
+#: The paper's site: the canonical 100 x 100 map at 100 m cells (10 km a side), "to have a
+#: realistic limitation of communication range". The grid body alone (its radio reads the
+#: heights sampled at 5 m); the physics body's heightfield at that scale is not built here.
+SCALE_CELL = 100.0
+#: The scale part's arms (label -> run parameters), each against range only at the same scale:
+#: the two link budgets at their presets' power, a UHF transmit-power sweep, and exchanges that
+#: take the link's time.
+SCALE_ARMS: dict[str, dict[str, Any]] = {
+    "range only": RADIOS["paper"],
+    "uhf 5 W": {"radio": "uhf"},
+    "wifi 0.1 W": {"radio": "wifi"},
+    "uhf 0.05 W": {"radio": "uhf", "radio_power": 0.05},
+    "uhf 0.5 W": {"radio": "uhf", "radio_power": 0.5},
+    "uhf 50 W": {"radio": "uhf", "radio_power": 50.0},
+    "uhf 5 W, timed": {"radio": "uhf", "exchange": "timed"},
+    "wifi 0.1 W, timed": {"radio": "wifi", "exchange": "timed"},
+}
+SCALE_REFERENCE = ("grid", "range only", "paper")
+#: The study's two parts: the F4 question's arms (both bodies, 2 m cells) and the paper's scale.
+PARTS = ("f4", "scale")
+SCALE_PREFIX = "scale_"  # the scale part's files beside the F4 question's in one folder
+
+
+def parts_of(quick: bool, parts: tuple[str, ...] | None) -> tuple[str, ...]:
+    """The parts a run of the study makes: both in the full design, the F4 question alone in
+    the quick one (its small map has no 10 km site)."""
+    return ("f4",) if quick else (parts or PARTS)
+
+
+def scale_arms() -> list[tuple[str, str, str]]:
+    return [("grid", label, "paper") for label in SCALE_ARMS]
+
+
+def scale_label(params: dict[str, Any]) -> str:
+    """The scale arm a run's parameters belong to."""
+    keys = {"radio": "paper", "radio_power": None, "exchange": "instant"}  # their defaults
+    for label, arm in SCALE_ARMS.items():
+        if all(params.get(k, v) == arm.get(k, v) for k, v in keys.items()):
+            return label
+    raise KeyError(f"no scale arm for {params}")
+
+
+def scale_sweep_text(d: RadioDesign) -> str:
+    text = (
+        'name = "radio_scale"\ncommand = "explore"\n'
+        f"seeds = {d.seeds}\ntimeout = {d.timeout}\n\n[fixed]\n"
+        f'body = "grid"\nmap = {json.dumps(d.map)}\nconnection_time = {d.connection_time}\n'
+        f"cell_size = {SCALE_CELL}\n\n[grid]\nrobots = {json.dumps(list(d.robots))}\n"
+    )
+    for arm in SCALE_ARMS.values():
+        for strategy in ("base", "rendezvous"):
+            case = {**arm, "strategy": strategy}
+            text += "\n[[cases]]\n" + "".join(f"{k} = {json.dumps(v)}\n" for k, v in case.items())
+    return text
+
+
+def _scale_tasks(d: RadioDesign):
+    from marsbullet.sweep import parse_sweep
+
+    return parse_sweep(scale_sweep_text(d), "radio_scale").tasks
+
+
+def scale_rows(d: RadioDesign, store: Path) -> list[dict[str, Any]]:
+    """Every run of the scale part as a row (the arm's label in ``radio``), with the link
+    time of timed exchanges."""
+    from marsbullet.sweep import ResultStore
+
+    commits = {c["key"]: c for c in ResultStore(store).commits()} if store.exists() else {}
+    rows = []
+    for t in _scale_tasks(d):
+        c = commits.get(t.key)
+        status = effects.NOT_RUN if c is None else str(c["status"])
+        rec = c and c["record"]
+        row = effects.run_row("exploration", t.params, t.seed, status, rec, {})
+        row.update(sweep="radio", radio=scale_label(t.params), meeting="paper")
+        row["exchange_s"] = ((rec or {}).get("transfers") or {}).get("exchange_seconds", "")
+        rows.append(row)
+    return rows
+
+
+SCALE_COLUMNS = (*RUN_COLUMNS, "exchange_s")
+
+
+def scale_components(d: RadioDesign, rows: list[dict[str, Any]]) -> list[Component]:
+    """F1-F4 on every scale arm against range only at the same scale (raw p-values)."""
+    idx = {effects._key(r): r for r in rows}
+    seeds = list(range(d.seeds))
+    out = []
+    for key in FINDINGS:
+        f = plan.finding(key)
+        for arm in scale_arms()[1:]:
+            g = replace(f, sweep="radio", sides=(SCALE_REFERENCE[1], arm[1]))
+            parts = ["base", "rendezvous"] if key == "F2" else list(d.robots)
+            prefix = "strategy" if key == "F2" else "robots"
+            for part in parts:
+                sides = [
+                    _sides(key, SCALE_REFERENCE, part, d.robots),
+                    _sides(key, arm, part, d.robots),
+                ]
+                name = f"{prefix}={part}"
+                out.append(
+                    effects.paired_component(g, f"{key} [{arm[1]}]", name, sides, idx, seeds)
+                )
+    return out
+
+
+def scale_analyse(d: RadioDesign, rows: list[dict[str, Any]]):
+    comps = adjust(scale_components(d, rows), plan.ALPHA)
+    over = {c.finding: plan.finding(c.finding).over for c in comps}
+    return comps, finding_rows(comps, over)
+
+
+_SAME = ("completed", "steps", "requests", "exchanges", "mean_unique", "moves_per_cell")
+
+
+def _same_run(a: dict[str, Any], b: dict[str, Any]) -> bool:
+    """Two runs' records agree on every metric the study reads (floats to 1e-9)."""
+    for k in _SAME:
+        x, y = a.get(k), b.get(k)
+        try:
+            if not math.isclose(float(x), float(y), rel_tol=1e-9, abs_tol=1e-9):
+                return False
+        except (TypeError, ValueError):
+            if str(x) != str(y):
+                return False
+    return True
+
+
+def identical_to_range_only(
+    rows: list[dict[str, Any]], reference: str, arm: str
+) -> tuple[int, int]:
+    """(runs of ``arm`` that are the ``reference`` arm's run of the same configuration and
+    seed, runs compared): the rows' ``radio`` names the arm."""
+
+    def key(r):
+        return (r["strategy"], int(r["robots"]), int(r["seed"]))
+
+    ref = {key(r): r for r in rows if r["radio"] == reference and r["status"] == effects.OK}
+    mine = [r for r in rows if r["radio"] == arm and r["status"] == effects.OK and key(r) in ref]
+    return sum(_same_run(r, ref[key(r)]) for r in mine), len(mine)
+
+
+def scale_verdict_rows(
+    rows: list[dict[str, Any]], findings: list[dict[str, Any]]
+) -> list[dict[str, Any]]:
+    """One row per scale arm: how many of its runs are the range-only run, and each
+    finding's verdict against range only."""
+    by = {f["finding"]: f["verdict"] for f in findings}
+    out = []
+    for arm in scale_arms()[1:]:
+        same, n = identical_to_range_only(rows, SCALE_REFERENCE[1], arm[1])
+        row: dict[str, Any] = {"arm": arm[1], "runs identical to range only": f"{same}/{n}"}
+        for key in FINDINGS:
+            row[key] = by.get(f"{key} [{arm[1]}]", "")
+        out.append(row)
+    return out
+
+
+def _f4_by_robots(comps: list[Component]) -> list[dict[str, Any]]:
+    """F4's relative effect per arm (rows) and robot count (columns), the verdict beside."""
+    f4 = [c for c in comps if c.finding.startswith("F4")]
+    robots = sorted({c.component for c in f4}, key=lambda s: int(s.split("=")[1]))
+    rows = [
+        {"arm": SCALE_REFERENCE[1]}
+        | {
+            r.split("=")[1] + " robots": _ci(*_rel(next(c for c in f4 if c.component == r).grid))
+            for r in robots
+        }
+    ]
+    for arm in scale_arms()[1:]:
+        row: dict[str, Any] = {"arm": arm[1]}
+        for r in robots:
+            c = next(c for c in f4 if c.component == r and c.labels[1] == arm[1])
+            row[r.split("=")[1] + " robots"] = f"{_ci(*_rel(c.physics))}: {c.verdict}"
+        rows.append(row)
+    return rows
+
+
+def _holds(verdict: str) -> bool:
+    return verdict in ("holds", "holds in direction")
+
+
+def scale_statement(
+    d: RadioDesign,
+    rows: list[dict[str, Any]],
+    comps: list[Component],
+    small_rows: list[dict[str, Any]] | None,
+) -> str:
+    """Which of the 200 m site's results hold only for range-only links there, from the
+    runs: ``small_rows`` are the F4 question's grid runs (2 m cells) of the same folder."""
+    budget = [a[1] for a in scale_arms()[1:]]
+    lines = ["**What holds only for range-only links on the 200 m site**, from these runs:", ""]
+    if small_rows:
+        ref = [
+            dict(r, radio="small")
+            for r in small_rows
+            if (r["body"], r["radio"], r["meeting"]) == REFERENCE
+        ]
+        big = [r for r in rows if r["radio"] == SCALE_REFERENCE[1]]
+        same, n = identical_to_range_only(ref + big, "small", SCALE_REFERENCE[1])
+        uhf_small = [
+            dict(r, radio="small uhf")
+            for r in small_rows
+            if (r["body"], r["radio"], r["meeting"]) == ("grid", "uhf", "paper")
+        ]
+        s_same, s_n = identical_to_range_only(ref + uhf_small, "small", "small uhf")
+        b_same, b_n = identical_to_range_only(rows, SCALE_REFERENCE[1], "uhf 5 W")
+        lines.append(
+            f"- **Range-only links do not see the scale**: {same} of {n} range-only runs at "
+            "100 m cells are the 2 m-cell run of the same seed (the protocol's ranges are in "
+            "cells), so the reference below is the 200 m site's reference."
+        )
+        where = "only on the 200 m site" if b_same < b_n else "at both scales"
+        lines.append(
+            f"- **`uhf` is the paper's radio {where}**: on the 200 m site {s_same} of {s_n} "
+            f"`uhf` runs are the range-only run; at 100 m cells {b_same} of {b_n} are."
+        )
+    for key in FINDINGS:
+        mine = [c for c in comps if c.finding.startswith(key + " ")]
+        changed = []
+        for arm in budget:
+            bad = [c for c in mine if c.labels[1] == arm and not _holds(c.verdict)]
+            if bad:
+                parts = Counter(c.verdict for c in bad)
+                comp = ", ".join(c.component.split("=")[1] for c in bad)
+                changed.append(f"{arm} ({', '.join(parts)} at {comp})")
+        claim = plan.finding(key).claim
+        if not changed:
+            lines.append(
+                f"- **{key}** ({claim}): holds against range only under every radio here "
+                "(its effect kept, direction and size): not a range-only result."
+            )
+        else:
+            kept = [a for a in budget if not any(a == x.split(" (")[0] for x in changed)]
+            lines.append(
+                f"- **{key}** ({claim}): not kept under "
+                + "; ".join(changed)
+                + (f"; kept under {', '.join(kept)}" if kept else "; kept under none")
+                + ". The range-only site's verdicts for it hold only for range-only links."
+            )
+    lines += [
+        "",
+        '"Not kept" is a verdict other than `holds` or `holds in direction` on a component '
+        "(per robot count; F2 per strategy) against range-only links at the same scale, by the "
+        "analysis plan's rule, Holm over the part's components; where range only is itself "
+        "inconclusive (F4 at 3-5 robots) an arm can be inconclusive without a change.",
+    ]
+    return "\n".join(lines)
+
+
+def scale_docs_text(
+    d: RadioDesign,
+    rows: list[dict[str, Any]],
+    comps: list[Component],
+    findings: list[dict[str, Any]],
+    summary: dict[str, Any],
+    small_rows: list[dict[str, Any]] | None = None,
+) -> str:
+    """The block of docs/radio.md (``reproduce radio --part scale --docs docs/radio.md``)."""
+    runs = summary["runs"]
+    span, cpu = summary.get("runs_span_s"), summary.get("runs_cpu_s")
+    head = (
+        f"Grid body, `{d.map}` map at {SCALE_CELL:g} m cells ({SCALE_CELL * 0.1:g} km a side), "
+        f"robots {', '.join(map(str, d.robots))}, seeds 0-{d.seeds - 1}, connectionTime "
+        f"{d.connection_time:g}; {len(rows)} runs ({runs.get(effects.OK, 0)} ok"
+        + "".join(f", {v} {k}" for k, v in runs.items() if k != effects.OK)
+        + "); "
+        + (
+            f"the runs took {span:.0f} s of wall from the first start to the last end and "
+            f"{cpu:.0f} s of CPU.\n"
+            if span
+            else "run times not recorded.\n"
+        )
+    )
+    parts = [
+        head,
+        scale_statement(d, rows, comps, small_rows) + "\n",
+        _table(
+            "**Verdicts** of each finding on each arm against range-only links at the same "
+            "scale (analysis plan version "
+            f"{summary['plan_version']}, fixed before these runs):",
+            scale_verdict_rows(rows, findings),
+        ),
+        _table(
+            "**F4 per robot count**: relative effect (base - rendezvous) / base of the mean "
+            "unique data at risk [95 % CI] (> 0: the paper's direction) and the verdict "
+            "against range only:",
+            _f4_by_robots(comps),
+        ),
+        _table(
+            "**Means** of the runs that completed, per configuration (exchange_s: the link "
+            "time of timed exchanges, s):",
+            scale_means(rows),
+        ),
+    ]
+    return "\n".join(parts)
+
+
+def scale_means(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    out = []
+    for row in means(rows):
+        row = {k: v for k, v in row.items() if k not in ("body", "meeting", "aborted_meetings")}
+        row["arm"] = row.pop("radio")
+        done = [
+            r
+            for r in rows
+            if r["radio"] == row["arm"]
+            and r["strategy"] == row["strategy"]
+            and r["robots"] == row["robots"]
+            and r["status"] == effects.OK
+            and r["completed"] is True
+            and r["exchange_s"] not in ("", None)
+        ]
+        row["exchange_s"] = (
+            round(float(np.mean([float(r["exchange_s"]) for r in done])), 1) if done else math.nan
+        )
+        out.append({"arm": row.pop("arm"), **row})
+    order = {a: i for i, a in enumerate(SCALE_ARMS)}
+    return sorted(out, key=lambda r: (order[r["arm"]], r["strategy"], r["robots"]))
+
+
+def write_scale_outputs(
+    out: Path,
+    d: RadioDesign,
+    rows: list[dict[str, Any]],
+    wall: float | None,
+    timing: dict[str, float] | None = None,
+) -> list[str]:
+    """The scale part's files (``scale_*``) beside the F4 question's in ``out``."""
+    p = SCALE_PREFIX
+    try:
+        prev = json.loads((out / f"{p}summary.json").read_text())
+        version = int(prev.get("plan_version", plan.VERSION))
+    except (OSError, ValueError):
+        version = plan.VERSION
+    comps, findings = scale_analyse(d, rows)
+    small = _small_rows(out)
+    effects.write_runs(rows, out / f"{p}runs.csv", SCALE_COLUMNS)
+    report.write_csv([c.row() for c in comps], out / f"{p}verdicts.csv")
+    report.write_csv(findings, out / f"{p}findings.csv")
+    report.write_csv(scale_means(rows), out / f"{p}means.csv")
+    labels = [a[1] for a in scale_arms()[1:]]
+    figure(comps, out / f"{p}effects.png", labels=labels, reference=SCALE_REFERENCE[1])
+    summary = {
+        "design": asdict(d) | {"bodies": ["grid"], "cell_size": SCALE_CELL},
+        "arms": SCALE_ARMS,
+        "runs": dict(Counter(r["status"] for r in rows)),
+        "wall_s": None if wall is None else round(wall, 1),
+        **(timing or {}),
+        "verdicts": {f["finding"]: f["verdict"] for f in findings},
+        "plan_version": version,
+        "post_hoc": version < plan.VERSION,
+    }
+    (out / f"{p}summary.json").write_text(json.dumps(summary, indent=1, sort_keys=True) + "\n")
+    text = scale_docs_text(d, rows, comps, findings, summary, small)
+    md = [
+        "# The radio study at the paper's scale (grid, 100 m cells)\n",
+        text,
+        components_markdown(comps, "Every component: range only and arm, 95 % t intervals"),
+    ]
+    (out / f"{p}radio.md").write_text("\n".join(md))
+    (out / f"{p}docs_block.md").write_text(text)
+    names = ("runs.csv", "verdicts.csv", "findings.csv", "means.csv", "effects.png")
+    return [p + n for n in (*names, "summary.json", "radio.md", "docs_block.md")]
+
+
+def _read_runs(path: Path) -> list[dict[str, Any]]:
+    import csv
+
+    with path.open() as fh:
+        rows = []
+        for r in csv.DictReader(fh):
+            row = effects._from_csv(r)
+            row.update({k: r[k] for k in ("requests", "exchanges", "aborted_meetings", "wall_s")})
+            if "exchange_s" in r:
+                row["exchange_s"] = r["exchange_s"]
+            rows.append(row)
+    return rows
+
+
+def _small_rows(out: Path) -> list[dict[str, Any]] | None:
+    """The F4 question's runs of the same folder (2 m cells), if it holds them."""
+    path = out / "runs.csv"
+    return _read_runs(path) if path.is_file() else None
+
+
+def restate_scale(out: Path, d: RadioDesign) -> list[str]:
+    """The scale part's analysis from its committed ``scale_runs.csv`` (no store)."""
+    rows = _read_runs(out / f"{SCALE_PREFIX}runs.csv")
+    prev = json.loads((out / f"{SCALE_PREFIX}summary.json").read_text())
+    timing = {k: prev[k] for k in ("runs_cpu_s", "runs_span_s") if k in prev}
+    return write_scale_outputs(out, d, rows, prev.get("wall_s"), timing)
+
+
+def scale_docs_block() -> str:
+    """The name of the generated block (docs/radio.md) the scale part's outputs fill."""
+    return "marsbullet reproduce radio --part scale --docs"
