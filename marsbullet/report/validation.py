@@ -231,14 +231,71 @@ def _num(v: Any, digits: int = 3) -> str:
     return f"{f:,.0f}" if abs(f) >= 10**digits else f"{f:.{digits}g}"  # 13,898, not 1.39e+04
 
 
+#: Where the grid's many-maps check is: the section of docs/studies/validation.md.
+MANY_MAPS_PAGE = "docs/studies/validation.md"
+MANY_MAPS_ANCHOR = "one-map-or-many-the-grids-findings-over-20-generated-maps"
+
+
+def _map_name(spec: str) -> str:
+    named = {"rugged": "`rugged` (the canonical 100 x 100 rugged map)", "flat": "`flat`"}
+    return named.get(spec, f"`{Path(spec).name}`")
+
+
+def one_map_note(design: Mapping[str, Any] | None, link: str | None = None) -> str:
+    """The one-map limit of every verdict: which map each sweep's seeds ran on (both bodies,
+    one map per sweep), and where the grid's findings over many maps are (``link``: a
+    Markdown target for it; without one, the page named in words)."""
+    d = design or {}
+    maps = []
+    if d.get("explore_map"):
+        maps.append(f"exploration {_map_name(str(d['explore_map']))}")
+    if d.get("terrain_map"):
+        maps.append(f"terrain {_map_name(str(d['terrain_map']))}")
+    anomaly = d.get("anomaly_maps") or {}
+    if anomaly:
+        maps.append("anomaly " + " and ".join(_map_name(str(v)) for v in anomaly.values()))
+    where = f" ({'; '.join(maps)})" if maps else ""
+    target = (
+        f"[the grid's findings over 20 generated maps]({link})"
+        if link
+        else f'the grid\'s findings over 20 generated maps: {MANY_MAPS_PAGE}, "One map or many"'
+    )
+    return (
+        f"\n**One map.** The physics body ran every seed of these verdicts on one map per "
+        f"sweep{where}, and the grid side on the same one: each physics verdict holds for that "
+        f"map alone, not for a site in general. Whether a finding depends on the map: "
+        f"{target} (grid only; physics over many maps was not run).\n"
+    )
+
+
+def many_maps_link(out: Path) -> str | None:
+    """A relative link from ``out`` to the many-maps section, when ``out`` is inside the
+    checkout that holds the page (a committed reference folder); else None."""
+    import os
+
+    root = Path(__file__).resolve().parents[2]
+    page = root / MANY_MAPS_PAGE
+    try:
+        inside = Path(out).resolve().is_relative_to(root)
+    except OSError:
+        return None
+    if not (page.is_file() and inside):
+        return None
+    rel = os.path.relpath(page, Path(out).resolve())
+    return f"{Path(rel).as_posix()}#{MANY_MAPS_ANCHOR}"
+
+
 def findings_markdown(
     findings: Sequence[Mapping[str, Any]],
     old: Mapping[str, str] | None = None,
     post_hoc: bool = False,
+    design: Mapping[str, Any] | None = None,
+    link: str | None = None,
 ) -> str:
     """One row per finding: the plan's verdict (components' common one, or mixed), the
     reference side's own, the runs used, and the verdict of the first rule. ``post_hoc``:
-    the runs were made before the plan's version (every verdict labelled so)."""
+    the runs were made before the plan's version (every verdict labelled so); ``design``,
+    ``link``: the one-map note's maps and link (:func:`one_map_note`)."""
     old = old or {}
     head = ["finding", "verdict (plan)", "reference alone", "seeds per component", "runs used"]
     head += ["verdict by the first rule"] if old else []
@@ -260,10 +317,7 @@ def findings_markdown(
             cells.append(_old_verdict(old, str(f["finding"])))
         body.append(cells)
     table = markdown_table("### Findings: the analysis plan's verdicts", head, body)
-    return table + (
-        "\nEvery verdict holds for the one map its seeds ran on; the grid's findings over 20 "
-        'generated maps: docs/studies/validation.md, "One map or many".\n'
-    )
+    return table + one_map_note(design, link)
 
 
 def _old_verdict(old: Mapping[str, str], finding: str) -> str:
@@ -471,17 +525,25 @@ def runs_markdown(folder: Path) -> str:
 def docs_blocks(folder: Path) -> dict[str, str]:
     """The generated blocks of docs/validation.md for one reference folder, from its
     committed outputs (verdicts.csv, findings.csv, completion.csv, summary.json, ...)."""
+    import json
+
     from marsbullet.report.verdicts import components_markdown, from_row
 
     comps = [from_row(r) for r in _read_csv(folder / "verdicts.csv")]
     late = folder_post_hoc(folder)
+    try:
+        design = json.loads((folder / "summary.json").read_text()).get("design")
+    except (OSError, ValueError):
+        design = None
+    link = f"#{MANY_MAPS_ANCHOR}"  # the blocks live on the page of the many-maps section
     return {
         "findings": findings_markdown(
-            _read_csv(folder / "findings.csv"), _old_rule(folder), post_hoc=late
+            _read_csv(folder / "findings.csv"), _old_rule(folder), late, design, link
         ),
         "components": components_markdown(
             comps, "Every component: both sides, 95 % t intervals", post_hoc=late
-        ),
+        )
+        + one_map_note(design, link),
         "completion": completion_markdown(_read_csv(folder / "completion.csv")),
         "runs": runs_markdown(folder),
         "rovers": _rovers(folder),

@@ -457,12 +457,15 @@ def write_analysis(
     report.write_csv(findings, out / "findings.csv")
     report.write_csv(completion, out / "completion.csv")
     report.effects_figure(comps, out / "effects.png")
+    maps = _relative_paths(asdict(d), out)  # the one-map note names the design's maps
+    link = report.many_maps_link(out)
     md = "\n".join(
         [
-            report.findings_markdown(findings, old_verdicts(out), post_hoc=post_hoc),
+            report.findings_markdown(findings, old_verdicts(out), post_hoc, maps, link),
             components_markdown(
                 comps, "Every component: both sides, 95 % t intervals", post_hoc=post_hoc
-            ),
+            )
+            + report.one_map_note(maps, link),
             report.completion_markdown(completion),
         ]
     )
