@@ -92,14 +92,17 @@ def _stall_check(csv_name: str) -> Callable[[], str]:
     return table
 
 
-def _radio(folder: str) -> str:
-    return (ROOT / "experiments" / "radio" / folder / "docs_block.md").read_text()
+def _radio(folder: str, prefix: str = "") -> str:
+    return (ROOT / "experiments" / "radio" / folder / f"{prefix}docs_block.md").read_text()
 
 
 #: marker -> the block its command writes (some need the page's block: which row was chosen)
 CHECKS: dict[str, Callable[[], str] | Callable[[str], str]] = {
     "python experiments/exploration/odd_teams.py --docs": _odd_teams,
     "python experiments/radio/attribution.py --docs": _attribution,
+    "python experiments/validation/losses_before_after.py --docs": lambda: load(
+        "experiments/validation/losses_before_after.py"
+    ).table(),
     "python experiments/exploration/many_maps.py --docs": lambda: (
         lambda m: m.docs_table(m.read_rows(m.OUT / "many_maps.csv"))
     )(load("experiments/exploration/many_maps.py")),
@@ -111,6 +114,7 @@ CHECKS: dict[str, Callable[[], str] | Callable[[str], str]] = {
     "python -m marsbullet.terrain.traversability_figure --docs": _traversability,
     "marsbullet reproduce radio --body grid --docs": lambda: _radio("reference_grid"),
     "marsbullet reproduce radio --quick --docs": lambda: _radio("reference_quick"),
+    "marsbullet reproduce radio --part scale --docs": lambda: _radio("reference_grid", "scale_"),
     # the committed study output (tests/report/test_devils_study.py re-derives it from runs.csv)
     "marsbullet reproduce devils --quick": lambda: (
         ROOT / "experiments/anomaly/reference/devils_quick/docs_block.md"

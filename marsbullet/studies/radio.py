@@ -767,7 +767,7 @@ def scale_statement(
             lines.append(
                 f"- **{key}** ({claim}): not kept under "
                 + "; ".join(changed)
-                + (f"; kept under {', '.join(kept)}" if kept else "; kept under none")
+                + (f"; kept under {'; '.join(kept)}" if kept else "; kept under none")
                 + ". The range-only site's verdicts for it hold only for range-only links."
             )
     lines += [

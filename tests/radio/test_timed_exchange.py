@@ -160,3 +160,22 @@ def test_timed_grid_runs_take_the_time_the_link_needs():
     assert uhf["transfers"]["exchange_seconds"] > wifi["transfers"]["exchange_seconds"]
     assert uhf["steps"] > wifi["steps"] >= instant["steps"]
     assert run(Params(**small, radio="uhf", exchange="timed"), 3) == uhf
+
+
+@pytest.mark.timeout(60)
+def test_two_robots_sending_to_the_base_at_once_each_cell_arrives_once():
+    # both robots hold cells the base lacks and reach it together: a cell the base got from
+    # one of them is skipped in the other's queue (it once looped there for ever)
+    rec = run(
+        Params(
+            map="random", size=(16, 16), strategy="base", robots=2, connection_time=60,
+            radio="uhf", exchange="timed",
+        ),
+        1,
+    )  # fmt: skip
+    t = rec["transfers"]
+    assert rec["completed"] and t["exchanges"] == rec["exchanges"] > 0
+    # a unit moves only to a receiver that lacks it: each cell's data reaches at most the two
+    # ends that did not gather it (the other robot, the base), never one twice
+    assert 0 < t["units_moved"] <= 2 * rec["data_total"]
+    assert t["bytes_moved"] == pytest.approx(t["units_moved"] * 100_000)

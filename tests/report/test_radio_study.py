@@ -159,3 +159,96 @@ def test_the_docs_attribution_table_is_the_committed_references():
     mod = load("experiments/radio/attribution.py")
     page = (ROOT / "docs" / "studies" / "radio.md").read_text()
     assert block(page, mod.DOCS_WHO) == mod.table()
+
+
+# ---------------------------------------------------------------------- the paper's scale
+def test_the_f4_questions_run_keys_are_the_committed_ones(tmp_path):
+    """Adding the scale part changes no run of the F4 question (its full design's keys, as
+    the committed reference's runs were made)."""
+    import hashlib
+
+    pinned = {
+        ("grid",): "7803cdd0a6e92ed195bd68a31b421be235a5f216772efdb66fc342ceb3a75ead",
+        ("grid", "physics"): "ad3ef3cc996b2934ea23bddd206ee2276e91d236232d4e2555c43b6ee685301c",
+    }
+    for bodies, digest in pinned.items():
+        keys = sorted(t.key for t in radio._tasks(radio.design(False, tmp_path, bodies)))
+        assert hashlib.sha256("\n".join(keys).encode()).hexdigest() == digest
+
+
+def test_the_scale_part_runs_every_arm_on_the_grid_at_100_m_cells(tmp_path):
+    d = radio.design(False, tmp_path, ("grid",))
+    tasks = radio._scale_tasks(d)
+    # 8 arms x (base + rendezvous) x 4 robot counts x 20 seeds
+    assert len(tasks) == len(radio.SCALE_ARMS) * 2 * 4 * 20 == 1280
+    assert len({t.key for t in tasks}) == len(tasks)
+    assert not {t.key for t in tasks} & {t.key for t in radio._tasks(d)}
+    assert all(t.params["cell_size"] == 100.0 and t.params["body"] == "grid" for t in tasks)
+    labels = {radio.scale_label(t.params) for t in tasks}
+    assert labels == set(radio.SCALE_ARMS)
+    timed = [t for t in tasks if t.params.get("exchange") == "timed"]
+    assert {radio.scale_label(t.params) for t in timed} == {"uhf 5 W, timed", "wifi 0.1 W, timed"}
+    # the quick design has no scale part; the full one has both parts unless told
+    assert radio.parts_of(True, None) == ("f4",) and radio.parts_of(False, None) == radio.PARTS
+
+
+def _scale_rows(d, reverse: str) -> list[dict]:
+    """Made-up scale runs: F4 in the paper's direction except on arm ``reverse``; the
+    ``uhf 50 W`` runs are the range-only runs exactly."""
+    rng = np.random.default_rng(2)
+    rows, ref = [], {}
+    for t in radio._scale_tasks(d):
+        p = t.params
+        label = radio.scale_label(p)
+        base = p["strategy"] == "base"
+        row = effects.run_row("exploration", p, t.seed, effects.OK, None, {})
+        unique = 100.0 if base else (300.0 if label == reverse else 50.0)
+        row.update(
+            sweep="radio",
+            radio=label,
+            meeting="paper",
+            termination="completed",
+            completed=True,
+            steps=(300.0 if base else 200.0) + rng.normal(0, 5),
+            moves_per_cell=(1.5 if base else 1.2) / p["robots"] + rng.normal(0, 0.01),
+            mean_unique=unique * (1 + rng.normal(0, 0.05)),
+            requests=0,
+            exchanges=10,
+            aborted_meetings=0,
+            exchange_s="",
+        )
+        k = (p["strategy"], p["robots"], t.seed)
+        if label == "range only":
+            ref[k] = row
+        rows.append(row)
+    for row in rows:
+        if row["radio"] == "uhf 50 W":
+            r = ref[(row["strategy"], row["robots"], row["seed"])]
+            row.update({m: r[m] for m in ("steps", "moves_per_cell", "mean_unique")})
+    return rows
+
+
+def test_an_arm_that_reverses_f4_at_scale_is_named_in_the_statement(tmp_path):
+    d = replace(radio.design(False, tmp_path, ("grid",)), seeds=6)
+    rows = _scale_rows(d, "wifi 0.1 W")
+    comps, findings = radio.scale_analyse(d, rows)
+    verdict = {f["finding"]: f["verdict"] for f in findings}
+    assert verdict["F4 [wifi 0.1 W]"] == "reverses"
+    kept = [c for c in comps if c.finding in ("F4 [uhf 5 W]", "F1 [wifi 0.1 W]")]
+    assert len(kept) == 8 and all(radio._holds(c.verdict) for c in kept)
+    assert len(findings) == 4 * (len(radio.SCALE_ARMS) - 1)
+    text = radio.scale_statement(d, rows, comps, None)
+    f4 = next(line for line in text.splitlines() if line.startswith("- **F4**"))
+    kept_under = f4.rsplit("; kept under ", 1)[1].split(". ")[0].split("; ")
+    assert "not kept under wifi 0.1 W (reverses at 2, 3, 4, 5)" in f4
+    assert kept_under == [a for a in radio.SCALE_ARMS if a not in ("range only", "wifi 0.1 W")]
+    assert next(x for x in text.splitlines() if x.startswith("- **F1**")).endswith(
+        "not a range-only result."
+    )
+    table = {r["arm"]: r for r in radio.scale_verdict_rows(rows, findings)}
+    assert table["uhf 50 W"]["runs identical to range only"] == "48/48"
+    assert table["uhf 5 W"]["runs identical to range only"] == "0/48"
+    files = radio.write_scale_outputs(tmp_path, d, rows, wall=3.0)
+    for name in files:
+        assert name.startswith("scale_") and (tmp_path / name).stat().st_size > 0
+    assert not (tmp_path / "radio.md").exists()  # the F4 question's files are not touched
