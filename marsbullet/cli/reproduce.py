@@ -35,7 +35,9 @@ STUDY_HELP = {
         "F1-F4 under three radios and two meeting rules",
         "the exploration findings F1-F4 on both bodies under the paper's, a one-ray and a UHF "
         "radio, with the paper's and link-aware meeting points -> radio.md, verdicts.csv, "
-        "radio_effects.png (docs/radio.md)",
+        "radio_effects.png; the full design's scale part: the paper's 10 km site on the grid "
+        "under link budgets, a power sweep and timed exchanges -> scale_*.csv, scale_radio.md "
+        "(docs/radio.md)",
     ),
     "devils": (
         "passing and several dust devils, a sol-long campaign",
@@ -105,7 +107,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         default=None,
         help="validation: also rewrite the blocks of this page (docs/studies/validation.md) "
         "generated from the output folder (by its name: reference, reference_quick, ...); "
-        "radio, devils: rewrite the study's block of the page",
+        "radio, devils: rewrite the study's blocks the page has (radio: the F4 question's in "
+        "docs/studies/radio.md, the scale part's in docs/radio.md)",
     )
     p.set_defaults(handler=handle)
 

@@ -534,6 +534,7 @@ def docs_text(
 #: realistic limitation of communication range". The grid body alone (its radio reads the
 #: heights sampled at 5 m); the physics body's heightfield at that scale is not built here.
 SCALE_CELL = 100.0
+CANONICAL_SIDE = 100  # cells a side of the canonical rugged map the full design runs on
 #: The scale part's arms (label -> run parameters), each against range only at the same scale:
 #: the two link budgets at their presets' power, a UHF transmit-power sweep, and exchanges that
 #: take the link's time.
@@ -737,15 +738,33 @@ def scale_statement(
         ]
         s_same, s_n = identical_to_range_only(ref + uhf_small, "small", "small uhf")
         b_same, b_n = identical_to_range_only(rows, SCALE_REFERENCE[1], "uhf 5 W")
+        per = {
+            st: identical_to_range_only(
+                [r for r in rows if r["strategy"] == st], SCALE_REFERENCE[1], "uhf 5 W"
+            )
+            for st in ("base", "rendezvous")
+        }
         lines.append(
             f"- **Range-only links do not see the scale**: {same} of {n} range-only runs at "
-            "100 m cells are the 2 m-cell run of the same seed (the protocol's ranges are in "
-            "cells), so the reference below is the 200 m site's reference."
+            f"{SCALE_CELL:g} m cells are the 2 m-cell run of the same seed (the protocol's "
+            "ranges are in cells): the reference here is the 200 m site's."
         )
         where = "only on the 200 m site" if b_same < b_n else "at both scales"
         lines.append(
-            f"- **`uhf` is the paper's radio {where}**: on the 200 m site {s_same} of {s_n} "
-            f"`uhf` runs are the range-only run; at 100 m cells {b_same} of {b_n} are."
+            f"- **`uhf` is the paper's radio {where}**: there {s_same} of {s_n} `uhf` runs "
+            f"are the range-only run; at {SCALE_CELL:g} m cells {b_same} of {b_n} are "
+            f"(base station {per['base'][0]} of {per['base'][1]}, rendezvous "
+            f"{per['rendezvous'][0]} of {per['rendezvous'][1]})."
+        )
+    ratios = _link_ratios(rows, budget)
+    if ratios:
+        (rq_lo, rq_hi), (ex_lo, ex_hi) = ratios
+        lines.append(
+            f"- **What the link does**: under the link budgets the rendezvous runs make "
+            f"{rq_lo:.1f}-{rq_hi:.1f} times the range-only runs' requests for "
+            f"{ex_lo:.2f}-{ex_hi:.2f} times their exchanges (per arm and robot count, the "
+            "means below): requests the long-range link does not carry over kilometres, "
+            "partners that never hear, data that stays unshared."
         )
     for key in FINDINGS:
         mine = [c for c in comps if c.finding.startswith(key + " ")]
@@ -758,9 +777,11 @@ def scale_statement(
                 changed.append(f"{arm} ({', '.join(parts)} at {comp})")
         claim = plan.finding(key).claim
         if not changed:
+            words = sorted({c.verdict for c in mine if c.labels[1] in budget})
             lines.append(
-                f"- **{key}** ({claim}): holds against range only under every radio here "
-                "(its effect kept, direction and size): not a range-only result."
+                f"- **{key}** ({claim}): kept against range only under every radio here "
+                f"({' or '.join(f'`{w}`' for w in words)} on every component): not a "
+                "range-only result."
             )
         else:
             kept = [a for a in budget if not any(a == x.split(" (")[0] for x in changed)]
@@ -770,14 +791,48 @@ def scale_statement(
                 + (f"; kept under {'; '.join(kept)}" if kept else "; kept under none")
                 + ". The range-only site's verdicts for it hold only for range-only links."
             )
+    weak: dict[str, list[str]] = {}
+    for c in comps:
+        part = c.component.split("=")[1]
+        if c.grid_verdict == "inconclusive" and part not in weak.get(c.finding[:2], []):
+            weak.setdefault(c.finding[:2], []).append(part)
+    unshown = "; ".join(f"{k} at {', '.join(v)}" for k, v in sorted(weak.items()))
     lines += [
         "",
-        '"Not kept" is a verdict other than `holds` or `holds in direction` on a component '
-        "(per robot count; F2 per strategy) against range-only links at the same scale, by the "
-        "analysis plan's rule, Holm over the part's components; where range only is itself "
-        "inconclusive (F4 at 3-5 robots) an arm can be inconclusive without a change.",
+        '"Kept" is a verdict of `holds` or `holds in direction` on a component (per robot '
+        "count; F2 per strategy) against range-only links at the same scale, by the analysis "
+        "plan's rule, Holm over the part's components."
+        + (
+            f" Range only itself does not show {unshown} (its own verdict `inconclusive`): "
+            "there an arm that does not keep the finding departs from an effect the range-only "
+            "site did not establish either."
+            if unshown
+            else ""
+        ),
     ]
     return "\n".join(lines)
+
+
+def _link_ratios(
+    rows: list[dict[str, Any]], arms: list[str]
+) -> tuple[tuple[float, float], tuple[float, float]] | None:
+    """The rendezvous runs' mean requests and exchanges on ``arms`` over range only's, per
+    robot count: ((lowest, highest) of the request ratios, (lowest, highest) of exchanges)."""
+    m = {
+        (r["radio"], r["robots"]): r
+        for r in means(rows)
+        if r["strategy"] == "rendezvous"
+    }  # fmt: skip
+    rq, ex = [], []
+    for (arm, n), r in m.items():
+        ref = m.get((SCALE_REFERENCE[1], n))
+        if arm not in arms or ref is None or not ref["requests"] or not ref["exchanges"]:
+            continue
+        rq.append(r["requests"] / ref["requests"])
+        ex.append(r["exchanges"] / ref["exchanges"])
+    if not rq:
+        return None
+    return (min(rq), max(rq)), (min(ex), max(ex))
 
 
 def scale_docs_text(
@@ -792,7 +847,8 @@ def scale_docs_text(
     runs = summary["runs"]
     span, cpu = summary.get("runs_span_s"), summary.get("runs_cpu_s")
     head = (
-        f"Grid body, `{d.map}` map at {SCALE_CELL:g} m cells ({SCALE_CELL * 0.1:g} km a side), "
+        f"Grid body, `{d.map}` map at {SCALE_CELL:g} m cells "
+        f"({CANONICAL_SIDE * SCALE_CELL / 1000:g} km a side), "
         f"robots {', '.join(map(str, d.robots))}, seeds 0-{d.seeds - 1}, connectionTime "
         f"{d.connection_time:g}; {len(rows)} runs ({runs.get(effects.OK, 0)} ok"
         + "".join(f", {v} {k}" for k, v in runs.items() if k != effects.OK)

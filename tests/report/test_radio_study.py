@@ -252,3 +252,21 @@ def test_an_arm_that_reverses_f4_at_scale_is_named_in_the_statement(tmp_path):
     for name in files:
         assert name.startswith("scale_") and (tmp_path / name).stat().st_size > 0
     assert not (tmp_path / "radio.md").exists()  # the F4 question's files are not touched
+
+
+def test_the_committed_scale_block_is_the_analysis_of_the_committed_runs():
+    from marsbullet.core.docblocks import block
+
+    root = Path(__file__).resolve().parents[2]
+    ref = root / "experiments" / "radio" / "reference_grid"
+    page = (root / "docs" / "radio.md").read_text()
+    expected = (ref / "scale_docs_block.md").read_text().strip("\n")
+    assert block(page, radio.scale_docs_block()) == expected
+    d = radio.design(False, ref, ("grid",))
+    rows = radio._read_runs(ref / "scale_runs.csv")
+    assert len(rows) == len(radio._scale_tasks(d))
+    summary = __import__("json").loads((ref / "scale_summary.json").read_text())
+    comps, findings = radio.scale_analyse(d, rows)
+    small = radio._small_rows(ref)
+    text = radio.scale_docs_text(d, rows, comps, findings, summary, small)
+    assert text.strip("\n") == expected
