@@ -270,3 +270,25 @@ def test_the_committed_scale_block_is_the_analysis_of_the_committed_runs():
     small = radio._small_rows(ref)
     text = radio.scale_docs_text(d, rows, comps, findings, summary, small)
     assert text.strip("\n") == expected
+
+
+@pytest.mark.parametrize(
+    "argv, field",
+    [
+        (["radio", "--quick", "--part", "scale"], "--part"),  # no 10 km site in the quick one
+        (["radio", "--part", "f4,f4"], "--part"),
+        (["radio", "--part", "all"], "--part"),
+        (["exploration", "--part", "scale"], "--part"),
+    ],
+)
+def test_bad_parts_are_refused_before_any_run(tmp_path, capfd, argv, field):
+    from marsbullet.cli.main import main
+
+    out = tmp_path / "o"
+    try:
+        code = main(["reproduce", *argv, "--out", str(out)])
+    except SystemExit as exc:
+        code = int(exc.code or 0)
+    err = capfd.readouterr().err
+    assert code == 2 and field in err and len(err.strip().splitlines()) == 1
+    assert not (out / "stores").exists()
