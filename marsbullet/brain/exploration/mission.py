@@ -918,12 +918,11 @@ class ExplorationBrain:
         a_mask = int(led.bit(t.a))
         while t.queue and budget - used > 1e-12:
             cell, mask = t.queue[0]
-            left = float(led.values[cell]) - led.arrived(cell, mask)
-            if left <= 1e-9:  # it got there by another transfer meanwhile (two at the base)
-                t.queue.popleft()
+            if int(led.holders[cell]) & mask:  # got there by another transfer meanwhile
+                t.queue.popleft()  # (two robots at the base at once): nothing left to send
                 continue
             sender = other if mask == a_mask else t.a
-            take = min(left, budget - used)
+            take = min(float(led.values[cell]) - led.arrived(cell, mask), budget - used)
             alone = int(led.holders[cell]) == (
                 int(led.base_bit) if sender == BASE else int(led.bit(sender))
             )
