@@ -35,7 +35,9 @@ STUDY_HELP = {
         "F1-F4 under three radios and two meeting rules",
         "the exploration findings F1-F4 on both bodies under the paper's, a one-ray and a UHF "
         "radio, with the paper's and link-aware meeting points -> radio.md, verdicts.csv, "
-        "radio_effects.png (docs/radio.md)",
+        "radio_effects.png; the full design's scale part: the paper's 10 km site on the grid "
+        "under link budgets, a power sweep and timed exchanges -> scale_*.csv, scale_radio.md "
+        "(docs/radio.md)",
     ),
     "devils": (
         "passing and several dust devils, a sol-long campaign",
@@ -85,6 +87,13 @@ def register(sub: argparse._SubParsersAction) -> None:
         default=None,
         help="radio: grid | physics | grid,physics (default both): run one body's half",
     )
+    p.add_argument(
+        "--part",
+        default=None,
+        help="radio: f4 (the F4 question's arms, 2 m cells) | scale (the paper's 10 km site on "
+        "the grid: link budgets, a power sweep, timed exchanges) | f4,scale (the default; the "
+        "quick design has the F4 question alone)",
+    )
     p.add_argument("--backend", default="local", help="validation: local | dask (sweep runner)")
     p.add_argument("--scheduler", default=None, help="validation: Dask scheduler address")
     p.add_argument(
@@ -101,7 +110,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         "docs/studies/validation.md) "
         "generated from the output folder (by its name: reference, reference_quick, ...); "
         "repeat it for several pages; "
-        "radio, devils: rewrite the study's block of the page",
+        "radio, devils: rewrite the study's blocks the page has (radio: the F4 question's in "
+        "docs/studies/radio.md, the scale part's in docs/radio.md)",
     )
     p.set_defaults(handler=handle)
 
@@ -157,6 +167,14 @@ def claim_out(out: Path, study: str) -> Path:
     return out
 
 
+def _text(path: str) -> str:
+    """A page's text, or empty if it cannot be read (read_page then names the problem)."""
+    try:
+        return Path(path).read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError):
+        return ""
+
+
 def handle(args: argparse.Namespace) -> int:
     if args.study not in STUDIES:
         raise InputError("study", f"unknown study {args.study!r}; choose {', '.join(STUDIES)}")
@@ -188,6 +206,17 @@ def handle(args: argparse.Namespace) -> int:
             raise InputError(
                 "--body", "every arm is compared with the grid's paper runs: include grid"
             )
+    parts = None
+    if getattr(args, "part", None) is not None:
+        from marsbullet.studies.radio import PARTS
+
+        if args.study != "radio":
+            raise InputError("--part", "only the radio study has parts")
+        parts = tuple(x.strip() for x in args.part.split(","))
+        if not parts or any(x not in PARTS for x in parts) or len(set(parts)) < len(parts):
+            raise InputError("--part", f"expected f4, scale or f4,scale, got {args.part!r}")
+        if args.quick and "scale" in parts:
+            raise InputError("--part", "the quick design has no scale part (the full one has)")
     pages = list(getattr(args, "docs", None) or [])
     docs = pages[0] if pages else None
     if docs is not None and args.study not in ("validation", "radio", "devils"):
@@ -202,10 +231,14 @@ def handle(args: argparse.Namespace) -> int:
 
         read_page(docs, devils_block(args.quick))  # before the runs: fail now, not after them
     if docs is not None and args.study == "radio":
-        from marsbullet.core.docblocks import read_page
-        from marsbullet.studies.radio import docs_block
+        from marsbullet.core.docblocks import markers, read_page
+        from marsbullet.studies.radio import docs_block, parts_of, scale_docs_block
 
-        read_page(docs, docs_block(args.quick, bodies))  # before the runs: fail now, not after them
+        who = {"f4": docs_block(args.quick, bodies), "scale": scale_docs_block()}
+        mine = [who[x] for x in parts_of(args.quick, parts)]
+        found = [w for w in mine if markers(w)[0] in _text(docs)]
+        # before the runs: fail now, not after them (a page with none of the parts' blocks)
+        read_page(docs, (found or mine)[0])
     for page in pages:
         if not Path(page).is_file():
             raise InputError("--docs", f"{page} is not a file")
@@ -268,8 +301,11 @@ def handle(args: argparse.Namespace) -> int:
             docs=docs,
             bodies=bodies,
             report_only=args.report_only,
+            parts=parts,
         )
-        sys.stdout.write((out / "radio.md").read_text())
+        for name in ("radio.md", "scale_radio.md"):
+            if name in files:
+                sys.stdout.write((out / name).read_text())
         sys.stdout.write(f"\nwrote {out}/: {', '.join(files)}\n")
         return 0
     if args.study == "devils":

@@ -918,6 +918,9 @@ class ExplorationBrain:
         a_mask = int(led.bit(t.a))
         while t.queue and budget - used > 1e-12:
             cell, mask = t.queue[0]
+            if int(led.holders[cell]) & mask:  # got there by another transfer meanwhile
+                t.queue.popleft()  # (two robots at the base at once): nothing left to send
+                continue
             sender = other if mask == a_mask else t.a
             take = min(float(led.values[cell]) - led.arrived(cell, mask), budget - used)
             alone = int(led.holders[cell]) == (
