@@ -88,6 +88,8 @@ def _hits(found: set[str], forbidden: tuple[str, ...]) -> list[str]:
             ),
         ),
         ("marsbullet.report", ("marsbullet.missions", "marsbullet.bodies", "marsbullet.studies")),
+        # the shared terrain layer serves both bodies: it depends on neither
+        ("marsbullet.terrain", ("pybullet", "marsbullet.bodies", "marsbullet.brain")),
         # the learning environments sit on top: the simulation never needs their extra
         *(
             (root, ("marsbullet.envs", "pettingzoo", "gymnasium"))
@@ -120,3 +122,70 @@ def test_envs_wrap_a_missions_prepared_run_and_build_no_body_themselves():
     for path in (PACKAGE / "envs").glob("*.py"):
         name = f"marsbullet.envs.{path.stem}".removesuffix(".__init__")
         assert _hits(set(direct_imports(name)), ("pybullet", "marsbullet.bodies")) == [], name
+
+
+def _module_graph() -> dict[str, set[str]]:
+    """Module -> the marsbullet modules it imports (lazy and TYPE_CHECKING imports too). A
+    module importing its own package's ``__init__`` is not an edge: running a submodule runs
+    its package first anyway."""
+    names = [
+        ".".join(p.relative_to(PACKAGE.parent).with_suffix("").parts).removesuffix(".__init__")
+        for p in PACKAGE.rglob("*.py")
+    ]
+    graph: dict[str, set[str]] = {}
+    for name in names:
+        deps = set()
+        for dep in direct_imports(name):
+            path = _module_file(dep) if dep.startswith("marsbullet") else None
+            if path is None or dep == name:
+                continue
+            if path.name == "__init__.py" and name.startswith(dep + "."):
+                continue
+            deps.add(dep)
+        graph[name] = deps
+    return graph
+
+
+def import_circles(graph: dict[str, set[str]]) -> list[list[str]]:
+    """The strongly connected components of more than one module (Tarjan's algorithm)."""
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    stack: list[str] = []
+    on_stack: set[str] = set()
+    out: list[list[str]] = []
+
+    def visit(v: str) -> None:
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        on_stack.add(v)
+        for w in sorted(graph.get(v, ())):
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in on_stack:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            part = []
+            while True:
+                w = stack.pop()
+                on_stack.discard(w)
+                part.append(w)
+                if w == v:
+                    break
+            if len(part) > 1:
+                out.append(sorted(part))
+
+    for v in sorted(graph):
+        if v not in index:
+            visit(v)
+    return out
+
+
+def test_no_import_circles_in_the_package():
+    assert import_circles(_module_graph()) == []
+
+
+def test_the_circle_finder_finds_a_circle():
+    graph = {"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}
+    assert import_circles(graph) == [["a", "b", "c"]]
+    assert import_circles({"a": {"b"}, "b": set()}) == []

@@ -477,7 +477,7 @@ def restate(out: Path, d: Design) -> list[str]:
     folder's other tables and figures, which need the raw records, stay as they are."""
     out.mkdir(parents=True, exist_ok=True)
     d = effects.design_of(d, out)
-    rows = effects.rows_from_outputs(d, out)
+    rows = effects.rows_from_outputs(d, out, sweep_texts(d))
     version = plan_version(out)
     files, _ = write_analysis(out, d, rows, post_hoc=version < plan.VERSION)
     if (out / "verdicts.md").is_file():  # the older report: its verdict tables named as such
@@ -544,7 +544,7 @@ def reproduce(
     t0 = time.perf_counter()
     recs = run_sweeps(d, out, workers, backend, scheduler, run=not report_only)
     wall = time.perf_counter() - t0
-    rows = effects.design_rows(d, out)
+    rows = effects.design_rows(d, out, sweep_texts(d), STORE)
     files, analysis_md = write_analysis(out, d, rows, post_hoc=version < plan.VERSION)
 
     t_rows = terrain_rows(recs["terrain"])

@@ -126,13 +126,13 @@ def run_row(
     return row
 
 
-def tasks(d: Any) -> list[tuple[str, dict[str, Any], int, str]]:
-    """Every run of the design: (sweep, params, seed, store key)."""
-    from marsbullet.studies.validation import sweep_texts
+def tasks(texts: dict[str, str]) -> list[tuple[str, dict[str, Any], int, str]]:
+    """Every run of the design's sweep files ``texts`` (sweep -> TOML, the study's
+    ``sweep_texts``): (sweep, params, seed, store key)."""
     from marsbullet.sweep import parse_sweep
 
     out = []
-    for name, text in sweep_texts(d).items():
+    for name, text in texts.items():
         for t in parse_sweep(text, f"validation/{name}").tasks:
             out.append((name, t.params, t.seed, t.key))
     return out
@@ -142,16 +142,18 @@ def map_labels(d: Any) -> dict[str, str]:
     return {str(spec): label for label, spec in d.anomaly_maps.items()}
 
 
-def design_rows(d: Any, out: Path) -> list[dict[str, Any]]:
-    """Every run of the design from the stores under ``out/stores`` (status of each)."""
-    from marsbullet.studies.validation import STORE
+def design_rows(
+    d: Any, out: Path, texts: dict[str, str], stores: dict[str, str]
+) -> list[dict[str, Any]]:
+    """Every run of the design (its sweep files ``texts``) from the stores under
+    ``out/stores`` (status of each); ``stores``: sweep -> store folder, where one is shared."""
     from marsbullet.sweep import ResultStore
 
     labels = map_labels(d)
     commits: dict[str, dict[str, dict]] = {}
     rows = []
-    for sweep, params, seed, key in tasks(d):
-        store = out / "stores" / STORE.get(sweep, sweep)
+    for sweep, params, seed, key in tasks(texts):
+        store = out / "stores" / stores.get(sweep, sweep)
         if store not in commits:
             commits[store] = (
                 {c["key"]: c for c in ResultStore(store).commits()} if store.exists() else {}
@@ -178,10 +180,11 @@ def _from_csv(row: dict[str, str]) -> dict[str, Any]:
     return out
 
 
-def rows_from_outputs(d: Any, folder: Path) -> list[dict[str, Any]]:
+def rows_from_outputs(d: Any, folder: Path, texts: dict[str, str]) -> list[dict[str, Any]]:
     """The design's runs from a reference folder without stores: its ``runs.csv``, or (older
     references) the exploration runs of ``exploration_pairs.csv``, which also are the terrain
-    sweep's line-of-sight runs. Runs in neither: ``not in the committed outputs``."""
+    sweep's line-of-sight runs. Runs in neither: ``not in the committed outputs``. ``texts``:
+    the design's sweep files, as for :func:`tasks`."""
     found: dict[tuple, dict[str, Any]] = {}
     if (folder / "runs.csv").is_file():
         with (folder / "runs.csv").open() as fh:
@@ -218,7 +221,7 @@ def rows_from_outputs(d: Any, folder: Path) -> list[dict[str, Any]]:
                         }
     labels = map_labels(d)
     rows = []
-    for sweep, params, seed, _ in tasks(d):
+    for sweep, params, seed, _ in tasks(texts):
         row = run_row(sweep, params, seed, NOT_COMMITTED, None, labels)
         rows.append(found.get(_key(row), row))
     return rows

@@ -38,8 +38,8 @@ from marsbullet.core.errors import InputError
 from marsbullet.terrain.heightfield import GridFrame, HeightfieldConfig, build_heightfield
 from marsbullet.terrain.maps import IMPASSABLE, TerrainMap
 
-if TYPE_CHECKING:  # the model is only read: no import of the physics body at run time
-    from marsbullet.bodies.physics.urdf import RoverModel
+if TYPE_CHECKING:
+    from marsbullet.terrain.rover import RoverModel
 
 #: Share of a capability the planner may use. Curiosity: static stability ~45 deg, software
 #: tilt limit 30 deg (NASA, "Mars Science Laboratory: Curiosity rover, wheels and legs"), 2/3.
@@ -320,7 +320,8 @@ class TraversabilityMap:
     keep_out: np.ndarray  # bool per cell
     squeezed: np.ndarray  # bool per cell: keep-out for want of lateral room (in keep_out)
     hazard: np.ndarray  # (H, W) levels 1-5
-    crossing: Crossing  # per level 1-4: (time ticks on level ground, failure-risk ticks)
+    crossing: Crossing  # per level 1-4: (time ticks on level ground, failure-risk ticks); ()
+    # when the map was built without them (no cell costs)
 
     @classmethod
     def from_terrain(
@@ -332,8 +333,10 @@ class TraversabilityMap:
         margin: float = MARGIN,
     ) -> TraversabilityMap:
         """The map of ``terrain`` as the physics world builds it (``build_heightfield`` with
-        ``heightfield_config``; None: its default), for ``model``. ``crossing`` defaults to the
-        measured cost table (``bodies.physics.traversability.crossing_terms``)."""
+        ``heightfield_config``; None: its default), for ``model``. ``crossing``: the (time,
+        risk) ticks of levels 1-4 the body measured (the physics body's cost table,
+        ``bodies.physics.traversability.crossing_terms``), handed in as data; None: a map of
+        the ground alone, without :meth:`cell_costs`."""
         hf = build_heightfield(terrain, heightfield_config)
         limits = RoverLimits.from_model(model, hf.spacing, margin)
         return cls.from_heights(hf.heights, hf.frame, hf.spacing, limits, terrain.hazard, crossing)
@@ -365,12 +368,9 @@ class TraversabilityMap:
         hazard = np.asarray(hazard)
         if hazard.shape != (frame.height, frame.width):
             raise InputError("hazard", f"expected shape {(frame.height, frame.width)}")
-        if crossing is None:
-            # the measured cost table sits with the physics body (its trials and watchdog)
-            from marsbullet.bodies.physics.traversability import crossing_terms
-
-            crossing = crossing_terms()
-        if len(crossing) != 4:
+        # the measured cost table sits with the physics body (its trials and watchdog): the
+        # body hands its terms in; without them the map describes the ground only
+        if crossing is not None and len(crossing) != 4:
             raise InputError("crossing", "give (time, risk) ticks for hazard levels 1-4")
         n = patch_half_width(limits.footprint_radius, spacing)
         f = analyse_heights(z, spacing, n)
@@ -408,7 +408,7 @@ class TraversabilityMap:
             keep_out=per_cell(vertex_keep_out) | (hazard >= IMPASSABLE) | squeezed,
             squeezed=squeezed,
             hazard=hazard,
-            crossing=tuple((float(t), float(r)) for t, r in crossing),
+            crossing=() if crossing is None else tuple((float(t), float(r)) for t, r in crossing),
         )
 
     def cell_costs(self) -> np.ndarray:
@@ -416,6 +416,8 @@ class TraversabilityMap:
         index ``y * width + x``; inf for keep-out cells. A cell of level L costs its measured
         crossing time on level ground, longer on a slope (the rover's speed is along the
         surface: x 1 / cos(slope)), plus its measured failure risk in ticks."""
+        if not self.crossing:
+            raise ValueError("this map was built without crossing terms: no cell costs")
         level = np.clip(self.hazard.astype(np.int64), 1, IMPASSABLE - 1) - 1
         time = np.array([t for t, _ in self.crossing])[level]
         risk = np.array([r for _, r in self.crossing])[level]

@@ -205,8 +205,8 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _main(argv: list[str] | None) -> None:
-    from marsbullet.bodies.physics.urdf import read_rover_urdf
     from marsbullet.core.assets import asset_path
+    from marsbullet.terrain.rover import read_rover_urdf
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=Path("docs/img/traversability.png"))

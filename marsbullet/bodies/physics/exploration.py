@@ -48,6 +48,7 @@ from marsbullet.bodies.physics.control import (
     STUCK,
 )
 from marsbullet.bodies.physics.radio import LONG_RANGE, SHORT_RANGE, RadioSpec
+from marsbullet.bodies.physics.traversability import crossing_terms
 from marsbullet.bodies.physics.world import PhysicsWorld
 from marsbullet.brain.exploration.body import BASE, BodyReport, Report
 from marsbullet.terrain.link import LONG, SHORT, LinkModel
@@ -382,7 +383,10 @@ class PhysicsExplorationBody:
         """The rovers' traversability map per cell: expected crossing time, keep-out."""
         trav = self.world.traversability
         if self.level_costs is not None:  # the run's own cost per level (no failure term)
-            trav = dataclasses.replace(trav, crossing=tuple((c, 0.0) for c in self.level_costs))
+            crossing = tuple((c, 0.0) for c in self.level_costs)
+        else:  # the measured cost table, handed to the terrain's map as data
+            crossing = crossing_terms()
+        trav = dataclasses.replace(trav, crossing=crossing)
         return trav.cell_costs(), trav.keep_out.reshape(-1)
 
     def moves(self) -> list[float]:
