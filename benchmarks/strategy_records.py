@@ -41,12 +41,17 @@ def grid_cases() -> list[tuple[dict[str, Any], int]]:
         {"faults": ["base-down:100-900"]},
         {"long_range": 12.0},
         {"frontier": "uniform", "replan": "trip"},
-        {"radio": "uhf", "exchange": "timed", "data_unit": 2e6},
-        {"radio": "wifi", "exchange": "timed"},
     ]
     for more, strategy, seed in itertools.product(extra, ("base", "rendezvous"), (0, 3)):
         params = {"map": "rugged", "strategy": strategy, "robots": 4, "connection_time": 100.0}
         cases.append(({**params, **more}, seed))
+    # timed exchanges (cut short when the link drops) on a small generated map: quick
+    timed = [{"radio": "uhf", "exchange": "timed"}, {"radio": "wifi", "exchange": "timed"}]
+    timed.append({"radio": "wifi", "exchange": "timed", "data_unit": 3e6})
+    timed.append({"radio": "wifi", "exchange": "timed", "data_unit": 3e6, "faults": ["lose:1@60"]})
+    for more, strategy, seed in itertools.product(timed, ("base", "rendezvous"), (0, 3)):
+        params = {"map": "random", "size": (32, 32), "strategy": strategy, "robots": 3}
+        cases.append(({**params, "connection_time": 40.0, **more}, seed))
     return cases
 
 

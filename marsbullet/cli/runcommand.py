@@ -178,7 +178,7 @@ def parse_value(annotation: Any, text: str) -> Any:
     structured = origin in (list, tuple, dict) or _is_model(tp)
     if structured and stripped[:1] in ("[", "{"):
         return _json(stripped)
-    if _is_model(tp):
+    if _is_model(tp) or origin is dict:
         return _parse_keyvalues(stripped)
     if origin is tuple:
         return _parse_tuple(tp, stripped)

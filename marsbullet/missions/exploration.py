@@ -18,6 +18,7 @@ from pydantic import Field, ValidationInfo, field_validator
 from marsbullet.bodies.grid.exploration import GridExplorationBody
 from marsbullet.brain.exploration.mission import ExplorationBrain, ExplorationConfig, Goals
 from marsbullet.brain.exploration.recorder import moves_metrics
+from marsbullet.brain.exploration.strategies import get_strategy, options_of
 from marsbullet.brain.kernels import Backend
 from marsbullet.brain.planner import Planner
 from marsbullet.core.config import StrictModel
@@ -84,10 +85,18 @@ class Params(StrictModel):
         description="W x H cells of the generated map (only with --map random)",
         json_schema_extra={"metavar": "WxH", "only_with": {"map": "random"}},
     )
-    strategy: Literal["base", "rendezvous", "none"] = Field(
+    strategy: str = Field(
         "rendezvous",
         description="base: every transfer goes to the fixed base station; rendezvous: pairwise "
-        "intermittent rendezvous; none: no transfers",
+        "intermittent rendezvous; none: no transfers; or a strategy a package registered "
+        "(docs/strategies.md)",
+        json_schema_extra={"metavar": "NAME"},
+    )
+    strategy_options: dict[str, Any] = Field(
+        default_factory=dict,
+        description="the strategy's own options, key=value,... (the built-ins take none; "
+        "docs/strategies.md)",
+        json_schema_extra={"metavar": "KEY=VALUE,..."},
     )
     robots: int = Field(3, ge=1, le=10, description="number of robots (1-10)")
     connection_time: float = Field(
@@ -207,6 +216,25 @@ class Params(StrictModel):
         "docs/faults.md",
     )
 
+    @field_validator("strategy")
+    @classmethod
+    def _known_strategy(cls, value: str) -> str:
+        try:
+            get_strategy(value)
+        except KeyError as exc:
+            raise ValueError(exc.args[0]) from None
+        return value
+
+    @field_validator("strategy_options")
+    @classmethod
+    def _strategy_options(cls, value: dict[str, Any], info: ValidationInfo) -> dict[str, Any]:
+        name = info.data.get("strategy")
+        if name is None:  # the strategy itself was refused: that is the error to report
+            return value
+        options = options_of(name, value)
+        # every option spelt out (defaults too): the run key names the full setting
+        return {} if options is None else options.model_dump(mode="json")
+
     @field_validator("faults")
     @classmethod
     def _valid_faults(cls, value: list[str], info: ValidationInfo) -> list[str]:
@@ -263,8 +291,11 @@ class Params(StrictModel):
     @classmethod
     def _meetings_need_rendezvous(cls, value: str, info: ValidationInfo) -> str:
         strategy = info.data.get("strategy", "rendezvous")
-        if value != "paper" and strategy != "rendezvous":
-            raise ValueError(f"strategy {strategy} has no meetings: meeting link needs rendezvous")
+        if value != "paper" and strategy is not None and not get_strategy(strategy).meetings:
+            raise ValueError(
+                f"strategy {strategy} has no meetings: meeting link needs a strategy that "
+                "meets (rendezvous)"
+            )
         return value
 
     @field_validator("line_of_sight")
@@ -285,6 +316,8 @@ class Params(StrictModel):
         # No faults, the paper's radio: the dump (run record, sweep run keys) stays what it
         # was before faults and radios.
         out = super().model_dump(**kwargs)
+        if not self.strategy_options:  # the built-ins: the dump they always had
+            out.pop("strategy_options", None)
         if not self.faults:
             out.pop("faults", None)
         if self.radio == "paper":
@@ -464,6 +497,7 @@ def prepare(
 
     config = ExplorationConfig(
         strategy=params.strategy,
+        strategy_options=options_of(params.strategy, params.strategy_options),
         connection_time=params.connection_time,
         frontier=params.frontier,
         replan=params.replan,

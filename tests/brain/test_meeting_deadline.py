@@ -34,11 +34,11 @@ def test_the_meeting_deadline_follows_the_longer_route():
     r, p = brain.robots
     short = [5 * W + 1, 5 * W + 2, 5 * W + 3]  # 3 cells
     long = [5 * W + 11 - k for k in range(9)]  # 9 cells, to the same meeting cell's row
-    brain._agree_meeting = lambda *args: (short[-1], long[-1], short, long)
+    brain.strategy.agree_meeting = lambda *args: (short[-1], long[-1], short, long)
     tick = 100
     for robot in (r, p):
         robot.mode = Mode.EXPLORE
-    brain._request_rendezvous(r, tick, _Links({0: short[0], 1: long[0]}))
+    brain.strategy.request(r, tick, _Links({0: short[0], 1: long[0]}))
     slack = brain.config.meeting_slack
     assert r.mode is Mode.TO_MEETING and p.mode is Mode.TO_MEETING
     assert r.meeting_deadline == p.meeting_deadline == tick + int(slack * len(long)) + 20

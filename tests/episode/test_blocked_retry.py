@@ -144,7 +144,7 @@ def test_a_robot_standing_in_a_left_out_cell_still_plans_from_it():
         r.path.extend([5, 6])
         brain.blocked(0, 4)  # cell 5 given up
     assert brain.given_up[5]
-    assert brain.planner.route(5, 4, brain._safe(r, 5)) == [5, 4]
+    assert brain.planner.route(5, 4, brain.safe(r, 5)) == [5, 4]
 
 
 class OneWayCell(Hook):

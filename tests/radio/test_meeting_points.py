@@ -51,7 +51,7 @@ def test_a_link_meeting_is_the_best_pair_the_link_allows():
     brain = _brain(_column_radio)
     r, p = brain.robots
     here, there = _cell(1, 5), _cell(10, 5)
-    a, b, route_r, route_p = brain._agree_meeting(r, p, here, there)
+    a, b, route_r, route_p = brain.strategy.agree_meeting(r, p, here, there)
     assert _column_radio(a, b)  # so not the paper's one cell, nor the nearest pair in range
     assert route_r[0] == here and route_r[-1] == a
     assert route_p[0] == there and route_p[-1] == b
@@ -70,13 +70,13 @@ def test_a_link_meeting_is_the_best_pair_the_link_allows():
 def test_no_pair_with_a_link_declines_the_meeting():
     brain = _brain(lambda a, b: False)
     r, p = brain.robots
-    assert brain._agree_meeting(r, p, _cell(1, 5), _cell(10, 5)) is None
+    assert brain.strategy.agree_meeting(r, p, _cell(1, 5), _cell(10, 5)) is None
 
 
 def test_rovers_that_fill_a_cell_never_share_one():
     brain = _brain(lambda a, b: True, pair=True)
     r, p = brain.robots
-    a, b, _, _ = brain._agree_meeting(r, p, _cell(1, 5), _cell(10, 5))
+    a, b, _, _ = brain.strategy.agree_meeting(r, p, _cell(1, 5), _cell(10, 5))
     assert a != b and math.hypot(a % W - b % W, a // W - b // W) <= 2.0
 
 
@@ -124,12 +124,12 @@ def test_a_link_meeting_is_never_planned_across_a_wall_the_ray_cannot_pass(tmp_p
             asked.append(predict(a, b))
             return asked[-1]
 
-        brain._meeting_link = counted
+        brain.strategy.meeting_link = counted
         r, p = brain.robots[:2]
         for robot in (r, p):
             robot.knowledge.known[:] = True
             robot.knowledge.safe[:] = brain.passable
-        a, b, route_r, route_p = brain._agree_meeting(r, p, here, there)
+        a, b, route_r, route_p = brain.strategy.agree_meeting(r, p, here, there)
     assert predict(a, b) and (a, b) != (here, there)  # round the wall's end, or one side
     assert False in asked  # the pairs across the wall were asked and turned down
     assert route_r[-1] == a and route_p[-1] == b

@@ -1,4 +1,4 @@
-"""The exploration brain: per-robot state machines and the two transfer strategies.
+"""The exploration brain: per-robot state machines over grid cells, and the exploration core.
 
 Written once over grid cells; a body moves the robots. The call order between brain and body
 is :class:`marsbullet.episode.exploration.ExplorationEpisode`; the body protocol is
@@ -7,13 +7,10 @@ fields: bodies, missions and hooks use the query methods (:meth:`ExplorationBrai
 :meth:`~ExplorationBrain.stats`, :meth:`~ExplorationBrain.robot_view`, ...) and the events the
 brain reports (:mod:`marsbullet.brain.events`).
 
-Strategies (``connection_time`` = threshold on new data since the last transfer):
-
-* ``base``: on the threshold a robot drives back to the base station (map centre) by the
-  cheapest known route and exchanges both ways once within short range.
-* ``rendezvous``: on the threshold a robot requests a partner over the long-range link. The
-  protocol is in :meth:`ExplorationBrain._request_rendezvous` and docs/exploration.md.
-* ``none``: never transfer (pure exploration, for reference).
+The core here - frontiers, planning, knowledge, sensing, blocked cells, losses - knows no
+communication strategy: the run's strategy (``config.strategy``, by name from
+:mod:`marsbullet.brain.exploration.strategies`) is called at the moments it decides, and
+exchanges and meetings are kept by their own objects (:mod:`.transfers`, :mod:`.meetings`).
 """
 
 from __future__ import annotations
@@ -21,9 +18,6 @@ from __future__ import annotations
 import math
 from collections import deque
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
-from enum import Enum
-from typing import Any, Literal
 
 import numpy as np
 
@@ -31,13 +25,23 @@ from marsbullet.brain.events import BASE, Event, EventKind
 from marsbullet.brain.exploration.body import LinkOracle
 from marsbullet.brain.exploration.frontier import FrontierPolicy, plan_to_frontier
 from marsbullet.brain.exploration.knowledge import DataLedger, MapKnowledge, units
+from marsbullet.brain.exploration.meetings import Meetings
+from marsbullet.brain.exploration.queries import BrainQueries
+from marsbullet.brain.exploration.state import (
+    TRAVELLING,
+    Counters,
+    ExplorationConfig,
+    Goals,
+    Mode,
+    Order,
+    RobotState,
+    RobotView,
+)
+from marsbullet.brain.exploration.strategies import get_strategy
+from marsbullet.brain.exploration.transfers import TransferLedger
 from marsbullet.brain.kernels import Backend, load
 from marsbullet.brain.planner import Planner
 
-Strategy = Literal["base", "rendezvous", "none"]
-# Who picks an exploring robot's next trip: the brain itself (every run command), or a policy
-# that orders it (the learning environments, marsbullet.envs) — the protocol stays the brain's.
-Goals = Literal["brain", "policy"]
 __all__ = [
     "BASE",
     "ExplorationBrain",
@@ -50,146 +54,7 @@ __all__ = [
 ]
 
 
-class Mode(Enum):
-    EXPLORE = "explore"
-    TO_BASE = "to_base"
-    TO_MEETING = "to_meeting"
-    EXCHANGING = "exchanging"  # a timed exchange is under way (it stays put until it ends)
-    LOST = "lost"  # tipped over or otherwise out of the mission (physics body)
-    STRANDED = "stranded"  # cannot drive out of where it stands: parked, keeps its data
-
-
-@dataclass(frozen=True)
-class ExplorationConfig:
-    """Brain settings (cells and ticks). Defaults are the documented reproduction settings."""
-
-    strategy: Strategy = "rendezvous"
-    connection_time: float = 400.0
-    frontier: FrontierPolicy = "nearest"
-    # Re-plan when the target frontier cell becomes known before arrival (the literal reading),
-    # or finish the planned trip first ("trip").
-    replan: Literal["on_known", "trip"] = "on_known"
-    retry_interval: int = 10  # ticks before a declined requester asks again
-    meeting_slack: float = 2.0  # abort a rendezvous after slack * planned travel + 20 ticks
-    max_candidates: int = 32  # meeting-point candidates per request (small message)
-    # A run stops as stalled at once when every robot is lost or stranded; and, as a safety net
-    # that a working body never reaches, after this many ticks in which no robot entered a cell
-    # and no exchange happened.
-    stall_ticks: int = 100
-    # Base outage: a robot that has arrived at the base and got no exchange for ``base_wait``
-    # ticks explores again and drives back ``base_retry`` ticks later (docs/faults.md).
-    base_wait: int = 20
-    base_retry: int = 50
-    # A cell a robot could not drive into (``blocked``) is left out of its plans for
-    # ``block_cooldown`` x 2^(failures - 1) ticks, then retried; after ``block_retries``
-    # failures the robot gives it up (docs/exploration.md, "Blocked cells").
-    block_cooldown: int = 10
-    block_retries: int = 3
-    # Give-way deadlock: after ``yield_limit`` yields with no cell entered, a rover takes the
-    # other way round: the next cell is left out of its plans for ``block_cooldown`` ticks
-    # (not a failure: nothing is learnt about the terrain) and it re-plans.
-    yield_limit: int = 30
-    # Rendezvous: the partner's route stops one cell short of the meeting cell, so two rovers
-    # never drive onto one cell (a body where robots fill a cell: physics). The grid keeps the
-    # paper's single meeting cell.
-    meeting_pair: bool = False
-    # Meeting points (docs/radio.md "Meeting points"): "paper" - the partners drive
-    # to one cell (the partner picks, of the requester's offers, the one both reach soonest);
-    # "link" - each partner to its own cell of a pair at most ``meeting_range`` cells apart
-    # where the planned data link is predicted up (the brain's ``meeting_link``), the pair
-    # minimising the later arrival: they stop where the link will work.
-    meeting: Literal["paper", "link"] = "paper"
-    meeting_range: float = 2.0
-    # "policy": an exploring robot with no plan waits for an order (:meth:`ExplorationBrain.order`)
-    # instead of planning a trip itself.
-    goals: Goals = "brain"
-    # Timed exchanges (a link with a throughput, docs/radio.md): an exchange moves data at the short
-    # link's rate (``LinkOracle.short_rate``, bytes/s) and lasts until everything has moved or
-    # the link drops; ``tick_seconds`` is a tick's duration and ``unit_bytes`` the size of a
-    # data unit. False: the paper's instantaneous exchange.
-    timed_exchanges: bool = False
-    tick_seconds: float = 1.0
-    unit_bytes: float = 1.0
-
-
-class Order(Enum):
-    """What a policy can ask of an exploring robot; carried out at the start of the next tick."""
-
-    NEAREST = "nearest"  # a trip to the nearest frontier cell (ties: the robot's own stream)
-    GOAL = "goal"  # a trip to a given frontier cell
-    OWN = "own"  # a trip of the brain's own choosing (its frontier policy), if it has none
-    BASE = "base"  # drive to the base station for a transfer (base strategy)
-    MEETING = "meeting"  # request a rendezvous now (rendezvous strategy)
-
-
-@dataclass(frozen=True)
-class RobotView:
-    """A read-only snapshot of one robot's brain state, for hooks (traces, faults)."""
-
-    mode: str
-    target: int  # the cell the robot is heading for (-1: none)
-    known_cells: int
-    partner: int | None
-    new_data: int  # data gained since the last transfer
-
-
-@dataclass
-class RobotState:
-    rid: int
-    knowledge: MapKnowledge
-    rng: np.random.Generator
-    mode: Mode = Mode.EXPLORE
-    path: deque = field(default_factory=deque)
-    target: int = -1
-    new_data: int = 0  # data gained since the last transfer (compared with connection_time)
-    moves: int = 0
-    transfer_moves: int = 0  # moves made driving to a transfer (base or meeting point)
-    trips: int = 0  # exploration plans started
-    partner: int | None = None
-    meeting_cell: int = -1
-    meeting_deadline: int = 0
-    retry_at: int = 0
-    lost_unique_data: int = 0  # data only this robot held when it was lost
-    cells_lost: int = 0  # accessible cells only it had seen, to be seen again
-    base_wait_until: int = -1  # arrived at a silent base: give up at this tick (-1: not waiting)
-    # Blocked cells: failures so far, and the tick until which each is left out of plans
-    # (a cell given up stays out for good: ``math.inf``).
-    failures: dict[int, int] = field(default_factory=dict)
-    avoid_until: dict[int, float] = field(default_factory=dict)
-    avoid: np.ndarray | None = None  # mask of the cells left out now (None: none ever)
-    yields: int = 0  # yields since the robot last entered a cell
-    no_plan: bool = False  # its last look for a frontier found none it can reach
-    cells_found: int = 0  # accessible cells it was the first of the team to see
-    delivered: int = 0  # data only it held, handed over in exchanges
-
-
-@dataclass
-class Transfer:
-    """A timed exchange under way between robot ``a`` and ``b`` (None: the base)."""
-
-    a: int
-    b: int | None
-    queue: deque  # (cell, receiver mask) still to move, in sending order
-    units: float = 0.0  # data units moved so far
-    ticks: float = 0.0  # link time used so far [ticks]
-    sent: dict[int, float] = field(default_factory=dict)  # units each end sent (BASE: base)
-
-
-@dataclass
-class Counters:
-    exchanges: int = 0
-    partial_exchanges: int = 0  # timed exchanges cut short by a dropped link or a lost robot
-    units_moved: float = 0.0  # data units moved by timed exchanges (partial cells included)
-    exchange_ticks: float = 0.0  # link time timed exchanges took [ticks]
-    requests: int = 0
-    declined_busy: int = 0
-    declined_unreachable: int = 0
-    aborted: int = 0
-    blocked: int = 0
-    yielded: int = 0
-
-
-class ExplorationBrain:
+class ExplorationBrain(BrainQueries):
     """Decision logic for ``n_robots`` robots on a map with true passability ``passable``.
 
     ``kernels`` picks the planner's kernel backend (:mod:`marsbullet.brain.kernels`); both give
@@ -211,18 +76,8 @@ class ExplorationBrain:
     ) -> None:
         self.shape = passable.shape
         # meeting = "link": does the body's radio model predict the data link up between
-        # robots on these two cells? (None: range only)
-        self._meeting_link = meeting_link or self._in_meeting_range
-        # offsets beyond the map's size never join two of its cells: a huge range costs no more
-        # than the whole map
-        reach = min(config.meeting_range, float(sum(self.shape)))  # past any two map cells
-        r = min(math.floor(reach), max(self.shape) - 1)
-        self._meeting_window = sorted(
-            (dx * dx + dy * dy, dy, dx)
-            for dy in range(-r, r + 1)
-            for dx in range(-r, r + 1)
-            if dx * dx + dy * dy <= reach**2 + 1e-9
-        )
+        # robots on these two cells? (None: range only; read by strategies that meet)
+        self.meeting_link = meeting_link
         # keep_out: cells the body's traversability map forbids (the physics body; the grid
         # drives every passable cell). The robots learn them as obstacles when they see them;
         # the accessible cells they cut off are counted apart, not towards completion.
@@ -237,8 +92,10 @@ class ExplorationBrain:
         self.start = start
         n = self.passable.size
         self.robots = [RobotState(k, MapKnowledge(n), rngs[k]) for k in range(n_robots)]
-        self.base = MapKnowledge(n)  # the base station's map (base strategy)
         self.ledger = DataLedger(cell_values, n_robots, kernels)
+        self.transfers = TransferLedger(self, self.ledger, n)
+        self.base: MapKnowledge = self.transfers.base  # the base station's map
+        self.meetings = Meetings(self)
         self.team_seen = np.zeros(n, dtype=bool)
         self.counters = Counters()
         # Cells that count for completion (reachable from the start); default: every cell.
@@ -267,132 +124,8 @@ class ExplorationBrain:
         self.moves_at_first_loss: int | None = None  # team moves when the first robot was lost
         self._plans_trips = config.goals == "brain"
         self._orders: dict[int, tuple[Order, int]] = {}  # a policy's, for the next tick
-        self._transfers: dict[int, Transfer] = {}  # timed exchanges under way, by robot a
-
-    # ------------------------------------------------------------------ queries
-
-    @property
-    def n_robots(self) -> int:
-        return len(self.robots)
-
-    def is_lost(self, k: int) -> bool:
-        return self.robots[k].mode is Mode.LOST
-
-    def active_robots(self) -> list[int]:
-        """Robots still in the mission (a list kept up to date by :meth:`lost`; do not edit)."""
-        return self._active
-
-    def mode(self, k: int) -> Mode:
-        return self.robots[k].mode
-
-    def robot_view(self, k: int) -> RobotView:
-        r = self.robots[k]
-        return RobotView(
-            r.mode.value, r.target, int(r.knowledge.known.sum()), r.partner, r.new_data
-        )
-
-    def known_mask(self, k: int) -> np.ndarray:
-        """(cells,) read-only view of the cells robot ``k`` knows (for traces)."""
-        view = self.robots[k].knowledge.known.view()
-        view.flags.writeable = False
-        return view
-
-    def stats(self) -> dict[str, Any]:
-        """Counters of the protocol so far (exchanges, requests, ..., blocked)."""
-        c = self.counters
-        return {
-            "exchanges": c.exchanges,
-            "requests": c.requests,
-            "declined_busy": c.declined_busy,
-            "declined_unreachable": c.declined_unreachable,
-            "aborted_meetings": c.aborted,
-            "blocked_events": c.blocked,
-            "yielded_events": c.yielded,
-        }
-
-    def lost_unique_data(self) -> int:
-        """Data units that were held only by robots when they were lost."""
-        return sum(r.lost_unique_data for r in self.robots)
-
-    def transfer_stats(self) -> dict[str, Any]:
-        """Timed exchanges: completed, cut short, data moved (units and bytes) and link time."""
-        c, cfg = self.counters, self.config
-        return {
-            "exchanges": c.exchanges,
-            "partial_exchanges": c.partial_exchanges,
-            "units_moved": round(c.units_moved, 6),
-            "bytes_moved": round(c.units_moved * cfg.unit_bytes, 3),
-            "exchange_seconds": round(c.exchange_ticks * cfg.tick_seconds, 6),
-        }
-
-    def loss_stats(self) -> dict[str, Any]:
-        """What losses cost: robots lost (in order), data only they held, accessible cells only
-        they had seen (seen again before the run could complete), team moves since the first."""
-        moves = sum(r.moves for r in self.robots)
-        first = self.moves_at_first_loss
-        return {
-            "lost_robots": list(self.lost_order),
-            "lost_unique_data": self.lost_unique_data(),
-            "cells_lost": sum(r.cells_lost for r in self.robots),
-            "extra_moves_after_loss": 0 if first is None else moves - first,
-            "stranded_robots": list(self.stranded),
-        }
-
-    def stall_reason(self) -> str:
-        """Why the mission cannot go on ("" while it can)."""
-        if self.done:
-            return ""
-        if not self.active_robots():
-            if not self.stranded:
-                return "every robot lost"
-            return "every robot stranded" if not self.lost_order else "every robot lost or stranded"
-        if self._tick - self._last_progress > self.config.stall_ticks:
-            return f"no robot moved or exchanged for {self.config.stall_ticks} ticks"
-        return ""
-
-    def begin_tick(self, tick: int) -> None:
-        """Tick ``tick`` (1-based) starts: stamps the events the body's reports cause."""
-        self._now = tick
-
-    def drain_events(self) -> list[Event]:
-        events = self.events
-        if events:  # most ticks have none: keep the per-tick cost at one truth test
-            self.events = []
-        return events
-
-    def _event(self, kind: EventKind, robot: int, partner=None, cell=None, value=None) -> None:
-        self.events.append(Event(self._now, kind, robot, partner, cell, value))
-
-    @property
-    def done(self) -> bool:
-        """Every accessible cell the robots can still reach has been seen by some robot."""
-        if self.accessible_seen >= self.accessible_total:
-            return True
-        if not (self._n_given_up or self._excludes):  # the grid body: nothing given up
-            return False
-        left = int(np.count_nonzero(self.unreachable & ~self.team_seen))
-        return self.accessible_seen + left >= self.accessible_total
-
-    @property
-    def stalled(self) -> bool:
-        """The mission cannot go on: every robot is lost or stranded, or (a safety net) no robot
-        has entered a cell or exchanged data for ``stall_ticks`` ticks."""
-        if not self._active:
-            return True
-        return self._tick - self._last_progress > self.config.stall_ticks
-
-    def unreachable_cells(self) -> dict[str, int]:
-        """Accessible cells left out of completion: given up after repeated blocked reports,
-        and those behind them (unreachable from the start without the given-up cells)."""
-        kept = self._kept_out
-        gave_up = int(np.count_nonzero(self.given_up & self.accessible & ~kept))
-        total = int(np.count_nonzero(self.unreachable & ~kept))
-        out = {"blocked_after_retries": gave_up, "behind_blocked": total - gave_up}
-        if self.keep_out is not None:  # the physics body's traversability map
-            keep = int(np.count_nonzero(self.keep_out & self.accessible))
-            out["keep_out"] = keep
-            out["behind_keep_out"] = int(np.count_nonzero(kept)) - keep
-        return out
+        # the communication strategy, last: it may read anything above
+        self.strategy = get_strategy(config.strategy)(self, config.strategy_options)
 
     # ------------------------------------------------------------------ body interface
 
@@ -405,7 +138,7 @@ class ExplorationBrain:
         return r.path
 
     def _plan_trip(self, r: RobotState, position: int, policy: FrontierPolicy) -> None:
-        known, safe = r.knowledge.known, self._safe(r, position)
+        known, safe = r.knowledge.known, self.safe(r, position)
         if r.avoid is not None:  # a left-out unknown cell is no target either
             known = known | r.avoid
         plan = plan_to_frontier(self.planner, position, known, safe, policy, r.rng)
@@ -417,90 +150,6 @@ class ExplorationBrain:
             r.path.extend(plan)
             r.target = plan[-1]
             r.trips += 1
-
-    # ------------------------------------------------------------------ a policy's orders
-
-    def order(self, k: int, order: Order, cell: int = -1) -> None:
-        """Robot k is to carry out ``order`` at the start of the next tick (``cell``: the
-        frontier cell of :attr:`Order.GOAL`). Only an exploring robot takes orders; the
-        protocol (thresholds, partners declining, exchanges) stays the brain's."""
-        if self.robots[k].mode is not Mode.EXPLORE:
-            raise ValueError(f"robot {k} is in mode {self.robots[k].mode.value}, not exploring")
-        self._orders[k] = (order, cell)
-
-    @property
-    def has_orders(self) -> bool:
-        return bool(self._orders)
-
-    def carry_out_orders(self, links: LinkOracle) -> None:
-        """The orders given since the last tick, robot by robot (called as a tick begins)."""
-        orders, self._orders = self._orders, {}
-        tick = self._now
-        for k, (order, cell) in sorted(orders.items()):
-            r = self.robots[k]
-            if r.mode is not Mode.EXPLORE:
-                continue
-            here = links.position(k)
-            if order is Order.BASE:
-                self._go_to_base(r, links, tick)
-            elif order is Order.MEETING:
-                self._request_rendezvous(r, tick, links)
-            elif order is Order.OWN:
-                if not r.path:
-                    self._plan_trip(r, here, self.config.frontier)
-            else:
-                r.path.clear()
-                if order is Order.NEAREST:
-                    self._plan_trip(r, here, "nearest")
-                else:
-                    route = self.planner.route_into(here, cell, self._safe(r, here))
-                    self._start_trip(r, None if route is None else route[1:] or None)
-
-    def frontier_targets(
-        self, k: int, position: int, n: int, spread: int, reach: int
-    ) -> np.ndarray:
-        """(<= n, 2) frontier cells robot k can reach over its known safe cells and their
-        moves from ``position``, nearest first, each at least ``spread`` cells (Chebyshev) from
-        those before it, within ``reach`` moves more than the nearest."""
-        r = self.robots[k]
-        known = r.knowledge.known if r.avoid is None else r.knowledge.known | r.avoid
-        return self.planner.spread_targets(
-            position, self._safe(r, position), ~known, n, spread, reach
-        )
-
-    def counters_of(self, k: int) -> tuple[int, int, int]:
-        """Robot k's moves, accessible cells it was first to see, unique data it handed over."""
-        r = self.robots[k]
-        return r.moves, r.cells_found, r.delivered
-
-    def can_request(self, k: int) -> bool:
-        """Whether robot k may request a rendezvous now (exploring, not waiting to retry)."""
-        r = self.robots[k]
-        return r.mode is Mode.EXPLORE and self._tick + 1 >= r.retry_at  # the next tick
-
-    def has_plan(self, k: int) -> bool:
-        return bool(self.robots[k].path)
-
-    def plan_length(self, k: int) -> int:
-        return len(self.robots[k].path)
-
-    def new_data(self, k: int) -> int:
-        """Data robot k gained since its last transfer (compared with ``connection_time``)."""
-        return self.robots[k].new_data
-
-    def local_view(self, k: int, x: int, y: int, r: int, out: np.ndarray) -> None:
-        """Robot k's map about (x, y) into ``out`` (4, 2r+1, 2r+1): channel 0 the cells it
-        knows, 1 the impassable ones it knows, 3 the data it holds (cell value / 4); channel 2
-        is left to the caller. Outside the map counts as a known wall."""
-        kn, led = self.robots[k].knowledge, self.ledger
-        h, w = self.shape
-        self._kernels.local_view(
-            kn.known, kn.safe, led.holders, led.values, led.bit(k), w, h, x, y, r, out
-        )
-
-    def unique_data(self) -> np.ndarray:
-        """(robots,) data each robot alone holds (at risk should it be lost)."""
-        return self.ledger.unique_per_robot()
 
     def entered(self, k: int, cell: int, sensed: np.ndarray) -> None:
         """Robot k moved into ``cell`` and sees ``sensed`` (flat indices) from there."""
@@ -534,7 +183,7 @@ class ExplorationBrain:
         with no route left the transfer is dropped and retried later."""
         r = self.robots[k]
         self.counters.blocked += 1
-        self._event(EventKind.BLOCKED, k, cell=int(r.path[0]) if r.path else int(position))
+        self.event(EventKind.BLOCKED, k, cell=int(r.path[0]) if r.path else int(position))
         if r.path:
             cell = int(r.path[0])
             if cell not in (self.start, r.meeting_cell, position):
@@ -545,14 +194,13 @@ class ExplorationBrain:
         """Drop r's path: a new exploration trip follows, or a new route to its transfer (with
         no route left, a base transfer is dropped and retried later)."""
         r.path.clear()
-        goal = self.start if r.mode is Mode.TO_BASE else r.meeting_cell
-        if r.mode in (Mode.TO_BASE, Mode.TO_MEETING):
-            route = self.planner.route(position, goal, self._safe(r, position))
+        goal = self.strategy.goal(r) if r.mode in TRAVELLING else None
+        if goal is not None:
+            route = self.planner.route(position, goal, self.safe(r, position))
             if route is not None:
                 r.path.extend(route[1:])
-            elif r.mode is Mode.TO_BASE:
-                r.mode = Mode.EXPLORE
-                r.retry_at = 0
+            else:
+                self.strategy.no_route(r)
 
     def _avoid(self, r: RobotState, cell: int) -> None:
         """Leave ``cell`` out of r's plans for a while (or for good after the last retry)."""
@@ -571,7 +219,7 @@ class ExplorationBrain:
         else:
             r.avoid_until[cell] = self._now + self.config.block_cooldown * 2 ** (n - 1)
 
-    def _safe(self, r: RobotState, here: int) -> np.ndarray:
+    def safe(self, r: RobotState, here: int) -> np.ndarray:
         """The cells r plans over from ``here``: known safe, minus those it leaves out after
         blocked reports, except its own cell (a rover cutting a corner may stand in one)."""
         if r.avoid is None:
@@ -596,7 +244,7 @@ class ExplorationBrain:
         way ``yield_limit`` times without entering a cell: then it goes round (see
         :attr:`ExplorationConfig.yield_limit`)."""
         self.counters.yielded += 1
-        self._event(EventKind.YIELDED, k, cell=int(cell))
+        self.event(EventKind.YIELDED, k, cell=int(cell))
         r = self.robots[k]
         r.yields += 1
         if position is None or r.yields < self.config.yield_limit or not r.path:
@@ -630,11 +278,12 @@ class ExplorationBrain:
         if self.moves_at_first_loss is None:
             self.moves_at_first_loss = sum(rb.moves for rb in self.robots)
         self.lost_order.append(k)
-        self._event(EventKind.LOST, k, value=r.lost_unique_data)
+        self.event(EventKind.LOST, k, value=r.lost_unique_data)
         self._active = [i for i in self._active if i != k]
         r.mode = Mode.LOST
         r.path.clear()
         r.partner = None
+        self.strategy.lost(k)
 
     def take_halted(self) -> Sequence[int]:
         """Robots the brain took out of the mission since the last call (stranded): the body
@@ -658,11 +307,11 @@ class ExplorationBrain:
             if any(until != math.inf for until in r.avoid_until.values()):
                 continue  # a cell comes back into its plans soon: it may drive out then
             here = links.position(r.rid)
-            if self.planner.route(here, self.start, self._safe(r, here)) is not None:
+            if self.planner.route(here, self.start, self.safe(r, here)) is not None:
                 continue
             # always in EXPLORE: no partner is waiting for it, and requests to it are declined
             self.stranded.append(r.rid)
-            self._event(EventKind.STRANDED, r.rid, cell=int(here))
+            self.event(EventKind.STRANDED, r.rid, cell=int(here))
             self._active = [i for i in self._active if i != r.rid]
             r.mode = Mode.STRANDED
             self._to_halt.append(r.rid)
@@ -688,339 +337,39 @@ class ExplorationBrain:
             r.new_data += gained
 
     def communicate(self, tick: int, links: LinkOracle) -> None:
-        """Exchanges between partners in range, then threshold checks and requests."""
+        """Timed exchanges under way, the strategy's trips (exchanges when a link is up,
+        deadlines), then threshold checks (the strategy decides what a robot does)."""
         self._tick = self._now = tick
         self._retry_blocked(tick)
         if self._n_given_up:  # only cells given up for good can strand a rover
             self._find_stranded(links)
-        if self._transfers:
-            for key in sorted(self._transfers):
-                self._advance(self._transfers[key], links)
+        if self.transfers.timed:
+            self.transfers.advance_all(links)
+        strategy = self.strategy
         for r in self.robots:
-            if r.mode is Mode.TO_BASE:
-                if links.short_link(r.rid, BASE):
-                    self._contact(r, None, links)
-                elif not r.path:
-                    self._wait_for_base(r, tick)
-            elif r.mode is Mode.TO_MEETING and r.partner is not None:
-                p = self.robots[r.partner]
-                # A lost partner's radio is dead; the robot cannot tell it from one that is late,
-                # so it waits for the meeting's deadline like for any partner that does not come.
-                if p.mode is not Mode.LOST and links.short_link(r.rid, p.rid):
-                    self._contact(r, p, links)
-                elif tick > r.meeting_deadline:
-                    self._abort(r, p, tick)
-                elif self.config.meeting == "link" and r.rid < p.rid:
-                    self._close_in(r, p, links)
+            if r.mode in TRAVELLING:
+                strategy.travel(r, tick, links)
+        threshold = self.config.connection_time
         for r in self.robots:
-            if r.mode is not Mode.EXPLORE or r.new_data < self.config.connection_time:
-                continue
-            if self.config.strategy == "base" and tick >= r.retry_at:
-                self._go_to_base(r, links, tick)
-            elif self.config.strategy == "rendezvous" and tick >= r.retry_at:
-                self._request_rendezvous(r, tick, links)
+            if r.mode is Mode.EXPLORE and r.new_data >= threshold and tick >= r.retry_at:
+                strategy.threshold(r, tick, links)
 
-    # ------------------------------------------------------------------ strategies
+    # ------------------------------------------------------------------ for strategies
 
-    def _go_to_base(self, r: RobotState, links: LinkOracle, tick: int) -> None:
-        here = links.position(r.rid)
-        route = self.planner.route(here, self.start, self._safe(r, here))
-        if route is None:  # cannot happen on a grid (it came from there); a blocked cell might
-            r.retry_at = tick + self.config.retry_interval
-            return
-        r.mode = Mode.TO_BASE
-        r.path = deque(route[1:])
+    @property
+    def tick_now(self) -> int:
+        """The tick of the brain's last :meth:`communicate` (the transfer clock)."""
+        return self._tick
 
-    def _wait_for_base(self, r: RobotState, tick: int) -> None:
-        """At the base, no exchange (an outage, or dropped links): wait ``base_wait`` ticks,
-        then explore again and come back after ``base_retry`` ticks (bounded, no livelock)."""
-        if r.base_wait_until < 0:
-            r.base_wait_until = tick + self.config.base_wait
-        elif tick >= r.base_wait_until:
-            self._event(EventKind.MEETING_ABORTED, r.rid, BASE, self.start)
-            r.mode = Mode.EXPLORE
-            r.base_wait_until = -1
-            r.retry_at = tick + self.config.base_retry
-
-    def _request_rendezvous(self, r: RobotState, tick: int, links: LinkOracle) -> None:
-        """Ask partners (nearest first) over the long-range link; first acceptance wins.
-
-        Messages are small: positions, a list of candidate meeting cells, accept/decline.
-        A partner declines when already committed to a transfer ("busy") or when no candidate
-        is reachable on its own known safe cells ("unreachable"). With every partner declining,
-        the requester keeps exploring and asks again after ``retry_interval`` ticks.
-        """
-        self.counters.requests += 1
-        self._event(EventKind.REQUEST, r.rid)
-        here = links.position(r.rid)
-        # a lost robot's radio is dead: it never answers
-        peers = [
-            p
-            for p in self.robots
-            if p.rid != r.rid and p.mode is not Mode.LOST and links.long_link(r.rid, p.rid)
-        ]
-        peers.sort(key=lambda p: (self._euclid(here, links.position(p.rid)), p.rid))
-        for p in peers:
-            if p.mode is not Mode.EXPLORE:
-                self.counters.declined_busy += 1
-                continue
-            agreed = self._agree_meeting(r, p, here, links.position(p.rid))
-            if agreed is None:
-                self.counters.declined_unreachable += 1
-                continue
-            cell, cell_p, route_r, route_p = agreed
-            deadline = tick + int(self.config.meeting_slack * max(len(route_r), len(route_p))) + 20
-            for robot, route, partner, goal in ((r, route_r, p, cell), (p, route_p, r, cell_p)):
-                robot.mode = Mode.TO_MEETING
-                robot.partner = partner.rid
-                robot.meeting_cell = goal
-                robot.meeting_deadline = deadline
-                robot.path = deque(route[1:])
-            # a link meeting's event carries the partner's own cell of the pair
-            value = cell_p if self.config.meeting == "link" else None
-            self._event(EventKind.MEETING_AGREED, r.rid, p.rid, cell, value)
-            return
-        r.retry_at = tick + self.config.retry_interval
-
-    def _agree_meeting(
-        self, r: RobotState, p: RobotState, here: int, there: int
-    ) -> tuple[int, int, list[int], list[int]] | None:
-        """(requester's cell, partner's cell, their routes): the meeting minimising the later
-        arrival, reachable by both on their own known cells.
-
-        Requester: candidates = cells of its cheapest known route towards the partner's reported
-        position (its known safe cell nearest to it), plus the landing site, which every robot
-        knows. Partner: the candidate with the least max(its cost, requester's cost) (``paper``:
-        both go there), or with ``meeting = link`` the candidate and a cell of its own within
-        the meeting range, with the data link predicted up between them
-        (:meth:`_link_meeting`)."""
-        safe_r = self._safe(r, here)
-        known_cells = np.flatnonzero(safe_r)
-        w = self.shape[1]
-        d2 = (known_cells % w - there % w) ** 2 + (known_cells // w - there // w) ** 2
-        toward = int(known_cells[np.argmin(d2)])
-        route = self.planner.route(here, toward, safe_r) or [here]
-        step = max(1, math.ceil(len(route) / self.config.max_candidates))
-        candidates = {c: i for i, c in enumerate(route) if i % step == 0 or i == len(route) - 1}
-        routes = {c: route[: i + 1] for c, i in candidates.items()}
-        if self.start not in candidates:
-            back = self.planner.route(here, self.start, safe_r)
-            if back is not None:
-                candidates[self.start] = len(back) - 1
-                routes[self.start] = back
-        safe_p = self._safe(p, there)
-        if self.config.meeting == "link":
-            return self._link_meeting(candidates, routes, there, safe_p)
-        cell = self.planner.best_meeting(there, safe_p, candidates)
-        if cell is None:
-            return None
-        route_p = self.planner.route(there, cell, safe_p)
-        if route_p is None:
-            return None
-        route_r = routes[cell]
-        if self.config.meeting_pair:  # one of the two stops next to the meeting cell
-            if len(route_p) > 1:
-                route_p = route_p[:-1]
-            elif len(route_r) > 1:
-                route_r = route_r[:-1]
-        return cell, cell, route_r, route_p
-
-    def _link_meeting(
-        self, offers: dict[int, int], routes: dict[int, list[int]], there: int, safe_p: np.ndarray
-    ) -> tuple[int, int, list[int], list[int]] | None:
-        """The pair (offered cell a, partner's cell b) minimising (max, sum) of the two
-        arrivals (moves), b reachable on the partner's known safe cells, within the meeting
-        range of a, and the data link predicted up between them; b != a where robots fill a
-        cell (``meeting_pair``). None: no such pair."""
-        dist = self.planner.moves_from(there, safe_p)
-        h, w = self.shape
-        best: tuple[int, int, int, int] | None = None
-        for a, cost_a in sorted(offers.items(), key=lambda kv: (kv[1], kv[0])):
-            if best is not None and cost_a > best[0]:  # offers come cheapest first
-                break
-            ax, ay = a % w, a // w
-            near = []
-            for _, dy, dx in self._meeting_window:
-                x, y = ax + dx, ay + dy
-                if 0 <= x < w and 0 <= y < h and dist[y * w + x] >= 0:
-                    near.append((int(dist[y * w + x]), y * w + x))
-            near.sort()
-            for d, b in near:  # nearest first: the first pair with a link is a's best
-                if self.config.meeting_pair and b == a:
-                    continue
-                if best is not None and (max(cost_a, d), cost_a + d) >= best[:2]:
-                    break
-                if self._meeting_link(a, b):
-                    best = (max(cost_a, d), cost_a + d, a, b)
-                    break
-        if best is None:
-            return None
-        _, _, a, b = best
-        route_p = self.planner.route(there, b, safe_p)
-        if route_p is None:
-            return None
-        return a, b, routes[a], route_p
-
-    def _close_in(self, r: RobotState, p: RobotState, links: LinkOracle) -> None:
-        """Both partners of a link meeting stand on their cells and the link the plan
-        predicted is not up (a body's radio sees more than the plan's cell centres: the
-        physics body's rovers stand off-centre, tilted): the lower id drives on towards the
-        other, stopping next to it where robots fill a cell - the paper's meeting."""
-        if r.path or p.path or p.mode is not Mode.TO_MEETING:
-            return
-        here, there = links.position(r.rid), links.position(p.rid)
-        if self._euclid(here, there) < 1.5:  # already next to it: wait for the deadline
-            return
-        route = self.planner.route_into(here, there, self._safe(r, here))
-        if route is None:
-            return
-        if self.config.meeting_pair:
-            route = route[:-1]
-        r.meeting_cell = route[-1]
-        r.path = deque(route[1:])
-
-    def _in_meeting_range(self, a: int, b: int) -> bool:
-        return self._euclid(a, b) <= self.config.meeting_range + 1e-9
-
-    def _contact(self, r: RobotState, p: RobotState | None, links: LinkOracle) -> None:
-        """The short link is up at the transfer r drove to: exchange (the paper's, at once), or
-        start a timed exchange."""
-        if not self.config.timed_exchanges:
-            self._exchange(r, p)
-            return
-        b = None if p is None else p.rid
-        t = Transfer(r.rid, b, deque(self.ledger.missing(r.rid, b)))
-        t.sent = {r.rid: 0.0, BASE if b is None else b: 0.0}
-        self._transfers[r.rid] = t
-        for robot in (r, p):
-            if robot is not None:
-                robot.mode = Mode.EXCHANGING
-                robot.path.clear()
-        self._advance(t, links, up=True)  # this tick's share: the link was just found up
-
-    def _advance(self, t: Transfer, links: LinkOracle, up: bool = False) -> None:
-        """One tick of a timed exchange: data at the link's rate while it is up (cells in
-        order, a cell's units as they arrive); it ends when all has moved, or cut short when
-        the link drops or an end is lost."""
-        r = self.robots[t.a]
-        p = None if t.b is None else self.robots[t.b]
-        other = BASE if t.b is None else t.b
-        ends_ok = r.mode is not Mode.LOST and (p is None or p.mode is not Mode.LOST)
-        if not ends_ok or not (up or links.short_link(t.a, other)):
-            self._finish(t, complete=False)
-            return
-        cfg, led = self.config, self.ledger
-        budget = links.short_rate(t.a, other) * cfg.tick_seconds / cfg.unit_bytes  # units
-        if not budget > 0:
-            self._finish(t, complete=False)
-            return
-        used = 0.0
-        a_mask = int(led.bit(t.a))
-        while t.queue and budget - used > 1e-12:
-            cell, mask = t.queue[0]
-            sender = other if mask == a_mask else t.a
-            take = min(float(led.values[cell]) - led.arrived(cell, mask), budget - used)
-            alone = int(led.holders[cell]) == (
-                int(led.base_bit) if sender == BASE else int(led.bit(sender))
-            )
-            used += take
-            t.sent[sender] += take
-            if led.receive(cell, mask, take):
-                t.queue.popleft()
-                self._learn(cell, mask, sender)
-                if alone and sender != BASE:
-                    self.robots[sender].delivered += int(led.values[cell])
-        t.units += used
-        t.ticks += 1.0 if t.queue else used / budget  # the last tick: only its share
+    def progress(self) -> None:
+        """Something happened (a cell entered, data moved): the stall clock starts again."""
         self._last_progress = self._tick
-        if not t.queue:
-            self._finish(t, complete=True)
 
-    def _learn(self, cell: int, mask: int, sender: int) -> None:
-        """A cell's data has reached ``mask``: its map knowledge travels with it."""
-        top = int(self.ledger.base_bit)
-        to = self.base if mask == top else self.robots[mask.bit_length() - 1].knowledge
-        src = self.base if sender == BASE else self.robots[sender].knowledge
-        to.known[cell] = True
-        to.safe[cell] |= src.safe[cell]
+    def event(self, kind: EventKind, robot: int, partner=None, cell=None, value=None) -> None:
+        """Report an event (stamped with the tick being run)."""
+        self.events.append(Event(self._now, kind, robot, partner, cell, value))
 
-    def _finish(self, t: Transfer, complete: bool) -> None:
-        del self._transfers[t.a]
-        c = self.counters
-        c.units_moved += t.units
-        c.exchange_ticks += t.ticks
-        r = self.robots[t.a]
-        p = None if t.b is None else self.robots[t.b]
-        other = BASE if p is None else p.rid
-        if complete:
-            c.exchanges += 1
-            self._event(EventKind.EXCHANGE, r.rid, other, value=round(t.units, 6))
-            # the rest of the maps (known cells without data), as an instantaneous exchange
-            if p is None:
-                r.knowledge.merge(self.base)
-                self.base.merge(r.knowledge)
-            else:
-                r.knowledge.merge(p.knowledge)
-                p.knowledge.safe |= r.knowledge.safe
-                p.knowledge.known |= r.knowledge.known
-            for robot in (r, p):
-                if robot is not None:
-                    self._reset(robot)
-            return
-        c.partial_exchanges += 1
-        self._event(EventKind.PARTIAL_EXCHANGE, r.rid, other, value=round(t.units, 6))
-        for robot in (r, p):
-            if robot is None or robot.mode is Mode.LOST:
-                continue
-            robot.mode = Mode.EXPLORE
-            robot.partner = None
-            robot.meeting_cell = -1
-            robot.base_wait_until = -1
-            robot.path.clear()
-            robot.new_data = max(0, robot.new_data - int(t.sent.get(robot.rid, 0.0)))
-            robot.retry_at = self._tick + self.config.retry_interval
-
-    def _exchange(self, r: RobotState, p: RobotState | None) -> None:
-        self.counters.exchanges += 1
-        self._last_progress = self._tick
-        self._event(EventKind.EXCHANGE, r.rid, BASE if p is None else p.rid)
-        unique = self.ledger.unique_per_robot()  # what each held alone is safe after this
-        r.delivered += int(unique[r.rid])
-        if p is not None:
-            p.delivered += int(unique[p.rid])
-        if p is None:
-            self.ledger.exchange(r.rid, None)
-            r.knowledge.merge(self.base)
-            self.base.merge(r.knowledge)
-            self._reset(r)
-            return
-        self.ledger.exchange(r.rid, p.rid)
-        r.knowledge.merge(p.knowledge)
-        p.knowledge.safe |= r.knowledge.safe
-        p.knowledge.known |= r.knowledge.known
-        self._reset(r)
-        self._reset(p)
-
-    def _abort(self, r: RobotState, p: RobotState, tick: int) -> None:
-        self.counters.aborted += 1
-        self._event(EventKind.MEETING_ABORTED, r.rid, p.rid, r.meeting_cell)
-        for robot in (r, p):
-            if robot.mode is Mode.LOST:
-                continue
-            robot.mode = Mode.EXPLORE
-            robot.partner = None
-            robot.path.clear()
-            robot.retry_at = tick + self.config.retry_interval
-
-    @staticmethod
-    def _reset(r: RobotState) -> None:
-        r.mode = Mode.EXPLORE
-        r.partner = None
-        r.meeting_cell = -1
-        r.base_wait_until = -1
-        r.new_data = 0
-        r.path.clear()
-
-    def _euclid(self, a: int, b: int) -> float:
+    def euclid(self, a: int, b: int) -> float:
+        """Distance between cells ``a`` and ``b`` in cells."""
         w = self.shape[1]
         return math.hypot(a % w - b % w, a // w - b // w)
