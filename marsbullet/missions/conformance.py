@@ -108,15 +108,14 @@ def _runs(
     strategy: str, options: dict[str, Any] | None, seeds: Iterable[int], robots: Iterable[int],
     bodies: Iterable[str], params: dict[str, Any],
 ) -> list[tuple[dict[str, Any], int]]:  # fmt: skip
-    base = {"map": "random", "size": (24, 24), "connection_time": 40.0, **params}
     out = []
     for body in bodies:
+        side = 16 if body == "physics" else 24  # cells: a physics run takes seconds, not minutes
+        base = {"map": "random", "size": (side, side), "connection_time": 40.0, **params}
         for n in robots:
             p = {**base, "body": body, "robots": n, "strategy": strategy}
             if options:
                 p["strategy_options"] = dict(options)
-            if body == "physics":
-                p.setdefault("size", (16, 16))
             out.extend((p, s) for s in seeds)
     return out
 

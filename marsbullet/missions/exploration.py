@@ -94,6 +94,7 @@ class Params(StrictModel):
     )
     strategy_options: dict[str, Any] = Field(
         default_factory=dict,
+        validate_default=True,  # a strategy's defaults are spelt out too
         description="the strategy's own options, key=value,... (the built-ins take none; "
         "docs/strategies.md)",
         json_schema_extra={"metavar": "KEY=VALUE,..."},
