@@ -49,8 +49,10 @@ def grid_cases() -> list[tuple[dict[str, Any], int]]:
     timed = [{"radio": "uhf", "exchange": "timed"}, {"radio": "wifi", "exchange": "timed"}]
     timed.append({"radio": "wifi", "exchange": "timed", "data_unit": 3e6})
     timed.append({"radio": "wifi", "exchange": "timed", "data_unit": 3e6, "faults": ["lose:1@60"]})
-    for more, strategy, seed in itertools.product(timed, ("base", "rendezvous"), (0, 3)):
-        params = {"map": "random", "size": (32, 32), "strategy": strategy, "robots": 3}
+    # (rendezvous only: before the transfer ledger, two timed exchanges with the base at once
+    # could hang the brain, so base runs have no record to compare with)
+    for more, seed in itertools.product(timed, (0, 3)):
+        params = {"map": "random", "size": (32, 32), "strategy": "rendezvous", "robots": 3}
         cases.append(({**params, "connection_time": 40.0, **more}, seed))
     return cases
 

@@ -35,12 +35,14 @@ class Links:
         return self.rate
 
 
-def brain(values: dict[int, int], unit_bytes: float = 1.0, tick: float = 1.0) -> ExplorationBrain:
+def brain(
+    values: dict[int, int], unit_bytes: float = 1.0, tick: float = 1.0, strategy="rendezvous"
+) -> ExplorationBrain:
     cell_values = np.ones(W * H, dtype=np.int64)
     for cell, v in values.items():
         cell_values[cell] = v
     config = ExplorationConfig(
-        strategy="rendezvous", timed_exchanges=True, tick_seconds=tick, unit_bytes=unit_bytes
+        strategy=strategy, timed_exchanges=True, tick_seconds=tick, unit_bytes=unit_bytes
     )
     rngs = [np.random.default_rng(k) for k in range(2)]
     b = ExplorationBrain(
@@ -160,3 +162,24 @@ def test_timed_grid_runs_take_the_time_the_link_needs():
     assert uhf["transfers"]["exchange_seconds"] > wifi["transfers"]["exchange_seconds"]
     assert uhf["steps"] > wifi["steps"] >= instant["steps"]
     assert run(Params(**small, radio="uhf", exchange="timed"), 3) == uhf
+
+
+def test_two_timed_exchanges_with_the_base_at_once_both_end():
+    # both robots hold cell 1 and exchange with the base in the same ticks: the cell reaches
+    # the base through the first; the second has nothing left to send for it (it used to
+    # spin on it for ever)
+    b = brain({1: 4, 2: 4}, strategy="base")
+    b.sense(1, np.array([1, 2], dtype=np.int64))
+    links = Links(rate=2.0)
+    links.cells[1] = START
+    for k in (0, 1):
+        b.robots[k].mode = Mode.TO_BASE
+    ticks = 0
+    while ticks < 50 and any(r.mode is not Mode.EXPLORE for r in b.robots):
+        ticks += 1
+        links.tick = ticks
+        b.begin_tick(ticks)
+        b.communicate(ticks, links)
+    assert all(r.mode is Mode.EXPLORE for r in b.robots) and ticks < 50
+    assert b.ledger.held_by(None) == 8  # the base has both cells, once each
+    assert b.transfer_stats()["exchanges"] == 2

@@ -86,6 +86,9 @@ class TransferLedger:
         a_mask = int(led.bit(t.a))
         while t.queue and budget - used > 1e-12:
             cell, mask = t.queue[0]
+            if int(led.holders[cell]) & mask:  # another exchange brought it meanwhile (two
+                t.queue.popleft()  # robots at the base at once): nothing left to send
+                continue
             sender = other if mask == a_mask else t.a
             take = min(float(led.values[cell]) - led.arrived(cell, mask), budget - used)
             alone = int(led.holders[cell]) == (
