@@ -191,8 +191,8 @@ class ExplorationBrain(BrainQueries):
         self._replan(r, position)
 
     def _replan(self, r: RobotState, position: int) -> None:
-        """Drop r's path: a new exploration trip follows, or a new route to its transfer (with
-        no route left, a base transfer is dropped and retried later)."""
+        """Drop r's path: a new exploration trip follows, or a new route to the goal of its
+        transfer trip (with no route left, the strategy decides: :meth:`Strategy.no_route`)."""
         r.path.clear()
         goal = self.strategy.goal(r) if r.mode in TRAVELLING else None
         if goal is not None:
