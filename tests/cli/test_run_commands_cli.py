@@ -155,7 +155,7 @@ def test_documented_command_lines_parse(argv):
         (["explore", "--hazard-costs", "1,2"], "--hazard-costs"),
         (["explore", "--hazard-costs", "1,0,1,1"], "--hazard-costs"),
         (["explore", "--cell-size", "nan"], "--cell-size"),
-        (["explore", "--strategy", "relay"], "--strategy"),
+        (["explore", "--strategy", "relais"], "--strategy"),
         (["anomaly", "--strength", "nan"], "--strength"),
         (["anomaly", "--moving", "inf"], "--moving"),
         (["anomaly", "--lifetime", "0"], "--lifetime"),

@@ -134,6 +134,7 @@ class TransferLedger:
             for robot in (r, p):
                 if robot is not None:
                     reset(robot)
+            brain.strategy.exchanged(r, p, True)
             return
         c.partial_exchanges += 1
         brain.event(EventKind.PARTIAL_EXCHANGE, r.rid, other, value=round(t.units, 6))
@@ -148,6 +149,7 @@ class TransferLedger:
             robot.path.clear()
             robot.new_data = max(0, robot.new_data - int(t.sent.get(robot.rid, 0.0)))
             robot.retry_at = brain.tick_now + brain.config.retry_interval
+        brain.strategy.exchanged(r, p, False)
 
     def exchange(self, r: RobotState, p: RobotState | None) -> None:
         """The paper's exchange, at once: both ends leave with the union of their data."""
@@ -165,6 +167,7 @@ class TransferLedger:
         reset(r)
         if p is not None:
             reset(p)
+        brain.strategy.exchanged(r, p, True)
 
     def _merge_maps(self, r: RobotState, p: RobotState | None) -> None:
         if p is None:

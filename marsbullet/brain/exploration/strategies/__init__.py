@@ -1,9 +1,10 @@
 """Communication strategies of the exploration brain, chosen by name (docs/strategies.md).
 
-Built in: ``base`` (every transfer at the base station), ``rendezvous`` (pairwise meetings)
-and ``none`` (no transfers). A package adds one with :func:`register_strategy`, or - so that
-sweep workers in fresh processes find it too - with an entry point in the group
-``marsbullet.strategies`` naming its :class:`Strategy` subclass::
+Built in: ``base`` (every transfer at the base station), ``rendezvous`` (pairwise meetings),
+``none`` (no transfers) and ``relay`` (relays ferry the explorers' data to the base). A
+package adds one with :func:`register_strategy`, or - so that sweep workers in fresh processes
+find it too - with an entry point in the group ``marsbullet.strategies`` naming its
+:class:`Strategy` subclass::
 
     [project.entry-points."marsbullet.strategies"]
     pairs = "mypackage.pairs:Pairs"
@@ -17,10 +18,11 @@ from typing import Any
 from marsbullet.brain.exploration.strategies.base import BaseStation
 from marsbullet.brain.exploration.strategies.interface import Strategy
 from marsbullet.brain.exploration.strategies.none import NoTransfers
+from marsbullet.brain.exploration.strategies.relay import Relay
 from marsbullet.brain.exploration.strategies.rendezvous import Rendezvous
 
 GROUP = "marsbullet.strategies"
-BUILT_IN: tuple[type[Strategy], ...] = (BaseStation, Rendezvous, NoTransfers)
+BUILT_IN: tuple[type[Strategy], ...] = (BaseStation, Rendezvous, NoTransfers, Relay)
 _registry: dict[str, type[Strategy]] = {cls.name: cls for cls in BUILT_IN}
 _loaded_entry_points = False
 
@@ -28,6 +30,7 @@ __all__ = [
     "GROUP",
     "BaseStation",
     "NoTransfers",
+    "Relay",
     "Rendezvous",
     "Strategy",
     "get_strategy",

@@ -7,6 +7,7 @@ moments it decides; a strategy acts through the brain's actions. Moments:
   its retry time has passed): seek a transfer, or not;
 * :meth:`Strategy.travel` - every tick, for a robot the strategy sent somewhere (mode
   ``to_base`` or ``to_meeting``): is the short link up (exchange), is it late (abort)?
+* :meth:`Strategy.exchanged` - an exchange it started has ended (complete or cut short);
 * :meth:`Strategy.order` - a policy ordered an exploring robot (the learning environments);
 * :meth:`Strategy.goal` / :meth:`Strategy.no_route` - the core re-plans a robot's trip after a
   blocked cell: where is it going, and what if no route is left?
@@ -60,6 +61,10 @@ class Strategy:
 
     def order(self, r: RobotState, order: Order, tick: int, links: LinkOracle) -> None:
         """A policy ordered exploring robot ``r`` to do ``order`` (one of :attr:`orders`)."""
+
+    def exchanged(self, r: RobotState, p: RobotState | None, complete: bool) -> None:
+        """An exchange between ``r`` and ``p`` (None: the base) ended - complete, or cut short
+        (a timed exchange whose link dropped); both ends are exploring again."""
 
     def goal(self, r: RobotState) -> int | None:
         """The cell ``r`` is driving to for a transfer (None: it is not on such a trip)."""
