@@ -346,8 +346,10 @@ class ExplorationBrain(BrainQueries):
         if self.transfers.timed:
             self.transfers.advance_all(links)
         strategy = self.strategy
+        to_base, to_meeting = Mode.TO_BASE, Mode.TO_MEETING  # TRAVELLING, without Enum hashing
         for r in self.robots:
-            if r.mode in TRAVELLING:
+            mode = r.mode
+            if mode is to_base or mode is to_meeting:
                 strategy.travel(r, tick, links)
         threshold = self.config.connection_time
         for r in self.robots:
