@@ -11,13 +11,13 @@ from __future__ import annotations
 
 from collections import deque
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import Any
 
 from marsbullet.brain.events import EventKind
 from marsbullet.brain.exploration.state import Mode, RobotState
 
-if TYPE_CHECKING:
-    from marsbullet.brain.exploration.mission import ExplorationBrain
+# the ExplorationBrain it serves (not imported: the brain imports this module)
+Brain = Any
 
 
 @dataclass
@@ -38,7 +38,7 @@ class Meeting:
 class Meetings:
     """The meetings of one run, open and resolved."""
 
-    def __init__(self, brain: ExplorationBrain) -> None:
+    def __init__(self, brain: Brain) -> None:
         self.brain = brain
         self.log: list[Meeting] = []
         self._open: dict[int, Meeting] = {}  # by each partner's id

@@ -12,15 +12,15 @@ from __future__ import annotations
 
 from collections import deque
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
+from typing import Any
 
 from marsbullet.brain.events import BASE, EventKind
 from marsbullet.brain.exploration.body import LinkOracle
 from marsbullet.brain.exploration.knowledge import DataLedger, MapKnowledge
 from marsbullet.brain.exploration.state import Mode, RobotState
 
-if TYPE_CHECKING:
-    from marsbullet.brain.exploration.mission import ExplorationBrain
+# the ExplorationBrain it serves (not imported: the brain imports this module)
+Brain = Any
 
 
 @dataclass
@@ -39,7 +39,7 @@ class TransferLedger:
     """Exchanges of one run: ``data`` (who holds which cell), the base station's map
     ``base``, the timed exchanges under way, and the counters of the brain."""
 
-    def __init__(self, brain: ExplorationBrain, data: DataLedger, n_cells: int) -> None:
+    def __init__(self, brain: Brain, data: DataLedger, n_cells: int) -> None:
         self.brain = brain
         self.data = data
         self.base = MapKnowledge(n_cells)  # the base station's map

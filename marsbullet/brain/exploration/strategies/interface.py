@@ -30,7 +30,8 @@ from marsbullet.brain.exploration.state import Order, RobotState
 if TYPE_CHECKING:
     from pydantic import BaseModel
 
-    from marsbullet.brain.exploration.mission import ExplorationBrain
+# the ExplorationBrain a strategy serves (not imported: the brain imports the strategies)
+Brain = Any
 
 
 class Strategy:
@@ -49,7 +50,7 @@ class Strategy:
     orders: ClassVar[frozenset[Order]] = frozenset()
     Options: ClassVar[type[BaseModel] | None] = None
 
-    def __init__(self, brain: ExplorationBrain, options: Any = None) -> None:
+    def __init__(self, brain: Brain, options: Any = None) -> None:
         self.brain = brain
         self.options = options
 
