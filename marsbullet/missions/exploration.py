@@ -88,7 +88,8 @@ class Params(StrictModel):
     strategy: str = Field(
         "rendezvous",
         description="base: every transfer goes to the fixed base station; rendezvous: pairwise "
-        "intermittent rendezvous; none: no transfers; or a strategy a package registered "
+        "intermittent rendezvous; none: no transfers; relay: relays ferry the explorers' data "
+        "to the base (options relays, reach); or a strategy a package registered "
         "(docs/strategies.md)",
         json_schema_extra={"metavar": "NAME"},
     )
