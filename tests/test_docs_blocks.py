@@ -103,6 +103,9 @@ CHECKS: dict[str, Callable[[], str] | Callable[[str], str]] = {
     "python experiments/exploration/many_maps.py --docs": lambda: (
         lambda m: m.docs_table(m.read_rows(m.OUT / "many_maps.csv"))
     )(load("experiments/exploration/many_maps.py")),
+    "python experiments/exploration/relay.py --docs": lambda: (
+        lambda m: m.docs_table(m.read_rows(m.OUT / "relay.csv"))
+    )(load("experiments/exploration/relay.py")),
     "python experiments/learning/report.py --docs": lambda: load(
         "experiments/learning/report.py"
     ).table(),
