@@ -146,7 +146,7 @@ def test_same_seed_same_json_different_seed_different_map(capsys):
         (["--map", "mountains"], "--map"),
         (["--robots", "0"], "--robots"),
         (["--connection-time", "-5"], "--connection-time"),
-        (["--strategy", "relay"], "--strategy"),
+        (["--strategy", "relais"], "--strategy"),
     ],
 )
 def test_bad_input_exits_2_naming_the_field(capsys, args, flag):
