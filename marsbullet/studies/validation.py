@@ -501,7 +501,7 @@ def restate(out: Path, d: Design) -> list[str]:
     d = effects.design_of(d, out)
     # a staged folder's runs.csv lists the whole plan (the seeds not staged yet "not run")
     whole = whole_design(d, _previous_summary(out).get("plan_seeds") or {})
-    plan_rows = effects.rows_from_outputs(whole, out)
+    plan_rows = effects.rows_from_outputs(whole, out, sweep_texts(whole))
     rows = stage_rows(d, plan_rows)
     version = plan_version(out)
     files, _ = write_analysis(out, d, rows, post_hoc=version < plan.VERSION)
@@ -623,8 +623,8 @@ def reproduce(
     # every run of the plan's design, the seeds not staged yet "not run"; the analysis is of
     # the seeds this folder's design (a stage) ran
     whole = whole_design(d, planned)
-    found = effects.design_commits(whole, out)
-    plan_rows = effects.design_rows(whole, out, found)
+    found = effects.design_commits(whole, out, sweep_texts(whole), STORE)
+    plan_rows = effects.design_rows(whole, found)
     rows = stage_rows(d, plan_rows)
     n = d.explore_seeds
     stage = (
