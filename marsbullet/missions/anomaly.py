@@ -104,6 +104,11 @@ class Params(StrictModel):
         None, description="array: centre of the formation [m]; none: the map's centre"
     )
     k_max: int = PField(4, ge=1, le=8, description="multi, passes: most devils in one fit")
+    track_lifetimes: bool = PField(
+        False,
+        description="passes: devils are born and die (a campaign): fit each track's existence "
+        "window and report only plausible tracks (speed <= 40 m/s, position known to 25 m)",
+    )
     field: Literal["paper", "physical"] = PField(
         "paper", description="field model: paper (S/r^2, capped) | physical (image charge)"
     )
@@ -242,16 +247,6 @@ class Params(StrictModel):
             raise ValueError("passes needs standing mills: give --strategy array")
         return value
 
-    @field_validator("body")
-    @classmethod
-    def _array_on_grid(cls, value: str, info: ValidationInfo) -> str:
-        if value == "physics" and info.data.get("strategy") == "array":
-            raise ValueError(
-                "the array runs on the grid body: a physics step with every rover parked "
-                "does not advance the world's clock, so parked rovers cannot listen"
-            )
-        return value
-
     @field_validator("fidelity")
     @classmethod
     def _fidelity_needs_physics(cls, value: str, info: ValidationInfo) -> str:
@@ -274,7 +269,15 @@ class Params(StrictModel):
 
 #: Parameters added with the array strategy and the multi-source fits (dropped from dumps at
 #: their defaults).
-ARRAY_PARAMS = ("strategy", "formation", "formation_spacing", "wind_deg", "array_centre", "k_max")
+ARRAY_PARAMS = (
+    "strategy",
+    "formation",
+    "formation_spacing",
+    "wind_deg",
+    "array_centre",
+    "k_max",
+    "track_lifetimes",
+)
 
 
 def start_cells(n: int, width: int, height: int, radius_frac: float) -> list[tuple[int, int]]:
@@ -350,6 +353,9 @@ def _pass_fitter(p: Params) -> PassFitter:
         sigma_floor=max(1e-3 * max(sat, 0.0), 1e-3),
         # mills on one line cannot tell a track from its mirror image: the wind decides
         wind_deg=p.wind_deg if p.formation == "line" else None,
+        windows=p.track_lifetimes,
+        # the physics body's mills lag (the grid's read the field as it is)
+        lag=p.mill_lag if p.body == "physics" else 0.0,
     )
 
 
@@ -397,6 +403,9 @@ def _estimator(p: Params):
             scaling_factor=p.scaling_factor,
             eps=p.eps,
             min_samples=p.min_samples,
+            # a devil stands on the site, its charge no higher than 4x the fit's start height
+            bounds=(0.0, 0.0, p.width * p.cell_size, p.height * p.cell_size),
+            max_height=300.0,
         )
     return make_estimator(
         p.estimator,
@@ -548,7 +557,8 @@ def prepare(
     field_model = "inverse_square" if p.field == "paper" else "image_charge"
     if p.strategy == "array":
         posts = array_posts(p)
-        team = ArrayTeam(posts, _pass_fitter(p), cell_size=p.cell_size)
+        gate = {"max_speed": 40.0, "max_sigma": 25.0} if p.track_lifetimes else {}
+        team = ArrayTeam(posts, _pass_fitter(p), cell_size=p.cell_size, **gate)
         comparable = _model(p) == field_model
     else:
         estimator = _estimator(p)
@@ -652,6 +662,8 @@ def _physics_body(p, terrain, field, seed, starts, resources: ExitStack, physics
         max_speed=p.max_speed,
         step_timeout=p.step_timeout,
         settle=settle,
+        # the array's parked rovers listen, and a step with nobody driving lasts step_seconds
+        listen_seconds=p.step_seconds if p.strategy == "array" else None,
     )
 
     def extra() -> dict[str, Any]:

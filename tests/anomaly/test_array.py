@@ -106,7 +106,6 @@ def test_new_parameters_stay_out_of_earlier_records():
     [
         ({"strategy": "array"}, "strategy"),
         ({"estimator": "passes"}, "strategy"),
-        ({"strategy": "array", "estimator": "passes", "body": "physics"}, "body"),
         (
             {"strategy": "array", "estimator": "passes", "robots": 5, "formation_spacing": 40.0},
             "formation_spacing",

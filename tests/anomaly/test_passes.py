@@ -117,3 +117,23 @@ def test_the_paper_field_too():
     assert np.hypot(*(src.position(40.0) - p_ca)) < 0.5
     assert src.speed == pytest.approx(5.0, rel=0.02)
     assert src.strength == pytest.approx(25_000.0, rel=0.05)
+
+
+def test_a_devil_born_and_dying_near_the_array_is_one_track_with_its_window():
+    """A devil born 40 s before passing 120 m off a spread array and dying 60 s after: a track
+    alone explains its birth and death steps with several wrong sources; with existence
+    windows one source, the right track and the right window."""
+    u = np.array([1.0, 0.2]) / math.hypot(1.0, 0.2)
+    p_ca, t_ca = CENTRE + 120.0 * np.array([-u[1], u[0]]), 200.0
+    x0 = p_ca - u * 5.0 * 40.0
+    devil = DustDevil(*x0, 5000.0, 5 * u[0], 5 * u[1], 75.0, t_start=160.0, lifetime=100.0)
+    series = record(make_field("physical", [devil]), SPREAD, [np.arange(0.0, 400.0, 0.05)] * 5, 2)
+    plain = PassFitter(k_max=3).fit(series).best
+    assert plain.k > 1  # steps read as extra devils
+    best = PassFitter(k_max=3, windows=True).fit(series).best
+    assert best.k == 1
+    src = best.sources[0]
+    assert np.hypot(*(src.position(t_ca) - p_ca)) < 2.0
+    assert abs(src.speed - 5.0) < 0.25 and abs(src.strength / 5000.0 - 1) < 0.1
+    assert src.t_on == pytest.approx(160.0, abs=1.0) and src.t_off == pytest.approx(260.0, abs=1.0)
+    assert src.closest_approach(CENTRE) == pytest.approx(t_ca, abs=2.0)

@@ -122,3 +122,61 @@ def test_a_stuck_anomaly_rover_backs_out_along_its_track_before_the_next_move():
         assert 0.6 * RECOVER_DISTANCE < backed < 1.2 * RECOVER_DISTANCE
         assert rover.pose.x < start[0]  # back west, the way it came
         assert min(math.dist(rover.pose.xy, p) for p in crumbs) < 0.15
+
+
+def _array(tmp_path, **kw):
+    flat = tmp_path / "flat60.npy"
+    np.save(flat, np.ones((60, 60), dtype=np.int64))
+    base = dict(
+        strategy="array", estimator="passes", formation="grid", robots=5, formation_spacing=10.0,
+        field="physical", mill_sigma=7.0, mill_offset=30.0, map=str(flat), cell_size=2.0,
+        start_radius=0.1, record_tracks=False, track_lifetimes=True,
+    )  # fmt: skip
+    return Params(**{**base, **kw})
+
+
+def test_a_parked_array_advances_time_and_listens_at_the_mill_rate(tmp_path):
+    """With every rover parked a step still lasts step_seconds, the parked rovers stay frozen
+    (no physics steps) and hand the brain every mill sample (20 Hz), not one per step."""
+    from marsbullet.bodies.physics.anomaly import PhysicsAnomalyBody
+    from marsbullet.missions.anomaly import prepare
+
+    prep = prepare(_array(tmp_path, steps=1, body="physics"), 0)
+    body = prep.episode.body
+    assert isinstance(body, PhysicsAnomalyBody) and body.listen_seconds == 5.0
+    try:
+        body.start()
+        t_start = body.sim_time
+        for k in range(body.n_robots):
+            body.readings(k)
+            body.command(k, (0, 0))
+        t = body.advance()  # the rovers come to rest and freeze
+        assert t == pytest.approx(t_start + 5.0, abs=0.11)
+        for k in range(body.n_robots):
+            body.readings(k)
+            body.command(k, (0, 0))
+        periods = body.world.cost.physics_periods
+        assert body.advance() == pytest.approx(t + 5.0, abs=0.11)
+        assert body.world.cost.physics_periods == periods  # frozen: nothing to simulate
+        assert all(r.frozen for r in body.rovers)
+        for k in range(body.n_robots):
+            got = body.readings(k)
+            assert len(got) >= 95  # 5 s at 20 Hz
+            times = np.array([r.t for r in got])
+            assert np.allclose(np.diff(times), 0.05, atol=1e-6)
+    finally:
+        prep.resources.close()
+
+
+@pytest.mark.slow
+def test_a_physics_array_tracks_a_devil_passing_overhead(tmp_path):
+    """Rovers drive to a grid formation, park and listen; a 5 m/s devil born 60 m off passes
+    over the array: one track, within 0.5 m at closest approach (the fit models the mills'
+    lag; without it the lag at the devil's birth reads as extra devils)."""
+    devil = [{"x": 1.0, "y": 50.0, "vx": 5.0, "vy": 0.8, "t_start": 180.0}]
+    rec = run(_array(tmp_path, steps=50, body="physics", devil_list=devil), 0)
+    scores = rec["pass_scores"]
+    assert scores["false_detections"] == [] and scores["devils"][0]["found"]
+    assert scores["devils"][0]["track_error"] < 0.5
+    assert scores["devils"][0]["speed_error"] < 0.02
+    assert rec["sim_time"] > 250.0

@@ -13,6 +13,12 @@ Readings handed to the brain:
   real position — the grid body's one-reading-per-cell, with real positions and times;
 * ``track``: every mill sample taken during the step (at the mill's rate, e.g. 20 Hz).
 
+With ``listen_seconds`` (the array strategy's standing mills): a rover commanded the move
+``(0, 0)`` is parked — it is not driven (so it stays frozen, out of the contact world) and
+hands the brain every mill sample of the step, as the grid body's ``listen_rate`` does; and a
+step in which no rover drives still lasts ``listen_seconds`` of simulated time (without it the
+world's clock stands still when nobody drives, and parked mills would never sample).
+
 Differences from the grid body (docs/anomaly.md): a robot's cell is the cell its real pose is
 in (the target cell unless the drive failed); moves onto impassable (hazard 5) cells are not
 offered; rovers do not collide with each other (the paper's robots may share a cell).
@@ -69,6 +75,7 @@ class PhysicsAnomalyBody:
         max_speed: float = 0.2,
         step_timeout: float = 30.0,
         settle: float = 1.0,
+        listen_seconds: float | None = None,
     ) -> None:
         self.world = world
         self.passable = np.asarray(passable, dtype=bool)  # (H, W), [y, x]
@@ -76,6 +83,8 @@ class PhysicsAnomalyBody:
         self.mode = readings
         self.step_timeout = step_timeout
         self.settle = settle
+        self.listen_seconds = listen_seconds
+        self._parked: set[int] = set()
         limits = DriveLimits(max_speed=max_speed)
         self.rovers = [world.add_rover(c, mill=mill, limits=limits) for c in starts]
         self._no_rover_collisions()
@@ -112,7 +121,7 @@ class PhysicsAnomalyBody:
         mill = self.rovers[k].mill
         samples, mill.readings = mill.readings, []
         t0 = self.t0
-        if self.mode == "track":
+        if self.mode == "track" or k in self._parked:
             self._pending[k].extend(FieldReading(r.x, r.y, r.t - t0, r.value) for r in samples)
         elif samples:  # the sample at the end of the step (the mill samples every 1/rate s)
             r = samples[-1]
@@ -145,15 +154,23 @@ class PhysicsAnomalyBody:
         ``step_timeout`` s of simulated time. Returns the mission time at the end."""
         world = self.world
         driving = []
+        listen = self.listen_seconds is not None
+        self._parked = set()
         for k, target in enumerate(self._targets):
             if target is None:
+                continue
+            if listen and target == self.cells[k]:  # parked: no drive, the mill listens
+                self._parked.add(k)
+                self._targets[k] = None
                 continue
             rover = self.rovers[k]
             rover.follow([self._centre(target)])
             if rover.status == DRIVING:
                 driving.append(k)
-        deadline = world.time + self.step_timeout
         rovers = [self.rovers[k] for k in driving]
+        if listen and not rovers:  # nobody drives: the step still takes its time
+            world.run(self.listen_seconds)
+        deadline = world.time + self.step_timeout
         while any(r.status == DRIVING for r in rovers) and world.time < deadline - 1e-9:
             world.step()
         stuck = [r for r in rovers if r.status == STUCK]
@@ -197,6 +214,19 @@ class PhysicsAnomalyBody:
     def pose(self, k: int) -> tuple[float, float, float, float]:
         p = self.rovers[k].pose
         return (p.x, p.y, p.z, p.yaw)
+
+    @property
+    def field(self):
+        """The devils' field on the mission's clock (what a trace records)."""
+        f = self.world.field
+        return getattr(f, "field", f)
+
+    @property
+    def cell_size(self) -> float:
+        return self.world.frame.cell_size
+
+    #: A trace's sensor height: poses carry each rover's real height.
+    sensor_height = 0.0
 
     @property
     def sim_time(self) -> float:

@@ -92,12 +92,15 @@ class ArrayTeam:
         quiet_s: float = 30.0,
         pad_s: float = 60.0,
         max_event_s: float = 900.0,
+        max_speed: float | None = None,
+        max_sigma: float | None = None,
     ) -> None:
         self.posts = np.asarray(posts, float).reshape(-1, 2)
         self.n = len(self.posts)
         self.fitter, self.cell_size = fitter, cell_size
         self.threshold, self.min_amplitude = threshold, min_amplitude
         self.quiet_s, self.pad_s, self.max_event_s = quiet_s, pad_s, max_event_s
+        self.max_speed, self.max_sigma = max_speed, max_sigma
         self.share = True  # one array: every mill's series goes into every fit
         self.post_cells = [self._cell(x, y) for x, y in self.posts]
         self._rows: list[list[tuple[float, float, float, float]]] = [[] for _ in range(self.n)]
@@ -231,6 +234,23 @@ class ArrayTeam:
         sel = self.fitter.fit(series)
         if sel.best is None:
             return
-        found = [s for s in sel.best.sources if t0 <= s.closest_approach(self.posts.mean(0)) <= t1]
-        self.tracks.extend(found)
-        self.fits.append({"t0": t0, "t1": t1, "k": sel.best.k, "kept": len(found), "bic": sel.bics})
+        centre = self.posts.mean(0)
+        found = [s for s in sel.best.sources if t0 <= s.closest_approach(centre) <= t1]
+        kept = [s for s in found if self._plausible(s, centre)]
+        self.tracks.extend(kept)
+        fit = {"t0": t0, "t1": t1, "k": sel.best.k, "kept": len(kept), "bic": sel.bics}
+        if self.max_speed is not None or self.max_sigma is not None:
+            fit["implausible"] = len(found) - len(kept)
+        self.fits.append(fit)
+
+    def _plausible(self, s: Source, centre: np.ndarray) -> bool:
+        """A track a devil can make: no faster than ``max_speed`` m/s, its position at closest
+        approach known to ``max_sigma`` m (the larger axis of its 1-sigma ellipse)."""
+        if self.max_speed is not None and s.speed > self.max_speed:
+            return False
+        if self.max_sigma is not None:
+            cov = s.position_cov(s.closest_approach(centre))
+            major = math.sqrt(max(float(np.linalg.eigvalsh(cov)[-1]), 0.0))
+            if not major <= self.max_sigma:
+                return False
+        return True

@@ -28,7 +28,7 @@ from marsbullet.brain.anomaly.extended import (
     cluster_endpoints,
     extended_lines,
 )
-from marsbullet.brain.anomaly.passes import PassFitter, Series
+from marsbullet.brain.anomaly.passes import PassFitter, Series, admissible
 from marsbullet.brain.anomaly.readings import RobotReadings
 
 
@@ -66,6 +66,11 @@ class MultiSource:
     scaling_factor: float = 5.0
     eps: float = 1.0
     min_samples: int = 2
+    #: (x0, y0, x1, y1) [m]: where a devil may be (the site); sources fitted outside are
+    #: dropped (None: anywhere).
+    bounds: tuple[float, float, float, float] | None = None
+    #: The highest charge height [m] a source may have (None: any; image charge only).
+    max_height: float | None = None
     _last: dict[int, tuple[int, Prediction | None]] = field(default_factory=dict, repr=False)
     _team: tuple[int, Prediction] | None = field(default=None, repr=False)
 
@@ -84,6 +89,8 @@ class MultiSource:
             k_max=self.k_max,
             h_guess=self.h_guess,
             motion=False,
+            bounds=self.bounds,
+            max_height=self.max_height,
         )
 
     def predict(
@@ -118,10 +125,15 @@ class MultiSource:
         best = self.fitter().fit(series, t_ref=float(t.max()), candidates=centres).best
         if best is None:
             return Prediction()
-        sources = sorted(best.sources, key=lambda s: -abs(s.strength))
+        sources = sorted(
+            (s for s in best.sources if admissible(s, self.bounds, self.max_height)),
+            key=lambda s: -abs(s.strength),
+        )
+        if not sources:
+            return Prediction()
         top = sources[0]
         info = {
-            "k": best.k,
+            "k": len(sources),
             "chi2": best.chi2,
             "sources": [
                 {

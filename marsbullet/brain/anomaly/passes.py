@@ -198,6 +198,9 @@ class Source:
     t_ref: float
     cov: np.ndarray = field(repr=False, compare=False)
     sigma: dict = field(default_factory=dict, compare=False)
+    #: The fitted existence window [s] (birth, death); unbounded unless fitted.
+    t_on: float = -math.inf
+    t_off: float = math.inf
 
     @property
     def speed(self) -> float:
@@ -226,14 +229,20 @@ class Source:
         return a @ self.cov @ a.T
 
     def closest_approach(self, point: Sequence[float]) -> float:
-        """Time [s] the track passes closest to ``point`` (t_ref for a static source)."""
+        """Time [s] the track passes closest to ``point`` (t_ref for a static source), within
+        its existence window."""
         v2 = self.vx**2 + self.vy**2
         if v2 == 0:
             return self.t_ref
-        return self.t_ref + ((point[0] - self.x) * self.vx + (point[1] - self.y) * self.vy) / v2
+        t = self.t_ref + ((point[0] - self.x) * self.vx + (point[1] - self.y) * self.vy) / v2
+        return min(max(t, self.t_on), self.t_off)
 
     def to_json(self) -> dict:
+        window = {}
+        if math.isfinite(self.t_on) or math.isfinite(self.t_off):
+            window = {"t_on": self.t_on, "t_off": self.t_off}
         return {
+            **window,
             "x": self.x,
             "y": self.y,
             "vx": self.vx,
@@ -261,6 +270,8 @@ class SourceFit:
     success: bool
     p: np.ndarray = field(repr=False, compare=False)
     cov: np.ndarray = field(repr=False, compare=False)
+    #: Each source's existence window [s] (None: every source always exists).
+    windows: tuple[tuple[float, float], ...] | None = None
 
     @property
     def bic(self) -> float:
@@ -286,6 +297,10 @@ class SourceModel:
     motion: bool = True
     r_min: float = 0.5
     polarity: float = 1.0
+    log_h_max: float = 7.0  # the highest charge height, log [m] (7: 1.1 km)
+    #: The mills' first-order lag [s]: a reading follows the field of ``lag`` s before (a
+    #: lagged pulse is the pulse delayed), and births and deaths as :func:`window_masks`.
+    lag: float = 0.0
 
     def __post_init__(self) -> None:
         if self.model not in MODELS:
@@ -307,12 +322,12 @@ class SourceModel:
         k = 3
         h = 1.0
         if self.model == "image_charge":
-            h = np.exp(min(max(q[k], 0.0), 7.0))  # H in [1 m, 1.1 km]
+            h = np.exp(min(max(q[k], 0.0), self.log_h_max))  # H in [1 m, 1.1 km]
             k += 1
         sx, sy = q[0], q[1]
         if self.motion:
-            sx = sx + q[k] * dt
-            sy = sy + q[k + 1] * dt
+            sx = sx + q[k] * (dt - self.lag)
+            sy = sy + q[k + 1] * (dt - self.lag)
         r2 = (xy[:, 0] - sx) ** 2 + (xy[:, 1] - sy) ** 2
         return self.polarity * self.profile(r2, np.exp(min(max(q[2], -30.0), 40.0)), h)
 
@@ -321,12 +336,12 @@ class SourceModel:
         k = 3
         h = 1.0
         if self.model == "image_charge":
-            h = np.exp(min(max(q[k], 0.0), 7.0))
+            h = np.exp(min(max(q[k], 0.0), self.log_h_max))
             k += 1
         sx, sy = q[0], q[1]
         if self.motion:
-            sx = sx + q[k] * dt
-            sy = sy + q[k + 1] * dt
+            sx = sx + q[k] * (dt - self.lag)
+            sy = sy + q[k + 1] * (dt - self.lag)
         ex, ey = xy[:, 0] - sx, xy[:, 1] - sy
         r2 = ex * ex + ey * ey
         f = self.polarity * self.profile(r2, np.exp(min(max(q[2], -30.0), 40.0)), h)
@@ -345,20 +360,51 @@ class SourceModel:
             jac[:, 3] = g * r2  # d f / d log H = 3 f r^2 / (r^2 + H^2)
             k = 4
         if self.motion:
-            jac[:, k] = jac[:, 0] * dt
-            jac[:, k + 1] = jac[:, 1] * dt
+            jac[:, k] = jac[:, 0] * (dt - self.lag)
+            jac[:, k + 1] = jac[:, 1] * (dt - self.lag)
         return f, jac
 
-    def predict(self, p: np.ndarray, k: int, xy, dt, mill_index) -> np.ndarray:
+    def predict(self, p: np.ndarray, k: int, xy, dt, mill_index, masks=None) -> np.ndarray:
+        """Every source's field (each times its existence mask, if ``masks``) plus offsets."""
         n = self.per_source
         e = np.zeros(len(dt))
         for j in range(k):
-            e = e + self.source_field(p[j * n : (j + 1) * n], xy, dt)
+            f = self.source_field(p[j * n : (j + 1) * n], xy, dt)
+            e = e + (f if masks is None else f * masks[j])
         return e + p[k * n :][mill_index]
 
 
+def window_masks(t: np.ndarray, windows, lag: float = 0.0) -> list[np.ndarray] | None:
+    """(N,) masks of readings at times ``t``: 1 inside each window, 0 outside (None: no
+    windows). With a mill ``lag`` [s] (first order) a birth is a step the mill follows as
+    1 - exp(-(t - t_on) / lag), and a death one it forgets as exp(-(t - t_off) / lag)."""
+    if windows is None:
+        return None
+    if lag <= 0:
+        return [((t >= a) & (t <= b)).astype(float) for a, b in windows]
+    out = []
+    for a, b in windows:
+        rise = np.where(t >= a, -np.expm1(-np.maximum(t - a, 0.0) / lag), 0.0)
+        top = -math.expm1(-max(b - a, 0.0) / lag)
+        out.append(np.where(t <= b, rise, top * np.exp(-np.maximum(t - b, 0.0) / lag)))
+    return out
+
+
+def best_window(t: np.ndarray, gain: np.ndarray) -> tuple[float, float] | None:
+    """The time interval whose readings' summed ``gain`` is lowest (the readings taken in time
+    order; an exact minimum-sum run), or None when no interval lowers it."""
+    order = np.argsort(t, kind="stable")
+    c = np.concatenate([[0.0], np.cumsum(gain[order])])
+    run_max = np.maximum.accumulate(c)
+    j = int(np.argmin(c - run_max))
+    if c[j] - run_max[j] >= 0.0:
+        return None
+    i = int(np.argmax(c[: j + 1]))
+    return float(t[order[i]]), float(t[order[j - 1]])
+
+
 def _sources_from(
-    model: SourceModel, p: np.ndarray, cov: np.ndarray, k: int, t_ref: float
+    model: SourceModel, p: np.ndarray, cov: np.ndarray, k: int, t_ref: float, windows=None
 ) -> tuple[Source, ...]:
     n = model.per_source
     out = []
@@ -368,7 +414,7 @@ def _sources_from(
         idx = 3
         h = None
         if model.model == "image_charge":
-            h = float(np.exp(min(max(q[idx], 0.0), 7.0)))
+            h = float(np.exp(min(max(q[idx], 0.0), model.log_h_max)))
             idx += 1
         vx = vy = 0.0
         cxyv = np.zeros((4, 4))
@@ -396,7 +442,8 @@ def _sources_from(
                 cv = cxyv[2:, 2:]
                 sig["speed"] = float(np.sqrt(max(gs @ cv @ gs, 0)))
                 sig["heading_deg"] = math.degrees(float(np.sqrt(max(gh @ cv @ gh, 0))))
-        out.append(Source(float(q[0]), float(q[1]), vx, vy, s, h, t_ref, cxyv, sig))
+        on, off = (-math.inf, math.inf) if windows is None else windows[j]
+        out.append(Source(float(q[0]), float(q[1]), vx, vy, s, h, t_ref, cxyv, sig, on, off))
     return tuple(out)
 
 
@@ -408,10 +455,13 @@ def fit_sources(
     sigma: float | np.ndarray,
     offsets0: np.ndarray | None = None,
     max_nfev: int = 400,
+    windows: Sequence[tuple[float, float]] | None = None,
 ) -> SourceFit:
     """Least squares of ``len(starts)`` sources (each a start vector of ``model.per_source``)
     plus one offset per mill to ``series``; ``sigma`` the reading error [V/m] (scalar or per
-    reading). Time enters through each reading's own stamp: dt = t - ``t_ref``."""
+    reading). Time enters through each reading's own stamp: dt = t - ``t_ref``. ``windows``:
+    each source exists only within its (birth, death) interval [s], held fixed here
+    (:func:`fit_windowed` fits them); each window counts as two parameters."""
     k = len(starts)
     mills, mill_index = np.unique(series.mill, return_inverse=True)
     dt = series.t - t_ref
@@ -421,17 +471,18 @@ def fit_sources(
         offsets0 = np.array([np.median(y[mill_index == i]) for i in range(len(mills))])
     p0 = np.concatenate([*map(np.asarray, starts), offsets0]) if k else np.asarray(offsets0)
 
+    masks = window_masks(series.t, windows, model.lag)
+
     def resid(p):
-        return (model.predict(p, k, series.xy, dt, mill_index) - y) * w
+        return (model.predict(p, k, series.xy, dt, mill_index, masks) - y) * w
 
     n = model.per_source
 
     def jac(p):
         out = np.zeros((len(dt), len(p)))
         for j in range(k):
-            out[:, j * n : (j + 1) * n] = model.source_jacobian(
-                p[j * n : (j + 1) * n], series.xy, dt
-            )[1]
+            jj = model.source_jacobian(p[j * n : (j + 1) * n], series.xy, dt)[1]
+            out[:, j * n : (j + 1) * n] = jj if masks is None else jj * masks[j][:, None]
         out[np.arange(len(dt)), k * n + mill_index] = 1.0
         return out * w[:, None]
 
@@ -449,16 +500,61 @@ def fit_sources(
         cov = np.full((n_par, n_par), np.inf)
     red = chi2 / max(len(y) - n_par, 1)
     cov = cov * max(red, 1.0)
+    wins = None if windows is None else tuple((float(a), float(b)) for a, b in windows)
     return SourceFit(
-        _sources_from(model, sol.x, cov, k, t_ref),
+        _sources_from(model, sol.x, cov, k, t_ref, wins),
         {int(m): float(sol.x[k * n + i]) for i, m in enumerate(mills)},
         chi2,
         len(y),
-        n_par,
+        n_par + (0 if windows is None else 2 * k),
         bool(sol.success),
         sol.x,
         cov,
+        wins,
     )
+
+
+def fit_windowed(
+    series: Series,
+    starts: Sequence[np.ndarray],
+    model: SourceModel,
+    t_ref: float,
+    sigma: float | np.ndarray,
+    offsets0: np.ndarray | None,
+    windows0: Sequence[tuple[float, float]],
+    rounds: int = 4,
+) -> SourceFit:
+    """:func:`fit_sources` with every source's existence window fitted too: alternately the
+    least squares with the windows held, and each window set to the interval where its
+    source, against the others' residual, lowers the chi-square most (:func:`best_window`,
+    exact for that source). A source no interval helps keeps a window of one reading (it is
+    then pruned as a null source). Stops when no window moves."""
+    windows = [tuple(w) for w in windows0]
+    sig = np.broadcast_to(np.asarray(sigma, float), series.t.shape)
+    _mills, mill_index = np.unique(series.mill, return_inverse=True)
+    dt = series.t - t_ref
+    n = model.per_source
+    fit = fit_sources(series, starts, model, t_ref, sigma, offsets0, windows=windows)
+    for _ in range(rounds):
+        k = fit.k
+        q = _split(fit.p, model, k)
+        fields = [model.source_field(qj, series.xy, dt) for qj in q]
+        masks = window_masks(series.t, windows, model.lag)
+        total = sum(f * m for f, m in zip(fields, masks, strict=True)) + fit.p[k * n :][mill_index]
+        new = []
+        for j in range(k):
+            r = series.value - (total - fields[j] * masks[j])  # what source j is left to explain
+            gain = (fields[j] ** 2 - 2.0 * r * fields[j]) / sig**2
+            w = best_window(series.t, gain)
+            t_mid = float(series.t[int(np.argmax(np.abs(fields[j])))])
+            new.append(w if w is not None else (t_mid, t_mid))
+        if all(
+            abs(a[0] - b[0]) + abs(a[1] - b[1]) < 1e-9 for a, b in zip(new, windows, strict=True)
+        ):
+            break
+        windows = new
+        fit = fit_sources(series, q, model, t_ref, sigma, fit.p[k * n :], windows=windows)
+    return fit
 
 
 # ---------------------------------------------------------------------------- starts
@@ -535,10 +631,12 @@ def grid_start(
     sigma: np.ndarray,
     h_guess: float,
     top: int = 3,
+    window: tuple[float, float] | None = None,
 ) -> list[np.ndarray]:
     """The ``top`` best start vectors for one more source among ``candidates`` ((C, 4) tracks
     x, y, vx, vy at ``t_ref``, or (C, 2) static positions): strength and offsets solved
-    linearly against ``residual`` for each; distinct starts (> 5 m apart at t_ref)."""
+    linearly against ``residual`` for each; distinct starts (> 5 m apart at t_ref).
+    ``window``: every candidate exists only within it (birth, death) [s]."""
     mills, mill_index = np.unique(series.mill, return_inverse=True)
     dt = series.t - t_ref
     cand = np.asarray(candidates, float)
@@ -552,6 +650,8 @@ def grid_start(
         sy = c[:, 1:2] + c[:, 3:4] * dt[None, :]
         r2 = (series.xy[None, :, 0] - sx) ** 2 + (series.xy[None, :, 1] - sy) ** 2
         cols = model.polarity * model.profile(r2, 1.0, h)
+        if window is not None:
+            cols = cols * ((series.t >= window[0]) & (series.t <= window[1]))[None, :]
         chi2, a = _linear_solve(cols, mill_index, len(mills), residual, 1.0 / sigma)
         chi2 = np.where(a > 0, chi2, np.inf)  # a source of the devils' own polarity only
         for i in np.argsort(chi2)[: 4 * top]:
@@ -599,16 +699,25 @@ def select_sources(
     model: SourceModel,
     t_ref: float,
     sigma: np.ndarray,
-    new_source: Callable[[np.ndarray, SourceFit | None], list[np.ndarray]],
+    new_source: Callable[[np.ndarray, SourceFit | None], list],
     k_max: int = 4,
     small: Series | None = None,
     small_sigma: np.ndarray | None = None,
+    bounds: Sequence[float] | None = None,
+    windows: bool = False,
+    max_height: float | None = None,
 ) -> Selection:
     """Fit K = 1..``k_max`` sources, each K started from the K-1 solution plus the starts
     ``new_source(residual, previous_fit)`` proposes for one more source (the best of them kept),
     and choose K by BIC. Stops adding once BIC has risen twice in a row. With ``small`` (a
     decimated copy of ``series``, errors ``small_sigma``) the K are fitted and chosen on it and
-    only the chosen K is refitted on every reading."""
+    only the chosen K is refitted on every reading. ``bounds`` (x0, y0, x1, y1) [m]: a source
+    whose position at ``t_ref`` falls outside is pruned like a null source (a far-off source
+    fitted to a smooth residual is a background, not a devil); so is one whose charge height
+    exceeds ``max_height`` [m] (a bowl of field so broad that the mills' offsets absorb its
+    level and only its curvature is fitted). ``windows``: every source has
+    an existence window, fitted with it (:func:`fit_windowed`); ``new_source`` then proposes
+    (start, window) pairs."""
     if small is None:
         small, small_sigma = series, sigma
     fits: list[SourceFit] = []
@@ -627,20 +736,35 @@ def select_sources(
             mills, mill_index = np.unique(series.mill, return_inverse=True)
             off = np.array([prev.offsets[int(m)] for m in mills])
             residual = series.value - model.predict(
-                prev.p, prev.k, series.xy, series.t - t_ref, mill_index
+                prev.p,
+                prev.k,
+                series.xy,
+                series.t - t_ref,
+                mill_index,
+                window_masks(series.t, prev.windows, model.lag),
             )
             residual = residual + off[mill_index]  # the new source's grid re-fits the offsets
             base = [prev.p[j * n : (j + 1) * n] for j in range(prev.k)]
             offsets0 = off
         best = None
         for start in new_source(residual, prev):
-            fit = fit_sources(small, [*base, start], model, t_ref, small_sigma, offsets0)
+            if windows:
+                q, w = start
+                wins = [*(prev.windows if prev is not None else ()), w]
+                fit = fit_windowed(small, [*base, q], model, t_ref, small_sigma, offsets0, wins)
+            else:
+                fit = fit_sources(small, [*base, start], model, t_ref, small_sigma, offsets0)
+            if not all(admissible(q, bounds, max_height) for q in fit.sources):
+                # a source that ran off the site: this start's fit without it, if any is left
+                fit = _prune(fit, small, model, t_ref, small_sigma, bounds, max_height)
+                if fit is None:
+                    continue
             if best is None or fit.chi2 < best.chi2:
                 best = fit
         if best is None:
             break
         fits.append(best)
-        pruned = _prune(best, small, model, t_ref, small_sigma)
+        pruned = _prune(best, small, model, t_ref, small_sigma, bounds, max_height)
         if pruned is not None:  # a source that explains nothing detectable: fit without it
             fits.append(pruned)
             if pruned.bic < best.bic:
@@ -654,27 +778,55 @@ def select_sources(
         prev = best
     chosen = min(fits, key=lambda f: f.bic) if fits else None
     if chosen is not None and small is not series:  # the chosen K, on every reading
-        chosen = fit_sources(
-            series, _split(chosen.p, model, chosen.k), model, t_ref, sigma, chosen.p[chosen.k * n :]
-        )
+        starts, off0 = _split(chosen.p, model, chosen.k), chosen.p[chosen.k * n :]
+        if chosen.windows is not None:
+            chosen = fit_windowed(series, starts, model, t_ref, sigma, off0, chosen.windows, 2)
+        else:
+            chosen = fit_sources(series, starts, model, t_ref, sigma, off0)
     return Selection(tuple(fits), chosen)
 
 
+def inside(x: float, y: float, bounds: Sequence[float] | None) -> bool:
+    """Is (x, y) within ``bounds`` (x0, y0, x1, y1)? Always, without bounds."""
+    return bounds is None or (bounds[0] <= x <= bounds[2] and bounds[1] <= y <= bounds[3])
+
+
+def admissible(
+    src: Source, bounds: Sequence[float] | None, max_height: float | None = None
+) -> bool:
+    """A source on the site (:func:`inside` ``bounds``) no higher than ``max_height``."""
+    high = max_height is not None and src.height is not None and src.height > max_height
+    return inside(src.x, src.y, bounds) and not high
+
+
 def _prune(
-    fit: SourceFit, series: Series, model: SourceModel, t_ref: float, sigma: np.ndarray
+    fit: SourceFit,
+    series: Series,
+    model: SourceModel,
+    t_ref: float,
+    sigma: np.ndarray,
+    bounds: Sequence[float] | None = None,
+    max_height: float | None = None,
 ) -> SourceFit | None:
-    """The fit refitted without its null sources (whose field nowhere reaches 3 reading errors),
-    or None when every source is seen."""
+    """The fit refitted without its null sources (whose field nowhere reaches 3 reading errors)
+    and those outside ``bounds``, or None when every source is seen and inside."""
     n = model.per_source
     dt = series.t - t_ref
+    masks = window_masks(series.t, fit.windows, model.lag) or [1.0] * fit.k
     keep = [
-        q
-        for q in _split(fit.p, model, fit.k)
-        if np.max(np.abs(model.source_field(q, series.xy, dt)) / sigma) >= 3.0
+        j
+        for j, q in enumerate(_split(fit.p, model, fit.k))
+        if np.max(np.abs(model.source_field(q, series.xy, dt) * masks[j]) / sigma) >= 3.0
+        and admissible(fit.sources[j], bounds, max_height)
     ]
     if len(keep) == fit.k or not keep:
         return None
-    return fit_sources(series, keep, model, t_ref, sigma, fit.p[fit.k * n :])
+    q = _split(fit.p, model, fit.k)
+    starts, off0 = [q[j] for j in keep], fit.p[fit.k * n :]
+    if fit.windows is not None:
+        wins = [fit.windows[j] for j in keep]
+        return fit_windowed(series, starts, model, t_ref, sigma, off0, wins)
+    return fit_sources(series, starts, model, t_ref, sigma, off0)
 
 
 def _sigma_per_reading(series: Series, sigma: float | None, floor: float) -> np.ndarray:
@@ -718,6 +870,14 @@ class PassFitter:
             line cannot tell a track from its mirror image in that line (every distance to
             the line is the same): the wind decides, and a line array needs it.
         rel_error: added to the reading error, times |reading| (model error near a devil).
+        bounds: (x0, y0, x1, y1) [m] where a source may be at the reference time (the site);
+            None: anywhere. See :func:`select_sources`.
+        max_height: the highest charge height [m] a source may have (None: 1.1 km): the fit
+            holds H at or below it.
+        lag: the mills' first-order lag [s]: each reading is the field of ``lag`` s before,
+            and (with ``windows``) a devil's birth and death are steps the mills follow.
+        windows: fit each devil's existence window (birth, death) too: devils born or dying
+            within the mills' reach make steps a track alone cannot explain.
     """
 
     model: str = "image_charge"
@@ -731,6 +891,10 @@ class PassFitter:
     sigma_floor: float = 1e-3
     wind_deg: float | None = None
     rel_error: float = 0.0
+    bounds: tuple[float, float, float, float] | None = None
+    windows: bool = False
+    max_height: float | None = None
+    lag: float = 0.0
 
     def prepare(self, series: Series) -> tuple[Series, np.ndarray, SourceModel]:
         keep = np.ones(len(series), bool)
@@ -741,7 +905,10 @@ class PassFitter:
             s.value
         )
         pol = _polarity(s, self.motion) if len(s) else 1.0
-        model = SourceModel(self.model, self.motion, polarity=pol)
+        log_h_max = 7.0 if self.max_height is None else math.log(self.max_height)
+        model = SourceModel(
+            self.model, self.motion, polarity=pol, log_h_max=log_h_max, lag=self.lag
+        )
         return s, sigma, model
 
     def fit(
@@ -788,9 +955,30 @@ class PassFitter:
                 cand = np.column_stack([gx.ravel(), gy.ravel()]) + centre
             if candidates is not None and len(candidates):
                 cand = np.concatenate([np.asarray(candidates, float), cand[:, : cand.shape[1]]])
-            return grid_start(grid, res_grid, model, t_ref, cand, grid_sigma, self.h_guess)
+            if not self.windows:
+                return grid_start(grid, res_grid, model, t_ref, cand, grid_sigma, self.h_guess)
+            # the new source's window: where the peak mill's residual stands above its noise
+            own = grid.mill == grid.mill[i]
+            z = dev[own] / grid_sigma[own]
+            w = best_window(grid.t[own], 1.0 - z) or (float(grid.t[i]), float(grid.t[i]))
+            starts = grid_start(
+                grid, res_grid, model, t_ref, cand, grid_sigma, self.h_guess, window=w
+            )
+            return [(q, w) for q in starts]
 
-        return select_sources(s, model, t_ref, sigma, new_source, self.k_max, small, small_sigma)
+        return select_sources(
+            s,
+            model,
+            t_ref,
+            sigma,
+            new_source,
+            self.k_max,
+            small,
+            small_sigma,
+            self.bounds,
+            self.windows,
+            self.max_height,
+        )
 
 
 def _baselines(s: Series, values: np.ndarray | None = None) -> np.ndarray:
