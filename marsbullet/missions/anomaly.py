@@ -403,9 +403,9 @@ def _estimator(p: Params):
             scaling_factor=p.scaling_factor,
             eps=p.eps,
             min_samples=p.min_samples,
-            # a devil stands on the site, its charge no higher than 4x the fit's start height
+            # a devil stands on the site, its charge no higher than 2x the fit's start height
             bounds=(0.0, 0.0, p.width * p.cell_size, p.height * p.cell_size),
-            max_height=300.0,
+            max_height=150.0,
         )
     return make_estimator(
         p.estimator,

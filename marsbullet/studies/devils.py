@@ -200,6 +200,8 @@ def specs(quick: bool) -> list[tuple[dict[str, Any], RunSpec]]:
             "start_radius": 0.02,
             "steps": int(d["window_s"] / 5.0),
             "devil_list": devils,
+            # devils are born and die within the array's reach: fit each track's lifetime
+            "track_lifetimes": True,
         }
         out.append(
             (

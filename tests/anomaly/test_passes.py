@@ -137,3 +137,25 @@ def test_a_devil_born_and_dying_near_the_array_is_one_track_with_its_window():
     assert abs(src.speed - 5.0) < 0.25 and abs(src.strength / 5000.0 - 1) < 0.1
     assert src.t_on == pytest.approx(160.0, abs=1.0) and src.t_off == pytest.approx(260.0, abs=1.0)
     assert src.closest_approach(CENTRE) == pytest.approx(t_ca, abs=2.0)
+
+
+def test_sources_off_the_site_or_too_high_are_not_admissible_and_lagged_windows_rise():
+    from marsbullet.brain.anomaly.passes import Source, admissible, best_window, window_masks
+
+    def src(x, y, h):
+        return Source(x, y, 0.0, 0.0, 5000.0, h, 0.0, np.zeros((4, 4)))
+
+    site = (0.0, 0.0, 100.0, 100.0)
+    assert admissible(src(50, 50, 75), site, 150.0)
+    assert not admissible(src(-459, 459, 24), site, 150.0)  # a far background
+    assert not admissible(src(50, 50, 275), site, 150.0)  # a bowl the offsets absorb
+    assert admissible(src(-459, 459, 275), None)
+    t = np.arange(0.0, 10.0, 0.05)
+    hard, lagged = window_masks(t, [(2.0, 6.0)])[0], window_masks(t, [(2.0, 6.0)], 0.1)[0]
+    assert hard.sum() == pytest.approx(81) and np.all(hard[(t < 2) | (t > 6.01)] == 0)
+    i = np.flatnonzero(t >= 2.0)[0]
+    assert lagged[i] == 0.0 and lagged[i + 2] == pytest.approx(1 - math.exp(-1.0))
+    assert lagged[np.flatnonzero(t > 6.0)[0] + 1] == pytest.approx(math.exp(-1.0), rel=1e-3)
+    gain = np.where((t >= 3.0) & (t <= 4.0), -1.0, 0.2)
+    assert best_window(t, gain) == pytest.approx((3.0, 4.0))
+    assert best_window(t, np.ones_like(t)) is None
