@@ -117,3 +117,18 @@ def test_bad_array_input_names_the_field(bad, field):
     with pytest.raises(InputError) as info:
         CMD.run({"steps": 2, **bad}, 0)
     assert info.value.field == field
+
+
+def test_the_validation_anomaly_sweep_keeps_its_run_keys():
+    """The committed validation study resumes by run key: every new anomaly parameter stays
+    out of the dump at its default, so the sweep's 320 keys are the ones it was run with."""
+    import hashlib
+    from pathlib import Path
+
+    from marsbullet.sweep.sweepfile import load_sweep
+
+    path = Path(__file__).resolve().parents[2] / "experiments" / "validation" / "anomaly.toml"
+    keys = sorted(t.key for t in load_sweep(path).tasks)
+    assert len(keys) == 320
+    digest = hashlib.sha256("".join(keys).encode()).hexdigest()
+    assert digest == "ae8ec35831e3fc74bee2184b6c32c96bd179b8f2a4a7a1a009f56e40aa25de7d"
