@@ -15,6 +15,7 @@ so the episode loop drives either.
 
 from __future__ import annotations
 
+import bisect
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -73,6 +74,13 @@ def formation_posts(
     return np.array([c + ((i - half) * u + (j - half) * v) * spacing for i, j in order])
 
 
+def _sorted_median(values: list[float]) -> float:
+    """The median of an ascending list (as numpy's: the mean of the middle two if even)."""
+    n = len(values)
+    mid = n // 2
+    return float(values[mid]) if n % 2 else (values[mid - 1] + values[mid]) / 2.0
+
+
 @dataclass
 class _Event:
     t_open: float
@@ -105,8 +113,10 @@ class ArrayTeam:
         self.post_cells = [self._cell(x, y) for x, y in self.posts]
         self._rows: list[list[tuple[float, float, float, float]]] = [[] for _ in range(self.n)]
         self._chunks: list[list[np.ndarray]] = [[] for _ in range(self.n)]  # (m, 4) per step
+        # each mill's quiet steps' medians and noise levels, kept sorted (a sol has thousands)
         self._quiet_medians: list[list[float]] = [[] for _ in range(self.n)]
         self._quiet_noise: list[list[float]] = [[] for _ in range(self.n)]
+        self._at_post: tuple[int, float, float, bool] | None = None
         self._event: _Event | None = None
         self.tracks: list[Source] = []
         self.fits: list[dict] = []  # per fitted event: window, K, BICs
@@ -146,8 +156,12 @@ class ArrayTeam:
 
     def observe(self, robot: int, x: float, y: float, t: float, value: float, step: int) -> None:
         """A reading; only those taken at the robot's post enter the array's series."""
-        self._now = max(self._now, t)
-        if self.parked(robot, x, y):
+        if t > self._now:
+            self._now = t
+        last = self._at_post  # a listening step's readings share one position: ask once
+        if last is None or last[:3] != (robot, x, y):
+            last = self._at_post = (robot, x, y, self.parked(robot, x, y))
+        if last[3]:
             self._rows[robot].append((x, y, t, value))
 
     def predict(self) -> list[Prediction]:
@@ -194,16 +208,16 @@ class ArrayTeam:
         med = float(np.median(v))
         noise = noise_level(v) if len(v) >= 3 else 0.0
         if len(self._quiet_medians[k]) < 3:  # learning the baseline first
-            self._quiet_medians[k].append(med)
-            self._quiet_noise[k].append(noise)
+            bisect.insort(self._quiet_medians[k], med)
+            bisect.insort(self._quiet_noise[k], noise)
             return False
-        base = float(np.median(self._quiet_medians[k]))
-        sigma = float(np.median(self._quiet_noise[k]))
+        base = _sorted_median(self._quiet_medians[k])
+        sigma = _sorted_median(self._quiet_noise[k])
         floor = max(self.threshold * sigma / math.sqrt(len(v)), self.min_amplitude)
         if abs(float(np.mean(v)) - base) > floor:
             return True
-        self._quiet_medians[k].append(med)
-        self._quiet_noise[k].append(noise)
+        bisect.insort(self._quiet_medians[k], med)
+        bisect.insort(self._quiet_noise[k], noise)
         return False
 
     def _window(self, t0: float, t1: float) -> Series:
