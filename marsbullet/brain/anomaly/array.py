@@ -15,6 +15,7 @@ so the episode loop drives either.
 
 from __future__ import annotations
 
+import bisect
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -73,6 +74,13 @@ def formation_posts(
     return np.array([c + ((i - half) * u + (j - half) * v) * spacing for i, j in order])
 
 
+def _sorted_median(values: list[float]) -> float:
+    """The median of an ascending list (as numpy's: the mean of the middle two if even)."""
+    n = len(values)
+    mid = n // 2
+    return float(values[mid]) if n % 2 else (values[mid - 1] + values[mid]) / 2.0
+
+
 @dataclass
 class _Event:
     t_open: float
@@ -92,18 +100,23 @@ class ArrayTeam:
         quiet_s: float = 30.0,
         pad_s: float = 60.0,
         max_event_s: float = 900.0,
+        max_speed: float | None = None,
+        max_sigma: float | None = None,
     ) -> None:
         self.posts = np.asarray(posts, float).reshape(-1, 2)
         self.n = len(self.posts)
         self.fitter, self.cell_size = fitter, cell_size
         self.threshold, self.min_amplitude = threshold, min_amplitude
         self.quiet_s, self.pad_s, self.max_event_s = quiet_s, pad_s, max_event_s
+        self.max_speed, self.max_sigma = max_speed, max_sigma
         self.share = True  # one array: every mill's series goes into every fit
         self.post_cells = [self._cell(x, y) for x, y in self.posts]
         self._rows: list[list[tuple[float, float, float, float]]] = [[] for _ in range(self.n)]
         self._chunks: list[list[np.ndarray]] = [[] for _ in range(self.n)]  # (m, 4) per step
+        # each mill's quiet steps' medians and noise levels, kept sorted (a sol has thousands)
         self._quiet_medians: list[list[float]] = [[] for _ in range(self.n)]
         self._quiet_noise: list[list[float]] = [[] for _ in range(self.n)]
+        self._at_post: tuple[int, float, float, bool] | None = None
         self._event: _Event | None = None
         self.tracks: list[Source] = []
         self.fits: list[dict] = []  # per fitted event: window, K, BICs
@@ -143,8 +156,12 @@ class ArrayTeam:
 
     def observe(self, robot: int, x: float, y: float, t: float, value: float, step: int) -> None:
         """A reading; only those taken at the robot's post enter the array's series."""
-        self._now = max(self._now, t)
-        if self.parked(robot, x, y):
+        if t > self._now:
+            self._now = t
+        last = self._at_post  # a listening step's readings share one position: ask once
+        if last is None or last[:3] != (robot, x, y):
+            last = self._at_post = (robot, x, y, self.parked(robot, x, y))
+        if last[3]:
             self._rows[robot].append((x, y, t, value))
 
     def predict(self) -> list[Prediction]:
@@ -191,16 +208,16 @@ class ArrayTeam:
         med = float(np.median(v))
         noise = noise_level(v) if len(v) >= 3 else 0.0
         if len(self._quiet_medians[k]) < 3:  # learning the baseline first
-            self._quiet_medians[k].append(med)
-            self._quiet_noise[k].append(noise)
+            bisect.insort(self._quiet_medians[k], med)
+            bisect.insort(self._quiet_noise[k], noise)
             return False
-        base = float(np.median(self._quiet_medians[k]))
-        sigma = float(np.median(self._quiet_noise[k]))
+        base = _sorted_median(self._quiet_medians[k])
+        sigma = _sorted_median(self._quiet_noise[k])
         floor = max(self.threshold * sigma / math.sqrt(len(v)), self.min_amplitude)
         if abs(float(np.mean(v)) - base) > floor:
             return True
-        self._quiet_medians[k].append(med)
-        self._quiet_noise[k].append(noise)
+        bisect.insort(self._quiet_medians[k], med)
+        bisect.insort(self._quiet_noise[k], noise)
         return False
 
     def _window(self, t0: float, t1: float) -> Series:
@@ -231,6 +248,23 @@ class ArrayTeam:
         sel = self.fitter.fit(series)
         if sel.best is None:
             return
-        found = [s for s in sel.best.sources if t0 <= s.closest_approach(self.posts.mean(0)) <= t1]
-        self.tracks.extend(found)
-        self.fits.append({"t0": t0, "t1": t1, "k": sel.best.k, "kept": len(found), "bic": sel.bics})
+        centre = self.posts.mean(0)
+        found = [s for s in sel.best.sources if t0 <= s.closest_approach(centre) <= t1]
+        kept = [s for s in found if self._plausible(s, centre)]
+        self.tracks.extend(kept)
+        fit = {"t0": t0, "t1": t1, "k": sel.best.k, "kept": len(kept), "bic": sel.bics}
+        if self.max_speed is not None or self.max_sigma is not None:
+            fit["implausible"] = len(found) - len(kept)
+        self.fits.append(fit)
+
+    def _plausible(self, s: Source, centre: np.ndarray) -> bool:
+        """A track a devil can make: no faster than ``max_speed`` m/s, its position at closest
+        approach known to ``max_sigma`` m (the larger axis of its 1-sigma ellipse)."""
+        if self.max_speed is not None and s.speed > self.max_speed:
+            return False
+        if self.max_sigma is not None:
+            cov = s.position_cov(s.closest_approach(centre))
+            major = math.sqrt(max(float(np.linalg.eigvalsh(cov)[-1]), 0.0))
+            if not major <= self.max_sigma:
+                return False
+        return True
