@@ -115,6 +115,9 @@ CHECKS: dict[str, Callable[[], str] | Callable[[str], str]] = {
         "experiments/learning/report.py"
     ).table(),
     "python experiments/physics/squeezed_cells.py --docs": _squeezed,
+    "python experiments/anomaly/array_bodies.py --docs": lambda: load(
+        "experiments/anomaly/array_bodies.py"
+    ).docs_table(),
     "marsbullet calibrate --docs": _cost_table,
     "python -m marsbullet.terrain.traversability_figure --docs": _traversability,
     "marsbullet reproduce radio --body grid --docs": lambda: _radio("reference_grid"),
