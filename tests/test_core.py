@@ -32,16 +32,29 @@ def test_validate_names_unknown_field():
 
 
 def test_a_runs_peak_memory_is_its_own_not_the_processes_earlier_peak():
-    import numpy as np
+    # in a fresh interpreter: in this one, pages freed earlier may be reused without the
+    # resident size growing, which would hide the new allocation
+    import subprocess
+    import sys
 
-    from marsbullet.core.memory import peak_mb, reset_peak
-
-    big = np.ones(40_000_000)  # 320 MB, touched: the process's peak is at least this
-    before = peak_mb()
-    del big
-    if not reset_peak():
+    code = """
+import numpy as np
+from marsbullet.core.memory import peak_mb, reset_peak
+big = np.ones(40_000_000)  # 320 MB, touched: the process's peak is at least this
+before = peak_mb()
+del big
+if not reset_peak():
+    print("skip")
+    raise SystemExit
+start = peak_mb()
+small = np.ones(5_000_000)  # 40 MB more, touched
+print(before - start, peak_mb() - start, small.nbytes / 2**20)
+"""
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, check=True
+    ).stdout.split()
+    if out == ["skip"]:
         pytest.skip("this platform cannot reset the peak (no /proc/self/clear_refs)")
-    start = peak_mb()
-    assert before - start > 200.0  # the window starts at today's size, not the old peak
-    small = np.ones(5_000_000)  # 40 MB more is seen in the new window
-    assert peak_mb() - start >= 0.9 * small.nbytes / 2**20
+    dropped, grown, size = map(float, out)
+    assert dropped > 200.0  # the window starts at today's size, not the old peak
+    assert grown >= 0.9 * size  # and sees what is allocated in it
