@@ -29,6 +29,7 @@ import numpy as np
 
 from marsbullet.core.docblocks import read_page, write_block
 from marsbullet.core.errors import InputError
+from marsbullet.report.exploration import write_csv
 
 OUT = Path(__file__).parent / "relay"
 DOCS_WHO = "python experiments/exploration/relay.py --docs"
@@ -96,13 +97,6 @@ def rows_of(records: list[dict[str, Any]]) -> list[dict[str, Any]]:
                 row[f"{k}_minus_{other}_ci95"] = "" if not diff else round(half, 4)
         rows.append(row)
     return rows
-
-
-def write_rows(rows: list[dict[str, Any]], path: Path) -> None:
-    with path.open("w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=list(rows[0]))
-        w.writeheader()
-        w.writerows(rows)
 
 
 def read_rows(path: Path) -> list[dict[str, Any]]:
@@ -226,7 +220,7 @@ def main(argv: list[str] | None = None) -> int:
     records = map_runs(specs(args.seeds), workers=args.workers, desc="relay study")
     args.out.mkdir(parents=True, exist_ok=True)
     rows = rows_of(records)
-    write_rows(rows, args.out / "relay.csv")
+    write_csv(rows, args.out / "relay.csv")
     for m in MAPS:
         figure(records, m, args.out / f"relay_unique_data_{m}.png")
     table = docs_table(rows)
