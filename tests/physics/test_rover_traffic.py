@@ -271,3 +271,48 @@ def test_a_rover_stuck_on_the_terrain_remembers_where():
         assert sx > 21.0 and 4.0 < sy < 8.0  # where it nosed into the block
     finally:
         world.close()
+
+
+def test_a_rover_stopped_by_the_terrain_with_a_rover_behind_it_gets_room_to_back_out():
+    # A rover the terrain stops cannot back out with another rover right behind it. When the
+    # one behind had the lower id it waited for the stopped one ("no room" to pass), and the
+    # stopped one drove forward again and again from the pocket until it gave up every way
+    # out (stranded at cell (92, 12) of the rugged map): the one behind makes room first.
+    from marsbullet.bodies.physics.exploration import YIELD_GAP, PhysicsExplorationBody
+    from marsbullet.bodies.physics.world import PhysicsWorld
+    from marsbullet.terrain.heightfield import HeightfieldConfig
+
+    # a one-cell corridor along row 2 closed by a level-5 block at x = 12; rover 1 lands in
+    # the corridor at (5, 2), rover 0 in a niche at (6, 3) above it
+    hazard = np.full((6, 16), 5)
+    hazard[2, :12] = 1
+    hazard[3, 6] = 1
+    world = PhysicsWorld(hand_map(hazard), seed=0, heightfield=HeightfieldConfig(cell_size=2.0))
+    with world:
+        body = PhysicsExplorationBody(world, 2, (6, 3), 1.0, 2.0, None)
+        body.start()
+        w = body.width
+        assert body.position(1) == 2 * w + 5 and body.position(0) == 3 * w + 6
+        # rover 1 leads east into the block; rover 0 enters the corridor behind it and follows
+        _drive(body, {1: [2 * w + x for x in range(6, 10)], 0: []}, ticks=15)
+        lead, follow = body.rovers[1], body.rovers[0]
+        # both keep driving into the block (the brain retries it): the follower closes up
+        paths = {1: [2 * w + x for x in range(10, 14)], 0: [2 * w + x for x in range(6, 14)]}
+        stuck_at, backed = None, 0.0
+        for _ in range(90 * body.substeps_per_tick):
+            for k, path in paths.items():
+                body.command(k, path)
+            for rep in body.advance():
+                path = paths[rep.robot]
+                if rep.kind is Report.ENTERED and rep.cell in path:
+                    del path[: path.index(rep.cell) + 1]
+                if rep.kind is Report.BLOCKED and rep.robot == 1 and stuck_at is None:
+                    if math.dist(lead.pose.xy, follow.pose.xy) < YIELD_GAP:
+                        stuck_at = lead.pose.x  # stopped, the follower right behind it
+            if stuck_at is not None:
+                backed = max(backed, stuck_at - lead.pose.x)
+                if backed > 0.5:
+                    break
+        assert stuck_at is not None and stuck_at > 21.0  # nosed into the block
+        assert backed > 0.5  # and backed out of it: the follower made room
+        assert not any(r.out for r in body.rovers)

@@ -79,6 +79,13 @@ PASS_CHECK_STEP = 0.25  # [m] spacing of the points a passing side-shift is chec
 # far along its track to make room, and neither tries to pass again for PASS_RETRY
 MAKE_ROOM = 1.5  # [m]
 PASS_RETRY = 5.0  # [s]
+# A rover the terrain stopped, with another rover right behind it, cannot back out: the one
+# behind makes room first (backs off ROOM_DISTANCE along its own track and holds), the stopped
+# rover waits up to ROOM_WAIT for its rear to clear, then backs out. Without it the stopped
+# rover drove forward again and again from the same pocket, giving up every way out, while the
+# rover behind waited for it (cell (92, 12) of the rugged map, rendezvous runs: stranded).
+ROOM_DISTANCE = RECOVER_DISTANCE + YIELD_GAP  # [m]
+ROOM_WAIT = 30.0  # [s]
 TILT_SAMPLE = 0.5  # [s] spacing of the tilt history in a lost rover's record
 # Robots land on distinct cells of the cleared 5 x 5 landing site (a rover fills a cell).
 SPAWN_OFFSETS = [
@@ -140,11 +147,14 @@ class PhysicsExplorationBody:
         self._halted = [False] * n_robots
         self._substep = 0  # control periods run so far
         self._stalled_until = [0] * n_robots  # substep a stalled motor turns again (faults)
-        # traffic state per rover: None (plain path), ("wait", other, since), ("pass", other, side)
+        # traffic state per rover: None (plain path), ("wait", other, since), ("pass", other,
+        # side), ("room", other, until, backed): backing off for a stopped rover behind it
         self._traffic: list[tuple | None] = [None] * n_robots
         self._plan: list[tuple[int, ...]] = [()] * n_robots  # the cells last commanded
         # backing out along its track after getting stuck: True while it does
         self._recover = [False] * n_robots
+        # stopped by the terrain with a rover behind: the time it gives up waiting for room
+        self._awaiting: list[float | None] = [None] * n_robots
         # why each rover left the mission (losses()), filled when it does
         self._lost: dict[int, dict] = {}
         self.refused_passes = 0  # side-shifts refused on keep-out ground (both sides)
@@ -222,11 +232,11 @@ class PhysicsExplorationBody:
             return
         ahead = tuple(itertools.islice(path, LOOKAHEAD_CELLS))
         self._plan[k] = ahead
-        if self._recover[k]:
-            return  # backing out: the new plan starts once it is done
+        if self._recover[k] or self._awaiting[k] is not None:
+            return  # backing out (or about to): the new plan starts once it is done
         rover = self.rovers[k]
         state = self._traffic[k]
-        waiting = state is not None and state[0] == "wait"
+        waiting = state is not None and state[0] in ("wait", "room")
         if ahead == self._sent[k] and (waiting or rover.status not in (ARRIVED, IDLE)):
             return
         if not ahead:
@@ -339,11 +349,19 @@ class PhysicsExplorationBody:
                 self._traffic[k] = None
                 if near is None and not recovering:  # the terrain stopped it: back out first
                     self._stuck_at[k] = [*self._stuck_at[k], rover.pose.xy][-STUCK_MEMORY:]
-                    self._recover[k] = self._reverse(k, RECOVER_DISTANCE, RECOVER_SPEED)
+                    rear = self._nearest(k, YIELD_GAP, cone=AHEAD, rear=True)
+                    if rear is None:
+                        self._recover[k] = self._reverse(k, RECOVER_DISTANCE, RECOVER_SPEED)
+                    else:  # a rover right behind: it makes room, this one waits for it
+                        self._awaiting[k] = self.world.time + ROOM_WAIT
+                        self._make_room(rear, k)
                 elif near is not None and k > near:
                     # two rovers pushing against each other: the higher id backs off and waits
                     self._sent[k] = tuple(itertools.islice(self._plan[k], LOOKAHEAD_CELLS))
                     self._traffic[k] = ("wait", near, self.world.time)
+                continue
+            if self._awaiting[k] is not None:
+                self._await_room(k)
                 continue
             if self._recover[k]:
                 self._backing_out(k)
@@ -353,11 +371,58 @@ class PhysicsExplorationBody:
                 reports.append(report)
         return reports
 
-    def _reverse(self, k: int, distance: float, speed: float) -> bool:
+    def _reverse(
+        self, k: int, distance: float, speed: float, timeout: float = RECOVER_TIME
+    ) -> bool:
         """Start reversing rover k along its own track, unless a rover stands behind it."""
         if self._nearest(k, YIELD_GAP, cone=AHEAD, rear=True) is not None:
             return False
-        return self.rovers[k].recover(distance, speed, RECOVER_TIME)
+        return self.rovers[k].recover(distance, speed, timeout)
+
+    def _make_room(self, j: int, k: int) -> None:
+        """Rover j, right behind rover k that the terrain stopped, backs off ROOM_DISTANCE along
+        its own track and holds until k has backed out (or ROOM_WAIT has passed)."""
+        if self._recover[j] or self._awaiting[j] is not None or not self._active(j):
+            return
+        state = self._traffic[j]
+        if state is not None and state[0] == "room":
+            return
+        self._traffic[j] = ("room", k, self.world.time + ROOM_WAIT, False)
+        self._room(j)
+
+    def _room(self, j: int) -> None:
+        """One period of rover j making room (:meth:`_make_room`): start backing off once
+        nothing stands behind it (a rover there is asked to make room in turn), then hold."""
+        rover, (_, k, until, backed) = self.rovers[j], self._traffic[j]
+        # held until k has backed out and driven on (back at once, j stood in its way again)
+        busy = self._awaiting[k] is not None or self._recover[k]
+        away = not busy and self._dist(j, k) > ROOM_DISTANCE + YIELD_GAP
+        if self.world.time >= until or not self._active(k) or away:
+            self._traffic[j] = None  # k is out of the pocket (or gave up): the plain path
+            self._follow(j, 0.0)
+            return
+        if rover.reversing and rover.status == DRIVING:
+            return
+        if not backed:
+            speed = RECOVER_SPEED
+            if self._reverse(j, ROOM_DISTANCE, speed, ROOM_DISTANCE / speed + 2.0):
+                self._traffic[j] = ("room", k, until, True)
+                return
+            behind = self._nearest(j, YIELD_GAP, cone=AHEAD, rear=True)
+            if behind is not None:
+                self._make_room(behind, j)
+        rover.stop()
+
+    def _await_room(self, k: int) -> None:
+        """Rover k, stopped by the terrain, waits for the rover behind it to make room, then
+        backs out; after ROOM_WAIT it drives the brain's plan again without backing out."""
+        if self._reverse(k, RECOVER_DISTANCE, RECOVER_SPEED):
+            self._awaiting[k] = None
+            self._recover[k] = True
+        elif self.world.time >= self._awaiting[k]:
+            self._awaiting[k] = None
+            self._sent[k] = None
+            self.command(k, self._plan[k])
 
     def _backing_out(self, k: int) -> None:
         """Reverse along the track until RECOVER_DISTANCE (or RECOVER_TIME, or a rover behind
@@ -376,6 +441,7 @@ class PhysicsExplorationBody:
         rover takes up whatever the brain plans. Not reported as blocked: the terrain is fine."""
         self._stalled_until[k] = self._substep + ticks * self.substeps_per_tick
         self._recover[k] = False
+        self._awaiting[k] = None
         self.rovers[k].stop()
         self._sent[k] = None
 
@@ -441,13 +507,16 @@ class PhysicsExplorationBody:
 
     def _moving(self, j: int) -> bool:
         state = self._traffic[j]
-        return self.rovers[j].status == DRIVING and (state is None or state[0] != "wait")
+        return self.rovers[j].status == DRIVING and (state is None or state[0] == "pass")
 
     def _traffic_rule(self, k: int) -> BodyReport | None:
         """Give way to a rover ahead: wait behind a moving one (in a head-on meeting or a
         crossing, the higher id waits), pass a standing one (or after MAX_WAIT) on the side
         away from it. Reports YIELDED when the rover starts to wait or to pass."""
         rover, state = self.rovers[k], self._traffic[k]
+        if state is not None and state[0] == "room":
+            self._room(k)
+            return None
         if not self._sent[k]:
             return None
         if state is not None and state[0] == "pass":
@@ -545,14 +614,15 @@ class PhysicsExplorationBody:
             self._lost[k] = self._loss(k, "halted")
         self._halted[k] = True
         self._recover[k] = False
+        self._awaiting[k] = None
         self.rovers[k].stop()
 
     # ------------------------------------------------------------------ lost rovers
     def _manoeuvre(self, k: int) -> str:
         rover, state = self.rovers[k], self._traffic[k]
-        if self._recover[k]:
+        if self._recover[k] or self._awaiting[k] is not None:
             return "recovering"
-        if state is not None and state[0] == "wait":
+        if state is not None and state[0] in ("wait", "room"):
             return "backing_off" if rover.reversing else "waiting"
         if state is not None:
             return "passing"
