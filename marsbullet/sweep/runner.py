@@ -25,7 +25,15 @@ from marsbullet.core.paths import MIN_FREE, writable_dir
 from marsbullet.sweep.backends import BACKENDS, run_dask, run_inline, run_local
 from marsbullet.sweep.execute import Outcome
 from marsbullet.sweep.spec import Task
-from marsbullet.sweep.store import ResultStore, from_commit, now, summary_row, versions
+from marsbullet.sweep.store import (
+    ResultStore,
+    from_commit,
+    now,
+    source_changes,
+    source_fingerprint,
+    summary_row,
+    versions,
+)
 from marsbullet.sweep.sweepfile import Sweep
 
 
@@ -161,6 +169,8 @@ def _run_locked(
         if state.state != "missing":
             redone["failed" if state.state == "finished" else state.state] += 1
     result = SweepResult(root, len(sweep.tasks), len(sweep.tasks) - len(todo), dict(redone))
+    if result.skipped:
+        _warn_source_changes(store)
     todo = longest_first(todo, sweep.module)
     if keep_traces:  # traces are outputs, not inputs: the run keys stay the same
         todo = [dataclasses.replace(t, trace_dir=str(root / "traces")) for t in todo]
@@ -236,6 +246,21 @@ def _run_locked(
         }
     )
     return result
+
+
+def _warn_source_changes(store: ResultStore) -> None:
+    """A store resumed on other code keeps its finished runs (a run's key is its command,
+    params and seed, not the code): say so, so a change that alters results is not mixed in
+    unnoticed."""
+    current = source_fingerprint()
+    other = source_changes(store.manifest(), current)
+    if other:
+        print(
+            f"note: {store.root}: finished runs kept from earlier starts of this store on other "
+            f"marsbullet source ({', '.join(other)}; now {current}). They are not re-run: if "
+            "the change alters results, start a fresh --out.",
+            file=sys.stderr,
+        )
 
 
 def longest_first(tasks: list[Task], module_path: str) -> list[Task]:

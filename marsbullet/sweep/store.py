@@ -194,9 +194,46 @@ def from_commit(commit: dict[str, Any]) -> tuple[Task, Outcome]:
 # -- versions and inputs -----------------------------------------------------------------------
 
 
+def source_fingerprint() -> str:
+    """SHA-256 (16 hex digits) of the installed package's Python sources and data files: a
+    code change that a version number does not show (an editable install, a work tree) changes
+    it. A run's key does not carry it, so a store resumed on changed code keeps its finished
+    runs; the sweep runner says so when the fingerprint differs (:func:`source_changes`)."""
+    import marsbullet
+    from marsbullet.core.assets import assets_root
+
+    package = Path(marsbullet.__file__).resolve().parent
+    assets = assets_root().resolve()
+    roots = [package] if assets.is_relative_to(package) else [package, assets]
+    digest = hashlib.sha256()
+    for root in roots:
+        for path in sorted(root.rglob("*")):
+            if path.suffix in _SOURCE_SUFFIXES and path.is_file():
+                digest.update(f"{root.name}/{path.relative_to(root).as_posix()}".encode())
+                digest.update(_sha256(path.read_bytes()).encode())
+    return digest.hexdigest()[:16]
+
+
+_SOURCE_SUFFIXES = (".py", ".json", ".urdf", ".npz", ".npy", ".toml", ".obj", ".stl")
+
+
+def source_changes(entries: list[dict[str, Any]], current: str) -> list[str]:
+    """Source fingerprints of earlier starts of a store (its manifest ``entries``) other than
+    ``current``, oldest first: finished runs there may have been made by other code."""
+    seen: list[str] = []
+    for entry in entries:
+        if entry.get("event") != "start":
+            continue
+        fp = (entry.get("versions") or {}).get("marsbullet_source")
+        if isinstance(fp, str) and fp != current and fp not in seen:
+            seen.append(fp)
+    return seen
+
+
 def versions() -> dict[str, str]:
     """Versions that decide what a run computes (recorded in the manifest)."""
     out = {"python": platform.python_version(), "platform": platform.platform()}
+    out["marsbullet_source"] = source_fingerprint()
     for dist in ("marsbullet", "numpy", "scipy", "pybullet", "pydantic", "pyarrow", "pandas"):
         try:
             out[dist] = metadata.version(dist)
