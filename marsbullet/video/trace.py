@@ -160,11 +160,15 @@ class TraceWriter(Hook):
             {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in d}
             for d in (_devil_items(d) for d in field.devils)
         ]
-        self._physics = False
-        self.static["hazard"] = np.ones((body.height, body.width), np.uint8)
+        world = getattr(body, "world", None)  # the physics body's rovers stand in a world
+        self._physics = world is not None
+        if world is not None:
+            self.static["hazard"] = np.asarray(world.terrain.hazard, np.uint8)
+        else:
+            self.static["hazard"] = np.ones((body.height, body.width), np.uint8)
         self.header.update(
             mission="anomaly",
-            body="grid",
+            body="physics" if self._physics else "grid",
             n_robots=body.n_robots,
             shape=[body.height, body.width],
             units="m",
@@ -173,6 +177,9 @@ class TraceWriter(Hook):
             field={"kind": kind, "cap": cap, "devils": devils},
             sensor_height=body.sensor_height,
         )
+        if world is not None:
+            self.header["map"] = world.terrain.name
+            self._physics_header(world)  # heights and rover size for the replay
 
     def _start_drive(self, ep: Any) -> None:
         world = ep.world
@@ -237,8 +244,9 @@ class TraceWriter(Hook):
         body, t = ep.body, ep.time
         n = body.n_robots
         self._time.append(float(t))
-        self._pos.append([body.pose(k)[:3] for k in range(n)])
-        self._yaw.append([0.0] * n)
+        poses = [body.pose(k) for k in range(n)]
+        self._pos.append([p[:3] for p in poses])
+        self._yaw.append([p[3] for p in poses])  # a physics rover's heading; grid: 0
         devils = []
         for d in body.field.devils:
             devils.append(d.position(t) if d.active(t) else (math.nan, math.nan))

@@ -130,3 +130,21 @@ def test_a_traced_run_with_timed_exchanges_renders(tmp_path):
     assert (tr["mode"] == exchanging).any()  # the run did spend samples exchanging
     assert main(["render", str(trace), "--out", str(video), "--size", "160x120"]) == 0
     assert video.stat().st_size > 0
+
+
+def test_physics_anomaly_trace_names_its_body(tmp_path):
+    """A physics anomaly run's trace says physics (the video's panel prints it), carries the
+    rovers' headings and the map's heights; the grid run's still says grid."""
+    pytest.importorskip("pybullet")
+    from marsbullet.missions import anomaly
+
+    flat = tmp_path / "flat20.npy"
+    np.save(flat, np.ones((20, 20), dtype=np.int64))
+    params = {"steps": 3, "map": str(flat), "body": "physics", "devil_margin": 5.0}
+    _same_record(anomaly, params, tmp_path)
+    tr = load_trace(tmp_path / "t.npz")
+    assert tr.header["body"] == "physics" and tr.header["map"] == "flat20.npy"
+    assert tr["heights"].shape == (20, 20) and "rover_size" in tr.header
+    assert np.any(tr["yaw"][-1] != 0.0)  # real headings, not the grid's 0
+    _same_record(anomaly, {"width": 20, "height": 20, "steps": 3, "devil_margin": 5.0}, tmp_path)
+    assert load_trace(tmp_path / "t.npz").header["body"] == "grid"
