@@ -28,6 +28,7 @@ from pydantic import ValidationInfo, field_validator
 from marsbullet.bodies.grid.anomaly import GridAnomalyBody
 from marsbullet.brain.anomaly import AnomalyTeam, GradientPolicy, make_estimator
 from marsbullet.brain.anomaly.array import ArrayTeam, formation_posts
+from marsbullet.brain.anomaly.joining import TrackJoin
 from marsbullet.brain.anomaly.multi import MultiSource
 from marsbullet.brain.anomaly.passes import PassFitter
 from marsbullet.core.config import StrictModel
@@ -108,6 +109,11 @@ class Params(StrictModel):
         False,
         description="passes: devils are born and die (a campaign): fit each track's existence "
         "window and report only plausible tracks (speed <= 40 m/s, position known to 25 m)",
+    )
+    join_tracks: bool = PField(
+        False,
+        description="array: join the tracks of consecutive listening events that continue "
+        "each other (one devil living longer than an event: one track)",
     )
     field: Literal["paper", "physical"] = PField(
         "paper", description="field model: paper (S/r^2, capped) | physical (image charge)"
@@ -247,6 +253,15 @@ class Params(StrictModel):
             raise ValueError("passes needs standing mills: give --strategy array")
         return value
 
+    @field_validator("join_tracks")
+    @classmethod
+    def _array_only(cls, value: Any, info: ValidationInfo) -> Any:
+        # an option that changes nothing is refused, not silently keyed (docs/sweeps.md)
+        name = info.field_name
+        if value != Params.model_fields[name].default and info.data.get("strategy") != "array":
+            raise ValueError(f"{name} is an option of the array: give --strategy array")
+        return value
+
     @field_validator("fidelity")
     @classmethod
     def _fidelity_needs_physics(cls, value: str, info: ValidationInfo) -> str:
@@ -277,6 +292,7 @@ ARRAY_PARAMS = (
     "array_centre",
     "k_max",
     "track_lifetimes",
+    "join_tracks",
 )
 
 
@@ -558,7 +574,8 @@ def prepare(
     if p.strategy == "array":
         posts = array_posts(p)
         gate = {"max_speed": 40.0, "max_sigma": 25.0} if p.track_lifetimes else {}
-        team = ArrayTeam(posts, _pass_fitter(p), cell_size=p.cell_size, **gate)
+        join = TrackJoin() if p.join_tracks else None
+        team = ArrayTeam(posts, _pass_fitter(p), cell_size=p.cell_size, join=join, **gate)
         comparable = _model(p) == field_model
     else:
         estimator = _estimator(p)

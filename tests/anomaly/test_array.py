@@ -111,6 +111,7 @@ def test_new_parameters_stay_out_of_earlier_records():
             "formation_spacing",
         ),
         ({"formation": "circle"}, "formation"),
+        ({"join_tracks": True}, "join_tracks"),
     ],
 )
 def test_bad_array_input_names_the_field(bad, field):

@@ -35,12 +35,27 @@ PINNED = {
         720,
         "7803cdd0a6e92ed195bd68a31b421be235a5f216772efdb66fc342ceb3a75ead",
     ),
+    # the passing-devil study's target runs (single passes, pairs, static devils)
+    "devils study, targets": (
+        240,
+        "649bcc40cf5d3eb46fb211dd8348f159c0c8c24c8edbdfe7733cdeecff24a40c",
+    ),
+    "devils study, targets, quick": (
+        36,
+        "6ca9e3f6eef48c883e74add4e56bcee320af6b024a6fd71df2064f44df4c5d1d",
+    ),
 }
 
 
 def _tasks(name: str, tmp_path: Path):
     if name.endswith(".toml"):
         return load_sweep(ROOT / "experiments" / name).tasks
+    if name.startswith("devils study"):
+        from marsbullet.studies.devils import specs
+        from marsbullet.sweep.spec import make_tasks
+
+        chosen = specs(name.endswith("quick"))
+        return make_tasks([s for tag, s in chosen if tag["part"] != "campaign"])
     if name == "paper exploration study":
         from marsbullet.studies.exploration import study_sweep_text
 

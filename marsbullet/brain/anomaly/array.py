@@ -6,8 +6,10 @@ triangle, or a spread grid), then stays there (the move ``(0, 0)``). Readings ta
 are a standing mill's time series; the team watches every mill's 5-s means for departures from
 its baseline, and when an event (one or more mills departing) has been quiet for ``quiet_s``
 seconds it fits the event's window with :class:`~marsbullet.brain.anomaly.passes.PassFitter`
-(every mill's readings, K tracks by BIC) and keeps the tracks. The team's prediction at a step
-is the newest track, extrapolated to the step's time.
+(every mill's readings, K tracks by BIC) and keeps the tracks. With ``join`` a track of one
+event that continues a track of the event before (the same devil, living longer than an
+event: :class:`~marsbullet.brain.anomaly.joining.TrackJoin`) is fused with it into one track.
+The team's prediction at a step is the newest track, extrapolated to the step's time.
 
 The same decide / observe / predict calls as :class:`~marsbullet.brain.anomaly.team.AnomalyTeam`,
 so the episode loop drives either.
@@ -23,6 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from marsbullet.brain.anomaly.extended import Prediction
+from marsbullet.brain.anomaly.joining import TrackJoin, fuse
 from marsbullet.brain.anomaly.passes import PassFitter, Series, Source, noise_level
 from marsbullet.brain.anomaly.policy import NEIGHBOURS
 
@@ -102,6 +105,7 @@ class ArrayTeam:
         max_event_s: float = 900.0,
         max_speed: float | None = None,
         max_sigma: float | None = None,
+        join: TrackJoin | None = None,
     ) -> None:
         self.posts = np.asarray(posts, float).reshape(-1, 2)
         self.n = len(self.posts)
@@ -109,6 +113,9 @@ class ArrayTeam:
         self.threshold, self.min_amplitude = threshold, min_amplitude
         self.quiet_s, self.pad_s, self.max_event_s = quiet_s, pad_s, max_event_s
         self.max_speed, self.max_sigma = max_speed, max_sigma
+        self.join = join
+        # the tracks the last fitted event gave (the end of self.tracks) and its window's end
+        self._last_event: tuple[int, float] = (0, -math.inf)
         self.share = True  # one array: every mill's series goes into every fit
         self.post_cells = [self._cell(x, y) for x, y in self.posts]
         self._rows: list[list[tuple[float, float, float, float]]] = [[] for _ in range(self.n)]
@@ -244,18 +251,37 @@ class ArrayTeam:
         t0, t1 = ev.t_open - self.pad_s, t
         series = self._window(t0, t1)
         if len(series.mills) < 3:  # fewer than 3 mills cannot fix a track
+            self._last_event = (0, t1)
             return
         sel = self.fitter.fit(series)
         if sel.best is None:
+            self._last_event = (0, t1)
             return
         centre = self.posts.mean(0)
         found = [s for s in sel.best.sources if t0 <= s.closest_approach(centre) <= t1]
         kept = [s for s in found if self._plausible(s, centre)]
-        self.tracks.extend(kept)
         fit = {"t0": t0, "t1": t1, "k": sel.best.k, "kept": len(kept), "bic": sel.bics}
         if self.max_speed is not None or self.max_sigma is not None:
             fit["implausible"] = len(found) - len(kept)
+        if self.join is not None:
+            fit["joined"] = self._join(kept, t0, t1)
+        else:
+            self.tracks.extend(kept)
         self.fits.append(fit)
+
+    def _join(self, kept: list[Source], t0: float, t1: float) -> int:
+        """Append this event's tracks, each fused with the previous event's track of the same
+        devil (:class:`TrackJoin`), which it replaces; returns how many were joined."""
+        n_last, t1_last = self._last_event
+        last = self.tracks[len(self.tracks) - n_last :] if n_last else []
+        # the boundary: the middle of the two windows' overlap (or of the gap between them)
+        pairs = dict((j, i) for i, j in self.join.pairs(last, kept, (t1_last + t0) / 2.0))
+        merged = [fuse(last[pairs[j]], s) if j in pairs else s for j, s in enumerate(kept)]
+        gone = {pairs[j] for j in pairs}
+        self.tracks[len(self.tracks) - n_last :] = [s for i, s in enumerate(last) if i not in gone]
+        self.tracks.extend(merged)  # the newest event's tracks last: predict() uses them
+        self._last_event = (len(merged), t1)
+        return len(pairs)
 
     def _plausible(self, s: Source, centre: np.ndarray) -> bool:
         """A track a devil can make: no faster than ``max_speed`` m/s, its position at closest
