@@ -225,8 +225,9 @@ def docs_text(
         f"Campaign: {summary['campaign_devils']} devils over {summary['campaign_sols']} sols "
         f"of {d['window_s'] / 3600:g} h on the 1 km² site, "
         f"{sum(int(r['found']) for r in camp)} found, "
-        f"{sum(int(r['false_detections']) for r in _first_per_run(camp))} false tracks "
-        "(per miss distance from the array's centre; errors are medians of the found ones):",
+        f"{sum(int(r['false_detections']) for r in _first_per_run(camp))} false tracks"
+        + _joined(summary)
+        + " (per miss distance from the array's centre; errors are medians of the found ones):",
         "",
         "| miss [m] | devils | found | track error [m] | speed error | heading error | "
         "charge error |",
@@ -239,6 +240,14 @@ def docs_text(
             f"{_fmt(row['heading_error_deg'], 'deg')} | {_fmt(row['charge_error'], '%', 100)} |"
         )
     return "\n".join(lines) + "\n"
+
+
+def _joined(summary: Mapping[str, Any]) -> str:
+    """The campaign's tracks joined across listening events (summaries that count them)."""
+    n = summary.get("campaign_joined")
+    if n is None:
+        return ""
+    return f", {n} track{'' if n == 1 else 's'} joined across listening events"
 
 
 def _first_per_run(camp: Sequence[Mapping[str, Any]]) -> list[Mapping[str, Any]]:

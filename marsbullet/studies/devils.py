@@ -11,7 +11,8 @@ uniform in +-30 V/m, 5 robots; seeds 0..19, quick: 0..2):
 * **one static devil**: the multi-source fit against ``nls`` (gradient chase, same seeds);
 * **the campaign**: sols of a 1 km x 1 km site with devils born at the Martian rate (1.3-3.4 per
   km^2 per sol), lifetimes, strengths and speeds drawn from Mars-like distributions over a 6 h
-  daytime window, a 5-rover array (grid formation) at the site's centre listening.
+  daytime window, a 5-rover array (grid formation) at the site's centre listening; a devil
+  outliving a listening event is joined into one track (``join_tracks``).
 
 Writes ``runs.csv`` (one row per run and devil), ``targets.csv`` / ``targets.md`` (each figure
 against its target), ``campaign_devils.csv``, figures (``campaign_tracks.png``,
@@ -202,6 +203,8 @@ def specs(quick: bool) -> list[tuple[dict[str, Any], RunSpec]]:
             "devil_list": devils,
             # devils are born and die within the array's reach: fit each track's lifetime
             "track_lifetimes": True,
+            # a devil outliving a listening event is one devil: join its events' tracks
+            "join_tracks": True,
         }
         out.append(
             (
@@ -351,6 +354,9 @@ def reproduce(
         "workers": workers,
         "campaign_sols": len(campaign),
         "campaign_devils": len(camp_rows),
+        "campaign_joined": sum(
+            f.get("joined", 0) for _, r in campaign for f in r.get("pass_fits", [])
+        ),
     }
     (out / "summary.json").write_text(json.dumps(summary, indent=1, sort_keys=True) + "\n")
     md = report.docs_text(targets, camp_rows, summary)
