@@ -115,6 +115,13 @@ class Params(StrictModel):
         description="array: join the tracks of consecutive listening events that continue "
         "each other (one devil living longer than an event: one track)",
     )
+    reform_downwind: float = PField(
+        0.0,
+        ge=0,
+        le=10_000,
+        description="array: after a detection move the formation this far [m] along the "
+        "fitted heading (downwind) and park again; 0: stay",
+    )
     field: Literal["paper", "physical"] = PField(
         "paper", description="field model: paper (S/r^2, capped) | physical (image charge)"
     )
@@ -253,7 +260,7 @@ class Params(StrictModel):
             raise ValueError("passes needs standing mills: give --strategy array")
         return value
 
-    @field_validator("join_tracks")
+    @field_validator("join_tracks", "reform_downwind")
     @classmethod
     def _array_only(cls, value: Any, info: ValidationInfo) -> Any:
         # an option that changes nothing is refused, not silently keyed (docs/sweeps.md)
@@ -293,6 +300,7 @@ ARRAY_PARAMS = (
     "k_max",
     "track_lifetimes",
     "join_tracks",
+    "reform_downwind",
 )
 
 
@@ -575,7 +583,15 @@ def prepare(
         posts = array_posts(p)
         gate = {"max_speed": 40.0, "max_sigma": 25.0} if p.track_lifetimes else {}
         join = TrackJoin() if p.join_tracks else None
-        team = ArrayTeam(posts, _pass_fitter(p), cell_size=p.cell_size, join=join, **gate)
+        team = ArrayTeam(
+            posts,
+            _pass_fitter(p),
+            cell_size=p.cell_size,
+            join=join,
+            reform=p.reform_downwind,
+            site=(p.width * p.cell_size, p.height * p.cell_size),
+            **gate,
+        )
         comparable = _model(p) == field_model
     else:
         estimator = _estimator(p)
@@ -617,15 +633,19 @@ def prepare(
         """The array's tracks and the multi-source fit's sources, matched to the devils."""
         if p.strategy == "array":
             team.finish()
-            centre = team.posts.mean(axis=0)
-            return {
-                "posts": [[round_value(x), round_value(y)] for x, y in team.posts],
+            # scored about where the formation first stood (it may have re-formed since)
+            centre = team.first_posts.mean(axis=0)
+            out = {
+                "posts": [[round_value(x), round_value(y)] for x, y in team.first_posts],
                 "passes": [_rounded(s.to_json()) for s in team.tracks],
                 "pass_fits": [_rounded(f) for f in team.fits],
                 "pass_scores": _rounded(
                     score_passes(team.tracks, devils, centre, (0.0, episode.time), PASS_GATE)
                 ),
             }
+            if p.reform_downwind > 0:
+                out["reforms"] = _rounded(team.reforms)
+            return out
         if p.estimator == "multi":
             last = episode.predictions
             sources = next((q.info["sources"] for q in last if "sources" in q.info), [])

@@ -53,8 +53,9 @@ def test_a_parked_robot_listens_at_the_mill_rate():
     assert moving[0].t == 5.0 and (moving[0].x, moving[0].y) == (21.5, 20.5)
 
 
-def passing_run(speed=20.0, formation="line", seed=0, **kw):
-    """A devil passing 15 m from the array's centre (1000, 1000) at t = 300 s, heading 20 deg."""
+def passing_run(speed=20.0, formation="line", seed=0, extra_steps=0, **kw):
+    """A devil passing 15 m from the array's centre (1000, 1000) at t = 300 s, heading 20 deg
+    (the run lasts until it is 800 m past, and ``extra_steps`` more)."""
     a = math.radians(20.0)
     u = np.array([math.cos(a), math.sin(a)])
     p_ca = np.array([1000.0, 1000.0]) + 15.0 * np.array([-u[1], u[0]])
@@ -71,10 +72,9 @@ def passing_run(speed=20.0, formation="line", seed=0, **kw):
         width=2000,
         height=2000,
         start_radius=0.01,
-        steps=int((t_ca + lead) / 5.0),
-        record_tracks=False,
+        steps=int((t_ca + lead) / 5.0) + extra_steps,
         devil_list=[dict(x=x0[0], y=x0[1], vx=speed * u[0], vy=speed * u[1], t_start=t_ca - lead)],
-        **kw,
+        **{"record_tracks": False, **kw},
     )
     return CMD.run(params, seed)
 
@@ -112,6 +112,11 @@ def test_new_parameters_stay_out_of_earlier_records():
         ),
         ({"formation": "circle"}, "formation"),
         ({"join_tracks": True}, "join_tracks"),
+        ({"reform_downwind": 25.0}, "reform_downwind"),
+        (
+            {"strategy": "array", "estimator": "passes", "reform_downwind": -1.0},
+            "reform_downwind",
+        ),
     ],
 )
 def test_bad_array_input_names_the_field(bad, field):
@@ -133,3 +138,31 @@ def test_the_validation_anomaly_sweep_keeps_its_run_keys():
     assert len(keys) == 320
     digest = hashlib.sha256("".join(keys).encode()).hexdigest()
     assert digest == "ae8ec35831e3fc74bee2184b6c32c96bd179b8f2a4a7a1a009f56e40aa25de7d"
+
+
+def test_the_array_re_forms_downwind_after_a_detection_and_not_before():
+    """With reform_downwind the posts move 30 m along the fitted heading (20 deg) once the
+    pass is fitted; until then every robot, once parked, stays on its first post."""
+    r = passing_run(reform_downwind=30.0, record_tracks=True, extra_steps=40)
+    first = np.array(r["posts"])
+    (move,) = r["reforms"]
+    assert move["heading_deg"] == pytest.approx(20.0, abs=0.5)
+    assert move["t"] == r["pass_fits"][0]["t1"]  # as the event's fit comes in
+    shift = np.array(move["centre"]) - first.mean(0)
+    a = math.radians(move["heading_deg"])
+    np.testing.assert_allclose(shift, 30.0 * np.array([math.cos(a), math.sin(a)]), atol=1e-9)
+    tracks = np.array(r["tracks"])  # robot, step (0: the start), cell
+    k_move = round(move["t"] / 5.0)  # the step after which the posts moved
+    cells = np.floor(first).astype(int)
+    for k in range(5):
+        parked = np.flatnonzero((tracks[k, : k_move + 1] == cells[k]).all(axis=1))
+        assert len(parked) > 0 and (tracks[k, parked[0] : k_move + 1] == cells[k]).all()
+        moved = np.floor(first[k] + shift).astype(int)
+        assert (tracks[k, -1] == moved).all()  # parked again on the moved post
+    # the pass is still found, scored about where the formation first stood
+    (score,) = r["pass_scores"]["devils"]
+    assert score["found"] and score["miss"] == pytest.approx(15.0)
+    # without the option the posts never move
+    plain = passing_run(record_tracks=True, extra_steps=40)
+    assert "reforms" not in plain
+    assert (np.array(plain["tracks"])[:, -1] == cells).all()

@@ -9,7 +9,10 @@ seconds it fits the event's window with :class:`~marsbullet.brain.anomaly.passes
 (every mill's readings, K tracks by BIC) and keeps the tracks. With ``join`` a track of one
 event that continues a track of the event before (the same devil, living longer than an
 event: :class:`~marsbullet.brain.anomaly.joining.TrackJoin`) is fused with it into one track.
-The team's prediction at a step is the newest track, extrapolated to the step's time.
+With ``reform`` > 0, after an event whose fit kept a track the formation moves ``reform`` m
+along that track's heading (downwind: devils travel with the wind) and the robots drive to the
+moved posts and park again. The team's prediction at a step is the newest track, extrapolated
+to the step's time.
 
 The same decide / observe / predict calls as :class:`~marsbullet.brain.anomaly.team.AnomalyTeam`,
 so the episode loop drives either.
@@ -106,14 +109,20 @@ class ArrayTeam:
         max_speed: float | None = None,
         max_sigma: float | None = None,
         join: TrackJoin | None = None,
+        reform: float = 0.0,
+        site: tuple[float, float] | None = None,
     ) -> None:
         self.posts = np.asarray(posts, float).reshape(-1, 2)
+        self.first_posts = self.posts.copy()  # where the formation first stood
         self.n = len(self.posts)
         self.fitter, self.cell_size = fitter, cell_size
         self.threshold, self.min_amplitude = threshold, min_amplitude
         self.quiet_s, self.pad_s, self.max_event_s = quiet_s, pad_s, max_event_s
         self.max_speed, self.max_sigma = max_speed, max_sigma
         self.join = join
+        # re-forming downwind: how far [m], inside which site (w, h) [m], and every move made
+        self.reform, self.site = reform, site
+        self.reforms: list[dict] = []
         # the tracks the last fitted event gave (the end of self.tracks) and its window's end
         self._last_event: tuple[int, float] = (0, -math.inf)
         self.share = True  # one array: every mill's series goes into every fit
@@ -268,6 +277,40 @@ class ArrayTeam:
         else:
             self.tracks.extend(kept)
         self.fits.append(fit)
+        if self.reform > 0 and kept:
+            # the pass nearest the array is the best-fixed heading of the wind
+            near = min(
+                kept,
+                key=lambda s: float(np.hypot(*(s.position(s.closest_approach(centre)) - centre))),
+            )
+            self._reform(t, near.heading_deg)
+
+    def _reform(self, t: float, heading_deg: float) -> None:
+        """Move every post ``reform`` m along ``heading_deg`` (less if the site's edge is
+        nearer: the formation stays whole on the site); the robots drive there and re-park."""
+        a = math.radians(heading_deg)
+        shift = self.reform * np.array([math.cos(a), math.sin(a)])
+        frac = 1.0
+        if self.site is not None:  # the largest part of the shift that keeps every post inside
+            hi = np.asarray(self.site, float) - 0.5 * self.cell_size
+            lo = np.full(2, 0.5 * self.cell_size)
+            for axis in range(2):
+                d = shift[axis]
+                if d > 0:
+                    frac = min(frac, float(np.min((hi[axis] - self.posts[:, axis]) / d)))
+                elif d < 0:
+                    frac = min(frac, float(np.min((lo[axis] - self.posts[:, axis]) / d)))
+            frac = max(frac, 0.0)
+        moved = frac * shift
+        if not np.any(np.abs(moved) >= self.cell_size / 2):  # less than a cell: stay
+            return
+        self.posts = self.posts + moved
+        self.post_cells = [self._cell(x, y) for x, y in self.posts]
+        self._at_post = None  # a robot's cell no longer says it is parked
+        c = self.posts.mean(0)
+        self.reforms.append(
+            {"t": t, "heading_deg": heading_deg, "centre": [float(c[0]), float(c[1])]}
+        )
 
     def _join(self, kept: list[Source], t0: float, t1: float) -> int:
         """Append this event's tracks, each fused with the previous event's track of the same
