@@ -19,7 +19,10 @@ from marsbullet.missions import anomaly, exploration
 
 FAST = settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 #: What a field needs beside it to be meaningful (the rule refusing options that change nothing).
-CONTEXT = {("exploration", "data_unit"): {"exchange": "timed", "radio": "uhf"}}
+CONTEXT = {
+    ("exploration", "data_unit"): {"exchange": "timed", "radio": "uhf"},
+    ("anomaly", "reform_downwind"): {"strategy": "array", "estimator": "passes"},
+}
 #: Fields whose valid range also depends on other fields (checked in test_bad_input's table).
 COUPLED = {("anomaly", "devil_margin"), ("anomaly", "start_radius")}
 LARGE = 1e6  # an upper end for fields documented as unbounded above
