@@ -166,3 +166,19 @@ def test_the_array_re_forms_downwind_after_a_detection_and_not_before():
     plain = passing_run(record_tracks=True, extra_steps=40)
     assert "reforms" not in plain
     assert (np.array(plain["tracks"])[:, -1] == cells).all()
+
+
+def test_re_forming_stops_at_the_site_edge():
+    from marsbullet.brain.anomaly.array import ArrayTeam
+    from marsbullet.brain.anomaly.passes import PassFitter
+
+    posts = np.array([[80.0, 50.0], [90.0, 50.0], [85.0, 60.0]])
+    team = ArrayTeam(posts, PassFitter(), reform=50.0, site=(100.0, 100.0))
+    team._reform(10.0, 0.0)  # east, 50 m: the easternmost post stops half a cell inside
+    np.testing.assert_allclose(team.posts, posts + np.array([9.5, 0.0]))
+    assert team.post_cells[1] == (99, 50) and len(team.reforms) == 1
+    team._reform(20.0, 0.0)  # at the edge already: no move, none recorded
+    assert len(team.reforms) == 1
+    team._reform(30.0, 90.0)  # north, along the eastern edge: 39.5 m of the 50
+    np.testing.assert_allclose(team.posts, posts + np.array([9.5, 39.5]))
+    np.testing.assert_allclose(team.first_posts, posts)

@@ -296,13 +296,15 @@ class ArrayTeam:
             lo = np.full(2, 0.5 * self.cell_size)
             for axis in range(2):
                 d = shift[axis]
+                if abs(d) < 1e-9:  # cos(90 deg) is 6e-17, not 0: no limit along this axis
+                    continue
                 if d > 0:
                     frac = min(frac, float(np.min((hi[axis] - self.posts[:, axis]) / d)))
                 elif d < 0:
                     frac = min(frac, float(np.min((lo[axis] - self.posts[:, axis]) / d)))
             frac = max(frac, 0.0)
         moved = frac * shift
-        if not np.any(np.abs(moved) >= self.cell_size / 2):  # less than a cell: stay
+        if not np.any(np.abs(moved) >= self.cell_size / 2):  # under half a cell: stay
             return
         self.posts = self.posts + moved
         self.post_cells = [self._cell(x, y) for x, y in self.posts]
