@@ -180,3 +180,23 @@ def test_a_physics_array_tracks_a_devil_passing_overhead(tmp_path):
     assert scores["devils"][0]["track_error"] < 0.5
     assert scores["devils"][0]["speed_error"] < 0.02
     assert rec["sim_time"] > 250.0
+
+
+@pytest.mark.slow
+def test_a_physics_array_re_forms_downwind_after_the_pass(tmp_path):
+    """With reform_downwind the parked rovers, once the pass is fitted, drive 10 m along its
+    heading and park again on the moved posts."""
+    devil = [{"x": 1.0, "y": 50.0, "vx": 5.0, "vy": 0.8, "t_start": 180.0}]
+    p = _array(
+        tmp_path, steps=100, body="physics", devil_list=devil, record_tracks=True,
+        reform_downwind=10.0,
+    )  # fmt: skip
+    rec = run(p, 0)
+    (move,) = rec["reforms"]
+    assert move["heading_deg"] == pytest.approx(9.09, abs=0.5)  # the devil's, atan(0.8 / 5)
+    first = np.array(rec["posts"])
+    shift = np.array(move["centre"]) - first.mean(0)
+    assert np.hypot(*shift) == pytest.approx(10.0)
+    tracks = np.array(rec["tracks"])  # robot, step, cell (2 m cells)
+    np.testing.assert_array_equal(tracks[:, -1], np.floor((first + shift) / 2.0).astype(int))
+    assert rec["pass_scores"]["devils"][0]["found"]
