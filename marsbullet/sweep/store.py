@@ -195,22 +195,31 @@ def from_commit(commit: dict[str, Any]) -> tuple[Task, Outcome]:
 
 
 def source_fingerprint() -> str:
-    """SHA-256 (16 hex digits) of the installed package's Python sources and data files: a
-    code change that a version number does not show (an editable install, a work tree) changes
-    it. A run's key does not carry it, so a store resumed on changed code keeps its finished
-    runs; the sweep runner says so when the fingerprint differs (:func:`source_changes`)."""
+    """SHA-256 (16 hex digits) of the installed package's Python sources and data files and of
+    its shipped assets: a code change that a version number does not show (an editable
+    install, a work tree) changes it; the same files give the same fingerprint in a source
+    checkout and in a wheel (the assets are hashed by their path below the assets folder).
+    A run's key does not carry it, so a store resumed on changed code keeps its finished runs;
+    the sweep runner says so when the fingerprint differs (:func:`source_changes`). Run
+    commands loaded from outside the package are not covered. "unknown" if a file cannot be
+    read."""
     import marsbullet
     from marsbullet.core.assets import assets_root
 
-    package = Path(marsbullet.__file__).resolve().parent
-    assets = assets_root().resolve()
-    roots = [package] if assets.is_relative_to(package) else [package, assets]
-    digest = hashlib.sha256()
-    for root in roots:
-        for path in sorted(root.rglob("*")):
-            if path.suffix in _SOURCE_SUFFIXES and path.is_file():
-                digest.update(f"{root.name}/{path.relative_to(root).as_posix()}".encode())
+    try:
+        package = Path(marsbullet.__file__).resolve().parent
+        assets = assets_root().resolve()
+        digest = hashlib.sha256()
+        for prefix, root, skip in (("marsbullet", package, assets), ("assets", assets, None)):
+            for path in sorted(root.rglob("*")):
+                if path.suffix not in _SOURCE_SUFFIXES or not path.is_file():
+                    continue
+                if skip is not None and path.is_relative_to(skip):
+                    continue  # a wheel's assets live in the package: hashed as assets
+                digest.update(f"{prefix}/{path.relative_to(root).as_posix()}".encode())
                 digest.update(_sha256(path.read_bytes()).encode())
+    except OSError:
+        return "unknown"
     return digest.hexdigest()[:16]
 
 

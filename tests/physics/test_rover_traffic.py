@@ -298,8 +298,8 @@ def test_a_rover_stopped_by_the_terrain_with_a_rover_behind_it_gets_room_to_back
         lead, follow = body.rovers[1], body.rovers[0]
         # both keep driving into the block (the brain retries it): the follower closes up
         paths = {1: [2 * w + x for x in range(10, 14)], 0: [2 * w + x for x in range(6, 14)]}
-        stuck_at, backed = None, 0.0
-        for _ in range(90 * body.substeps_per_tick):
+        stuck_at, backed, follower_at, gave_room, released = None, 0.0, None, 0.0, False
+        for _ in range(150 * body.substeps_per_tick):
             for k, path in paths.items():
                 body.command(k, path)
             for rep in body.advance():
@@ -309,10 +309,52 @@ def test_a_rover_stopped_by_the_terrain_with_a_rover_behind_it_gets_room_to_back
                 if rep.kind is Report.BLOCKED and rep.robot == 1 and stuck_at is None:
                     if math.dist(lead.pose.xy, follow.pose.xy) < YIELD_GAP:
                         stuck_at = lead.pose.x  # stopped, the follower right behind it
-            if stuck_at is not None:
-                backed = max(backed, stuck_at - lead.pose.x)
-                if backed > 0.5:
-                    break
+                        follower_at = follow.pose.x
+            if stuck_at is None:
+                continue
+            backed = max(backed, stuck_at - lead.pose.x)
+            gave_room = max(gave_room, follower_at - follow.pose.x)
+            state = body._traffic[0]
+            if backed > 0.5 and gave_room > 0.0 and (state is None or state[0] != "room"):
+                released = True  # the follower is back on its plan
+                break
         assert stuck_at is not None and stuck_at > 21.0  # nosed into the block
-        assert backed > 0.5  # and backed out of it: the follower made room
+        assert gave_room > 1.0  # the follower backed off along its track ...
+        assert backed > 0.5  # ... and the stopped rover backed out of the pocket
+        assert released  # then the follower went back to its plan (not held for ever)
         assert not any(r.out for r in body.rovers)
+
+
+def test_a_rover_in_contact_behind_a_stopped_one_makes_room_too():
+    # Within the 1 m contact gap a rover right behind used to make the stop read "stuck
+    # against a rover" (yielded): the make-room rule never ran and the two waited for each
+    # other. A rover behind does not stop one that drives forward: the terrain did.
+    from marsbullet.bodies.physics.control import STUCK
+    from marsbullet.bodies.physics.exploration import PhysicsExplorationBody
+    from marsbullet.bodies.physics.world import PhysicsWorld
+    from marsbullet.terrain.heightfield import HeightfieldConfig
+
+    hazard = np.full((6, 16), 5)
+    hazard[2, :12] = 1
+    hazard[3, 6] = 1
+    world = PhysicsWorld(hand_map(hazard), seed=0, heightfield=HeightfieldConfig(cell_size=2.0))
+    with world:
+        body = PhysicsExplorationBody(world, 2, (6, 3), 1.0, 2.0, None)
+        body.start()
+        w = body.width
+        _drive(body, {1: [2 * w + x for x in range(6, 10)], 0: []}, ticks=15)
+        _drive(body, {0: [2 * w + x for x in range(6, 8)], 1: []}, ticks=15)
+        lead, follow = body.rovers[1], body.rovers[0]
+        c = world.client
+        pos, q = c.getBasePositionAndOrientation(follow.body)
+        lx, ly = lead.pose.xy
+        # the follower 0.95 m straight behind the lead (both face east)
+        c.resetBasePositionAndOrientation(follow.body, (lx - 0.95, ly, pos[2]), q)
+        world.settle(0.5)
+        assert math.dist(lead.pose.xy, follow.pose.xy) < 1.0
+        body._sent[1] = (2 * w + 11,)
+        lead.status, lead.fault = STUCK, "no progress"
+        reps = [r for r in body.advance() if r.robot == 1]
+        assert [r.kind for r in reps] == [Report.BLOCKED]  # the terrain, not the follower
+        assert body._awaiting[1] is not None  # it waits for room ...
+        assert body._traffic[0][0] == "room"  # ... which the follower makes

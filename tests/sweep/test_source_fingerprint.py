@@ -64,3 +64,29 @@ def test_source_changes_lists_other_fingerprints_oldest_first():
     ]
     assert store_mod.source_changes(entries, "c") == ["a", "b"]
     assert store_mod.source_changes(entries[:2], "a") == []
+
+
+def test_a_checkout_and_a_wheel_of_the_same_files_have_one_fingerprint(monkeypatch, tmp_path):
+    import marsbullet
+    import marsbullet.core.assets as assets_mod
+
+    def layout(root, wheel: bool):
+        pkg = root / "marsbullet"
+        (pkg / "core").mkdir(parents=True)
+        (pkg / "__init__.py").write_text("x = 1\n")
+        (pkg / "core" / "a.py").write_text("y = 2\n")
+        assets = (pkg if wheel else root) / "assets"
+        (assets / "urdf").mkdir(parents=True)
+        (assets / "urdf" / "rover.urdf").write_text("<robot/>\n")
+        return pkg, assets
+
+    prints = []
+    for name, wheel in (("checkout", False), ("wheel", True)):
+        pkg, assets = layout(tmp_path / name, wheel)
+        monkeypatch.setattr(marsbullet, "__file__", str(pkg / "__init__.py"))
+        monkeypatch.setattr(assets_mod, "assets_root", lambda a=assets: a)
+        prints.append(store_mod.source_fingerprint())
+        (assets / "urdf" / "rover.urdf").write_text("<robot name='b'/>\n")  # an asset edited
+        prints.append(store_mod.source_fingerprint())
+    assert prints[0] == prints[2] and prints[1] == prints[3]  # layout does not matter ...
+    assert prints[0] != prints[1]  # ... the assets' content does

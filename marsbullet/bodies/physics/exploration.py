@@ -62,6 +62,7 @@ PASS_SEPARATION = 0.75  # lateral centre distance kept when passing (rover ~0.55
 PASS_LEAD = 0.4  # [m] ahead of the rover, its path is already shifted aside
 PASS_CLEAR = 2.0  # a passed rover this far away (or behind): back on the plain path
 CONTACT_GAP = 1.0  # stuck with another rover this close: it was the rover, not the terrain
+SIDE = math.radians(120.0)  # ... ahead of it or beside it (one behind did not stop it)
 # A rover the terrain stopped remembers where (its last STUCK_MEMORY spots): a re-drive whose
 # first stretch passes within STUCK_CLEARANCE of one goes round it, DETOUR_OFFSET to the side
 # on drivable ground. Re-driving the same line from the end of the recovery failed the same
@@ -232,11 +233,11 @@ class PhysicsExplorationBody:
             return
         ahead = tuple(itertools.islice(path, LOOKAHEAD_CELLS))
         self._plan[k] = ahead
-        if self._recover[k] or self._awaiting[k] is not None:
-            return  # backing out (or about to): the new plan starts once it is done
+        if self._recover[k] or self._awaiting[k] is not None or self._making_room(k):
+            return  # backing out (or about to, or making room): the plan starts once done
         rover = self.rovers[k]
         state = self._traffic[k]
-        waiting = state is not None and state[0] in ("wait", "room")
+        waiting = state is not None and state[0] == "wait"
         if ahead == self._sent[k] and (waiting or rover.status not in (ARRIVED, IDLE)):
             return
         if not ahead:
@@ -336,10 +337,20 @@ class PhysicsExplorationBody:
             if cell != self.cells[k]:
                 self.cells[k] = cell
                 reports.append(BodyReport(Report.ENTERED, k, cell))
+            elif rover.status == STUCK and self._making_room(k):
+                # stopped while backing off for a rover the terrain stopped: not a fact about
+                # the cell ahead; it holds where it is until that rover is out
+                other = self._traffic[k][1]
+                reports.append(BodyReport(Report.YIELDED, k, self.cells[other]))
+                rover.stop()
+                self._traffic[k] = (*self._traffic[k][:3], True)
+                continue
             elif rover.status == STUCK:
-                # the ground tilts it, whoever is near (also while recovering)
+                # the ground tilts it, whoever is near (also while recovering). A rover in
+                # contact ahead or beside it stopped it; one right behind did not (the terrain
+                # did): that one makes room below
                 terrain = (rover.fault or "").startswith("tilt limit")
-                near = None if terrain else self._nearest(k, CONTACT_GAP, ahead_only=False)
+                near = None if terrain else self._nearest(k, CONTACT_GAP, cone=SIDE)
                 kind = Report.BLOCKED if near is None else Report.YIELDED
                 reports.append(BodyReport(kind, k, cell if near is None else self.cells[near]))
                 recovering = self._recover[k]
@@ -384,34 +395,51 @@ class PhysicsExplorationBody:
         its own track and holds until k has backed out (or ROOM_WAIT has passed)."""
         if self._recover[j] or self._awaiting[j] is not None or not self._active(j):
             return
-        state = self._traffic[j]
-        if state is not None and state[0] == "room":
+        if self._making_room(j):
             return
         self._traffic[j] = ("room", k, self.world.time + ROOM_WAIT, False)
         self._room(j)
+
+    def _making_room(self, j: int) -> bool:
+        state = self._traffic[j]
+        return state is not None and state[0] == "room"
 
     def _room(self, j: int) -> None:
         """One period of rover j making room (:meth:`_make_room`): start backing off once
         nothing stands behind it (a rover there is asked to make room in turn), then hold."""
         rover, (_, k, until, backed) = self.rovers[j], self._traffic[j]
-        # held until k has backed out and driven on (back at once, j stood in its way again)
+        # Held until k has backed out and driven on (released at once, j stood in its way
+        # again), or k drives towards j (the traffic rule sorts that meeting out).
         busy = self._awaiting[k] is not None or self._recover[k]
-        away = not busy and self._dist(j, k) > ROOM_DISTANCE + YIELD_GAP
-        if self.world.time >= until or not self._active(k) or away:
-            self._traffic[j] = None  # k is out of the pocket (or gave up): the plain path
-            self._follow(j, 0.0)
+        away = self._dist(j, k) > ROOM_DISTANCE + YIELD_GAP
+        towards = self.rovers[k].status == DRIVING and self._ahead(k, j)
+        if self.world.time >= until or not self._active(k) or (not busy and (away or towards)):
+            self._traffic[j] = None  # k is out of the pocket (or gave up): the brain's plan
+            self._sent[j] = None
+            self.command(j, self._plan[j])
             return
+        if self._substep < self._stalled_until[j]:
+            return  # a stalled motor (fault injection): it backs off once it turns again
+        behind = self._nearest(j, YIELD_GAP, cone=AHEAD, rear=True)
         if rover.reversing and rover.status == DRIVING:
-            return
+            if behind is None:
+                return
+            rover.stop()  # a rover behind it now: it makes room in turn, then j backs on
+            self._traffic[j] = ("room", k, until, False)
+            backed = False
         if not backed:
             speed = RECOVER_SPEED
             if self._reverse(j, ROOM_DISTANCE, speed, ROOM_DISTANCE / speed + 2.0):
                 self._traffic[j] = ("room", k, until, True)
                 return
-            behind = self._nearest(j, YIELD_GAP, cone=AHEAD, rear=True)
             if behind is not None:
                 self._make_room(behind, j)
+            else:  # no track to back along: it holds where it is
+                self._traffic[j] = ("room", k, until, True)
         rover.stop()
+
+    def _rear_blocked(self, k: int) -> bool:
+        return self._nearest(k, YIELD_GAP, cone=AHEAD, rear=True) is not None
 
     def _await_room(self, k: int) -> None:
         """Rover k, stopped by the terrain, waits for the rover behind it to make room, then
@@ -419,7 +447,8 @@ class PhysicsExplorationBody:
         if self._reverse(k, RECOVER_DISTANCE, RECOVER_SPEED):
             self._awaiting[k] = None
             self._recover[k] = True
-        elif self.world.time >= self._awaiting[k]:
+        elif self.world.time >= self._awaiting[k] or not self._rear_blocked(k):
+            # waited long enough, or nothing behind and still no track to back along
             self._awaiting[k] = None
             self._sent[k] = None
             self.command(k, self._plan[k])
@@ -442,6 +471,8 @@ class PhysicsExplorationBody:
         self._stalled_until[k] = self._substep + ticks * self.substeps_per_tick
         self._recover[k] = False
         self._awaiting[k] = None
+        if self._making_room(k):  # it backs off once the motor turns again
+            self._traffic[k] = (*self._traffic[k][:3], False)
         self.rovers[k].stop()
         self._sent[k] = None
 
