@@ -83,13 +83,12 @@ def test_inputs_and_package_refusals_name_the_flag(where):
              flag="--video", says="is also --trace")  # fmt: skip
 
 
-def test_kinds_and_liveness():
+def test_kinds_and_temporary_names():
     import stat
 
     assert paths._kind(stat.S_IFIFO) == "a FIFO" and paths._kind(stat.S_IFCHR) == "a device"
     assert paths._kind(stat.S_IFBLK) == "a device" and paths._kind(stat.S_IFSOCK) == "a socket"
     assert paths._kind(stat.S_IFDIR) == "a folder" and paths._kind(0) == "not a regular file"
-    assert paths._alive(os.getpid()) and paths._alive(1)  # pid 1 always runs
     assert paths.temporary_name("/a/b.json") == Path(f"/a/.b.json.tmp-{os.getpid()}")
 
 

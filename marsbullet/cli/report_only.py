@@ -9,6 +9,7 @@ one line naming the file, the line and the column (:class:`InputError`, exit sta
 from __future__ import annotations
 
 import csv
+import io
 import json
 import math
 from pathlib import Path
@@ -37,32 +38,36 @@ def _number(value: str, whole: bool) -> bool:
 def _rows(path: Path, required: tuple[str, ...]):
     """(line number, row) of a CSV file whose every line has the header's columns."""
     try:
-        fh = path.open(encoding="utf-8", newline="")
+        data = path.read_bytes()  # a study's CSV is small; decoded whole to place a bad byte
     except OSError as exc:
         raise InputError(str(path), f"cannot read: {exc.strerror or exc}") from None
-    with fh:
-        reader = csv.reader(fh)
-        try:
-            header = next(reader, None)
-            if header is None:
-                raise InputError(str(path), "line 1: empty file, no header")
-            missing = [c for c in required if c not in header]
-            if missing:
-                raise InputError(str(path), f"line 1: no column {missing[0]!r} in the header")
-            for fields in reader:
-                line = reader.line_num
-                if not fields:
-                    continue
-                if len(fields) != len(header):
-                    column = header[len(fields)] if len(fields) < len(header) else "(extra)"
-                    raise InputError(
-                        str(path),
-                        f"line {line}, column {column!r}: {len(fields)} fields, the header has "
-                        f"{len(header)} (a truncated or damaged line)",
-                    )
-                yield line, dict(zip(header, fields, strict=True))
-        except (csv.Error, UnicodeDecodeError) as exc:
-            raise InputError(str(path), f"line {reader.line_num}: not CSV ({exc})") from None
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        line = data.count(b"\n", 0, exc.start) + 1
+        raise InputError(str(path), f"line {line}: not UTF-8 text ({exc.reason})") from None
+    reader = csv.reader(io.StringIO(text, newline=""))
+    try:
+        header = next(reader, None)
+        if header is None:
+            raise InputError(str(path), "line 1: empty file, no header")
+        missing = [c for c in required if c not in header]
+        if missing:
+            raise InputError(str(path), f"line 1: no column {missing[0]!r} in the header")
+        for fields in reader:
+            line = reader.line_num
+            if not fields:
+                continue
+            if len(fields) != len(header):
+                column = header[len(fields)] if len(fields) < len(header) else "(extra)"
+                raise InputError(
+                    str(path),
+                    f"line {line}, column {column!r}: {len(fields)} fields, the header has "
+                    f"{len(header)} (a truncated or damaged line)",
+                )
+            yield line, dict(zip(header, fields, strict=True))
+    except csv.Error as exc:
+        raise InputError(str(path), f"line {reader.line_num}: not CSV ({exc})") from None
 
 
 def _bad(path: Path, line: int, column: str, value: str, expected: str) -> InputError:
