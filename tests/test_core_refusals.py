@@ -56,6 +56,9 @@ def test_free_space_exactly_enough_passes_and_less_is_refused_in_mb(tmp_path, mo
     paths._check_free(tmp_path, "--out", 16 * 1024**2)  # exactly what is needed
     _refused(paths._check_free, tmp_path, "--out", 16 * 1024**2 + 1, field="--out",
              message=f"{tmp_path} has 16.0 MB free; at least 16 MB needed")  # fmt: skip
+    _free(monkeypatch, 100 * 1024**2)  # MB are MiB: 100 and 1000 of them, not 99.8 and 998
+    _refused(paths._check_free, tmp_path, "--out", 1000 * 1024**2, field="--out",
+             message=f"{tmp_path} has 100.0 MB free; at least 1000 MB needed")  # fmt: skip
     _free(monkeypatch, 3 * 1024**2 // 2)
     _refused(paths.writable_file, tmp_path / "t.npz", "--trace", field="--trace",
              message=f"{tmp_path} has 1.5 MB free; at least 16 MB needed")  # fmt: skip

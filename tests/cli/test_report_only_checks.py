@@ -82,11 +82,14 @@ def test_a_damaged_runs_csv_is_named_by_line(tmp_path):
     _refused(check_runs_csv, path, SWEEPS, field=str(path),
              message="line 2, column '(extra)': 24 fields, the header has 23 "
                      "(a truncated or damaged line)")  # fmt: skip
-    # a byte that is not UTF-8 on line 3: the line is found from the byte's place in the file
+    # a byte that is not UTF-8 on line 4 (after a blank first line, before more rows): the line
+    # is found from the byte's place in the file
     latin1 = tmp_path / "latin1.csv"
-    latin1.write_bytes("".join(RUNS[:2]).encode() + b"exploration,\xe9\n" + RUNS[3].encode())
+    latin1.write_bytes(
+        b"\n" + "".join(RUNS[:2]).encode() + b"exploration,\xe9\n" + "".join(RUNS[3:9]).encode()
+    )
     _refused(check_runs_csv, latin1, SWEEPS, field=str(latin1),
-             message="line 3: not UTF-8 text (invalid continuation byte)")  # fmt: skip
+             message="line 4: not UTF-8 text (invalid continuation byte)")  # fmt: skip
     path = _csv(tmp_path, [RUNS[0], "exploration," + "x" * 200_000 + "\n"])
     _refused(check_runs_csv, path, SWEEPS, field=str(path),
              message="line 2: not CSV (field larger than field limit (131072))")  # fmt: skip

@@ -1,0 +1,39 @@
+"""The committed mutation run (experiments/mutation/): every survivor has a reason, and the score
+table counts equivalent mutants apart from killed ones (docs/testing.md)."""
+
+from __future__ import annotations
+
+from tests.report.experiment_scripts import load
+
+record = load("experiments/mutation/record.py")
+
+M = "marsbullet.core.paths.x_f__mutmut_{}"
+
+
+def test_every_survivor_of_the_committed_run_has_a_reason_and_only_survivors_do():
+    results = record.read_results()
+    assert results and set(results.values()) <= {
+        *record.KILLED,
+        *record.SURVIVED,
+        *record.NO_TESTS,
+    }
+    assert record.check_explained(results, record.read_explained()) == []
+
+
+def test_the_table_counts_equivalent_survivors_as_not_killed():
+    results = {M.format(1): "killed", M.format(2): "survived", M.format(3): "survived",
+               M.format(4): "no tests", M.format(5): "timeout"}  # fmt: skip
+    explained = {"equivalent": {M.format(2): "same code"}, "open": {M.format(3): "untested"}}
+    table = record.docs_block(results, explained).splitlines()
+    assert table[2] == "| core.paths | 5 | 2 | 1 | 1 | 1 | 50 % | 67 % |"
+    assert table[3] == "| **all** | 5 | 2 | 1 | 1 | 1 | 50 % | 67 % |"
+    assert "* same code (1: `core.paths.f #2`)" in table
+    assert "* untested (1: `core.paths.f #3`)" in table
+    assert record.check_explained(results, {"equivalent": {}, "open": {}}) == [
+        f"{M.format(2)}: survived, and has no reason in explained.toml",
+        f"{M.format(3)}: survived, and has no reason in explained.toml",
+    ]
+    killed_but_listed = {"equivalent": {M.format(1): "x"}, "open": {}}
+    assert f"{M.format(1)}: has a reason but is killed" in record.check_explained(
+        results, killed_but_listed
+    )
