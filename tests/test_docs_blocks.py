@@ -135,6 +135,9 @@ CHECKS: dict[str, Callable[[], str] | Callable[[str], str]] = {
         "stall_check_manoeuvres.csv"
     ),
     "python experiments/physics/summarise_runs.py --docs default": _stall_check("stall_check.csv"),
+    "python experiments/mutation/record.py --docs": lambda: load(
+        "experiments/mutation/record.py"
+    ).docs_block(),
 }
 NEEDS_BLOCK = {
     "bench_physics.py --guards-docs": _guards("guards.json"),

@@ -25,8 +25,8 @@ def test_the_table_counts_equivalent_survivors_as_not_killed():
                M.format(4): "no tests", M.format(5): "timeout"}  # fmt: skip
     explained = {"equivalent": {M.format(2): "same code"}, "open": {M.format(3): "untested"}}
     table = record.docs_block(results, explained).splitlines()
-    assert table[2] == "| core.paths | 5 | 2 | 1 | 1 | 1 | 50 % | 67 % |"
-    assert table[3] == "| **all** | 5 | 2 | 1 | 1 | 1 | 50 % | 67 % |"
+    assert table[2] == "| core.paths | 5 | 2 | 1 | 1 | 1 | 50.0 % | 66.7 % |"
+    assert table[3] == "| **all** | 5 | 2 | 1 | 1 | 1 | 50.0 % | 66.7 % |"
     assert "* same code (1: `core.paths.f #2`)" in table
     assert "* untested (1: `core.paths.f #3`)" in table
     assert record.check_explained(results, {"equivalent": {}, "open": {}}) == [
@@ -37,3 +37,9 @@ def test_the_table_counts_equivalent_survivors_as_not_killed():
     assert f"{M.format(1)}: has a reason but is killed" in record.check_explained(
         results, killed_but_listed
     )
+
+
+def test_method_mutants_are_counted_under_their_module():
+    name = "marsbullet.core.seeding.xǁStreamsǁrng__mutmut_3"
+    assert record.module_of(name) == "marsbullet.core.seeding"
+    assert record.short(name) == "core.seeding.Streams.rng #3"

@@ -37,7 +37,10 @@ DOCS_WHO = "python experiments/mutation/record.py --docs"
 KILLED = {"killed", "timeout", "segfault", "caught by type check"}
 SURVIVED = {"survived", "suspicious"}
 NO_TESTS = {"no tests"}
-_NAME = re.compile(r"^(?P<module>.+)\.x_(?P<function>.+)__mutmut_(?P<n>\d+)$")
+#: mutmut's names: ``module.x_function__mutmut_N``, ``module.xǁClassǁmethod__mutmut_N``
+_NAME = re.compile(
+    r"^(?P<module>.+?)\.(?:x_(?P<function>.+)|xǁ(?P<cls>[^ǁ]+)ǁ(?P<method>.+))__mutmut_(?P<n>\d+)$"
+)
 
 
 def read_results(path: Path = RESULTS) -> dict[str, str]:
@@ -77,6 +80,10 @@ def check_explained(results: dict[str, str], explained: dict[str, dict[str, str]
     return problems
 
 
+def _function(m: re.Match[str]) -> str:
+    return m.group("function") or f"{m.group('cls')}.{m.group('method')}"
+
+
 def module_of(name: str) -> str:
     m = _NAME.match(name)
     return m.group("module") if m else name
@@ -88,11 +95,11 @@ def short(name: str) -> str:
     if not m:
         return name
     module = m.group("module").removeprefix("marsbullet.")
-    return f"{module}.{m.group('function')} #{m.group('n')}"
+    return f"{module}.{_function(m)} #{m.group('n')}"
 
 
 def _pct(part: int, whole: int) -> str:
-    return f"{100 * part / whole:.0f} %" if whole else "—"
+    return f"{100 * part / whole:.1f} %" if whole else "—"
 
 
 def docs_block(
@@ -153,7 +160,7 @@ def docs_block(
 
 def _order(name: str) -> tuple[str, int]:
     m = _NAME.match(name)
-    return (name, 0) if not m else (f"{m.group('module')}.{m.group('function')}", int(m.group("n")))
+    return (name, 0) if not m else (f"{m.group('module')}.{_function(m)}", int(m.group("n")))
 
 
 def record() -> dict[str, str]:
