@@ -16,17 +16,19 @@ def test_every_survivor_of_the_committed_run_has_a_reason_and_only_survivors_do(
         *record.KILLED,
         *record.SURVIVED,
         *record.NO_TESTS,
+        "not checked",  # mutants the run did not reach (the table's "not run")
     }
     assert record.check_explained(results, record.read_explained()) == []
 
 
 def test_the_table_counts_equivalent_survivors_as_not_killed():
     results = {M.format(1): "killed", M.format(2): "survived", M.format(3): "survived",
-               M.format(4): "no tests", M.format(5): "timeout"}  # fmt: skip
+               M.format(4): "no tests", M.format(5): "timeout",
+               M.format(6): "not checked"}  # fmt: skip
     explained = {"equivalent": {M.format(2): "same code"}, "open": {M.format(3): "untested"}}
     table = record.docs_block(results, explained).splitlines()
-    assert table[2] == "| core.paths | 5 | 2 | 1 | 1 | 1 | 50.0 % | 66.7 % |"
-    assert table[3] == "| **all** | 5 | 2 | 1 | 1 | 1 | 50.0 % | 66.7 % |"
+    assert table[2] == "| core.paths | 6 | 2 | 1 | 1 | 1 | 1 | 50.0 % | 66.7 % |"
+    assert table[3] == "| **all** | 6 | 2 | 1 | 1 | 1 | 1 | 50.0 % | 66.7 % |"
     assert "* same code (1: `core.paths.f #2`)" in table
     assert "* untested (1: `core.paths.f #3`)" in table
     assert record.check_explained(results, {"equivalent": {}, "open": {}}) == [

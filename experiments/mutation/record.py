@@ -130,19 +130,17 @@ def docs_block(
     rows.append(("all", total))
     lines = [
         "| module | mutants | killed | survived: equivalent | survived: open | no covering test "
-        "| killed of covered | killed of covered, equivalent left out |",
-        "|---|---|---|---|---|---|---|---|",
+        "| not run | killed of covered | killed of covered, equivalent left out |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     for module, c in rows:
         covered = c["killed"] + c["equivalent"] + c["open"]
         name = f"**{module}**" if module == "all" else module
         lines.append(
             f"| {name} | {c['mutants']} | {c['killed']} | {c['equivalent']} | {c['open']} "
-            f"| {c['no tests']} | {_pct(c['killed'], covered)} "
+            f"| {c['no tests']} | {c['not run']} | {_pct(c['killed'], covered)} "
             f"| {_pct(c['killed'], covered - c['equivalent'])} |"
         )
-    if total["not run"]:
-        lines.append(f"\n{total['not run']} mutants were not run (interrupted or skipped).")
     for kind, title in (("equivalent", "Equivalent"), ("open", "Open (not killed yet)")):
         by_reason: dict[str, list[str]] = {}
         for name, reason in explained[kind].items():
