@@ -257,3 +257,19 @@ def test_check_seed_names_seed_and_says_what_it_got():
     _refused(check_seed, -1, field="seed", message="must be in 0..2**63-1, got -1")
     _refused(check_seed, MAX_SEED + 1, "--seed", field="--seed",
              message=f"must be in 0..2**63-1, got {MAX_SEED + 1}")  # fmt: skip
+
+
+def test_file_sha256_reads_in_bounded_chunks(tmp_path):
+    import hashlib
+    import tracemalloc
+
+    data = os.urandom(8 << 20)
+    (tmp_path / "big.bin").write_bytes(data)
+    tracemalloc.start()
+    try:
+        digest = paths.file_sha256(tmp_path / "big.bin", "--map")
+        _, peak = tracemalloc.get_traced_memory()
+    finally:
+        tracemalloc.stop()
+    assert digest == hashlib.sha256(data).hexdigest()
+    assert peak < 4 << 20, peak  # a few 1 MiB chunks, never the whole 8 MiB file
