@@ -272,4 +272,4 @@ def test_file_sha256_reads_in_bounded_chunks(tmp_path):
     finally:
         tracemalloc.stop()
     assert digest == hashlib.sha256(data).hexdigest()
-    assert peak < 4 << 20, peak  # a few 1 MiB chunks, never the whole 8 MiB file
+    assert peak < 4 << 20, peak  # 1 MiB chunks (two alive at most), never the whole 8 MiB
