@@ -42,8 +42,13 @@ def _anomaly(params: dict, seed: int = 5) -> Keeping:
 
 
 def test_an_anomaly_trace_holds_its_field_devils_and_predictions():
-    # a devil that starts late and ends early: samples with it inactive on both sides
-    params = {"width": 30, "height": 30, "steps": 40, "moving": 0.5}
+    # one devil for ever (an infinite lifetime: None in the header), one that starts late and
+    # ends early (samples with it inactive on both sides)
+    devils = [
+        {"x": 12.0, "y": 15.0, "vx": 0.3},
+        {"x": 20.0, "y": 8.0, "t_start": 5.0, "lifetime": 10.0},
+    ]
+    params = {"width": 30, "height": 30, "steps": 40, "devil_list": devils}
     w = _anomaly(params)
     body, header, a = w.episode.body, w.header, w.arrays()
     field = body.field
@@ -56,9 +61,12 @@ def test_an_anomaly_trace_holds_its_field_devils_and_predictions():
     assert (header["units"], header["time_unit"]) == ("m", "s")
     assert header["sensor_height"] == body.sensor_height and header["body"] == "grid"
     assert "quat" not in a and (a["yaw"] == 0).all()  # the grid body has no headings
+    assert None in header["field"]["devils"][0].values()
+    active = [[d.active(float(t)) for d in field.devils] for t in a["time"]]
+    assert not all(map(all, active)) and all(row[0] for row in active)
     for i, t in enumerate(a["time"]):
         for j, d in enumerate(field.devils):
-            if d.active(float(t)):
+            if active[i][j]:
                 np.testing.assert_allclose(a["devil_pos"][i, j], d.position(float(t)), rtol=1e-6)
             else:
                 assert np.isnan(a["devil_pos"][i, j]).all()
