@@ -79,7 +79,7 @@ def table(out: Path) -> list[dict]:
         if not path.is_file():
             sys.exit(f"{path}: not run yet (python {Path(__file__).name} run {out})")
         rec = json.loads(path.read_text())
-        losses = rec.get("losses") or []
+        losses = rec["lost_rovers"]  # the record's every lost rover, with its cause
         rows.append(
             {
                 "robots": robots,
@@ -90,7 +90,10 @@ def table(out: Path) -> list[dict]:
                 "completed": rec["completed"],
                 "steps": rec["steps"],
                 "lost_now": len(losses),
-                "causes_now": ";".join(f"{x['robot']}:{x['cause']}@{x['cell']}" for x in losses),
+                "causes_now": ";".join(
+                    f"{x['robot']}:{x['cause']}@{x['cell'][0]},{x['cell'][1]}({x['manoeuvre']})"
+                    for x in losses
+                ),
             }
         )
     return rows
