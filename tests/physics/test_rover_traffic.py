@@ -273,28 +273,36 @@ def test_a_rover_stuck_on_the_terrain_remembers_where():
         world.close()
 
 
+def _corridor_lead_and_follower():
+    """A one-cell corridor along row 2 closed by a level-5 block at x = 12; rover 1 lands in
+    the corridor at (5, 2), rover 0 in a niche at (6, 3) above it; rover 1 has driven east to
+    (9, 2), ahead of rover 0."""
+    from marsbullet.bodies.physics.exploration import PhysicsExplorationBody
+    from marsbullet.bodies.physics.world import PhysicsWorld
+    from marsbullet.terrain.heightfield import HeightfieldConfig
+
+    hazard = np.full((6, 16), 5)
+    hazard[2, :12] = 1
+    hazard[3, 6] = 1
+    world = PhysicsWorld(hand_map(hazard), seed=0, heightfield=HeightfieldConfig(cell_size=2.0))
+    body = PhysicsExplorationBody(world, 2, (6, 3), 1.0, 2.0, None)
+    body.start()
+    w = body.width
+    assert body.position(1) == 2 * w + 5 and body.position(0) == 3 * w + 6
+    _drive(body, {1: [2 * w + x for x in range(6, 10)], 0: []}, ticks=15)
+    return world, body
+
+
 def test_a_rover_stopped_by_the_terrain_with_a_rover_behind_it_gets_room_to_back_out():
     # A rover the terrain stops cannot back out with another rover right behind it. When the
     # one behind had the lower id it waited for the stopped one ("no room" to pass), and the
     # stopped one drove forward again and again from the pocket until it gave up every way
     # out (stranded at cell (92, 12) of the rugged map): the one behind makes room first.
-    from marsbullet.bodies.physics.exploration import YIELD_GAP, PhysicsExplorationBody
-    from marsbullet.bodies.physics.world import PhysicsWorld
-    from marsbullet.terrain.heightfield import HeightfieldConfig
+    from marsbullet.bodies.physics.exploration import YIELD_GAP
 
-    # a one-cell corridor along row 2 closed by a level-5 block at x = 12; rover 1 lands in
-    # the corridor at (5, 2), rover 0 in a niche at (6, 3) above it
-    hazard = np.full((6, 16), 5)
-    hazard[2, :12] = 1
-    hazard[3, 6] = 1
-    world = PhysicsWorld(hand_map(hazard), seed=0, heightfield=HeightfieldConfig(cell_size=2.0))
+    world, body = _corridor_lead_and_follower()
     with world:
-        body = PhysicsExplorationBody(world, 2, (6, 3), 1.0, 2.0, None)
-        body.start()
         w = body.width
-        assert body.position(1) == 2 * w + 5 and body.position(0) == 3 * w + 6
-        # rover 1 leads east into the block; rover 0 enters the corridor behind it and follows
-        _drive(body, {1: [2 * w + x for x in range(6, 10)], 0: []}, ticks=15)
         lead, follow = body.rovers[1], body.rovers[0]
         # both keep driving into the block (the brain retries it): the follower closes up
         paths = {1: [2 * w + x for x in range(10, 14)], 0: [2 * w + x for x in range(6, 14)]}
@@ -330,19 +338,10 @@ def test_a_rover_in_contact_behind_a_stopped_one_makes_room_too():
     # against a rover" (yielded): the make-room rule never ran and the two waited for each
     # other. A rover behind does not stop one that drives forward: the terrain did.
     from marsbullet.bodies.physics.control import STUCK
-    from marsbullet.bodies.physics.exploration import PhysicsExplorationBody
-    from marsbullet.bodies.physics.world import PhysicsWorld
-    from marsbullet.terrain.heightfield import HeightfieldConfig
 
-    hazard = np.full((6, 16), 5)
-    hazard[2, :12] = 1
-    hazard[3, 6] = 1
-    world = PhysicsWorld(hand_map(hazard), seed=0, heightfield=HeightfieldConfig(cell_size=2.0))
+    world, body = _corridor_lead_and_follower()
     with world:
-        body = PhysicsExplorationBody(world, 2, (6, 3), 1.0, 2.0, None)
-        body.start()
         w = body.width
-        _drive(body, {1: [2 * w + x for x in range(6, 10)], 0: []}, ticks=15)
         _drive(body, {0: [2 * w + x for x in range(6, 8)], 1: []}, ticks=15)
         lead, follow = body.rovers[1], body.rovers[0]
         c = world.client
