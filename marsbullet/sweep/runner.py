@@ -30,7 +30,6 @@ from marsbullet.sweep.store import (
     from_commit,
     now,
     source_changes,
-    source_fingerprint,
     summary_row,
     versions,
 )
@@ -169,8 +168,9 @@ def _run_locked(
         if state.state != "missing":
             redone["failed" if state.state == "finished" else state.state] += 1
     result = SweepResult(root, len(sweep.tasks), len(sweep.tasks) - len(todo), dict(redone))
+    run_versions = versions()
     if result.skipped:
-        _warn_source_changes(store)
+        _warn_source_changes(store, run_versions["marsbullet_source"])
     todo = longest_first(todo, sweep.module)
     if keep_traces:  # traces are outputs, not inputs: the run keys stay the same
         todo = [dataclasses.replace(t, trace_dir=str(root / "traces")) for t in todo]
@@ -205,7 +205,7 @@ def _run_locked(
             "todo": len(todo),
             "worker_versions": getattr(stream, "worker_versions", None),
             "redone": dict(redone),
-            "versions": versions(),
+            "versions": run_versions,
         }
     )
 
@@ -248,11 +248,10 @@ def _run_locked(
     return result
 
 
-def _warn_source_changes(store: ResultStore) -> None:
+def _warn_source_changes(store: ResultStore, current: str) -> None:
     """A store resumed on other code keeps its finished runs (a run's key is its command,
     params and seed, not the code): say so, so a change that alters results is not mixed in
     unnoticed."""
-    current = source_fingerprint()
     other = source_changes(store.manifest(), current)
     if other:
         print(

@@ -7,7 +7,6 @@ from __future__ import annotations
 from sweep_helpers import fake_command_fixture, write  # noqa: F401
 
 from marsbullet.sweep import ResultStore, load_sweep, run_sweep
-from marsbullet.sweep import runner as runner_mod
 from marsbullet.sweep import store as store_mod
 
 SWEEP = """
@@ -37,7 +36,6 @@ def test_a_store_resumed_on_other_source_says_so(monkeypatch, tmp_path, fake_com
     sweep = load_sweep(write(tmp_path, SWEEP))
     out = tmp_path / "out"
     monkeypatch.setattr(store_mod, "source_fingerprint", lambda: "aaaaaaaaaaaaaaaa")
-    monkeypatch.setattr(runner_mod, "source_fingerprint", lambda: "aaaaaaaaaaaaaaaa")
     run_sweep(sweep, out, workers=1, progress=False)
     starts = [e for e in ResultStore(out).manifest() if e["event"] == "start"]
     assert starts[-1]["versions"]["marsbullet_source"] == "aaaaaaaaaaaaaaaa"
@@ -46,7 +44,6 @@ def test_a_store_resumed_on_other_source_says_so(monkeypatch, tmp_path, fake_com
     assert "other marsbullet source" not in capsys.readouterr().err
 
     monkeypatch.setattr(store_mod, "source_fingerprint", lambda: "bbbbbbbbbbbbbbbb")
-    monkeypatch.setattr(runner_mod, "source_fingerprint", lambda: "bbbbbbbbbbbbbbbb")
     result = run_sweep(sweep, out, workers=1, progress=False)
     err = capsys.readouterr().err
     assert result.skipped == len(sweep.tasks)  # kept, not re-run ...

@@ -360,7 +360,7 @@ class PhysicsExplorationBody:
                 self._traffic[k] = None
                 if near is None and not recovering:  # the terrain stopped it: back out first
                     self._stuck_at[k] = [*self._stuck_at[k], rover.pose.xy][-STUCK_MEMORY:]
-                    rear = self._nearest(k, YIELD_GAP, cone=AHEAD, rear=True)
+                    rear = self._behind(k)
                     if rear is None:
                         self._recover[k] = self._reverse(k, RECOVER_DISTANCE, RECOVER_SPEED)
                     else:  # a rover right behind: it makes room, this one waits for it
@@ -386,7 +386,7 @@ class PhysicsExplorationBody:
         self, k: int, distance: float, speed: float, timeout: float = RECOVER_TIME
     ) -> bool:
         """Start reversing rover k along its own track, unless a rover stands behind it."""
-        if self._nearest(k, YIELD_GAP, cone=AHEAD, rear=True) is not None:
+        if self._behind(k) is not None:
             return False
         return self.rovers[k].recover(distance, speed, timeout)
 
@@ -420,7 +420,7 @@ class PhysicsExplorationBody:
             return
         if self._substep < self._stalled_until[j]:
             return  # a stalled motor (fault injection): it backs off once it turns again
-        behind = self._nearest(j, YIELD_GAP, cone=AHEAD, rear=True)
+        behind = self._behind(j)
         if rover.reversing and rover.status == DRIVING:
             if behind is None:
                 return
@@ -438,8 +438,10 @@ class PhysicsExplorationBody:
                 self._traffic[j] = ("room", k, until, True)
         rover.stop()
 
-    def _rear_blocked(self, k: int) -> bool:
-        return self._nearest(k, YIELD_GAP, cone=AHEAD, rear=True) is not None
+    def _behind(self, k: int) -> int | None:
+        """The nearest rover right behind k (within YIELD_GAP, in its rear cone): one in the way
+        of a reverse."""
+        return self._nearest(k, YIELD_GAP, cone=AHEAD, rear=True)
 
     def _await_room(self, k: int) -> None:
         """Rover k, stopped by the terrain, waits for the rover behind it to make room, then
@@ -447,7 +449,7 @@ class PhysicsExplorationBody:
         if self._reverse(k, RECOVER_DISTANCE, RECOVER_SPEED):
             self._awaiting[k] = None
             self._recover[k] = True
-        elif self.world.time >= self._awaiting[k] or not self._rear_blocked(k):
+        elif self.world.time >= self._awaiting[k] or self._behind(k) is None:
             # waited long enough, or nothing behind and still no track to back along
             self._awaiting[k] = None
             self._sent[k] = None
@@ -457,7 +459,7 @@ class PhysicsExplorationBody:
         """Reverse along the track until RECOVER_DISTANCE (or RECOVER_TIME, or a rover behind
         it), then drive the brain's current plan again."""
         rover = self.rovers[k]
-        behind = self._nearest(k, YIELD_GAP, cone=AHEAD, rear=True) is not None
+        behind = self._behind(k) is not None
         if rover.reversing and rover.status == DRIVING and not behind:
             return
         self._recover[k] = False
@@ -545,7 +547,7 @@ class PhysicsExplorationBody:
         crossing, the higher id waits), pass a standing one (or after MAX_WAIT) on the side
         away from it. Reports YIELDED when the rover starts to wait or to pass."""
         rover, state = self.rovers[k], self._traffic[k]
-        if state is not None and state[0] == "room":
+        if self._making_room(k):
             self._room(k)
             return None
         if not self._sent[k]:

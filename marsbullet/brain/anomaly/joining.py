@@ -29,7 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
-from marsbullet.brain.anomaly.sources import Source
+from marsbullet.brain.anomaly.sources import Source, motion_sigma
 
 __all__ = ["TrackJoin", "fuse"]
 
@@ -126,13 +126,7 @@ def fuse(a: Source, b: Source) -> Source:
         (k, src.sigma[k]) for k in ("strength_rel", "height_rel", "charge_rel") if k in src.sigma
     )
     vx, vy = float(x[2]), float(x[3])
-    v2 = vx * vx + vy * vy
-    if v2 > 0:
-        gs = np.array([vx, vy]) / math.sqrt(v2)
-        gh = np.array([-vy, vx]) / v2
-        cv = cov[2:, 2:]
-        sig["speed"] = float(np.sqrt(max(gs @ cv @ gs, 0)))
-        sig["heading_deg"] = math.degrees(float(np.sqrt(max(gh @ cv @ gh, 0))))
+    sig.update(motion_sigma(vx, vy, cov[2:, 2:]))
     return dataclasses.replace(
         a,
         x=float(x[0]),

@@ -222,6 +222,20 @@ class SourceModel:
         return e + p[k * n :][mill_index]
 
 
+def motion_sigma(vx: float, vy: float, cov_v: np.ndarray) -> dict[str, float]:
+    """1-sigma of a track's speed [m/s] and heading [deg] from the covariance of its velocity
+    (vx, vy), to first order; empty for a standing source (no heading)."""
+    v2 = vx * vx + vy * vy
+    if v2 <= 0:
+        return {}
+    gs = np.array([vx, vy]) / math.sqrt(v2)
+    gh = np.array([-vy, vx]) / v2
+    return {
+        "speed": float(np.sqrt(max(gs @ cov_v @ gs, 0))),
+        "heading_deg": math.degrees(float(np.sqrt(max(gh @ cov_v @ gh, 0)))),
+    }
+
+
 def _sources_from(
     model: SourceModel, p: np.ndarray, cov: np.ndarray, k: int, t_ref: float, windows=None
 ) -> tuple[Source, ...]:
@@ -254,13 +268,7 @@ def _sources_from(
             # Q ~ E0 H^2: var(log Q) = var(log E0) + 4 cov + 4 var(log H)
             sig["charge_rel"] = float(np.sqrt(max(c[2, 2] + 4 * c[2, 3] + 4 * c[3, 3], 0)))
         if model.motion:
-            v2 = vx * vx + vy * vy
-            if v2 > 0:
-                gs = np.array([vx, vy]) / math.sqrt(v2)
-                gh = np.array([-vy, vx]) / v2
-                cv = cxyv[2:, 2:]
-                sig["speed"] = float(np.sqrt(max(gs @ cv @ gs, 0)))
-                sig["heading_deg"] = math.degrees(float(np.sqrt(max(gh @ cv @ gh, 0))))
+            sig.update(motion_sigma(vx, vy, cxyv[2:, 2:]))
         on, off = (-math.inf, math.inf) if windows is None else windows[j]
         out.append(Source(float(q[0]), float(q[1]), vx, vy, s, h, t_ref, cxyv, sig, on, off))
     return tuple(out)
