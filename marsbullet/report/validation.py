@@ -135,6 +135,8 @@ def rovers_markdown(summary: Mapping[str, Any], losses: Sequence[Mapping[str, An
             head = ["sweep", "radios", *head]
         head += ["time"]
         head += ["fault", "peak_tilt_last_10s_deg"]
+        if any(str(row.get("dead_end_cells", "")) not in ("", "0") for row in losses):
+            head += ["dead_end_cells"]
         body = [[str(row.get(h, "")) for h in head] for row in losses]
         title = "#### Lost rovers" + (" (exploration and terrain runs)" if "sweep" in head else "")
         text.append(markdown_table(title, head, body))
@@ -488,7 +490,12 @@ def _cause_key(loss: Mapping[str, str]) -> str:
     level = loss.get("hazard")
     where = f"level {level}" if level not in ("", None) else "level ?"
     fault = str(loss.get("fault") or "").strip()
-    return f"{loss.get('manoeuvre') or '?'} on {where}" + (f" ({fault})" if fault else "")
+    behind = _int(loss.get("dead_end_cells") or 0)
+    return (
+        f"{loss.get('manoeuvre') or '?'} on {where}"
+        + (f" ({fault})" if fault else "")
+        + (f", at the only way into a dead end of {behind} cells" if behind > 0 else "")
+    )
 
 
 def targets_markdown(folder: Path) -> str:

@@ -320,15 +320,60 @@ def physics_rover_runs(
     return out
 
 
+class DeadEnds:
+    """How many cells of a physics run's drivable map (passable, not keep-out: the map the
+    brain plans over) reach the landing site only through a given cell. A stranded rover on a
+    cell with cells behind it drove into a dead end through the only way in, and could not
+    drive back out through it (the traversability map prices a cell the same both ways; a
+    pocket entered downhill may not be left uphill). One drivable map per map and cell size."""
+
+    def __init__(self) -> None:
+        self._maps: dict[tuple, tuple[Any, np.ndarray, int]] = {}
+
+    def behind(self, params: dict[str, Any], seed: int, cell: tuple[int, int]) -> int:
+        from marsbullet.bodies.physics.checks import default_urdf
+        from marsbullet.brain.planner import Planner
+        from marsbullet.core.config import validate
+        from marsbullet.core.seeding import Streams
+        from marsbullet.missions.exploration import Params, build_terrain
+        from marsbullet.terrain.heightfield import HeightfieldConfig
+        from marsbullet.terrain.rover import read_rover_urdf
+        from marsbullet.terrain.traversability import TraversabilityMap
+
+        p = validate(Params, dict(params))
+        key = (p.map, tuple(p.size) if p.map == "random" else None, p.cell_size)
+        key += (seed,) if p.map == "random" else ()
+        if key not in self._maps:
+            terrain = build_terrain(p, Streams(seed))
+            trav = TraversabilityMap.from_terrain(
+                terrain, HeightfieldConfig(cell_size=p.cell_size), read_rover_urdf(default_urdf())
+            )
+            drivable = (terrain.passable & ~trav.keep_out).reshape(-1)
+            planner = Planner(terrain.hazard.shape, np.ones(drivable.size), "numpy")
+            sx, sy = terrain.start_cell()
+            self._maps[key] = (planner, drivable, sy * terrain.hazard.shape[1] + sx)
+        planner, drivable, start = self._maps[key]
+        i = cell[1] * planner.width + cell[0]
+        reach = planner.reachable(start, drivable).copy()
+        if not reach[i] or i == start:
+            return 0
+        cut = drivable.copy()
+        cut[i] = False
+        return int(np.count_nonzero(reach & ~planner.reachable(start, cut))) - 1
+
+
 def lost_rovers(records: list[dict[str, Any]], sweep: str = "exploration") -> list[dict[str, Any]]:
     """Every physics rover of ``records`` (runs of ``sweep``) that left the mission, one row
     each: the run's sweep, radios, configuration and seed, and the body's loss record (cause,
-    manoeuvre, hazard level...)."""
+    manoeuvre, hazard level...); for a stranded rover, the cells of the drivable map behind
+    its cell (:class:`DeadEnds`; 0: its cell is no dead end's only way in)."""
     rows = []
+    dead_ends = DeadEnds()
     for r in records:
         if _p(r, "body") != "physics":
             continue
         for loss in r.get("lost_rovers", []):
+            stranded = loss.get("cause") == "stranded" and loss.get("cell")
             rows.append(
                 {
                     "sweep": sweep,
@@ -340,6 +385,9 @@ def lost_rovers(records: list[dict[str, Any]], sweep: str = "exploration") -> li
                     "cell": "{},{}".format(*loss["cell"]) if loss.get("cell") else "",
                     "fault": loss.get("fault", ""),
                     "peak_tilt_last_10s_deg": max(loss.get("tilt_deg") or [0.0]),
+                    "dead_end_cells": dead_ends.behind(r["params"], r["seed"], loss["cell"])
+                    if stranded
+                    else "",
                 }
             )
     return rows

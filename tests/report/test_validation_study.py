@@ -324,3 +324,25 @@ def test_a_staged_study_runs_the_first_seeds_and_adds_up_its_passes(tmp_path, mo
     validation.reproduce(tmp_path, report_only=True)
     again = json.loads((tmp_path / "summary.json").read_text())
     assert again["design"]["explore_seeds"] == 2 and len(again["passes"]) == 2
+
+
+def test_a_stranded_rover_at_the_only_way_into_a_dead_end_says_how_many_cells_lie_behind():
+    from marsbullet.report.validation import _cause_key
+    from marsbullet.studies.validation import DeadEnds, lost_rovers
+
+    rugged = {"body": "physics", "map": "rugged", "robots": 5}
+    dead_ends = DeadEnds()
+    # (92, 12), a level-4 cell, is the only drivable way into 9 cells north-west of it
+    assert dead_ends.behind(rugged, 0, (92, 12)) == 9
+    assert dead_ends.behind(rugged, 0, (91, 12)) == 0  # inside the dead end: nothing behind
+    assert dead_ends.behind(rugged, 0, (50, 50)) == 0  # the landing site
+    assert dead_ends.behind(rugged, 0, (93, 11)) == 0  # impassable: not on the drivable map
+    strand = {"robot": 1, "cause": "stranded", "manoeuvre": "recovering", "hazard": 4,
+              "time": 6131.0, "cell": [92, 12], "fault": "", "tilt_deg": [2.5]}  # fmt: skip
+    tip = {**strand, "robot": 2, "cause": "tipped", "cell": [92, 12]}
+    rec = _explore_rec("physics", "rendezvous", 5, 0, lost_rovers=[strand, tip])
+    rec["params"] = rugged | {"strategy": "rendezvous"}
+    rows = lost_rovers([rec])
+    assert [r["dead_end_cells"] for r in rows] == [9, ""]  # counted for stranded rovers only
+    assert _cause_key(rows[0]).endswith("at the only way into a dead end of 9 cells")
+    assert "dead end" not in _cause_key(rows[1])
