@@ -218,7 +218,13 @@ def docs_text(
         f"Seeds {d['seeds'][0]}-{d['seeds'][-1]} ({len(d['seeds'])} per arm), "
         f"{len(d['sols'])} campaign sols; {summary['runs']} runs, wall "
         f"{walls['targets']:.0f} s (targets) + {walls['campaign']:.0f} s (campaign) on "
-        f"{summary['workers']} workers.",
+        f"{summary['workers']} workers"
+        + (
+            f" ({summary['runs_resumed']} runs finished in an earlier sitting, not in the wall)"
+            if summary.get("runs_resumed")
+            else ""
+        )
+        + ".",
         "",
         markdown_targets(targets),
         "",

@@ -35,7 +35,8 @@ from marsbullet.core.seeding import Streams
 from marsbullet.episode.devils import closest_approach
 from marsbullet.fields import DustDevil
 from marsbullet.report import devils as report
-from marsbullet.sweep import RunSpec, map_runs
+from marsbullet.sweep import RunSpec
+from marsbullet.sweep.runner import run_specs
 
 #: Every run's field and mills (docs/anomaly.md: a realistic mill).
 BASE = {
@@ -329,12 +330,15 @@ def reproduce(
     out.mkdir(parents=True, exist_ok=True)
     tagged_specs = specs(quick)
     walls = {}
+    resumed = 0
     tagged = []
-    for part, desc in ((False, "devils: targets"), (True, "devils: campaign")):
+    for part, name in ((False, "devils-targets"), (True, "devils-campaign")):
         chosen = [(tag, s) for tag, s in tagged_specs if (tag["part"] == "campaign") == part]
         t0 = time.perf_counter()
-        records = map_runs([s for _, s in chosen], workers=workers, desc=desc)
+        # one resumable store: an interrupted study keeps its finished runs
+        records, result = run_specs([s for _, s in chosen], out / "store", name, workers)
         walls["campaign" if part else "targets"] = round(time.perf_counter() - t0, 1)
+        resumed += result.skipped
         tagged += [(tag, r) for (tag, _), r in zip(chosen, records, strict=True)]
     rows = run_rows(tagged)
     campaign = [(tag, r) for tag, r in tagged if tag["part"] == "campaign"]
@@ -351,6 +355,7 @@ def reproduce(
         "design": designs(quick),
         "runs": len(tagged),
         "wall_s": walls,
+        "runs_resumed": resumed,  # finished in an earlier sitting: not in wall_s
         "workers": workers,
         "campaign_sols": len(campaign),
         "campaign_devils": len(camp_rows),

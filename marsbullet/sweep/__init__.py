@@ -2,7 +2,8 @@
 
 * :func:`map_runs` — run a list of :class:`RunSpec` on local processes, records in order.
 * :func:`load_sweep` / :func:`run_sweep` — a sweep file (parameters × seeds for any run command)
-  run on local processes or a Dask cluster into a :class:`ResultStore`, resumable after a kill.
+  run on local processes or a Dask cluster into a :class:`ResultStore`, resumable after a kill;
+  :func:`run_specs` — a list of :class:`RunSpec` the same way (a study drawn per seed).
 * :func:`load_summary` / :func:`load_runs` — the results as pandas DataFrames.
 
 Names are imported lazily: a worker process that only needs :mod:`marsbullet.sweep.execute`
@@ -18,6 +19,8 @@ _EXPORTS = {
     "map_runs": "parallel",
     "SweepResult": "runner",
     "run_sweep": "runner",
+    "run_specs": "runner",
+    "RunsFailed": "runner",
     "RunSpec": "spec",
     "Task": "spec",
     "run_key": "spec",

@@ -24,7 +24,7 @@ from marsbullet.core.errors import InputError
 from marsbullet.core.paths import MIN_FREE, writable_dir
 from marsbullet.sweep.backends import BACKENDS, run_dask, run_inline, run_local
 from marsbullet.sweep.execute import Outcome
-from marsbullet.sweep.spec import Task
+from marsbullet.sweep.spec import RunSpec, Task
 from marsbullet.sweep.store import (
     ResultStore,
     from_commit,
@@ -290,3 +290,37 @@ def _backend(
     if workers == 0:
         return run_inline(tasks, timeout)
     return run_local(tasks, workers, timeout, max_tasks_per_child)
+
+
+def run_specs(
+    specs: list[RunSpec],
+    out: str | os.PathLike[str],
+    name: str,
+    workers: int = 2,
+    progress: bool = True,
+    timeout: float | None = None,
+) -> tuple[list[dict], SweepResult]:
+    """Run (or resume) exactly ``specs`` (one command) into the store at ``out``, as the sweep
+    file :func:`~marsbullet.sweep.sweepfile.cases_text` writes: a study whose parameters are
+    drawn per seed, resumable like any sweep. Returns the records in the order of ``specs``
+    and the sweep's result; a run that did not finish ok raises :class:`RunsFailed` once the
+    others are committed."""
+    from marsbullet.sweep.sweepfile import cases_text, parse_sweep
+
+    sweep = parse_sweep(cases_text(name, specs, timeout), name)
+    result = run_sweep(sweep, out, workers=workers, progress=progress)
+    commits = {c["key"]: c for c in ResultStore(out).commits(t.key for t in sweep.tasks)}
+    bad = [t for t in sweep.tasks if commits.get(t.key, {}).get("status") != "ok"]
+    if bad:
+        raise RunsFailed(name, out, len(bad), len(sweep.tasks))
+    return [commits[t.key]["record"] for t in sweep.tasks], result
+
+
+class RunsFailed(RuntimeError):
+    """Runs of a study that did not finish ok (their errors are in the store)."""
+
+    def __init__(self, name: str, out: str | os.PathLike[str], bad: int, total: int) -> None:
+        super().__init__(
+            f"{name}: {bad} of {total} runs did not finish ok (errors in the store at {out}; "
+            "`marsbullet report` lists them); the finished runs are kept: run again to retry"
+        )

@@ -19,14 +19,17 @@
     [[cases]]                         # optional: explicit combinations, each crossed with [grid]
     strategy = "base"
     connection_time = 40.0
+    seeds = [3]                       # optional: this case's own seeds (instead of the file's)
 
 Every combination is ``fixed | case | grid point``; a key given twice across the sections is an
 error, as is any unknown key (top level or parameter). Every combination is validated against the
 command's ``Params`` before anything runs, and errors name the section and key
-(``grid.robots``). Beyond ``Params``, each distinct parameter set then goes through the command's
-own pre-run checks (``check``: map files and their size, spawn cells, waypoints on the map,
-physics limits), so a sweep that could only fail run by run fails before it starts. A sweep holds
-at most :data:`MAX_RUNS` runs, counted before any is expanded in memory. The run order is
+(``grid.robots``). A case with its own ``seeds`` (any form the top-level key takes) runs at those
+seeds only: a study whose parameters depend on the seed (devils drawn per seed) is a list of
+cases, each at its seed. Beyond ``Params``, each distinct parameter set then goes through the
+command's own pre-run checks (``check``: map files and their size, spawn cells, waypoints on the
+map, physics limits), so a sweep that could only fail run by run fails before it starts. A sweep
+holds at most :data:`MAX_RUNS` runs, counted before any is expanded in memory. The run order is
 cases × grid (file order) × seeds.
 """
 
@@ -34,9 +37,11 @@ from __future__ import annotations
 
 import hashlib
 import itertools
+import json
 import math
 import tomllib
 import unicodedata
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -118,6 +123,51 @@ def _seeds(value: Any) -> tuple[int, ...]:
     )
 
 
+_BARE_KEY = frozenset("ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789_-")
+
+
+def toml_value(value: Any) -> str:
+    """``value`` (JSON-like: bool, int, float, str, list, dict) spelt as TOML; ValueError for
+    None or another type (TOML has no null: leave the parameter out for its default)."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, float):
+        if math.isnan(value):
+            return "nan"
+        return ("-inf" if value < 0 else "inf") if math.isinf(value) else repr(value)
+    if isinstance(value, str):
+        return json.dumps(value, ensure_ascii=False)  # a JSON string is a TOML basic string
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(toml_value(v) for v in value) + "]"
+    if isinstance(value, dict):
+        return "{" + ", ".join(f"{toml_key(k)} = {toml_value(v)}" for k, v in value.items()) + "}"
+    raise ValueError(f"no TOML spelling for {value!r}")
+
+
+def toml_key(key: str) -> str:
+    return key if key and set(key) <= _BARE_KEY else json.dumps(key, ensure_ascii=False)
+
+
+def cases_text(name: str, runs: Sequence[RunSpec], timeout: float | None = None) -> str:
+    """A sweep file of exactly ``runs`` (one command): each run a ``[[cases]]`` entry at its
+    own seed, in order. For studies whose parameters are drawn per seed; the store keeps the
+    file, so a study run this way is resumed like any sweep."""
+    commands = {r.command for r in runs}
+    if len(commands) != 1:
+        raise ValueError(f"one command per sweep file, got {sorted(commands)}")
+    head = [f"name = {toml_value(name)}", f"command = {toml_value(runs[0].command)}"]
+    if timeout is not None:
+        head.append(f"timeout = {toml_value(float(timeout))}")
+    parts = ["\n".join(head) + "\n"]
+    for r in runs:
+        lines = ["[[cases]]", f"seeds = [{int(r.seed)}]"]
+        lines += [f"{toml_key(k)} = {toml_value(v)}" for k, v in r.params.items()]
+        parts.append("\n".join(lines) + "\n")
+    return "\n".join(parts)
+
+
 def _metrics(value: Any) -> tuple[str, ...]:
     # names only: which metrics a record holds is known after the runs (the report warns then)
     if not isinstance(value, list) or not all(isinstance(m, str) and m.strip() for m in value):
@@ -180,13 +230,25 @@ def parse_sweep(text: str, path: str = "<sweep>") -> Sweep:
     if not isinstance(cases, list) or not cases or not all(isinstance(c, dict) for c in cases):
         raise InputError("cases", "expected an array of tables ([[cases]])")
 
-    total = len(cases) * math.prod(len(v) for v in grid.values()) * len(seeds)
+    case_seeds = []  # per case: its own seeds, else the file's
+    for i, case in enumerate(cases):
+        if "seeds" not in case:
+            case_seeds.append(seeds)
+            continue
+        case = cases[i] = dict(case)
+        try:
+            case_seeds.append(_seeds(case.pop("seeds")))
+        except InputError as exc:
+            raise InputError(f"cases[{i}].{exc.field}", exc.message) from None
+    points = math.prod(len(v) for v in grid.values())
+    total = points * sum(len(s) for s in case_seeds)
     if total > MAX_RUNS:
         where = "seeds" if len(seeds) > 1 and not grid else ("grid" if grid else "cases")
         raise InputError(where, f"{total} runs: a sweep holds at most {MAX_RUNS}")
 
     combos: list[dict[str, Any]] = []
     origin: list[dict[str, str]] = []
+    combo_seeds: list[tuple[int, ...]] = []
     for i, case in enumerate(cases):
         for key in case:
             if key in fixed:
@@ -199,6 +261,7 @@ def parse_sweep(text: str, path: str = "<sweep>") -> Sweep:
         for point in itertools.product(*grid.values()):
             combo = {**fixed, **case, **dict(zip(grid, point, strict=True))}
             combos.append(combo)
+            combo_seeds.append(case_seeds[i])
             origin.append(
                 {
                     **{k: f"fixed.{k}" for k in fixed},
@@ -209,8 +272,8 @@ def parse_sweep(text: str, path: str = "<sweep>") -> Sweep:
 
     tasks: list[Task] = []
     seen: dict[str, int] = {}
-    for combo, where in zip(combos, origin, strict=True):
-        for seed in seeds:
+    for combo, where, run_seeds in zip(combos, origin, combo_seeds, strict=True):
+        for seed in run_seeds:
             try:
                 task = make_task(RunSpec(command, combo, seed), module_path, module)
             except InputError as exc:
@@ -226,7 +289,9 @@ def parse_sweep(text: str, path: str = "<sweep>") -> Sweep:
             seen[task.key] = len(tasks)
             tasks.append(task)
 
-    _check_runs(command, module_path, tasks, combos, origin, len(seeds))
+    _check_runs(command, module_path, tasks, combos, origin, [len(s) for s in combo_seeds])
+    if any(s is not seeds for s in case_seeds):  # the seeds the file runs, in order
+        seeds = tuple(dict.fromkeys(t.seed for t in tasks))
 
     swept = tuple(
         k
@@ -255,7 +320,7 @@ def _check_runs(
     tasks: list[Task],
     combos: list[dict[str, Any]],
     origin: list[dict[str, str]],
-    n_seeds: int,
+    n_seeds: list[int],
 ) -> None:
     """The command's pre-run ``check`` on every distinct parameter set (maps loaded once);
     an InputError names the sweep-file key it comes from and the run's parameters."""
@@ -266,8 +331,9 @@ def _check_runs(
     cmd = RunCommand(command, module_path, load_module(module_path))
     maps = MapCache()
     done: set[str] = set()
-    for i, (combo, where) in enumerate(zip(combos, origin, strict=True)):
-        task = tasks[i * n_seeds]
+    first = 0  # each combination's first task (its runs are consecutive, one per seed)
+    for combo, where, n in zip(combos, origin, n_seeds, strict=True):
+        task, first = tasks[first], first + n
         key = canonical_json(task.params)
         if key in done:
             continue

@@ -63,9 +63,54 @@ mode = "raise"
     assert parse_sweep('command = "fake"\nseeds = [3, 7]').seeds == (3, 7)
 
 
+def test_a_case_with_its_own_seeds_runs_at_those_seeds_only(fake_command):
+    text = """
+command = "fake"
+seeds = 2
+[[cases]]
+n = 4
+[[cases]]
+n = 6
+seeds = [7]
+[[cases]]
+n = 8
+seeds = {start = 3, count = 2}
+"""
+    sweep = parse_sweep(text)
+    assert [(t.params["n"], t.seed) for t in sweep.tasks] == [
+        (4, 0), (4, 1), (6, 7), (8, 3), (8, 4),
+    ]  # fmt: skip
+    assert sweep.seeds == (0, 1, 7, 3, 4)  # every seed run, in run order
+    assert "seeds" not in sweep.tasks[2].params
+    with pytest.raises(InputError) as info:  # the same run twice, by its seeds
+        parse_sweep('command = "fake"\nseeds = 2\n[[cases]]\nn = 4\n[[cases]]\nn = 4\nseeds = [1]')
+    assert info.value.field == "cases"
+
+
+def test_a_list_of_runs_spelt_as_cases_keeps_every_run_key():
+    from marsbullet.sweep import RunSpec
+    from marsbullet.sweep.spec import make_tasks
+    from marsbullet.sweep.sweepfile import cases_text, toml_value
+
+    devil = {"x": 100 / 3, "y": 50 + 1e-9, "vx": -4.5, "vy": 1e-7, "t_start": 0.0}
+    runs = [  # floats that a short spelling would round, nested tables, per-run seeds
+        RunSpec("anomaly", {"devil_list": [devil], "field": "physical", "steps": 20}, 4),
+        RunSpec("anomaly", {"devil_list": [devil, {**devil, "x": 9.0}], "steps": 20}, 0),
+    ]
+    sweep = parse_sweep(cases_text("runs", runs, timeout=60))
+    assert [t.key for t in sweep.tasks] == [t.key for t in make_tasks(runs)]
+    assert [t.seed for t in sweep.tasks] == [4, 0] and sweep.timeout == 60.0
+    assert toml_value({"a b": 'say "hi"', "k": [True, float("inf")]}) == (
+        '{"a b" = "say \\"hi\\"", k = [true, inf]}'
+    )
+    with pytest.raises(ValueError, match="TOML"):
+        toml_value(None)
+
+
 @pytest.mark.parametrize(
     ("text", "field"),
     [
+        ('command = "explore"\n[[cases]]\nseeds = [1, 1]', "cases[0].seeds"),
         ('command = "explore"\nsedes = 3', "sedes"),
         ('command = "explore"\n[grid]\nrobtos = [1, 2]', "grid.robtos"),
         ('command = "explore"\n[fixed]\nrobots = 0', "fixed.robots"),

@@ -231,3 +231,19 @@ def test_the_longest_runs_start_first():
     assert order == ["base1", "rdv5", "rdv1", "rdv1-again", "grid"]  # ties keep sweep order
     # a command without a cost estimate keeps the sweep's order
     assert longest_first(tasks, "marsbullet.missions.drive") == tasks
+
+
+def test_a_list_of_runs_is_stored_resumed_and_read_back_in_order(tmp_path, fake_command):
+    from marsbullet.sweep import RunsFailed, run_specs
+
+    specs = [RunSpec("fake", {"x": x, "n": 5}, seed) for x, seed in ((1.0, 3), (2.0, 0), (1.0, 0))]
+    first, result = run_specs(specs[:2], tmp_path / "s", "runs", workers=0, progress=False)
+    assert result.skipped == 0 and [r["inputs"]["seed"] for r in first] == [3, 0]
+    assert first == map_runs(specs[:2], progress=False)  # the records a plain map gives
+    again, result = run_specs(specs, tmp_path / "s", "runs", workers=0, progress=False)
+    assert result.skipped == 2 and again[:2] == first  # nothing run twice
+    assert [(r["inputs"]["x"], r["seed"]) for r in again] == [(1.0, 3), (2.0, 0), (1.0, 0)]
+    bad = [*specs, RunSpec("fake", {"mode": "raise"}, 1)]
+    with pytest.raises(RunsFailed, match="1 of 4 runs did not finish ok"):
+        run_specs(bad, tmp_path / "s", "runs", workers=0, progress=False)
+    assert len(ResultStore(tmp_path / "s").keys()) == 4  # the failure is committed too
