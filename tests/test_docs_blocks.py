@@ -127,6 +127,9 @@ CHECKS: dict[str, Callable[[], str] | Callable[[str], str]] = {
     "marsbullet reproduce devils --quick": lambda: (
         ROOT / "experiments/anomaly/reference/devils_quick/docs_block.md"
     ).read_text(),
+    "marsbullet reproduce devils": lambda: (
+        ROOT / "experiments/anomaly/reference/devils/docs_block.md"
+    ).read_text(),
     "bench_physics.py --states-docs": lambda: _physics_cost("states"),
     "bench_physics.py --cost-docs": lambda: _physics_cost("cost"),
     "bench_physics.py --targets-docs": lambda: _physics_cost("targets"),

@@ -210,8 +210,9 @@ def docs_text(
     targets: Sequence[Mapping[str, Any]],
     camp: Sequence[Mapping[str, Any]],
     summary: Mapping[str, Any],
+    rows: Sequence[Mapping[str, Any]] = (),
 ) -> str:
-    """The generated block of docs/anomaly.md."""
+    """The generated block of docs/anomaly.md (``rows``: every run's rows, for the misses)."""
     d = summary["design"]
     walls = summary["wall_s"]
     lines = [
@@ -220,7 +221,8 @@ def docs_text(
         f"{walls['targets']:.0f} s (targets) + {walls['campaign']:.0f} s (campaign) on "
         f"{summary['workers']} workers"
         + (
-            f" ({summary['runs_resumed']} runs finished in an earlier sitting, not in the wall)"
+            f" (resumed: {summary['runs_resumed']} runs finished in an earlier sitting; the "
+            "walls are summed over the sittings)"
             if summary.get("runs_resumed")
             else ""
         )
@@ -228,6 +230,7 @@ def docs_text(
         "",
         markdown_targets(targets),
         "",
+        *([misses, ""] if (misses := misses_text(rows)) else []),
         f"Campaign: {summary['campaign_devils']} devils over {summary['campaign_sols']} sols "
         f"of {d['window_s'] / 3600:g} h on the 1 km² site, "
         f"{sum(int(r['found']) for r in camp)} found, "
@@ -246,6 +249,41 @@ def docs_text(
             f"{_fmt(row['heading_error_deg'], 'deg')} | {_fmt(row['charge_error'], '%', 100)} |"
         )
     return "\n".join(lines) + "\n"
+
+
+def misses_text(rows: Sequence[Mapping[str, Any]]) -> str:
+    """Where the two-devil targets missed (a run without both devils within FOUND_WITHIN):
+    per run, the devils' separation and each devil's error; and the one-static-devil
+    comparison seed by seed. Empty when nothing missed and no comparison was run."""
+    out = []
+    for part, label in (("pair", "two passing devils"), ("static_pair", "two static devils")):
+        runs: dict[int, list[Mapping[str, Any]]] = {}
+        for r in _select(rows, part=part):
+            runs.setdefault(r["seed"], []).append(r)
+        missed = []
+        for seed, devs in sorted(runs.items()):
+            errs = [d["track_error"] if d["found"] else None for d in devs]
+            if all(e is not None and e <= FOUND_WITHIN for e in errs) or len(devs) != 2:
+                continue
+            a, b = devs
+            apart = math.hypot(a["devil_x"] - b["devil_x"], a["devil_y"] - b["devil_y"])
+            spelt = ", ".join("not found" if e is None else f"{e:.1f} m" for e in errs)
+            missed.append(f"seed {seed} ({apart:.1f} m apart: {spelt})")
+        if missed:
+            out.append(f"Runs of {label} that missed: " + "; ".join(missed) + ".")
+    one = {arm: {r["seed"]: r["track_error"] for r in _select(rows, part="static_one", arm=arm)}
+           for arm in ("multi", "nls")}  # fmt: skip
+    seeds = sorted(set(one["multi"]) & set(one["nls"]))
+    pairs = [(one["multi"][s], one["nls"][s]) for s in seeds]
+    pairs = [(m, n) for m, n in pairs if m is not None and n is not None]
+    if pairs:
+        d = [m - n for m, n in pairs]
+        out.append(
+            "One static devil, `multi` − `nls` final error seed by seed: median "
+            f"{_median(d):+.3f} m (range {min(d):+.3f} to {max(d):+.3f}), `multi` closer in "
+            f"{sum(x < 0 for x in d)} of {len(d)} seeds."
+        )
+    return "\n\n".join(out)
 
 
 def _joined(summary: Mapping[str, Any]) -> str:

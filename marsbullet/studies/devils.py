@@ -329,6 +329,7 @@ def reproduce(
     ``docs``: also rewrite that page's block (:func:`docs_block`)."""
     out.mkdir(parents=True, exist_ok=True)
     tagged_specs = specs(quick)
+    before = _previous_walls(out, quick)
     walls = {}
     resumed = 0
     tagged = []
@@ -337,7 +338,10 @@ def reproduce(
         t0 = time.perf_counter()
         # one resumable store: an interrupted study keeps its finished runs
         records, result = run_specs([s for _, s in chosen], out / "store", name, workers)
-        walls["campaign" if part else "targets"] = round(time.perf_counter() - t0, 1)
+        key = "campaign" if part else "targets"
+        # resumed runs ran in an earlier sitting: the wall is summed over the sittings
+        took = time.perf_counter() - t0 if result.ran else 0.0  # reading back is not running
+        walls[key] = round(took + (before.get(key, 0.0) if result.skipped else 0.0), 1)
         resumed += result.skipped
         tagged += [(tag, r) for (tag, _), r in zip(chosen, records, strict=True)]
     rows = run_rows(tagged)
@@ -364,7 +368,7 @@ def reproduce(
         ),
     }
     (out / "summary.json").write_text(json.dumps(summary, indent=1, sort_keys=True) + "\n")
-    md = report.docs_text(targets, camp_rows, summary)
+    md = report.docs_text(targets, camp_rows, summary, rows)
     (out / "targets.md").write_text(report.markdown_targets(targets) + "\n")
     (out / "docs_block.md").write_text(md)
     if docs is not None:
@@ -382,6 +386,17 @@ def reproduce(
         "summary.json",
         "docs_block.md",
     ]
+
+
+def _previous_walls(out: Path, quick: bool) -> dict[str, float]:
+    """The walls an earlier sitting of the same design wrote into ``out`` (empty if none)."""
+    try:
+        summary = json.loads((out / "summary.json").read_text())
+    except (OSError, ValueError):
+        return {}
+    if summary.get("design") != designs(quick):
+        return {}
+    return {k: float(v) for k, v in summary.get("wall_s", {}).items()}
 
 
 def docs_block(quick: bool) -> str:

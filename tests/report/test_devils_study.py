@@ -94,7 +94,7 @@ def test_the_committed_docs_blocks_match_the_committed_references(folder, quick)
     rows = [_typed(r) for r in csv.DictReader((ref / "runs.csv").open())]
     summary = json.loads((ref / "summary.json").read_text())
     camp = [r for r in rows if r["part"] == "campaign"]
-    assert docs_text(target_rows(rows), camp, summary).strip("\n") == expected
+    assert docs_text(target_rows(rows), camp, summary, rows).strip("\n") == expected
 
 
 def _typed(row: dict[str, str]) -> dict:
