@@ -100,6 +100,10 @@ def _relative_paths(value: Any, out: Path) -> Any:
 
 
 QUICK_EXPLORE = 14  # cells a side of the quick exploration map
+# the quick exploration map's generator seed: one whose relief cuts links (on the grid with the
+# ray radio, 3 of the 6 quick 3-robot runs differ from range only; seed 7's map: 1), so the quick
+# design's terrain rows compare different runs
+QUICK_EXPLORE_SEED = 4
 QUICK_ANOMALY = 40  # cells (m) a side of the quick anomaly maps
 
 
@@ -110,12 +114,15 @@ def write_quick_maps(folder: Path) -> dict[str, str]:
 
     folder.mkdir(parents=True, exist_ok=True)
     paths = {
-        "explore": folder / f"rugged{QUICK_EXPLORE}.npz",
+        "explore": folder / f"rugged{QUICK_EXPLORE}_seed{QUICK_EXPLORE_SEED}.npz",
         "rugged": folder / f"rugged{QUICK_ANOMALY}.npz",
         "flat": folder / f"flat{QUICK_ANOMALY}.npy",
     }
     if not paths["explore"].exists():
-        save_npz(generate_rugged(Streams(7), QUICK_EXPLORE, QUICK_EXPLORE), paths["explore"])
+        save_npz(
+            generate_rugged(Streams(QUICK_EXPLORE_SEED), QUICK_EXPLORE, QUICK_EXPLORE),
+            paths["explore"],
+        )
     if not paths["rugged"].exists():
         save_npz(generate_rugged(Streams(11), QUICK_ANOMALY, QUICK_ANOMALY), paths["rugged"])
     if not paths["flat"].exists():

@@ -114,7 +114,7 @@ def test_report_only_runs_nothing_and_still_writes_the_outputs(tmp_path):
     }  # fmt: skip
     assert not (tmp_path / "stores").exists()  # nothing was run
     # the quick maps are named relative to the output folder (a copied folder stays whole)
-    assert summary["design"]["explore_map"] == "maps/rugged14.npz"
+    assert summary["design"]["explore_map"] == "maps/rugged14_seed4.npz"
     # nothing to judge: every finding inconclusive, every run accounted for as missing
     assert set(summary["verdicts"].values()) == {"inconclusive"}
     assert "not in the committed outputs" in (tmp_path / "verdicts.csv").read_text()
