@@ -3,6 +3,9 @@ the random policy, on both bodies, through the sweep runner.
 
     python experiments/learning/evaluate.py [--workers 2] [--runs TASK:BODY,...] [--arms ...]
 
+Arms: the brain's base station and rendezvous, the policy of each training seed ("trained s1",
+"trained s2", ...), the random policy.
+
 Writes output/results.csv (one row per run: task, body, arm, seed, metrics; rows of other runs
 from earlier calls are kept, so ``--runs 12x12:physics --arms random`` can run apart). Task
 "20x20": the training map size on the grid, EVAL_SEEDS (maps the policy never trained on). Task
@@ -28,12 +31,14 @@ from marsbullet.runs import EXTRA_COMMANDS_ENV
 from marsbullet.sweep import map_runs
 from marsbullet.sweep.spec import RunSpec
 
-POLICY_FILE = settings.OUT / "policy.json"
-# label -> (run command, extra params)
+# label -> (run command, extra params); one trained arm per CMA-ES seed ("trained s1", ...)
 ARMS = {
     "base station": ("explore", {"strategy": "base"}),
     "rendezvous": ("explore", {"strategy": "rendezvous"}),
-    "trained": ("explore-policy", {"policy": str(POLICY_FILE)}),
+    **{
+        f"trained s{n}": ("explore-policy", {"policy": str(settings.policy_file(n))})
+        for n in settings.TRAINING_SEEDS
+    },
     "random": ("explore-policy", {"policy": "random"}),
 }
 FIELDS = (
@@ -92,15 +97,23 @@ def main() -> None:
     parser.add_argument("--arms", default=",".join(ARMS), help="comma-separated labels")
     args = parser.parse_args()
     arms = args.arms.split(",")
-    if "trained" in arms and not POLICY_FILE.exists():
-        raise SystemExit(f"{POLICY_FILE} is missing: run train.py first")
+    for arm in arms:
+        if arm not in ARMS:
+            raise SystemExit(f"--arms: unknown arm {arm!r} (known: {', '.join(ARMS)})")
+        policy = ARMS[arm][1].get("policy", "random")
+        if policy != "random" and not Path(policy).exists():
+            raise SystemExit(f"{policy} is missing: run train.py --seed {arm[9:]} first")
     # the policy run command, for this process and the sweep's workers
     os.environ[EXTRA_COMMANDS_ENV] = "explore-policy=marsbullet.envs.policies"
     # rows of earlier calls (other bodies or arms) are kept: the physics arms can run apart
     results = settings.OUT / "results.csv"
     old = list(csv.DictReader(results.open())) if results.exists() else []
     runs = [tuple(item.split(":")) for item in args.runs.split(",")]
-    rows = [r for r in old if not ((r["task"], r["body"]) in runs and r["arm"] in arms)]
+    rows = [
+        r
+        for r in old
+        if r["arm"] in ARMS and not ((r["task"], r["body"]) in runs and r["arm"] in arms)
+    ]  # a row of an arm no longer run (a renamed label) is dropped
     for task, body in runs:
         t0 = time.perf_counter()
         labelled = [(a, s) for a, s in specs(task, body) if a in arms]

@@ -26,6 +26,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import settings
 
 ARMS = ("base station", "rendezvous", "trained", "random")
+TRAINED = tuple(f"trained s{n}" for n in settings.TRAINING_SEEDS)  # one policy per CMA-ES seed
 METRICS = (
     ("movement_per_cell", "moves per cell seen (per robot)"),
     ("data_at_risk", "data at risk"),
@@ -66,23 +67,43 @@ def _runs() -> tuple[dict[tuple[str, str], dict[int, dict]], list[str], dict]:
     runs: dict[tuple[str, str], dict[int, dict]] = {}
     for r in rows:
         runs.setdefault((f"{r['task']} {r['body']}", r["arm"]), {})[int(r["seed"])] = r
-    policy = json.loads((settings.OUT / "policy.json").read_text())
     groups = ("20x20 grid", "12x12 grid", "12x12 physics")
     bodies = [b for b in groups if any(k[0] == b for k in runs)]
-    return runs, bodies, policy
+    # "trained": on each map, the mean of the training seeds' policies (the training
+    # procedure's result, not one lucky run of it)
+    for body in bodies:
+        per = [runs.get((body, arm), {}) for arm in TRAINED]
+        seeds = sorted(set.intersection(*(set(p) for p in per))) if all(per) else []
+        runs[(body, "trained")] = {
+            s: {
+                "completed": str(all(p[s]["completed"] == "True" for p in per)),
+                **{
+                    key: float(np.mean([float(p[s][key]) for p in per]))
+                    for key in ("movement_per_cell", "data_at_risk", "exchanges")
+                },
+            }
+            for s in seeds
+        }
+    policies = {
+        n: json.loads(settings.policy_file(n).read_text())
+        for n in settings.TRAINING_SEEDS
+        if settings.policy_file(n).exists()
+    }
+    return runs, bodies, policies
 
 
 def table() -> str:
     """The page's tables, from output/results.csv and output/policy.json."""
-    runs, bodies, policy = _runs()
+    runs, bodies, policies = _runs()
     lines = [
-        "Per arm, mean ± 95 % half-width over seeds (exchanges: mean):",
+        "Per arm, mean ± 95 % half-width over seeds (exchanges: mean); `trained s<N>`: the policy "
+        "of CMA-ES seed N, `trained`: on each map the mean of those policies:",
         "",
         "| maps, body | arm | runs | completed | moves per cell seen | data at risk | exchanges |",
         "|---|---|---|---|---|---|---|",
     ]
     for body in bodies:
-        for arm in ARMS:
+        for arm in (*ARMS[:2], *TRAINED, *ARMS[2:]):
             got = runs.get((body, arm))
             if not got:
                 continue
@@ -101,8 +122,9 @@ def table() -> str:
             lines.append("".join(cells))
     lines.append("")
     lines.append(
-        "Paired differences (same seed and body), mean ± 95 % half-width; p: paired t, "
-        "Holm-adjusted over the nine comparisons (per metric):"
+        "Paired differences (same seed and body; `trained`: the mean of the training seeds' "
+        "policies), mean ± 95 % half-width; p: paired t, Holm-adjusted over the nine "
+        "comparisons (per metric):"
     )
     lines.append("")
     lines.append(
@@ -130,6 +152,7 @@ def table() -> str:
             f"| {body} | {a} − {b} | {mm:+.3f} ± {mh:.3f} | {adjusted['movement_per_cell'][i]:.3g} "
             f"| {dm:+.1f} ± {dh:.1f} | {adjusted['data_at_risk'][i]:.3g} | {n} |"
         )
+    lines += ["", *replication(runs, bodies)]
     if "12x12 physics" in bodies:
         lines.append("")
         lines.append(
@@ -154,14 +177,54 @@ def table() -> str:
             cells.append(f" {len(seeds)} |")
             lines.append("".join(cells))
     lines.append("")
-    lines.append(
-        f"Training: CMA-ES, {policy['generations']} generations × {policy['popsize']}, "
-        f"{policy['evaluations']} candidate evaluations on {len(policy['train_seeds'])} maps, "
-        f"{policy['wall_s'] / 60:.1f} min wall with {policy['workers']} workers; return "
-        f"{policy['start_return']:.1f} (start: the nearest-frontier brain) → "
-        f"{policy['train_return']:.1f}."
-    )
-    return "\n".join(lines) + "\n"
+    for n, policy in policies.items():
+        lines.append(
+            f"Training, CMA-ES seed {n}: {policy['generations']} generations × "
+            f"{policy['popsize']}, {policy['evaluations']} candidate evaluations on "
+            f"{len(policy['train_seeds'])} maps, {policy['wall_s'] / 60:.1f} min wall "
+            f"({policy['cpu_s'] / 60:.1f} CPU-min) with {policy['workers']} workers; return "
+            f"{policy['start_return']:.1f} (start: the nearest-frontier brain) → "
+            f"{policy['train_return']:.1f}."
+        )
+        lines.append("")
+    return "\n".join(lines).rstrip("\n") + "\n"
+
+
+def replication(runs: dict[tuple[str, str], dict[int, dict]], bodies: list[str]) -> list[str]:
+    """Does each training seed's policy say the same? Per comparison, the mean paired
+    difference of every training seed's policy (descriptive: the inference is the table
+    above), and in how many the sign agrees with the pooled policy's."""
+    head = " / ".join(f"s{n}" for n in settings.TRAINING_SEEDS)
+    lines = [
+        f"Replication over training seeds: each policy's mean paired difference ({head}) and "
+        "the seeds whose sign is the pooled policy's:",
+        "",
+        "| maps, body | comparison | moves per cell seen | same sign | data at risk | same sign |",
+        "|---|---|---|---|---|---|",
+    ]
+    for body in bodies:
+        for b in ("random", "rendezvous", "base station"):
+            rb = runs.get((body, b), {})
+            cells = [f"| {body} | trained − {b} |"]
+            for key, _ in METRICS:
+                pooled = [
+                    float(v[key]) - float(rb[s][key])
+                    for s, v in runs[(body, "trained")].items()
+                    if s in rb
+                ]
+                means = []
+                for arm in TRAINED:
+                    ra = runs.get((body, arm), {})
+                    d = [float(ra[s][key]) - float(rb[s][key]) for s in sorted(set(ra) & set(rb))]
+                    means.append(float(np.mean(d)) if d else float("nan"))
+                spelt = " / ".join(
+                    f"{m:+.3f}" if key == "movement_per_cell" else f"{m:+.1f}" for m in means
+                )
+                sign = np.sign(np.mean(pooled)) if pooled else 0.0
+                agree = sum(np.sign(m) == sign for m in means if not np.isnan(m))
+                cells.append(f" {spelt} | {agree} of {len(means)} |")
+            lines.append("".join(cells))
+    return lines
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -198,7 +261,8 @@ def main(argv: list[str] | None = None) -> None:
     axes[0].legend()
     fig.suptitle(
         f"Exploration, {settings.ENV['robots']} rovers on generated maps: the policy trained on "
-        "the grid vs the brain's protocols and a random policy (95 % intervals over seeds)",
+        f"the grid (the mean of {len(TRAINED)} training seeds' policies) vs the brain's protocols\n"
+        "and a random policy (95 % intervals over seeds)",
         fontsize=9,
     )
     fig.tight_layout()

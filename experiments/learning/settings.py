@@ -24,7 +24,14 @@ EVAL_SEEDS = tuple(range(10))
 PAIRED_ENV = {**ENV, "size": (12, 12), "connection_time": 20.0, "max_steps": 600}
 PAIRED_SEEDS = tuple(range(3))
 GENERATIONS = 40
+# CMA-ES seeds: training is replicated over them (one policy each, output/policy_seed<N>.json)
+TRAINING_SEEDS = (1, 2, 3)
 POPSIZE = 10
 SIGMA0 = 0.5
 # the nearest-frontier brain: score targets by -moves, never ask for a transfer early
 X0 = (-1.0, 0.0, 0.0, 0.0, -1.0, 0.0, 0.0, 0.0)
+
+
+def policy_file(seed: int) -> Path:
+    """The policy trained with CMA-ES seed ``seed``."""
+    return OUT / f"policy_seed{seed}.json"

@@ -1,13 +1,14 @@
 """Train a LinearPolicy for the exploration env on the grid body with CMA-ES (``cma``).
 
     pip install '.[learn]'
-    python experiments/learning/train.py [--generations 40] [--budget-min 18] [--workers 2]
+    python experiments/learning/train.py [--seed 1] [--generations 40] [--budget-min 18]
 
-Writes output/policy.json (the weights, the settings, the wall time) and output/training.csv
-(one row per generation). Training stops after ``--generations`` or once ``--budget-min``
-minutes of wall time have passed (the issue's budget: 20 minutes on 2 cores). The objective is
-the env's own return (docs/learning.md): the sum over agents and steps of the rewards, averaged
-over the training maps.
+Writes output/policy_seed<N>.json (the weights, the settings, the wall time) and
+output/training_seed<N>.csv (one row per generation) for CMA-ES seed N; the example trains one
+policy per seed of ``settings.TRAINING_SEEDS``. Training stops after ``--generations`` or once
+``--budget-min`` minutes of wall time have passed (20 minutes on 2 cores at most, the example's
+budget). The objective is the env's own return (docs/learning.md): the sum over agents and steps
+of the rewards, averaged over the training maps.
 """
 
 from __future__ import annotations
@@ -46,13 +47,14 @@ def main() -> None:
     parser.add_argument("--popsize", type=int, default=settings.POPSIZE)
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--budget-min", type=float, default=18.0)
+    parser.add_argument("--seed", type=int, default=1, help="the CMA-ES seed (default 1)")
     args = parser.parse_args()
     settings.OUT.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
     es = cma.CMAEvolutionStrategy(
         list(settings.X0),
         settings.SIGMA0,
-        {"seed": 1, "popsize": args.popsize, "maxiter": args.generations, "verbose": -9},
+        {"seed": args.seed, "popsize": args.popsize, "maxiter": args.generations, "verbose": -9},
     )
     rows = []
     x0_return = mean_return(list(settings.X0))
@@ -87,7 +89,7 @@ def main() -> None:
         for who in (resource.RUSAGE_SELF, resource.RUSAGE_CHILDREN)
         for f in ("ru_utime", "ru_stime")
     )
-    with open(settings.OUT / "training.csv", "w", newline="") as fh:
+    with open(settings.OUT / f"training_seed{args.seed}.csv", "w", newline="") as fh:
         writer = csv.DictWriter(fh, fieldnames=list(rows[0]))
         writer.writeheader()
         writer.writerows(rows)
@@ -105,8 +107,9 @@ def main() -> None:
         "cpu_s": round(cpu, 1),
         "budget_min": args.budget_min,
         "cma_version": cma.__version__,
+        "cma_seed": args.seed,
     }
-    (settings.OUT / "policy.json").write_text(json.dumps(out, indent=2) + "\n")
+    settings.policy_file(args.seed).write_text(json.dumps(out, indent=2) + "\n")
     print(json.dumps({k: out[k] for k in ("train_return", "start_return", "wall_s", "cpu_s")}))
 
 
