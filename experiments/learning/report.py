@@ -1,4 +1,4 @@
-"""The learning example's table and figure, from output/results.csv and output/policy.json.
+"""The learning example's table and figure, from output/results.csv and output/policy_seed<N>.json.
 
     python experiments/learning/report.py [--docs docs/learning.md]
 
@@ -93,7 +93,7 @@ def _runs() -> tuple[dict[tuple[str, str], dict[int, dict]], list[str], dict]:
 
 
 def table() -> str:
-    """The page's tables, from output/results.csv and output/policy.json."""
+    """The page's tables, from output/results.csv and output/policy_seed<N>.json."""
     runs, bodies, policies = _runs()
     lines = [
         "Per arm, mean ± 95 % half-width over seeds (exchanges: mean); `trained s<N>`: the policy "

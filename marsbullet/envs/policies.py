@@ -138,7 +138,7 @@ class Params(exploration.Params):
     policy: str = Field(
         "nearest",
         description="nearest (the brain's choice) | random (uniform over allowed actions) | "
-        "path to a LinearPolicy JSON (experiments/learning/output/policy.json)",
+        "path to a LinearPolicy JSON (experiments/learning/output/policy_seed1.json)",
     )
     policy_seed: int = Field(0, ge=0, description="stream of the random policy")
 
