@@ -1,4 +1,4 @@
-"""The learning example's table and figure, from output/results.csv and output/policy_seed<N>.json.
+"""The learning example's table and figure, from output/results.csv and output/policy_seed*.json.
 
     python experiments/learning/report.py [--docs docs/learning.md]
 
