@@ -251,6 +251,11 @@ def docs_text(
     return "\n".join(lines) + "\n"
 
 
+#: Two devils closer than this [m] (well inside the 75 m height of a devil's charge: their fields
+#: at the ground nearly coincide) are counted apart where a two-devil target missed.
+CLOSE_PAIR = 30.0
+
+
 def misses_text(rows: Sequence[Mapping[str, Any]]) -> str:
     """Where the two-devil targets missed (a run without both devils within FOUND_WITHIN):
     per run, the devils' separation and each devil's error; and the one-static-devil
@@ -261,16 +266,35 @@ def misses_text(rows: Sequence[Mapping[str, Any]]) -> str:
         for r in _select(rows, part=part):
             runs.setdefault(r["seed"], []).append(r)
         missed = []
+        by_gap = {True: [0, 0], False: [0, 0]}  # apart >= CLOSE_PAIR: [both found, runs]
         for seed, devs in sorted(runs.items()):
-            errs = [d["track_error"] if d["found"] else None for d in devs]
-            if all(e is not None and e <= FOUND_WITHIN for e in errs) or len(devs) != 2:
+            if len(devs) != 2:
                 continue
+            errs = [d["track_error"] if d["found"] else None for d in devs]
             a, b = devs
-            apart = math.hypot(a["devil_x"] - b["devil_x"], a["devil_y"] - b["devil_y"])
+            hit = all(e is not None and e <= FOUND_WITHIN for e in errs)
+            if any(d[k] is None for d in devs for k in ("devil_x", "devil_y")):
+                apart = None  # passing devils: no one place each
+            else:
+                apart = math.hypot(a["devil_x"] - b["devil_x"], a["devil_y"] - b["devil_y"])
+                by_gap[apart >= CLOSE_PAIR][0] += hit
+                by_gap[apart >= CLOSE_PAIR][1] += 1
+            if hit:
+                continue
             spelt = ", ".join("not found" if e is None else f"{e:.1f} m" for e in errs)
-            missed.append(f"seed {seed} ({apart:.1f} m apart: {spelt})")
-        if missed:
+            where = f"{apart:.1f} m apart: " if apart is not None else ""
+            missed.append(f"seed {seed} ({where}{spelt})")
+        if missed and by_gap[True][1] + by_gap[False][1] == 0:
             out.append(f"Runs of {label} that missed: " + "; ".join(missed) + ".")
+        elif missed:
+            (far, n_far), (near, n_near) = by_gap[True], by_gap[False]
+            out.append(
+                f"Runs of {label} that missed: "
+                + "; ".join(missed)
+                + f". By separation (exploratory: the split was chosen after the run): both "
+                f"found within {FOUND_WITHIN:g} m in {far} of {n_far} runs with the devils at "
+                f"least {CLOSE_PAIR:g} m apart, {near} of {n_near} closer."
+            )
     one = {arm: {r["seed"]: r["track_error"] for r in _select(rows, part="static_one", arm=arm)}
            for arm in ("multi", "nls")}  # fmt: skip
     seeds = sorted(set(one["multi"]) & set(one["nls"]))

@@ -71,6 +71,35 @@ def test_targets_count_a_lost_devil_as_lost():
     assert "| 2 devils" in markdown_targets([t])
 
 
+def test_the_misses_of_the_two_devil_targets_are_listed_with_the_devils_separation():
+    from marsbullet.report.devils import misses_text
+
+    def devil(seed, devil, x, **kw):
+        return _row(part="static_pair", arm="multi", seed=seed, devil=devil, devil_x=x,
+                    devil_y=50.0, tracks_found=2, false_detections=0, **kw)  # fmt: skip
+
+    rows = [
+        devil(0, 0, 10.0), devil(0, 1, 60.0),  # 50 m apart, both within 5 m: a hit
+        devil(1, 0, 40.0, track_error=2.0), devil(1, 1, 50.0, found=False, track_error=None),
+        devil(2, 0, 40.0), devil(2, 1, 48.0, track_error=6.0),  # 8 m apart, one 6 m off
+        _row(part="pair", seed=0, devil=0, devil_x=None, devil_y=None, track_error=9.0),
+        _row(part="pair", seed=0, devil=1, devil_x=None, devil_y=None),
+    ]  # fmt: skip
+    text = misses_text(rows)
+    assert "Runs of two static devils that missed: seed 1 (10.0 m apart: 2.0 m, not found); " \
+        "seed 2 (8.0 m apart: 1.0 m, 6.0 m)." in text  # fmt: skip
+    assert "in 1 of 1 runs with the devils at least 30 m apart, 0 of 2 closer" in text
+    assert "Runs of two passing devils that missed: seed 0 (9.0 m, 1.0 m)." in text
+    one = [_row(part="static_one", arm=a, seed=s, track_error=e)
+           for a, errs in (("multi", (1.0, 2.0, 3.0)), ("nls", (2.0, 2.0, 1.0)))
+           for s, e in enumerate(errs)]  # fmt: skip
+    assert misses_text(one) == (
+        "One static devil, `multi` − `nls` final error seed by seed: median +0.000 m "
+        "(range -1.000 to +2.000), `multi` closer in 1 of 3 seeds."
+    )
+    assert misses_text(rows[:2]) == ""  # nothing missed, no comparison
+
+
 def test_reproduce_devils_refuses_a_page_without_its_block(tmp_path, capfd):
     page = tmp_path / "page.md"
     page.write_text("no block\n")
