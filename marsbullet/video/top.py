@@ -315,6 +315,8 @@ class TopView:
         self._draw_trails(img, i, uv)
         if self.mission == "anomaly":
             self._draw_anomaly(img, i, uv, r)
+            if "track" in tr:
+                self._draw_tracks(img, tick, t, r)
         for k in range(self.n):
             self._draw_robot(img, k, uv[k], float(tr["yaw"][i, k]), r)
         self._draw_panel(img, t, i, tick)
@@ -371,12 +373,55 @@ class TopView:
             if np.isfinite(d[0]):
                 c = tuple(int(v) for v in self.px(d.astype(np.float64)))
                 cv2.circle(img, c, r + 6, (255, 255, 255), 2, AA)
+        array = "track" in self.trace  # the team's tracks are the estimate (_draw_tracks)
         for k, p in enumerate(self.trace["pred"][i]):
-            if np.isfinite(p[0]):
+            if np.isfinite(p[0]) and not array:
                 c = tuple(int(v) for v in self.px(p[:2].astype(np.float64)))
-                cv2.line(img, tuple(int(v) for v in uv[k]), c, robot_rgb(k), 1, AA)
+                # an estimate off the map: the line runs to the map's edge, no cross
+                inside, a, b = cv2.clipLine(self._map_rect, tuple(int(v) for v in uv[k]), c)
+                if inside:
+                    cv2.line(img, a, b, robot_rgb(k), 1, AA)
+                if self._on_map(c):
+                    cv2.drawMarker(img, c, (0, 0, 0), cv2.MARKER_TILTED_CROSS, 2 * r + 8, 4, AA)
+                    cv2.drawMarker(img, c, robot_rgb(k), cv2.MARKER_TILTED_CROSS, 2 * r + 6, 2, AA)
+
+    @property
+    def _map_rect(self) -> tuple[int, int, int, int]:
+        return (self.map_x0, self.map_y0, self.map_w, self.map_h)
+
+    def _on_map(self, c: tuple[int, int]) -> bool:
+        return (
+            self.map_x0 <= c[0] < self.map_x0 + self.map_w
+            and self.map_y0 <= c[1] < self.map_y0 + self.map_h
+        )
+
+    def _held_tracks(self, tick: int) -> np.ndarray:
+        """The array's tracks the team held at ``tick`` (rows of the trace's ``track``)."""
+        when = self.trace["track_ticks"]
+        held = (when[:, 0] <= tick) & ((when[:, 1] < 0) | (when[:, 1] > tick))
+        return self.trace["track"][held]
+
+    def _draw_tracks(self, img: np.ndarray, tick: int, t: float, r: int) -> None:
+        """The array: its posts (squares), each fitted track over its window (at most a
+        minute either side of its reference time) and, while the track's devil exists, where
+        the fit puts it now (a cross)."""
+        for x, y in self.trace["posts"]:
+            c = tuple(int(v) for v in self.px(np.array([x, y], np.float64)))
+            cv2.rectangle(img, (c[0] - r, c[1] - r), (c[0] + r, c[1] + r), (255, 255, 255), 1)
+        for x, y, vx, vy, t_ref, t_on, t_off, _s in self._held_tracks(tick):
+            a, b = max(t_on, t_ref - 60.0), min(t_off, t_ref + 60.0)
+            ends = np.array([[x + vx * (u - t_ref), y + vy * (u - t_ref)] for u in (a, b)])
+            inside, p, q = cv2.clipLine(
+                self._map_rect, *(tuple(int(v) for v in e) for e in self.px(ends))
+            )
+            if inside:
+                cv2.line(img, p, q, (0, 0, 0), 4, AA)
+                cv2.line(img, p, q, (120, 230, 255), 2, AA)
+            now = self.px(np.array([x + vx * (t - t_ref), y + vy * (t - t_ref)]))
+            c = tuple(int(v) for v in now)
+            if t_on <= t <= t_off and self._on_map(c):
                 cv2.drawMarker(img, c, (0, 0, 0), cv2.MARKER_TILTED_CROSS, 2 * r + 8, 4, AA)
-                cv2.drawMarker(img, c, robot_rgb(k), cv2.MARKER_TILTED_CROSS, 2 * r + 6, 2, AA)
+                cv2.drawMarker(img, c, (120, 230, 255), cv2.MARKER_TILTED_CROSS, 2 * r + 6, 2, AA)
 
     def _draw_panel(self, img: np.ndarray, t: float, i: int, tick: int) -> None:
         hdr = self.trace.header
@@ -396,12 +441,19 @@ class TopView:
             if self.mission == "explore":
                 mode = "lost" if k in self.lost else MODES[int(tr["mode"][i, k])]
                 label = f"R{k} {mode.replace('_', ' ')} {int(tr['known'][i, k])}"
+            elif self.mission == "anomaly" and "track" in tr:
+                label = f"R{k} listening"  # the array: the team fits, no robot estimates
             elif self.mission == "anomaly":
                 p = tr["pred"][i, k]
                 label = f"R{k} " + ("no estimate" if np.isnan(p[0]) else "estimating")
             else:
                 label = f"R{k}" + (" lost" if k in self.lost else "")
             cv2.putText(img, label, (x + 14, y), FONT, 0.38, TEXT, 1, AA)
+            y += 16
+        if self.mission == "anomaly" and "track" in tr:
+            n = len(self._held_tracks(tick))
+            line = f"array: {n} track{'s' * (n != 1)} fitted"
+            cv2.putText(img, line, (x, y + 4), FONT, 0.38, (120, 230, 255), 1, AA)
             y += 16
         if self.mission == "anomaly":
             lo, hi = self._log_lo, self._log_hi

@@ -81,6 +81,13 @@ class TraceWriter(Hook):
         self._pred: list[Any] = []
         self._events: list[Event] = []
         self._seen: list[np.ndarray] = []  # per robot: first-seen tick per cell (-1)
+        # an array team's fitted tracks: each version of the team's list, with the ticks it
+        # held (a track joined across events replaces its earlier member)
+        self._team: Any = None
+        self._tracks: list[Any] = []  # the Source objects the team holds now
+        self._track_rows: list[list[float]] = []
+        self._track_ticks: list[list[int]] = []  # [first tick held, tick replaced or -1]
+        self._track_ids: list[int] = []  # id() of each row's Source (alive while held)
         self._last = -1
 
     # ------------------------------------------------------------------ hook points
@@ -180,6 +187,40 @@ class TraceWriter(Hook):
         if world is not None:
             self.header["map"] = world.terrain.name
             self._physics_header(world)  # heights and rover size for the replay
+        team = getattr(ep, "team", None)
+        if hasattr(team, "tracks") and hasattr(team, "first_posts"):  # the listening array
+            self._team = team
+            self.header["strategy"] = "array"
+            self.static["posts"] = np.asarray(team.first_posts, np.float32).reshape(-1, 2)
+
+    def _sample_tracks(self, tick: int) -> None:
+        """The array's tracks as the team holds them after ``tick``: a track is known from the
+        tick its event was fitted (an event still open at the run's end is fitted after the
+        last tick: the record has its tracks, the trace does not)."""
+        now = list(self._team.tracks)
+        if [id(s) for s in now] == [id(s) for s in self._tracks]:
+            return
+        held = {id(s) for s in now}
+        for old in self._tracks:
+            if id(old) not in held:
+                row = self._open_row(old)
+                self._track_ticks[row][1] = tick
+        known = {id(s) for s in self._tracks}
+        for src in now:
+            if id(src) not in known:
+                self._track_rows.append(
+                    [src.x, src.y, src.vx, src.vy, src.t_ref, src.t_on, src.t_off, src.strength]
+                )
+                self._track_ticks.append([tick, -1])
+                self._track_ids.append(id(src))
+        self._tracks = now
+
+    def _open_row(self, src: Any) -> int:
+        """The row of ``src``'s (last, still open) version."""
+        for row in range(len(self._track_ids) - 1, -1, -1):
+            if self._track_ids[row] == id(src) and self._track_ticks[row][1] < 0:
+                return row
+        raise KeyError("a track the trace never recorded")
 
     def _start_drive(self, ep: Any) -> None:
         world = ep.world
@@ -202,6 +243,8 @@ class TraceWriter(Hook):
             self._sample_explore(ep, tick)
         elif mission == "anomaly":
             self._sample_anomaly(ep)
+            if self._team is not None:
+                self._sample_tracks(tick)
         else:
             self._time.append(ep.world.time - ep.t0)
             self._sample_rovers(ep.rovers)
@@ -290,6 +333,11 @@ class TraceWriter(Hook):
             d = len(self.header["field"]["devils"])
             out["devil_pos"] = np.asarray(self._devils, np.float32).reshape(t, d, 2)
             out["pred"] = np.asarray(self._pred, np.float32).reshape(t, n, 3)
+            if self._team is not None:
+                # x, y [m] at t_ref, vx, vy [m/s], t_ref, t_on, t_off [s] (inf: unbounded),
+                # strength; the ticks each version was held (until -1: to the end)
+                out["track"] = np.asarray(self._track_rows, np.float64).reshape(-1, 8)
+                out["track_ticks"] = np.asarray(self._track_ticks, np.int32).reshape(-1, 2)
         ev = self._events
         out["ev_tick"] = np.asarray([e.tick for e in ev], np.int32)
         out["ev_kind"] = np.asarray([EVENT_KINDS.index(e.kind.value) for e in ev], np.int8)
@@ -564,6 +612,15 @@ def validate_trace(path: str | Path, header: dict[str, Any], arrays: dict[str, n
     if mission == "anomaly":
         arr("devil_pos", "f", (t, len(header["field"]["devils"]), 2))
         arr("pred", "f", (t, n, 3))
+        track = arr("track", "f", (None, 8), optional=True)
+        if track is not None:
+            arr("track_ticks", "iu", (track.shape[0], 2))
+            arr("posts", "f", (None, 2))
+            with np.errstate(invalid="ignore"):
+                if not np.isfinite(track[:, [0, 1, 2, 3, 4, 7]]).all() or np.isnan(track).any():
+                    raise _bad(path, "'track' holds NaN or infinite values")
+                if not (np.abs(track[:, :2]) <= reach).all():
+                    raise _bad(path, "'track' holds values far outside the map")
 
 
 def load_trace(path: str | Path) -> Trace:

@@ -148,3 +148,47 @@ def test_physics_anomaly_trace_names_its_body(tmp_path):
     assert np.any(tr["yaw"][-1] != 0.0)  # real headings, not the grid's 0
     _same_record(anomaly, {"width": 20, "height": 20, "steps": 3, "devil_margin": 5.0}, tmp_path)
     assert load_trace(tmp_path / "t.npz").header["body"] == "grid"
+
+
+def test_an_array_trace_holds_its_fitted_tracks_from_the_tick_they_were_fitted(tmp_path):
+    """The listening array: the trace keeps the team's posts and every fitted track with the
+    tick its event was fitted (the record's pass, where the video draws it), and the record is
+    the untraced run's; a frame after the fit draws the track."""
+    from marsbullet.missions import anomaly
+    from marsbullet.video.top import TopView
+
+    params = {"strategy": "array", "estimator": "passes", "formation": "grid", "robots": 5,
+              "field": "physical", "mill_sigma": 7.0, "mill_offset": 30.0, "map": "flat",
+              "cell_size": 4.0, "start_radius": 0.05, "steps": 140, "track_lifetimes": True,
+              "devil_list": [{"x": 1.0, "y": 185.0, "vx": 5.0, "vy": 0.8,
+                              "t_start": 400.0}]}  # fmt: skip
+    record = _same_record(anomaly, params, tmp_path, seed=0)
+    tr = load_trace(tmp_path / "t.npz")
+    (fit,) = record["pass_fits"]
+    (track,) = tr["track"]
+    x, y, vx, vy, t_ref = (record["passes"][0][k] for k in ("x", "y", "vx", "vy", "t_ref"))
+    np.testing.assert_allclose(track[:5], [x, y, vx, vy, t_ref], rtol=1e-6)
+    first, until = tr["track_ticks"][0]
+    assert until == -1 and tr["time"][tr["tick"] == first][0] >= fit["t1"]  # known once fitted
+    assert tr["time"][tr["tick"] == first - 1][0] < fit["t1"]
+    np.testing.assert_allclose(tr["posts"], record["posts"], atol=1e-3)
+    view = TopView(tr, (320, 240))
+    before = view.frame(float(fit["t1"]) - 50.0)
+    after = view.frame(float(tr["time"][tr["tick"] == first][0]))
+    x0, y0, w, h = view.map_x0, view.map_y0, view.map_w, view.map_h
+
+    def track_pixels(img):  # the map area only: the panel names the count in the same colour
+        return int((img[y0 : y0 + h, x0 : x0 + w] == [120, 230, 255]).all(axis=-1).sum())
+
+    assert track_pixels(before) == 0 and track_pixels(after) > 50
+    from marsbullet.core.errors import InputError
+    from marsbullet.video.trace import validate_trace
+
+    for name, damage in (("track", np.nan), ("track", 1e9)):
+        arrays = {k: v.copy() for k, v in tr.arrays.items()}
+        arrays[name][0, 0] = damage
+        with pytest.raises(InputError, match="'track' holds"):
+            validate_trace(tmp_path / "t.npz", tr.header, arrays)
+    arrays = {k: v for k, v in tr.arrays.items() if k != "posts"}
+    with pytest.raises(InputError, match="no 'posts' array"):
+        validate_trace(tmp_path / "t.npz", tr.header, arrays)
