@@ -310,8 +310,13 @@ def handle(args: argparse.Namespace) -> int:
         return 0
     if args.study == "devils":
         from marsbullet.studies.devils import reproduce as devils
+        from marsbullet.sweep.runner import RunsFailed
 
-        files = devils(out, args.quick, args.workers, docs=docs)
+        try:
+            files = devils(out, args.quick, args.workers, docs=docs)
+        except RunsFailed as exc:  # a run's error is data in the store: one line, not a trace
+            sys.stderr.write(f"marsbullet reproduce: error: {exc}\n")
+            return 1
         sys.stdout.write((out / "targets.md").read_text())
         sys.stdout.write(f"\nwrote {out}/: {', '.join(files)}\n")
         return 0

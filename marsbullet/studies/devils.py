@@ -359,7 +359,7 @@ def reproduce(
         "design": designs(quick),
         "runs": len(tagged),
         "wall_s": walls,
-        "runs_resumed": resumed,  # finished in an earlier sitting: not in wall_s
+        "runs_resumed": resumed,  # finished in an earlier sitting (its wall is in wall_s)
         "workers": workers,
         "campaign_sols": len(campaign),
         "campaign_devils": len(camp_rows),

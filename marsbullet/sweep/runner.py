@@ -304,11 +304,12 @@ def run_specs(
     file :func:`~marsbullet.sweep.sweepfile.cases_text` writes: a study whose parameters are
     drawn per seed, resumable like any sweep. Returns the records in the order of ``specs``
     and the sweep's result; a run that did not finish ok raises :class:`RunsFailed` once the
-    others are committed."""
+    others are committed (a later call runs the failed ones again)."""
     from marsbullet.sweep.sweepfile import cases_text, parse_sweep
 
     sweep = parse_sweep(cases_text(name, specs, timeout), name)
-    result = run_sweep(sweep, out, workers=workers, progress=progress)
+    # a study needs every run: a run that failed in an earlier sitting is run again
+    result = run_sweep(sweep, out, workers=workers, progress=progress, retry_failed=True)
     commits = {c["key"]: c for c in ResultStore(out).commits(t.key for t in sweep.tasks)}
     bad = [t for t in sweep.tasks if commits.get(t.key, {}).get("status") != "ok"]
     if bad:

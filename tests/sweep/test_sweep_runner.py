@@ -247,3 +247,7 @@ def test_a_list_of_runs_is_stored_resumed_and_read_back_in_order(tmp_path, fake_
     with pytest.raises(RunsFailed, match="1 of 4 runs did not finish ok"):
         run_specs(bad, tmp_path / "s", "runs", workers=0, progress=False)
     assert len(ResultStore(tmp_path / "s").keys()) == 4  # the failure is committed too
+    with pytest.raises(RunsFailed):  # run again (still failing): not skipped as done
+        run_specs(bad, tmp_path / "s", "runs", workers=0, progress=False)
+    (end,) = [e for e in ResultStore(tmp_path / "s").manifest() if e.get("event") == "end"][-1:]
+    assert end["skipped"] == 3 and end["statuses"] == {"error": 1}
