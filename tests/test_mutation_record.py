@@ -45,3 +45,14 @@ def test_method_mutants_are_counted_under_their_module():
     name = "marsbullet.core.seeding.xǁStreamsǁrng__mutmut_3"
     assert record.module_of(name) == "marsbullet.core.seeding"
     assert record.short(name) == "core.seeding.Streams.rng #3"
+
+
+def test_a_run_of_some_modules_merges_over_the_committed_results_module_by_module():
+    other = "marsbullet.core.seeding.x_g__mutmut_{}"
+    committed = {M.format(1): "killed", M.format(2): "survived", other.format(1): "survived"}
+    new = {M.format(1): "survived", M.format(3): "killed"}  # core.paths run again
+    assert record.merged(committed, new) == {
+        M.format(1): "survived",
+        M.format(3): "killed",  # paths: this run's mutants only (#2 is gone)
+        other.format(1): "survived",  # seeding: not run, its committed result kept
+    }

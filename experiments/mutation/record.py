@@ -1,7 +1,7 @@
 """Commit a mutation run: every mutant's fate, each survivor's diff, and the docs' score table.
 
     mutmut run                                       # the modules of [tool.mutmut]
-    python experiments/mutation/record.py --docs docs/testing.md
+    python experiments/mutation/record.py --docs docs/testing.md [--merge]
     python experiments/mutation/record.py --docs docs/testing.md --docs-only
 
 Run from the checkout's root after ``mutmut run`` (it reads mutmut's results in ``mutants/``).
@@ -161,8 +161,18 @@ def _order(name: str) -> tuple[str, int]:
     return (name, 0) if not m else (f"{m.group('module')}.{_function(m)}", int(m.group("n")))
 
 
-def record() -> dict[str, str]:
-    """Read mutmut's results from ``mutants/`` and write ``results.txt`` and ``survivors.diff``."""
+def merged(committed: dict[str, str], new: dict[str, str]) -> dict[str, str]:
+    """``new`` results over the committed ones, module by module: a module this run mutated
+    takes only this run's mutants; the others keep their committed results (a run of some
+    modules at a time, each module's results from one run)."""
+    ran = {module_of(n) for n in new}
+    kept = {n: s for n, s in committed.items() if module_of(n) not in ran}
+    return {**kept, **new}
+
+
+def record(merge: bool = False) -> dict[str, str]:
+    """Read mutmut's results from ``mutants/`` and write ``results.txt`` and ``survivors.diff``
+    (``merge``: over the committed files, :func:`merged`)."""
     # mutmut >= 3.3 keeps these in its command module (later versions re-export them there)
     from mutmut.__main__ import (
         SourceFileMutationData,
@@ -183,15 +193,33 @@ def record() -> dict[str, str]:
             paths[name] = path
     if not results:
         raise SystemExit("no mutation results here: run `mutmut run` in this folder first")
+    old_diffs = {}
+    if merge:
+        ran = {module_of(n) for n in results}
+        old_diffs = {n: d for n, d in read_diffs().items() if module_of(n) not in ran}
+        results = merged(read_results(), results)
     names = sorted(results, key=_order)
     atomic_write(RESULTS, "".join(f"{n}: {results[n]}\n" for n in names).encode())
     diffs = [
-        f"# {n}: {results[n]}\n{get_diff_for_mutant(n, path=paths[n])}\n"
+        old_diffs[n]
+        if n in old_diffs
+        else f"# {n}: {results[n]}\n{get_diff_for_mutant(n, path=paths[n])}\n"
         for n in names
         if results[n] in SURVIVED
     ]
     atomic_write(SURVIVORS, "".join(diffs).encode())
     return results
+
+
+def read_diffs(path: Path = SURVIVORS) -> dict[str, str]:
+    """Survivor name -> its ``# name: status`` block of the committed ``survivors.diff``."""
+    out: dict[str, str] = {}
+    if not path.exists():
+        return out
+    for block in re.split(r"(?m)^(?=# \S+: )", path.read_text()):
+        if block.startswith("# "):
+            out[block[2:].split(":", 1)[0]] = block
+    return out
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -200,6 +228,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--docs-only", action="store_true", help="from the committed results.txt, no mutants/"
     )
+    parser.add_argument(
+        "--merge",
+        action="store_true",
+        help="keep the committed results of the modules this run did not mutate",
+    )
     args = parser.parse_args(argv)
     from marsbullet.core.docblocks import read_page, write_block
     from marsbullet.core.errors import InputError
@@ -207,7 +240,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if args.docs:
             read_page(args.docs, DOCS_WHO)  # before any work: the page has the block
-        results = read_results() if args.docs_only else record()
+        results = read_results() if args.docs_only else record(args.merge)
         problems = check_explained(results, read_explained())
         for line in problems:
             print(f"unexplained: {line}", file=sys.stderr)
