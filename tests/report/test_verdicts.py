@@ -1,5 +1,6 @@
 """The verdict rule of the analysis plan on synthetic paired data (docs/validation.md)."""
 
+import dataclasses
 import math
 
 import numpy as np
@@ -227,3 +228,43 @@ def test_post_hoc_verdicts_are_labelled_on_every_row():
     md = components_markdown(comps, "T", post_hoc=True)
     assert md.count("(post hoc)") == 2
     assert "(post hoc)" not in components_markdown(comps, "T")
+
+
+def test_a_component_read_back_from_its_csv_row_is_the_component():
+    """Every number of the row comes back (NaN from an empty cell or a column an older folder
+    lacks), p-values from the Holm-adjusted columns, the sides field by field."""
+    (c,) = adjust([_comp(0.5, 0.45, n=6)], ALPHA)
+    row = {k: "" if isinstance(v, float) and math.isnan(v) else str(v) for k, v in c.row().items()}
+    back = from_row(row)
+    for name in ("grid", "physics"):
+        a, b = dataclasses.astuple(getattr(back, name)), dataclasses.astuple(getattr(c, name))
+        assert a == pytest.approx(b, abs=1e-4)  # the CSV keeps four decimals
+    assert back.margin == c.margin
+    assert (back.difference, back.diff_low, back.diff_high) == pytest.approx(
+        (c.difference, c.diff_low, c.diff_high), abs=1e-4
+    )
+    assert back.adjusted == pytest.approx(c.adjusted, abs=1e-6) and back.adjusted  # Holm p's
+    assert (back.finding, back.component, back.labels) == (c.finding, c.component, c.labels)
+    assert (back.n, back.runs_used, back.runs_design) == (c.n, c.runs_used, c.runs_design)
+    assert (back.verdict, back.grid_verdict) == (c.verdict, c.grid_verdict)
+    row["margin"] = ""  # an empty cell
+    del row["rel_diff_low"]  # a column an older folder's CSV lacks
+    back = from_row(row)
+    assert math.isnan(back.margin) and math.isnan(back.diff_low)
+
+
+def test_a_mixed_verdict_names_its_components_and_joins_a_run_of_robot_counts():
+    from marsbullet.report.verdicts import _summary
+
+    assert _summary([("robots=2", "holds"), ("robots=3", "holds")]) == "holds"
+    run = [("robots=2", "holds"), ("robots=3", "holds"), ("robots=4", "holds"),
+           ("robots=1", "inconclusive")]  # fmt: skip
+    assert _summary(run) == "mixed: holds (robots 2-4), inconclusive (robots 1)"
+    two = [("robots=2", "holds"), ("robots=3", "holds"), ("robots=5", "weakens")]
+    assert _summary(two) == "mixed: holds (robots 2, 3), weakens (robots 5)"  # two: listed
+    gap = [("robots=1", "holds"), ("robots=2", "holds"), ("robots=4", "holds"),
+           ("robots=3", "vanishes")]  # fmt: skip
+    assert _summary(gap) == "mixed: holds (robots 1, 2, 4), vanishes (robots 3)"
+    names = [("map=flat", "holds"), ("map=rugged", "holds"), ("map=x", "holds"),
+             ("map=y", "reverses")]  # fmt: skip
+    assert _summary(names) == "mixed: holds (map flat, rugged, x), reverses (map y)"
