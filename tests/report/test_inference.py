@@ -61,3 +61,47 @@ def test_clopper_pearson_and_kaplan_meier():
     assert inference.restricted_mean([10, 20], [True, True], 30) == pytest.approx(15.0)
     # one of three finished, the others censored later: S stays at 2/3, no median
     assert math.isnan(inference.km_median([5, 6, 7], [True, False, False]))
+
+
+def test_one_sided_p_of_a_sample_with_no_spread_is_the_limit():
+    # se = 0: the t statistic is +-infinity (or 0/0 at the bound), p its limit
+    assert inference.p_below([1.0, 1.0, 1.0], 2.0) == 0.0  # mean surely below 2
+    assert inference.p_below([3.0, 3.0, 3.0], 2.0) == 1.0
+    assert inference.p_below([2.0, 2.0, 2.0], 2.0) == 0.5  # on the bound: half
+    assert inference.p_above([3.0, 3.0, 3.0], 2.0) == 0.0
+    assert inference.p_above([2.0, 2.0, 2.0], 2.0) == 0.5
+
+
+def test_a_proportion_of_one_run_has_an_interval_and_of_none_not():
+    assert all(math.isnan(v) for v in inference.clopper_pearson(0, 0, 0.95))
+    lo, hi = inference.clopper_pearson(1, 1, 0.95)
+    assert lo == pytest.approx(0.025) and hi == 1.0  # (alpha/2)^(1/1)
+
+
+def test_kaplan_meier_takes_finished_flags_as_integers():
+    # 0/1 flags (a CSV's) must mask, not index: the same curve as bools
+    t, done = [10, 20, 30], [1, 0, 1]
+    a, s = inference.kaplan_meier(t, done)
+    b, r = inference.kaplan_meier(t, [True, False, True])
+    assert a.tolist() == b.tolist() == [0.0, 10.0, 30.0] and s.tolist() == r.tolist()
+    assert s.tolist() == pytest.approx([1.0, 2 / 3, 0.0])
+
+
+def test_the_synthetic_noises_are_centred_with_their_spread():
+    rng = np.random.default_rng(3)
+    for draw in ("normal", "t3", "lognormal"):
+        x = inference._noise(rng, draw, (200_000,))
+        assert (
+            x.shape == (200_000,) and abs(float(np.median(x) if draw == "t3" else x.mean())) < 0.02
+        )
+    # E|T| of Student t with 3 degrees of freedom is 2 sqrt(3) / pi (with 4: exactly 1)
+    t3 = inference._noise(rng, "t3", (400_000,))
+    assert float(np.abs(t3).mean()) == pytest.approx(2 * math.sqrt(3) / math.pi, abs=0.01)
+    with pytest.raises(ValueError, match="unknown draw 'cauchy'"):
+        inference._noise(rng, "cauchy", (3,))
+
+
+def test_coverage_at_three_seeds_uses_the_sample_standard_deviation():
+    # n = 3: with ddof 0 the interval is sqrt(2/3) as wide and covers ~0.88, not 0.95
+    side, diff = inference.coverage(np.random.default_rng(11), "normal", 3, reps=40_000)
+    assert 0.94 <= side <= 0.96 and 0.94 <= diff <= 0.96
