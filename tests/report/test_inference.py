@@ -105,3 +105,36 @@ def test_coverage_at_three_seeds_uses_the_sample_standard_deviation():
     # n = 3: with ddof 0 the interval is sqrt(2/3) as wide and covers ~0.88, not 0.95
     side, diff = inference.coverage(np.random.default_rng(11), "normal", 3, reps=40_000)
     assert 0.94 <= side <= 0.96 and 0.94 <= diff <= 0.96
+
+
+def test_two_values_are_a_test_and_one_is_none():
+    from scipy import stats
+
+    x = [0.4, 0.9]  # two values: every test runs (one value: p 1, no interval)
+    assert inference.p_two_sided(x) == pytest.approx(stats.ttest_1samp(x, 0.0).pvalue)
+    assert inference.p_two_sided(x, mu0=0.65) == pytest.approx(1.0)  # mu0 is the mean
+    assert inference.p_two_sided(x, mu0=0.3) == pytest.approx(stats.ttest_1samp(x, 0.3).pvalue)
+    below = stats.ttest_1samp(x, 1.0, alternative="less").pvalue
+    assert inference.p_below(x, 1.0) == pytest.approx(below)  # df n - 1, exactly scipy's
+    assert inference.p_above(x, 0.0) == pytest.approx(
+        stats.ttest_1samp(x, 0.0, alternative="greater").pvalue
+    )
+    assert math.isfinite(inference.t_interval(x, 0.95)[1])
+    assert inference.p_below([0.4], 1.0) == 1.0 and inference.p_above([0.4], 0.0) == 1.0
+    assert math.isnan(inference.t_interval([0.4], 0.95)[1])
+    assert inference.p_two_sided([2.0, 2.0, 2.0], mu0=2.0) == 1.0  # no spread, on mu0
+    assert inference.w_two_sided([0.3, 0.5]) == pytest.approx(stats.wilcoxon([0.3, 0.5]).pvalue)
+    assert inference.w_two_sided([0.3]) == 1.0
+
+
+def test_signed_rank_tests_drop_zeros_and_shift_by_their_centre():
+    from scipy import stats
+
+    x = [0.0, 0.0, 1.0, 2.0, 3.5, -0.5, 1.0]
+    kept = [1.0, 2.0, 3.5, -0.5, 1.0]  # the zero differences dropped, ones kept
+    assert inference.w_two_sided(x) == pytest.approx(stats.wilcoxon(kept).pvalue)
+    shifted = [v - 0.25 for v in x]
+    assert inference.w_two_sided(x, mu0=0.25) == pytest.approx(stats.wilcoxon(shifted).pvalue)
+    greater = stats.wilcoxon(kept, alternative="greater").pvalue
+    assert inference.w_above(x, 0.0) == pytest.approx(greater)
+    assert inference.w_above(x, 0.0) < inference.w_two_sided(x)  # one-sided, not two

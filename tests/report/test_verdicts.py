@@ -268,3 +268,64 @@ def test_a_mixed_verdict_names_its_components_and_joins_a_run_of_robot_counts():
     names = [("map=flat", "holds"), ("map=rugged", "holds"), ("map=x", "holds"),
              ("map=y", "reverses")]  # fmt: skip
     assert _summary(names) == "mixed: holds (map flat, rugged, x), reverses (map y)"
+
+
+def test_a_component_says_which_sides_do_not_pair_and_keeps_its_defaults():
+    with pytest.raises(ValueError, match="F robots=3: the sides must pair seed by seed"):
+        component("F", "robots=3", ([1.0, 2.0], [1.0, 1.0]), ([1.0], [1.0]), margin=0.1,
+                  level=0.95)  # fmt: skip
+    c = component("F", "all", ([1.0, 2.0], [1.0, 1.0]), ([1.0, 2.0], [1.0, 1.0]), margin=0.1,
+                  level=0.95)  # fmt: skip
+    assert (c.runs_used, c.runs_design, c.left_out) == (0, 0, "")
+
+
+def test_a_component_tests_both_sides_and_the_rank_noninferiority_of_the_difference():
+    from marsbullet.report import inference
+
+    c = _comp(0.5, 0.3, n=8, sd=0.05)
+    rg = np.asarray([x for x in _comp_ratios(0.5, 0.3, n=8, sd=0.05)[0]])
+    rp = np.asarray([x for x in _comp_ratios(0.5, 0.3, n=8, sd=0.05)[1]])
+    assert c.p_grid_equivalence == pytest.approx(inference.p_equivalent(rg, MARGIN))
+    assert c.p_rank_noninferiority == pytest.approx(inference.w_above(rp - rg, -MARGIN))
+
+
+def _comp_ratios(grid_rel, phys_rel, n=10, sd=0.02, seed=1):
+    """The relative effects per seed that :func:`_comp` builds its component from."""
+    rng = np.random.default_rng(seed)
+    shared = sd * rng.standard_normal(n)
+    g = grid_rel + shared + sd * rng.standard_normal(n)
+    p = phys_rel + shared + sd * rng.standard_normal(n)
+    return g, p
+
+
+def test_the_grid_side_vanishes_when_its_equivalence_is_significant():
+    (c,) = adjust([_comp(0.0, 0.5, n=12, sd=0.005)], ALPHA)
+    assert c.grid_verdict == "vanishes"
+
+
+def test_a_finding_with_mixed_signs_on_one_side_gets_no_aggregate_effect():
+    a, b = _verdict(0.5, 0.5, name="robots=2"), _verdict(-0.5, 0.5, name="robots=3")
+    (row,) = finding_rows([a, b], {})
+    assert row["grid_effect"] is None or (
+        isinstance(row["grid_effect"], float) and math.isnan(row["grid_effect"])
+    )
+
+
+def test_left_out_runs_of_two_components_are_joined_in_the_finding_row():
+    a = component("F", "robots=2", ([1.0, 2.0], [1.0, 1.0]), ([1.0, 2.0], [1.0, 1.0]),
+                  margin=0.1, level=0.95, left_out="seed 3 stalled")  # fmt: skip
+    b = component("F", "robots=3", ([1.0, 2.0], [1.0, 1.0]), ([1.0, 2.0], [1.0, 1.0]),
+                  margin=0.1, level=0.95, left_out="seed 4 stalled")  # fmt: skip
+    (row,) = finding_rows(adjust([a, b], ALPHA), {})
+    assert row["left_out"] == "robots=2: seed 3 stalled; robots=3: seed 4 stalled"
+
+
+def test_numbers_in_the_tables_round_and_print_at_their_boundaries():
+    from marsbullet.report.verdicts import _ci, _fmt, _round, rank_cell
+
+    assert _fmt(1000.0) == "1,000" and _fmt(999.0) == "999" and _fmt(math.nan) == "–"
+    assert _ci(1.0, math.nan) == "" and _ci(math.nan, 1.0) == "" and _ci(1.0, 2.0) == "[1, 2]"
+    assert math.isnan(_round(None)) and math.isnan(_round(math.inf)) and _round(0.123456) == 0.1235
+    old = _verdict(0.5, 0.5)
+    old.adjusted.clear()  # a row written before the rank test was part of the plan
+    assert rank_cell(old) == "–"
