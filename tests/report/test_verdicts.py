@@ -247,10 +247,14 @@ def test_a_component_read_back_from_its_csv_row_is_the_component():
     assert (back.finding, back.component, back.labels) == (c.finding, c.component, c.labels)
     assert (back.n, back.runs_used, back.runs_design) == (c.n, c.runs_used, c.runs_design)
     assert (back.verdict, back.grid_verdict) == (c.verdict, c.grid_verdict)
+    assert back.p_direction == pytest.approx(c.adjusted["direction"], abs=1e-4)  # the Holm p
+    assert back.p_rank_direction == pytest.approx(c.adjusted["rank_direction"], abs=1e-4)
     row["margin"] = ""  # an empty cell
-    del row["rel_diff_low"]  # a column an older folder's CSV lacks
+    del row["rel_diff_low"]  # columns an older folder's CSV lacks
+    del row["p_rank_direction_holm"], row["rank_disagrees"]
     back = from_row(row)
     assert math.isnan(back.margin) and math.isnan(back.diff_low)
+    assert math.isnan(back.p_rank_direction) and back.rank_disagrees == ""
 
 
 def test_a_mixed_verdict_names_its_components_and_joins_a_run_of_robot_counts():
