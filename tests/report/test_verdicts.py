@@ -333,3 +333,8 @@ def test_numbers_in_the_tables_round_and_print_at_their_boundaries():
     old = _verdict(0.5, 0.5)
     old.adjusted.clear()  # a row written before the rank test was part of the plan
     assert rank_cell(old) == "–"
+
+
+def test_holds_needs_non_inferiority_shown_unless_the_caller_gives_it():
+    assert decide(0.5, True, False, weaker=False) == "holds in direction"  # default: not shown
+    assert decide(0.5, True, False, weaker=False, noninferior=True) == "holds"
