@@ -117,7 +117,15 @@ def test_ctrl_c_of_a_process_pool_sweep_prints_one_line(tmp_path, fake_command):
     out = tmp_path / "out"
     store = ResultStore(out)
     args = (str(path), "--out", str(out), "--workers", "2", "--no-progress")
-    proc = subprocess.Popen(_cli(*args), start_new_session=True, stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(
+        _cli(*args),
+        start_new_session=True,
+        stderr=subprocess.PIPE,
+        text=True,
+        # a terminal's Ctrl-C: a suite started in the background (a non-interactive shell's
+        # `&`) hands its children SIGINT ignored, and Python then keeps it ignored
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+    )
     try:
         deadline = time.monotonic() + 60
         while not out.exists() or len(store.keys()) < 1:  # the short run is done
