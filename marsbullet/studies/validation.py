@@ -34,6 +34,7 @@ from marsbullet.report.anomaly import figure_4_5
 from marsbullet.report.verdicts import adjust, components_markdown, finding_rows
 from marsbullet.studies import plan
 from marsbullet.studies import validation_effects as effects
+from marsbullet.sweep.sweepfile import toml_value
 
 CONNECTION_MAX = 400.0  # the paper's maximum connectionTime (missions.exploration)
 
@@ -130,10 +131,6 @@ def write_quick_maps(folder: Path) -> dict[str, str]:
     return {k: str(v) for k, v in paths.items()}
 
 
-def _toml(value: Any) -> str:
-    return json.dumps(value)  # JSON scalars and lists are valid TOML
-
-
 # Radios x strategy of the terrain sweep. "data": only the short-range data link needs line of
 # sight, requests go by range alone. Only rendezvous runs ask over the long-range link, so a base
 # run with "data" is the line-of-sight run itself: not run twice.
@@ -152,28 +149,29 @@ def sweep_texts(d: Design) -> dict[str, str]:
     explore = (
         'name = "validation-exploration"\ncommand = "explore"\n'
         f"seeds = {d.explore_seeds}\ntimeout = {d.timeout}\n\n[fixed]\n"
-        f"map = {_toml(d.explore_map)}\nconnection_time = {d.connection_time}\n\n[grid]\n"
+        f"map = {toml_value(d.explore_map)}\nconnection_time = {d.connection_time}\n\n[grid]\n"
         '[grid]\nbody = ["grid", "physics"]\nstrategy = ["base", "rendezvous"]\n'
-        f"robots = {_toml(list(d.explore_robots))}\n"
+        f"robots = {toml_value(list(d.explore_robots))}\n"
     ).replace("[grid]\n[grid]\n", "[grid]\n")
     anomaly = (
         'name = "validation-anomaly"\ncommand = "anomaly"\n'
         f"seeds = {d.anomaly_seeds}\ntimeout = {d.timeout}\n\n[fixed]\n"
         f"steps = {d.anomaly_steps}\nrecord_tracks = false\n\n[grid]\n"
         'body = ["grid", "physics"]\n'
-        f"map = {_toml(list(d.anomaly_maps.values()))}\n"
-        f"robots = {_toml(list(d.anomaly_robots))}\nshare = [true, false]\n"
+        f"map = {toml_value(list(d.anomaly_maps.values()))}\n"
+        f"robots = {toml_value(list(d.anomaly_robots))}\nshare = [true, false]\n"
     )
     terrain = (
         'name = "validation-terrain"\ncommand = "explore"\n'
         f"seeds = {d.terrain_seeds}\ntimeout = {d.timeout}\n\n[fixed]\n"
-        f'body = "physics"\nmap = {_toml(d.terrain_map)}\n'
+        f'body = "physics"\nmap = {toml_value(d.terrain_map)}\n'
         f"connection_time = {d.connection_time}\n\n[grid]\n"
-        f"robots = {_toml(list(d.terrain_robots))}\n"
+        f"robots = {toml_value(list(d.terrain_robots))}\n"
     )
     for sight, strategy in TERRAIN_CASES:
         terrain += (
-            f"\n[[cases]]\nradio_line_of_sight = {_toml(sight)}\nstrategy = {_toml(strategy)}\n"
+            f"\n[[cases]]\nradio_line_of_sight = {toml_value(sight)}\n"
+            f"strategy = {toml_value(strategy)}\n"
         )
     return {"exploration": explore, "anomaly": anomaly, "terrain": terrain}
 
@@ -335,7 +333,7 @@ class DeadEnds:
     pocket entered downhill may not be left uphill). One drivable map per map and cell size."""
 
     def __init__(self) -> None:
-        self._maps: dict[tuple, tuple[Any, np.ndarray, int]] = {}
+        self._maps: dict[tuple, tuple[Any, np.ndarray, int, np.ndarray]] = {}
 
     def behind(self, params: dict[str, Any], seed: int, cell: tuple[int, int]) -> int:
         from marsbullet.bodies.physics.checks import default_urdf
@@ -358,10 +356,10 @@ class DeadEnds:
             drivable = (terrain.passable & ~trav.keep_out).reshape(-1)
             planner = Planner(terrain.hazard.shape, np.ones(drivable.size), "numpy")
             sx, sy = terrain.start_cell()
-            self._maps[key] = (planner, drivable, sy * terrain.hazard.shape[1] + sx)
-        planner, drivable, start = self._maps[key]
+            start = sy * terrain.hazard.shape[1] + sx
+            self._maps[key] = (planner, drivable, start, planner.reachable(start, drivable))
+        planner, drivable, start, reach = self._maps[key]
         i = cell[1] * planner.width + cell[0]
-        reach = planner.reachable(start, drivable).copy()
         if not reach[i] or i == start:
             return 0
         cut = drivable.copy()

@@ -42,6 +42,9 @@ FONT = cv2.FONT_HERSHEY_SIMPLEX
 AA = cv2.LINE_AA
 
 
+TRACK_RGB = (120, 230, 255)  # the array's fitted tracks (light blue)
+
+
 def robot_rgb(k: int) -> tuple[int, int, int]:
     return ROBOT_RGB[k % len(ROBOT_RGB)]
 
@@ -416,12 +419,12 @@ class TopView:
             )
             if inside:
                 cv2.line(img, p, q, (0, 0, 0), 4, AA)
-                cv2.line(img, p, q, (120, 230, 255), 2, AA)
+                cv2.line(img, p, q, TRACK_RGB, 2, AA)
             now = self.px(np.array([x + vx * (t - t_ref), y + vy * (t - t_ref)]))
             c = tuple(int(v) for v in now)
             if t_on <= t <= t_off and self._on_map(c):
                 cv2.drawMarker(img, c, (0, 0, 0), cv2.MARKER_TILTED_CROSS, 2 * r + 8, 4, AA)
-                cv2.drawMarker(img, c, (120, 230, 255), cv2.MARKER_TILTED_CROSS, 2 * r + 6, 2, AA)
+                cv2.drawMarker(img, c, TRACK_RGB, cv2.MARKER_TILTED_CROSS, 2 * r + 6, 2, AA)
 
     def _draw_panel(self, img: np.ndarray, t: float, i: int, tick: int) -> None:
         hdr = self.trace.header
@@ -453,7 +456,7 @@ class TopView:
         if self.mission == "anomaly" and "track" in tr:
             n = len(self._held_tracks(tick))
             line = f"array: {n} track{'s' * (n != 1)} fitted"
-            cv2.putText(img, line, (x, y + 4), FONT, 0.38, (120, 230, 255), 1, AA)
+            cv2.putText(img, line, (x, y + 4), FONT, 0.38, TRACK_RGB, 1, AA)
             y += 16
         if self.mission == "anomaly":
             lo, hi = self._log_lo, self._log_hi

@@ -84,10 +84,9 @@ class TraceWriter(Hook):
         # an array team's fitted tracks: each version of the team's list, with the ticks it
         # held (a track joined across events replaces its earlier member)
         self._team: Any = None
-        self._tracks: list[Any] = []  # the Source objects the team holds now
+        self._held: dict[int, tuple[Any, int]] = {}  # id -> (Source held now, its row)
         self._track_rows: list[list[float]] = []
         self._track_ticks: list[list[int]] = []  # [first tick held, tick replaced or -1]
-        self._track_ids: list[int] = []  # id() of each row's Source (alive while held)
         self._last = -1
 
     # ------------------------------------------------------------------ hook points
@@ -197,30 +196,18 @@ class TraceWriter(Hook):
         """The array's tracks as the team holds them after ``tick``: a track is known from the
         tick its event was fitted (an event still open at the run's end is fitted after the
         last tick: the record has its tracks, the trace does not)."""
-        now = list(self._team.tracks)
-        if [id(s) for s in now] == [id(s) for s in self._tracks]:
+        now = {id(src): src for src in self._team.tracks}
+        if now.keys() == self._held.keys():
             return
-        held = {id(s) for s in now}
-        for old in self._tracks:
-            if id(old) not in held:
-                row = self._open_row(old)
-                self._track_ticks[row][1] = tick
-        known = {id(s) for s in self._tracks}
-        for src in now:
-            if id(src) not in known:
-                self._track_rows.append(
-                    [src.x, src.y, src.vx, src.vy, src.t_ref, src.t_on, src.t_off, src.strength]
-                )
-                self._track_ticks.append([tick, -1])
-                self._track_ids.append(id(src))
-        self._tracks = now
-
-    def _open_row(self, src: Any) -> int:
-        """The row of ``src``'s (last, still open) version."""
-        for row in range(len(self._track_ids) - 1, -1, -1):
-            if self._track_ids[row] == id(src) and self._track_ticks[row][1] < 0:
-                return row
-        raise KeyError("a track the trace never recorded")
+        for key in self._held.keys() - now.keys():  # replaced (joined) or dropped
+            self._track_ticks[self._held.pop(key)[1]][1] = tick
+        for key in now.keys() - self._held.keys():
+            src = now[key]  # held here too, so its id stays its own while it is open
+            self._held[key] = (src, len(self._track_rows))
+            self._track_rows.append(
+                [src.x, src.y, src.vx, src.vy, src.t_ref, src.t_on, src.t_off, src.strength]
+            )
+            self._track_ticks.append([tick, -1])
 
     def _start_drive(self, ep: Any) -> None:
         world = ep.world
