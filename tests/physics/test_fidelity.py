@@ -12,6 +12,7 @@ from marsbullet.bodies.physics import DRIVING, PhysicsConfig, PhysicsWorld
 from marsbullet.bodies.physics.frames import tilt_of, yaw_of
 from marsbullet.bodies.physics.kinematic import (
     BenignGround,
+    advance,
     belly_clearance,
     fit_ground_plane,
     terrain_pose,
@@ -47,6 +48,24 @@ def test_terrain_pose_on_a_tilted_plane(yaw):
     n = np.array([-b, -c, 1.0]) / math.sqrt(1 + b * b + c * c)
     ground = np.array([3.0, 4.0, z]) - 0.1 * n
     assert ground[2] == pytest.approx(2.0 + b * ground[0] + c * ground[1])
+
+
+def test_the_kinematic_step_is_diff_drive_kinematics_on_the_surface():
+    # straight, level: the run is v dt along the heading
+    assert advance(1.0, 2.0, 0.5, 0.2, 0.0, 0.1, 0.0) == pytest.approx(
+        (1.0 + 0.02 * math.cos(0.5), 2.0 + 0.02 * math.sin(0.5), 0.5), abs=1e-15
+    )
+    # on the spot: the heading turns by w dt, the position stays
+    assert advance(1.0, 2.0, 0.5, 0.0, 0.3, 0.1, 0.2) == pytest.approx((1.0, 2.0, 0.53), abs=1e-15)
+    # an arc: the chord is taken along the mid-period heading (second order in w dt)
+    x, y, yaw = advance(0.0, 0.0, 0.0, 0.2, 0.4, 0.1, 0.0)
+    assert math.atan2(y, x) == pytest.approx(0.02, abs=1e-12) and yaw == pytest.approx(0.04)
+    assert math.hypot(x, y) == pytest.approx(0.02, abs=1e-15)
+    # a slope of 3/4 along the heading: v is along the surface, the horizontal run is 4/5 of it
+    x, y, _ = advance(0.0, 0.0, math.pi / 2, 0.2, 0.0, 0.1, 0.75)
+    assert (x, y) == pytest.approx((0.0, 0.016), abs=1e-15)
+    # the heading stays in (-pi, pi]
+    assert advance(0.0, 0.0, 3.1, 0.0, 1.0, 0.1, 0.0)[2] == pytest.approx(3.2 - 2 * math.pi)
 
 
 def test_belly_clearance_sees_a_rock_under_the_chassis():

@@ -25,7 +25,7 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
-from marsbullet.bodies.physics.frames import Quat, rotate
+from marsbullet.bodies.physics.frames import Quat, rotate, wrap_angle
 
 KINEMATIC_LEVEL = 3  # default highest hazard level driven kinematically (level 4 can strand)
 # [m] near_rule "gap": another rover or a station this close means full physics. Two
@@ -100,6 +100,18 @@ def fit_ground_plane(
     b = (cxz * cyy - cyz * cxy) / det
     c = (cyz * cxx - cxz * cxy) / det
     return mz - b * mx - c * my, b, c
+
+
+def advance(
+    x: float, y: float, yaw: float, v: float, w: float, dt: float, slope: float
+) -> tuple[float, float, float]:
+    """Diff-drive kinematics over one control period: (x, y, yaw) after ``dt`` at speed ``v``
+    along the surface [m/s] and turn rate ``w`` [rad/s], on ground rising ``slope`` (rise over
+    run) along the heading. Exact for constant (v, w) to second order: the run is taken along
+    the mid-period heading, and the surface speed is projected onto the horizontal."""
+    heading = yaw + 0.5 * w * dt
+    run = v * dt / math.sqrt(1.0 + slope * slope)  # v is along the surface
+    return x + run * math.cos(heading), y + run * math.sin(heading), wrap_angle(yaw + w * dt)
 
 
 def terrain_pose(

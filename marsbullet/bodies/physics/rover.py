@@ -34,6 +34,7 @@ from marsbullet.bodies.physics.frames import Pose, rotate, tilt_of, wrap_angle, 
 from marsbullet.bodies.physics.kinematic import (
     BELLY_MARGIN,
     FULL_HOLD,
+    advance,
     belly_clearance,
     footprint_radius,
     terrain_pose,
@@ -447,12 +448,8 @@ class Rover:
         and keep the sleeping PyBullet body there (so nothing can drive into a stale ghost).
         False, with nothing changed, where the chassis would come near a rock (checked on
         ``rough`` ground; level-1 relief has no rocks): the contact dynamics decide there."""
-        p, v, w = self.pose, self.drive.v, self.drive.w
-        heading = p.yaw + 0.5 * w * dt
-        run = v * dt / math.sqrt(1.0 + self._slope * self._slope)  # v is along the surface
-        x = p.x + run * math.cos(heading)
-        y = p.y + run * math.sin(heading)
-        yaw = wrap_angle(p.yaw + w * dt)
+        p = self.pose
+        x, y, yaw = advance(p.x, p.y, p.yaw, self.drive.v, self.drive.w, dt, self._slope)
         m = self.model
         height = self.world.heightfield.height_xy
         z, q, tilt, slope = terrain_pose(height, m.supports, x, y, yaw, m.wheel_radius)
