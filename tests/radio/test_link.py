@@ -290,6 +290,30 @@ def test_the_presets_numbers():
     assert wifi.long.sensitivity == pytest.approx(-98.5, abs=0.5)  # datasheets: -95 to -98
 
 
+def test_the_link_budget_by_hand():
+    # unequal gains (a swapped sign cannot hide), log-distance loss from d0 = 2 m, L0 = 50 dB
+    r = radio(tx_power=27.0, tx_gain=3.0, rx_gain=1.5, exponent=2.5, d0=2.0, l0=50.0)
+    assert r.max_loss() == pytest.approx(27.0 + 3.0 + 1.5 - r.sensitivity, abs=1e-12)
+    budget = r.max_loss() - 50.0
+    assert r.range_free() == pytest.approx(2.0 * 10.0 ** (budget / 25.0), rel=1e-12)
+    assert r.range_free(6.0) == pytest.approx(2.0 * 10.0 ** ((budget - 6.0) / 25.0), rel=1e-12)
+    # the range is where the loss uses up the budget, with or without extra loss
+    assert r.path_loss(r.range_free()) == pytest.approx(r.max_loss(), abs=1e-9)
+    assert r.path_loss(r.range_free(6.0)) + 6.0 == pytest.approx(r.max_loss(), abs=1e-9)
+
+
+def test_a_bad_power_says_what_it_must_be():
+    with pytest.raises(InputError) as exc:
+        link.dbm(math.inf, "radio_power")
+    assert exc.value.message == "must be a finite power in W, got inf"
+    with pytest.raises(InputError) as exc:
+        link.dbm(-2, "power")
+    assert (exc.value.field, exc.value.message) == ("power", "must be > 0 W, got -2")
+    assert link.dbm(0.001) == pytest.approx(0.0) and link.dbm(5.0) == pytest.approx(
+        36.9897, abs=1e-4
+    )
+
+
 # -------------------------------------------------------------------------- heights, figure
 def test_radio_heights_are_the_physics_bodys_and_cached_by_content():
     from marsbullet.terrain.heightfield import HeightfieldConfig, build_heightfield

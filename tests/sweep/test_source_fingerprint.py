@@ -87,3 +87,59 @@ def test_a_checkout_and_a_wheel_of_the_same_files_have_one_fingerprint(monkeypat
         prints.append(store_mod.source_fingerprint())
     assert prints[0] == prints[2] and prints[1] == prints[3]  # layout does not matter ...
     assert prints[0] != prints[1]  # ... the assets' content does
+
+
+def _tiny_tree(monkeypatch, root):
+    import marsbullet
+    import marsbullet.core.assets as assets_mod
+
+    pkg, assets = root / "marsbullet", root / "assets"
+    (pkg / "core").mkdir(parents=True)
+    (assets / "urdf").mkdir(parents=True)
+    (pkg / "__init__.py").write_text("x = 1\n")
+    (pkg / "core" / "a.py").write_text("y = 2\n")
+    (assets / "urdf" / "rover.urdf").write_text("<robot/>\n")
+    monkeypatch.setattr(marsbullet, "__file__", str(pkg / "__init__.py"))
+    monkeypatch.setattr(assets_mod, "assets_root", lambda: assets)
+    return pkg, assets
+
+
+def test_the_fingerprint_of_a_fixed_tree_is_pinned(monkeypatch, tmp_path):
+    # stores made earlier compare against fingerprints spelt this way (the path prefixes
+    # "marsbullet/" and "assets/", each file's SHA-256): a change of spelling would make every
+    # store resumed on unchanged code report other source
+    import hashlib
+
+    _tiny_tree(monkeypatch, tmp_path)
+    digest = hashlib.sha256()
+    for rel, data in (
+        ("marsbullet/__init__.py", b"x = 1\n"),
+        ("marsbullet/core/a.py", b"y = 2\n"),
+        ("assets/urdf/rover.urdf", b"<robot/>\n"),
+    ):  # package files first, each by its path and its content's SHA-256
+        digest.update(rel.encode())
+        digest.update(hashlib.sha256(data).hexdigest().encode())
+    assert store_mod.source_fingerprint() == digest.hexdigest()[:16] == "465b114c225bcae9"
+
+
+def test_only_source_and_data_files_count(monkeypatch, tmp_path):
+    pkg, _ = _tiny_tree(monkeypatch, tmp_path)
+    first = store_mod.source_fingerprint()
+    (pkg / "README.md").write_text("notes\n")  # not a source suffix
+    (pkg / "core" / "a.pyc").write_bytes(b"\x00bytecode")
+    (pkg / "cache.py").mkdir()  # a folder with a source suffix
+    assert store_mod.source_fingerprint() == first
+    (pkg / "core" / "b.py").write_text("z = 3\n")
+    assert store_mod.source_fingerprint() != first
+
+
+def test_an_unreadable_source_file_gives_unknown(monkeypatch, tmp_path):
+    from pathlib import Path
+
+    _tiny_tree(monkeypatch, tmp_path)
+
+    def refuse(self):
+        raise PermissionError(13, "Permission denied", str(self))
+
+    monkeypatch.setattr(Path, "read_bytes", refuse)
+    assert store_mod.source_fingerprint() == "unknown"

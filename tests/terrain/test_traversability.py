@@ -10,6 +10,7 @@ import pytest
 from marsbullet.bodies.physics.kinematic import footprint_radius
 from marsbullet.bodies.physics.urdf import read_rover_urdf
 from marsbullet.core.assets import asset_path
+from marsbullet.core.errors import InputError
 from marsbullet.terrain.heightfield import GridFrame, HeightfieldConfig, build_heightfield
 from marsbullet.terrain.maps import TerrainMap, load_map
 from marsbullet.terrain.traversability import (
@@ -299,6 +300,23 @@ def test_limits_follow_from_the_urdf():
 def square_rover(a: float = 0.3, com_z: float = 0.2, r: float = 0.1):
     supports = ((a, a), (-a, a), (-a, -a), (a, -a))
     return SimpleNamespace(supports=supports, wheel_radius=r, com=(0.0, 0.0, com_z))
+
+
+def test_the_support_polygon_is_the_convex_hull_counter_clockwise():
+    # an irregular pentagon (no symmetry to hide a swapped coordinate), with points inside,
+    # a point on an edge and a duplicate: the hull's corners only, from the lowest x round
+    corners = [(0.0, 0.0), (2.0, 0.5), (3.0, 2.0), (1.0, 3.0), (-1.0, 1.5)]
+    extra = [(1.0, 1.0), (1.5, 1.7), (1.0, 0.25), (2.0, 0.5)]  # inside, inside, on an edge, twice
+    hull = support_polygon(extra + corners[::-1])
+    assert hull == [(-1.0, 1.5), (0.0, 0.0), (2.0, 0.5), (3.0, 2.0), (1.0, 3.0)]
+    area = sum(a[0] * b[1] - b[0] * a[1] for a, b in zip(hull, hull[1:] + hull[:1], strict=True))
+    assert area > 0  # counter-clockwise
+    with pytest.raises(InputError) as e:
+        support_polygon([(0.0, 0.0), (0.0, 0.0), (1.0, 1.0)])  # two distinct points
+    assert e.value.field == "urdf" and "3 or more ground supports, got 2" in e.value.message
+    with pytest.raises(InputError) as e:
+        support_polygon([(0.0, 0.0), (1.0, 1.0), (2.0, 2.0)])
+    assert e.value.field == "urdf" and "collinear" in e.value.message
 
 
 def test_tip_angles_of_a_square_by_hand():
