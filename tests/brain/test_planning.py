@@ -148,3 +148,122 @@ def test_weighted_engine_agrees_with_bfs_when_costs_are_uniform(kernels):
     assert (a is None) == (b is None)
     if a is not None:
         assert len(a) == len(b) and targets[a[-1]] and targets[b[-1]]
+
+
+# ---------------------------------------------------------------- against an independent Dijkstra
+def _reference_graph(m: np.ndarray, cost: np.ndarray, enter: np.ndarray, expand: np.ndarray):
+    """scipy's sparse graph of the grid's moves: out of ``expand`` cells into ``enter`` cells,
+    8-connected, a diagonal only past two passable corners, a move costing the cell entered."""
+    from scipy.sparse import coo_matrix
+
+    h, w = m.shape
+    ok = m.reshape(-1)
+    rows, cols, vals = [], [], []
+    for i in np.flatnonzero(expand):
+        x, y = i % w, i // w
+        for dx, dy in itertools.product((-1, 0, 1), repeat=2):
+            nx, ny = x + dx, y + dy
+            if (dx, dy) == (0, 0) or not (0 <= nx < w and 0 <= ny < h):
+                continue
+            j = ny * w + nx
+            if enter[j] and (not (dx and dy) or (ok[y * w + nx] and ok[ny * w + x])):
+                rows.append(i), cols.append(j), vals.append(cost[j])
+    return coo_matrix((vals, (rows, cols)), shape=(m.size, m.size)).tocsr()
+
+
+def _path_cost(path, cost):
+    return sum(cost[c] for c in path[1:])
+
+
+def test_astar_is_optimal_on_weighted_maps_and_open_goals():
+    from scipy.sparse.csgraph import dijkstra
+
+    rng = np.random.default_rng(3)
+    for trial in range(25):
+        m = rng.random((9, 13)) > 0.25
+        cost = rng.choice([0.25, 1.0, 1.5, 4.0], size=m.size)  # some cheaper than a unit move
+        ok = m.reshape(-1)
+        g = GridGraph(m, cost.reshape(m.shape))
+        a = int(rng.choice(np.flatnonzero(ok)))
+        b = int(rng.integers(m.size))  # passable or not
+        open_goal = bool(trial % 2)
+        enter = ok.copy()
+        if open_goal:
+            enter[b] = True
+        ref = dijkstra(_reference_graph(m, cost, enter, ok), indices=a)[b]
+        path = g.astar(a, b, goal_open=open_goal)
+        if not ok[b] and not open_goal:
+            assert path is None
+            continue
+        if np.isinf(ref):
+            assert path is None
+            continue
+        assert path[0] == a and path[-1] == b
+        assert all(ok[c] for c in path[:-1]) and (ok[b] or open_goal)
+        assert _path_cost(path, cost) == pytest.approx(ref)  # the cheapest, not just a route
+        for p, q in itertools.pairwise(path):
+            assert q in {j for j, _ in g.neighbours(p, enter)}
+        if not ok[b]:
+            assert GridGraph(m, cost.reshape(m.shape)).astar(a, b) is None  # closed goal
+    assert GridGraph(m).astar(a, a) == [a]
+    blocked = int(np.flatnonzero(~ok)[0])
+    assert GridGraph(m).astar(blocked, a) is None  # no route out of an impassable start
+
+
+def test_nearest_finds_every_cheapest_target_and_never_crosses_one():
+    from scipy.sparse.csgraph import dijkstra
+
+    rng = np.random.default_rng(5)
+    for _ in range(25):
+        m = rng.random((8, 11)) > 0.2
+        cost = rng.choice([0.25, 1.0, 2.0, 3.0], size=m.size)  # a way back cheaper than 1
+        ok = m.reshape(-1)
+        targets = rng.random(m.size) < 0.08  # some off the passable cells
+        start = int(rng.choice(np.flatnonzero(ok & ~targets)))
+        g = GridGraph(m, cost.reshape(m.shape))
+        found, parent = g.nearest(start, ok, targets)
+        expand = ok & ~targets  # targets are entered, not passed through
+        dist = dijkstra(_reference_graph(m, cost, ok | targets, expand), indices=start)
+        reach = dist[targets]
+        if not np.isfinite(reach).any():
+            assert found == []
+            continue
+        best = reach[np.isfinite(reach)].min()
+        expected = {int(t) for t in np.flatnonzero(targets) if dist[t] <= best + 1e-9}
+        assert set(found) == expected
+        for t in found:  # the parent map leads back to the start at the cheapest cost
+            path = [t]
+            while parent[path[-1]] != -1:
+                path.append(parent[path[-1]])
+            assert path[-1] == start
+            assert _path_cost(path[::-1], cost) == pytest.approx(best)
+
+
+def test_searches_read_the_mask_they_are_given_not_the_graphs_own():
+    own = np.ones((3, 5), dtype=bool)
+    g = GridGraph(own)
+    known = own.reshape(-1).copy()
+    known[[2, 7, 12]] = False  # column x = 2 closed in the robot's own view
+    assert g.astar(5, 9, known) is None
+    assert {j for j, _ in g.neighbours(6, known)} == {0, 1, 5, 10, 11}
+    assert len(g.astar(5, 9)) == 5  # the graph's own mask: straight across
+
+
+def test_nearest_searches_out_of_a_cell_it_now_deems_impassable():
+    # the robot stands on a cell its mask closes (it learnt the cell's hazard there): it still
+    # searches out of it
+    m = np.ones((1, 6), dtype=bool)
+    ok = m.reshape(-1).copy()
+    ok[0] = False
+    targets = np.zeros(6, dtype=bool)
+    targets[5] = True
+    found, _ = GridGraph(m).nearest(0, ok, targets)
+    assert found == [5]
+
+
+def test_ties_go_to_the_first_found_route_straight_moves_first():
+    m = np.ones((3, 3), dtype=bool)
+    targets = np.zeros(9, dtype=bool)
+    targets[5] = True  # (2, 1): two moves either way
+    found, parent = GridGraph(m).nearest(0, m.reshape(-1), targets)
+    assert found == [5] and parent[5] == 1  # (0,0) -> (1,0) -> (2,1): first in MOVES order
