@@ -90,6 +90,40 @@ def test_benign_ground_keeps_a_footprint_margin_from_rough_cells_and_the_map_edg
     assert BenignGround(hazard, 2.0, level=2, radius=0.9).clear(7.5, 5.0)
 
 
+def test_belly_clearance_reads_each_point_where_it_is_on_a_tilted_chassis():
+    # a lone point off the axes, the chassis yawed, pitched and raised: the gap is the point's
+    # world height (rotated, z included) over the ground under its own world (x, y)
+    import scipy.spatial.transform as tf
+
+    q = tuple(tf.Rotation.from_euler("zyx", [0.6, 0.2, -0.1]).as_quat())  # (x, y, z, w)
+    point = (0.3, -0.2, -0.05)
+    ground = plane(0.1, 0.05, -0.08)
+    wx, wy, wz = tf.Rotation.from_quat(q).apply(point) + np.array([2.0, 3.0, 0.6])
+    got = belly_clearance(ground, [point], 2.0, 3.0, 0.6, q)
+    assert got == pytest.approx(wz - ground(wx, wy), abs=1e-12)
+    # the lowest of several points; a rover without a chassis box has no belly to touch
+    two = [point, (-0.3, 0.2, 0.02)]
+    gaps = [belly_clearance(ground, [p], 2.0, 3.0, 0.6, q) for p in two]
+    assert belly_clearance(ground, two, 2.0, 3.0, 0.6, q) == min(gaps) != max(gaps)
+    assert belly_clearance(ground, [], 2.0, 3.0, 0.6, q) == math.inf
+
+
+def test_benign_ground_reaches_the_map_edge_but_not_past_it():
+    hazard = np.ones((4, 5), np.uint8)
+    ground = BenignGround(hazard, cell_size=1.0, level=1, radius=0.4)
+    # footprints touching the first and last row and column are on the map
+    for x, y in ((0.45, 2.0), (4.55, 2.0), (2.0, 0.45), (2.0, 3.55), (0.45, 0.45), (4.55, 3.55)):
+        assert ground.clear(x, y), (x, y)
+    # a footprint reaching past any one edge is not
+    for x, y in ((0.35, 2.0), (4.65, 2.0), (2.0, 0.35), (2.0, 3.65)):
+        assert not ground.clear(x, y), (x, y)
+    # every cell the footprint's bounding box touches counts, in both axes
+    hazard[1, 2] = 2  # cell (2, 1)
+    for x, y in ((2.5, 2.3), (2.5, 0.7), (1.7, 1.5), (3.3, 1.5)):
+        assert not BenignGround(hazard, 1.0, 1, 0.4).clear(x, y), (x, y)
+    assert BenignGround(hazard, 1.0, 1, 0.4).clear(2.5, 2.5)
+
+
 def test_fidelity_is_checked():
     with pytest.raises(InputError, match="fidelity"):
         PhysicsConfig(fidelity="fast")
