@@ -194,9 +194,10 @@ def test_cost_is_the_crossing_time_along_the_surface_plus_the_risk():
     deg = 12.0
     z = math.tan(math.radians(deg)) * yy
     hazard = np.array([[1, 2, 3], [4, 1, 1], [3, 3, 3]], np.uint8)
-    m = TraversabilityMap.from_heights(z, frame, D, LIMITS, hazard=hazard, crossing=CROSSING)
+    terms = ((1.0, 0.0), (1.1, 0.05), (1.2, 0.1), (1.0, 0.3))  # no two levels alike
+    m = TraversabilityMap.from_heights(z, frame, D, LIMITS, hazard=hazard, crossing=terms)
     stretch = 1.0 / math.cos(math.radians(deg))
-    want = [CROSSING[lv - 1][0] * stretch + CROSSING[lv - 1][1] for lv in hazard.ravel()]
+    want = [terms[lv - 1][0] * stretch + terms[lv - 1][1] for lv in hazard.ravel()]
     assert np.allclose(m.cell_costs(), want)
     steep = RoverLimits(0.38, math.radians(10.0), 1.0, 1.0)  # the 12 deg plane is too steep
     m = TraversabilityMap.from_heights(z, frame, D, steep, hazard=hazard, crossing=CROSSING)
@@ -227,6 +228,132 @@ def test_bad_heights_are_refused():
         TraversabilityMap.from_heights(np.zeros(xx.shape), frame, D, LIMITS, crossing=())
     with pytest.raises(ValueError, match="heights"):
         analyse_heights(np.zeros((2, 5)), D, 1)
+
+
+def test_the_limits_keep_the_geometry_they_came_from():
+    from collections import namedtuple
+
+    model = namedtuple("Model", "supports wheel_radius track belly com")  # hashable: cached
+    m = model(
+        supports=((0.3, 0.2), (0.3, -0.25), (-0.35, 0.0)),
+        wheel_radius=0.12,
+        track=0.45,
+        belly=((0.1, 0.1, 0.03), (-0.1, -0.1, 0.05)),
+        com=(0.0, 0.0, 0.2),
+    )
+    lim = RoverLimits.from_model(m, D, margin=0.8)
+    assert (lim.wheel_radius, lim.track, lim.margin) == (0.12, 0.45, 0.8)
+    assert lim.clearance == pytest.approx(0.12 + 0.03)  # the underside's lowest point
+    assert lim.belly == pytest.approx(0.8 * 0.15)
+    assert lim.footprint_radius == pytest.approx(math.hypot(0.3, -0.25) + 0.12)
+    bare = RoverLimits.from_model(m._replace(belly=()), D)
+    assert bare.clearance == math.inf  # no chassis box: nothing to ground
+
+
+def test_every_refusal_names_its_field_and_says_what_it_must_be():
+    frame, xx, _ = grid(2, 3)
+    flat = np.zeros(xx.shape)
+
+    def refusal(call):
+        with pytest.raises(InputError) as e:
+            call()
+        return e.value.field, e.value.message
+
+    assert refusal(lambda: TraversabilityMap.from_heights(np.zeros((7, 8)), frame, D, LIMITS)) == (
+        "heights",
+        "expected 12 x 8 vertices (4 per 2 m cell), got (7, 8)",
+    )
+    # a spacing coarser than a cell: fewer than one vertex per cell
+    assert refusal(lambda: TraversabilityMap.from_heights(flat, frame, 4.5, LIMITS))[0] == "heights"
+    assert refusal(
+        lambda: TraversabilityMap.from_heights(flat, frame, D, LIMITS, np.ones((2, 3)))
+    ) == ("hazard", "expected shape (3, 2)")
+    assert refusal(
+        lambda: TraversabilityMap.from_heights(flat, frame, D, LIMITS, crossing=CROSSING[:3])
+    ) == ("crossing", "give (time, risk) ticks for hazard levels 1-4")
+    assert refusal(lambda: analyse_heights(np.zeros((2, 5)), D, 1)) == (
+        "heights",
+        "need a 2-D grid of at least 3 x 3 vertices",
+    )
+    assert refusal(lambda: analyse_heights(np.zeros(9), D, 1))[0] == "heights"  # not 2-D
+    assert analyse_heights(np.zeros((3, 3)), D, 1)["slope"].shape == (3, 3)  # 3 x 3 is enough
+    for margin in (0.0, 1.5):
+        assert refusal(lambda m=margin: RoverLimits.from_model(rover(), D, margin=m)) == (
+            "margin",
+            f"must be in (0, 1], got {margin}",
+        )
+    assert RoverLimits.from_model(rover(), D, margin=1.0).slope == pytest.approx(
+        RoverLimits.from_model(rover(), D).static_stability
+    )
+    # a map of the ground alone has no cell costs
+    with pytest.raises(ValueError) as e:
+        TraversabilityMap.from_heights(flat, frame, D, LIMITS).cell_costs()
+    assert str(e.value) == "this map was built without crossing terms: no cell costs"
+
+
+def test_the_support_polygon_is_scipys_convex_hull_on_random_supports():
+    from scipy.spatial import ConvexHull
+
+    rng = np.random.default_rng(11)
+    for _ in range(40):
+        pts = [tuple(p) for p in rng.uniform(-1.0, 1.0, (int(rng.integers(3, 12)), 2))]
+        hull = support_polygon(pts)
+        ref = ConvexHull(np.array(pts)).vertices  # counter-clockwise in 2-D
+        want = [pts[i] for i in ref]
+        start = want.index(min(want))  # the monotone chain starts at the lowest (x, y)
+        assert hull == want[start:] + want[:start]
+
+
+def _rough(frame, k, seed=0):
+    rng = np.random.default_rng(seed)
+    return rng.normal(0.0, 0.08, (frame.height * k, frame.width * k))
+
+
+@pytest.mark.parametrize(
+    "cell, footprint, inner",
+    [
+        (2.0, 0.38, [1, 2]),  # k = 4, n = 1: the vertices whose patch stays in the cell
+        (1.5, 0.38, [1]),  # k = 3, n = 1
+        (1.0, 0.38, [0, 1]),  # k = 2 = 2n: no vertex has a whole patch inside: all of them
+        (2.0, 0.75, [0, 1, 2, 3]),  # k = 4 = 2n (n = 2)
+    ],
+)
+def test_a_cells_figures_are_its_worst_inner_vertex(cell, footprint, inner):
+    frame = GridFrame(3, 2, cell)
+    k = round(cell / D)
+    limits = RoverLimits(footprint, math.radians(20.0), 0.09, 0.08)
+    m = TraversabilityMap.from_heights(_rough(frame, k), frame, D, limits, lateral_room=0.0)
+    assert m.patch == max(1, math.ceil(footprint / D - 1e-9))
+    for name in ("slope", "roughness", "step", "belly"):
+        per_vertex = getattr(m, name)
+        assert per_vertex.shape == (frame.height * k, frame.width * k)
+        cells = per_vertex.reshape(frame.height, k, frame.width, k)
+        want = cells[:, inner][:, :, :, inner].max(axis=(1, 3))
+        assert np.array_equal(getattr(m, "cell_" + name), want), name
+
+
+def test_one_vertex_per_cell_is_a_map_too():
+    frame = GridFrame(4, 4, D)  # k = 1: the cell is its vertex
+    m = TraversabilityMap.from_heights(np.zeros((4, 4)), frame, D, LIMITS, lateral_room=0.0)
+    assert m.keep_out.shape == (4, 4) and not m.keep_out.any()
+
+
+@pytest.mark.parametrize(
+    "lateral_room, squeezed", [(0.25, False), (0.5, False), (0.75, True), (1.0, True)]
+)
+def test_the_lateral_room_is_counted_in_whole_vertices(lateral_room, squeezed):
+    # a column of three 4 m cells (8 vertices a side), steps two vertex rows outside the middle
+    # cell on both sides: with a 5 x 5 patch they keep out the cell's first and last vertex
+    # rows only, two rows from its inner ones, so a squeeze shows with room for 2 vertices
+    # (0.75 m and 1 m at 0.5 m) but not for 1 (0.25 m and 0.5 m)
+    frame = GridFrame(1, 3, 4.0)
+    z = np.zeros((24, 8))
+    z[[6, 17], :] = 0.3
+    limits = RoverLimits(0.75, math.radians(20.0), 0.05, 0.05)
+    m = TraversabilityMap.from_heights(z, frame, D, limits, lateral_room=lateral_room)
+    assert m.patch == 2
+    assert m.vertex_keep_out[8:16, 0].tolist() == [True] + [False] * 6 + [True]
+    assert bool(m.squeezed[1, 0]) is squeezed
 
 
 # --- limits from the URDF ---------------------------------------------------------------------
@@ -316,13 +443,18 @@ def test_the_support_polygon_is_the_convex_hull_counter_clockwise():
     assert e.value.field == "urdf" and "3 or more ground supports, got 2" in e.value.message
     with pytest.raises(InputError) as e:
         support_polygon([(0.0, 0.0), (1.0, 1.0), (2.0, 2.0)])
-    assert e.value.field == "urdf" and "collinear" in e.value.message
+    assert (e.value.field, e.value.message) == (
+        "urdf",
+        "the ground supports are collinear: no support polygon",
+    )
 
 
 def test_tip_angles_of_a_square_by_hand():
     m = square_rover()
     st = Stability(m)
     assert len(st.edges) == 4
+    hull = support_polygon(m.supports)
+    assert [(e.start, e.end) for e in st.edges] == list(zip(hull, hull[1:] + hull[:1], strict=True))
     for e in st.edges:
         assert e.angle == pytest.approx(math.atan(0.3 / 0.3), abs=1e-12)  # 45 deg
     assert support_polygon(m.supports) == [(-0.3, -0.3), (0.3, -0.3), (0.3, 0.3), (-0.3, 0.3)]
