@@ -56,3 +56,22 @@ def test_a_run_of_some_modules_merges_over_the_committed_results_module_by_modul
         M.format(3): "killed",  # paths: this run's mutants only (#2 is gone)
         other.format(1): "survived",  # seeding: not run, its committed result kept
     }
+
+
+def test_a_run_is_recorded_for_the_modules_asked_for_only():
+    results = {
+        "marsbullet.brain.gridgraph.x_a__mutmut_1": "killed",
+        "marsbullet.brain.planner.xǁPlannerǁb__mutmut_2": "survived",
+        "marsbullet.brain.exploration.mission.x_c__mutmut_3": "killed",
+        "marsbullet.brain.exploration.strategies.relay.x_d__mutmut_4": "killed",
+        "marsbullet.brain.gridgraphs.x_e__mutmut_5": "killed",  # a longer name, not a submodule
+    }
+    got = record.only_modules(
+        results, ["marsbullet.brain.gridgraph", "marsbullet.brain.exploration"]
+    )
+    assert sorted(got) == [
+        "marsbullet.brain.exploration.mission.x_c__mutmut_3",
+        "marsbullet.brain.exploration.strategies.relay.x_d__mutmut_4",
+        "marsbullet.brain.gridgraph.x_a__mutmut_1",
+    ]
+    assert record.only_modules(results, None) == results

@@ -1,7 +1,7 @@
 """Commit a mutation run: every mutant's fate, each survivor's diff, and the docs' score table.
 
     mutmut run                                       # the modules of [tool.mutmut]
-    python experiments/mutation/record.py --docs docs/testing.md [--merge]
+    python experiments/mutation/record.py --docs docs/testing.md [--merge] [--modules M ...]
     python experiments/mutation/record.py --docs docs/testing.md --docs-only
 
 Run from the checkout's root after ``mutmut run`` (it reads mutmut's results in ``mutants/``).
@@ -170,9 +170,22 @@ def merged(committed: dict[str, str], new: dict[str, str]) -> dict[str, str]:
     return {**kept, **new}
 
 
-def record(merge: bool = False) -> dict[str, str]:
+def only_modules(results: dict[str, str], modules: list[str] | None) -> dict[str, str]:
+    """The results of ``modules`` (dotted names; a package takes its submodules), all if None:
+    a run can be committed module by module, the rest of it kept for later."""
+    if not modules:
+        return results
+    return {
+        n: s
+        for n, s in results.items()
+        if any(module_of(n) == m or module_of(n).startswith(m + ".") for m in modules)
+    }
+
+
+def record(merge: bool = False, modules: list[str] | None = None) -> dict[str, str]:
     """Read mutmut's results from ``mutants/`` and write ``results.txt`` and ``survivors.diff``
-    (``merge``: over the committed files, :func:`merged`)."""
+    (``merge``: over the committed files, :func:`merged`; ``modules``: those only,
+    :func:`only_modules`)."""
     # mutmut >= 3.3 keeps these in its command module (later versions re-export them there)
     from mutmut.__main__ import (
         SourceFileMutationData,
@@ -191,6 +204,7 @@ def record(merge: bool = False) -> dict[str, str]:
         for name, code in data.exit_code_by_key.items():
             results[name] = status_by_exit_code[code]
             paths[name] = path
+    results = only_modules(results, modules)
     if not results:
         raise SystemExit("no mutation results here: run `mutmut run` in this folder first")
     old_diffs = {}
@@ -233,6 +247,12 @@ def main(argv: list[str] | None = None) -> int:
         action="store_true",
         help="keep the committed results of the modules this run did not mutate",
     )
+    parser.add_argument(
+        "--modules",
+        nargs="+",
+        metavar="MODULE",
+        help="record these modules of the run only (dotted, e.g. marsbullet.brain.gridgraph)",
+    )
     args = parser.parse_args(argv)
     from marsbullet.core.docblocks import read_page, write_block
     from marsbullet.core.errors import InputError
@@ -240,7 +260,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if args.docs:
             read_page(args.docs, DOCS_WHO)  # before any work: the page has the block
-        results = read_results() if args.docs_only else record(args.merge)
+        results = read_results() if args.docs_only else record(args.merge, args.modules)
         problems = check_explained(results, read_explained())
         for line in problems:
             print(f"unexplained: {line}", file=sys.stderr)

@@ -12,9 +12,11 @@ from marsbullet.bodies.physics import DRIVING, PhysicsConfig, PhysicsWorld
 from marsbullet.bodies.physics.frames import tilt_of, yaw_of
 from marsbullet.bodies.physics.kinematic import (
     BenignGround,
+    _quat_from_axes,
     advance,
     belly_clearance,
     fit_ground_plane,
+    footprint_radius,
     terrain_pose,
 )
 from marsbullet.bodies.physics.trials import straight_drive, turn_on_the_spot
@@ -66,6 +68,50 @@ def test_the_kinematic_step_is_diff_drive_kinematics_on_the_surface():
     assert (x, y) == pytest.approx((0.0, 0.016), abs=1e-15)
     # the heading stays in (-pi, pi]
     assert advance(0.0, 0.0, 3.1, 0.0, 1.0, 0.1, 0.0)[2] == pytest.approx(3.2 - 2 * math.pi)
+
+
+def test_the_quaternion_of_body_axes_is_scipys_for_every_branch():
+    import scipy.spatial.transform as tf
+
+    # random attitudes and half turns about each axis and near it: the trace branch and the
+    # three largest-diagonal branches of the conversion
+    turns = [tf.Rotation.random(random_state=k) for k in range(20)]
+    for axis in ((1, 0, 0), (0, 1, 0), (0, 0, 1), (0.3, 0.1, 1.0), (1.0, 0.4, 0.2), (0.2, 1, 0.5)):
+        v = np.array(axis, dtype=float)
+        turns.append(tf.Rotation.from_rotvec(0.97 * math.pi * v / np.linalg.norm(v)))
+    for r in turns:
+        m = r.as_matrix()
+        q = _quat_from_axes(tuple(m[:, 0]), tuple(m[:, 1]), tuple(m[:, 2]))
+        assert np.linalg.norm(q) == pytest.approx(1.0, abs=1e-12)
+        assert np.allclose(tf.Rotation.from_quat(q).as_matrix(), m, atol=1e-12)
+
+
+def test_the_supports_are_placed_on_the_heading_and_the_plane_fitted_through_them():
+    supports = ((0.3, 0.25), (0.2, -0.3), (-0.35, 0.05), (-0.1, 0.4))  # no symmetry
+
+    def ground(x, y):
+        return 0.05 * x * x + 0.2 * y - 0.03 * x * y  # curved: where the supports sit matters
+
+    x, y, yaw, r = 1.3, -0.7, 0.8, 0.1
+    z, _, _, slope = terrain_pose(ground, supports, x, y, yaw, r)
+    cy, sy = math.cos(yaw), math.sin(yaw)
+    pts = np.array([(x + px * cy - py * sy, y + px * sy + py * cy) for px, py in supports])
+    a, b, c = np.linalg.lstsq(
+        np.column_stack([np.ones(4), pts]), [ground(*p) for p in pts], rcond=None
+    )[0]
+    assert slope == pytest.approx(b * cy + c * sy, abs=1e-12)
+    n = np.array([-b, -c, 1.0]) / math.sqrt(1 + b * b + c * c)
+    foot = np.array([x, y, z]) - r * n  # one wheel radius back along the normal: on the plane
+    assert foot[2] == pytest.approx(a + b * foot[0] + c * foot[1], abs=1e-12)
+
+
+def test_a_footprint_holds_the_farthest_support_and_collinear_supports_give_a_level_plane():
+    assert footprint_radius([(0.1, 0.5), (-0.2, 0.1)], 0.1) == pytest.approx(
+        math.hypot(0.1, 0.5) + 0.1
+    )
+    # supports on one line carry no attitude across it: level at their mean height
+    line = [(0.0, 0.0), (1.0, 1.0), (2.0, 2.0)]
+    assert fit_ground_plane(plane(0.5, 0.2, 0.1), line) == pytest.approx((0.5 + 0.3, 0.0, 0.0))
 
 
 def test_belly_clearance_sees_a_rock_under_the_chassis():
