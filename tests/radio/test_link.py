@@ -314,6 +314,78 @@ def test_a_bad_power_says_what_it_must_be():
     )
 
 
+def test_every_radio_refusal_names_its_field_and_says_what_it_must_be():
+    def refusal(call):
+        with pytest.raises(InputError) as exc:
+            call()
+        return exc.value.field, exc.value.message
+
+    assert refusal(lambda: radio("long", bandwidth=-5.0)) == (
+        "radio.long.bandwidth",
+        "must be a positive number, got -5.0",
+    )
+    assert refusal(lambda: radio("s", rx_gain=math.inf)) == ("radio.s.rx_gain", "must be finite")
+    assert refusal(lambda: radio("s", noise_figure=-0.5)) == (
+        "radio.s.noise_figure",
+        "must be >= 0 dB, got -0.5",
+    )
+    assert radio("s", noise_figure=0.0, sigma=0.0).noise_figure == 0.0  # 0 dB is allowed
+    assert refusal(lambda: radio("s", sigma=-1.0)) == ("radio.s.sigma", "must be >= 0 dB, got -1.0")
+    assert refusal(lambda: radio("s", l0=math.nan)) == (
+        "radio.s.l0",
+        "must be finite (or None: free space at d0)",
+    )
+    assert radio("s", l0=40.0).reference_loss == 40.0
+    assert refusal(lambda: radio("s", packet_bytes=True)) == (
+        "radio.s.packet_bytes",
+        "must be a positive integer, got True",
+    )
+    assert radio("s", packet_bytes=1).packet_bytes == 1  # one byte is a packet
+    assert refusal(lambda: radio("s", max_per=0.0)) == (
+        "radio.s.max_per",
+        "must be in (0, 1), got 0.0",
+    )
+    assert refusal(lambda: Preset("mine", "budget", short=radio("s"))) == (
+        "radio",
+        "preset 'mine': a link budget needs both radios",
+    )
+    assert Preset("mine", "ray").short is None  # only a budget needs radios
+    assert refusal(lambda: preset("paper", 2.0)) == (
+        "radio_power",
+        "radio 'paper' has no link budget: use uhf or wifi",
+    )
+    assert refusal(lambda: preset(3)) == (
+        "radio",
+        "unknown radio 3: use one of paper, ray, uhf, wifi",
+    )
+    hf = heights(4, 4)
+    streams = Streams(0)
+    assert refusal(lambda: LinkModel(hf, preset("paper"), streams)) == (
+        "radio",
+        "the paper's range-only links need no link model",
+    )
+    assert refusal(lambda: LinkModel(hf, preset("uhf"), streams, base_antenna=-1.0)) == (
+        "base_antenna",
+        "must be a height >= 0 m, got -1.0",
+    )
+    assert refusal(lambda: LinkModel(hf, preset("uhf"), streams, rover_antenna=math.nan))[0] == (
+        "rover_antenna"
+    )
+    assert LinkModel(hf, preset("uhf"), streams, rover_antenna=0.0).rover_antenna == 0.0
+
+
+def test_a_new_power_goes_to_both_radios():
+    uhf = preset("uhf", 2.0)
+    assert uhf.short.tx_power == uhf.long.tx_power == pytest.approx(link.dbm(2.0))
+    assert uhf.short.frequency == preset("uhf").short.frequency  # nothing else changes
+
+
+def test_the_shadowing_hash_is_splitmix64():
+    # the published first outputs of splitmix64 from states 0 and 1
+    assert link._mix(0) == 0xE220A8397B1DCDAF
+    assert link._mix(1) == 0x910A2DEC89025CC1
+
+
 # -------------------------------------------------------------------------- heights, figure
 def test_radio_heights_are_the_physics_bodys_and_cached_by_content():
     from marsbullet.terrain.heightfield import HeightfieldConfig, build_heightfield
