@@ -3,6 +3,7 @@ ITU-R P.526), Deygout, BPSK error rates, shadowing and the per-pair cache."""
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import replace
 
@@ -164,6 +165,32 @@ def test_deygout_main_edge_and_sub_path_edges_add_up():
     v_sub = fresnel_v(2.0 - 2.0, 30.0, 30.0, lam)
     expected = knife_edge_loss(v_main) + knife_edge_loss(v_sub)
     assert deygout_loss(s, z, 0.0, za, length, zb, lam, 2) == pytest.approx(expected)
+
+
+def test_deygout_recurses_on_both_sides_of_the_main_edge_with_its_own_ends():
+    # a main edge at 50 m with one lesser edge on each side, at a start 0 m and an end 120 m
+    # at different heights: each sub-path is judged from its own ends, one level down
+    lam, s0, z0, s1, z1 = 0.75, 0.0, 1.0, 120.0, 2.5
+    s = np.array([20.0, 50.0, 90.0])
+    z = np.array([2.6, 5.0, 4.4])
+
+    def v(zk, sk, a, za, b, zb):  # v of an edge at (sk, zk) over the line (a, za) -> (b, zb)
+        return fresnel_v(zk - (za + (zb - za) * (sk - a) / (b - a)), sk - a, b - sk, lam)
+
+    main = v(5.0, 50.0, s0, z0, s1, z1)
+    left = v(2.6, 20.0, s0, z0, 50.0, 5.0)
+    right = v(4.4, 90.0, 50.0, 5.0, s1, z1)
+    assert main > 0 and left > -0.78 and right > -0.78  # all three count
+    assert deygout_loss(s, z, s0, z0, s1, z1, lam, 1) == pytest.approx(knife_edge_loss(main))
+    assert deygout_loss(s, z, s0, z0, s1, z1, lam, 2) == pytest.approx(
+        knife_edge_loss(main) + knife_edge_loss(left) + knife_edge_loss(right)
+    )
+    assert deygout_loss(s, z, s0, z0, s1, z1, lam, 0) == 0.0
+    # below the line of sight (v <= 0) the main edge is not searched behind
+    low = np.array([0.5, 1.2, 0.8])
+    assert deygout_loss(s, low, s0, z0, s1, z1, lam, 3) == pytest.approx(
+        deygout_loss(s, low, s0, z0, s1, z1, lam, 1)
+    )
 
 
 def test_a_clear_path_pays_its_ground_once():
@@ -384,6 +411,97 @@ def test_the_shadowing_hash_is_splitmix64():
     # the published first outputs of splitmix64 from states 0 and 1
     assert link._mix(0) == 0xE220A8397B1DCDAF
     assert link._mix(1) == 0x910A2DEC89025CC1
+
+
+def test_the_link_model_reads_each_pair_once_whichever_end_asks():
+    rng = np.random.default_rng(2)
+    hf = heights(4, 3, z=rng.normal(0.0, 0.4, (12, 16)))
+    model = LinkModel(hf, budget_preset(sigma=4.0), Streams(3))
+    ends = [model.endpoint(c, base) for c in range(12) for base in (False, True)]
+    assert model.codes == 24 and ends == list(range(24))
+    keys = set()
+    for a, b in itertools.combinations(ends, 2):
+        key = model._key(a, b)
+        assert key == model._key(b, a) == a * 24 + b  # the lower code first
+        keys.add(key)
+        for r in (SHORT, LONG):
+            assert model.up(r, b, a) == model.up(r, a, b) == model.budget(r, a, b).up
+            assert model.ups(r)[key] == model.budget(r, b, a).up
+    assert len(keys) == 24 * 23 // 2  # every unordered pair its own key
+
+
+def test_an_endpoint_is_its_cells_centre_at_its_antennas_height():
+    hf = heights(4, 3)
+    model = LinkModel(hf, budget_preset(), Streams(0), rover_antenna=0.4, base_antenna=2.5)
+    assert model._antenna(model.endpoint(6)) == (2 * 2.0 + 1.0, 1 * 2.0 + 1.0, 0.4)  # (2, 1)
+    assert model._antenna(model.endpoint(11, base=True)) == (7.0, 5.0, 2.5)  # (3, 2), a mast
+    for bad in (-1, 12):
+        with pytest.raises(ValueError, match=f"cell {bad} is off the map"):
+            model._antenna(2 * bad)
+
+
+def test_the_link_profile_reads_the_heightfields_own_surface():
+    rng = np.random.default_rng(4)
+    hf = heights(5, 4, z=rng.normal(0.0, 0.5, (16, 20)))
+    model = LinkModel(hf, budget_preset(), Streams(0))
+    x = rng.uniform(-1.0, 11.0, 200)  # past the edges too: clamped as the surface is
+    y = rng.uniform(-1.0, 9.0, 200)
+    height = hf.height_xy
+    assert np.allclose(
+        model._heights(x.copy(), y.copy()), [height(a, b) for a, b in zip(x, y, strict=True)]
+    )
+
+
+def test_a_budget_is_the_link_equation():
+    r = radio(tx_power=30.0, tx_gain=2.0, rx_gain=1.0, sigma=4.0, bit_rate=4e3, packet_bytes=64)
+    b = link._budget(r, 800.0, False, 7.5, -0.6)
+    rx = 30.0 + 2.0 + 1.0 - r.path_loss(800.0) - 7.5 - 4.0 * -0.6
+    assert (b.distance, b.clear, b.path_loss, b.diffraction) == (
+        800.0,
+        False,
+        r.path_loss(800.0),
+        7.5,
+    )
+    assert b.shadowing == pytest.approx(-2.4) and b.rx_power == pytest.approx(rx)
+    assert b.snr == pytest.approx(rx - r.noise_floor)
+    assert b.margin == pytest.approx(rx - r.sensitivity)
+    ebn0 = b.snr + 10.0 * math.log10(8e3 / 4e3)
+    assert b.per == pytest.approx(link.packet_error_rate(ebn0, 512))
+    assert b.up is (b.margin >= 0.0)
+    assert b.throughput == (pytest.approx(4e3 * (1.0 - b.per)) if b.up else 0.0)
+    far = link._budget(r, 1e7, True, 0.0, 0.0)  # out of range: down, nothing carried
+    assert not far.up and far.throughput == 0.0
+
+
+def test_radio_heights_are_cached_per_content_seed_and_config_last_four_kept():
+    from marsbullet.terrain.heightfield import HeightfieldConfig
+    from marsbullet.terrain.maps import TerrainMap
+
+    link._HEIGHTS.clear()
+    cfg = HeightfieldConfig(cell_size=2.0)
+    hazard = np.ones((6, 6), np.uint8)
+
+    def site(level: float, meta) -> TerrainMap:
+        rugged = np.zeros((6, 6))
+        return TerrainMap(hazard, rugged, np.full((6, 6), level), meta=meta)
+
+    maps = [site(k / 10, {"seed": 1}) for k in range(5)]
+    first = link.radio_heightfield(maps[0], cfg)
+    assert link.radio_heightfield(maps[0], cfg) is first
+    again = site(0.0, {"seed": 1})  # the same content
+    assert link.radio_heightfield(again, cfg) is first
+    other_seed = site(0.0, {"seed": 2})
+    assert link.radio_heightfield(other_seed, cfg) is not first
+    no_meta = site(0.0, None)  # no seed recorded: as seed 0
+    assert link.radio_heightfield(no_meta, cfg) is not first
+    link._HEIGHTS.clear()
+    built = [link.radio_heightfield(m, cfg) for m in maps[:4]]
+    assert link.radio_heightfield(maps[0], cfg) is built[0]  # used again: the newest now
+    link.radio_heightfield(maps[4], cfg)  # a fifth map: the least recently used goes
+    assert len(link._HEIGHTS) == 4
+    assert link.radio_heightfield(maps[0], cfg) is built[0]
+    assert link.radio_heightfield(maps[1], cfg) is not built[1]  # it was the one evicted
+    link._HEIGHTS.clear()
 
 
 # -------------------------------------------------------------------------- heights, figure
