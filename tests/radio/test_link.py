@@ -504,6 +504,84 @@ def test_radio_heights_are_cached_per_content_seed_and_config_last_four_kept():
     link._HEIGHTS.clear()
 
 
+def test_a_pairs_profile_is_the_line_between_its_antennas_over_the_surface():
+    rng = np.random.default_rng(6)
+    hf = heights(6, 5, z=rng.normal(0.0, 0.5, (20, 24)))
+    model = LinkModel(hf, budget_preset(), Streams(0), rover_antenna=0.5, base_antenna=3.0)
+    a, b = model.endpoint(1 * 6 + 0), model.endpoint(4 * 6 + 5, base=True)  # (0,1) -> (5,4)
+    distance, s, z, za, zb = model.profile(b, a)  # asked from either end: one orientation
+    (xa, ya), (xb, yb) = (1.0, 3.0), (11.0, 9.0)
+    assert distance == pytest.approx(math.hypot(10.0, 6.0))
+    assert za == pytest.approx(hf.height_xy(xa, ya) + 0.5)
+    assert zb == pytest.approx(hf.height_xy(xb, yb) + 3.0)
+    n = math.ceil(distance / (0.5 * hf.spacing))
+    t = np.arange(1, n) / n
+    assert np.allclose(s, t * distance)
+    bulge = s * (distance - s) / (2.0 * link.MARS_RADIUS)  # Mars curves away under the path
+    want = [hf.height_xy(xa + f * (xb - xa), ya + f * (yb - ya)) for f in t] - bulge
+    assert np.allclose(z, want, atol=1e-12)
+
+
+def test_line_of_sight_is_judged_on_the_line_between_the_antennas():
+    # a 2 m ridge between two cells 10 m apart: a ray preset's link is down at rover height,
+    # up once the far antenna is a 6 m mast (the line slopes over the ridge); a rover and the
+    # mast on one cell see each other (no ground between them)
+    z = np.zeros((4, 24))
+    z[:, 10] = 2.0
+    hf = heights(6, 1, z=z)
+    ray = preset("ray")
+    for rover, base, clear in ((0.5, 0.5, False), (0.5, 6.0, True)):
+        model = LinkModel(hf, ray, Streams(0), rover_antenna=rover, base_antenna=base)
+        a, b = model.endpoint(0), model.endpoint(5, base=True)
+        got = model.budget(SHORT, a, b)
+        assert (got.clear, got.up, got.distance) == (clear, clear, 10.0)
+    model = LinkModel(hf, ray, Streams(0))
+    same = model.budget(LONG, model.endpoint(3), model.endpoint(3, base=True))
+    assert same.clear is True and same.up is True and same.distance == 0.0
+
+
+def test_the_two_radios_of_a_budget_are_judged_each_by_its_own_numbers():
+    hf = heights(8, 1)
+    short, long_ = radio("short", tx_power=10.0), radio("long", tx_power=40.0)
+    model = LinkModel(hf, Preset("two", "budget", short=short, long=long_), Streams(0))
+    a, b = model.endpoint(0), model.endpoint(7)
+    assert model.budget(LONG, a, b).rx_power - model.budget(SHORT, a, b).rx_power == pytest.approx(
+        30.0
+    )
+    # the Deygout depth of the model is the one asked for
+    z = np.zeros((4, 32))
+    z[:, [8, 16, 24]] = [3.0, 4.0, 3.0]
+    rough = heights(8, 1, z=z)
+    d1 = LinkModel(rough, budget_preset(), Streams(0), depth=1).budget(SHORT, a, b).diffraction
+    d3 = LinkModel(rough, budget_preset(), Streams(0), depth=3).budget(SHORT, a, b).diffraction
+    assert d3 > d1 > 0.0
+    # a power asked of the model's preset reaches its radios
+    assert link.link_model(hf, "uhf", Streams(0), 2.0).preset.long.tx_power == pytest.approx(
+        link.dbm(2.0)
+    )
+
+
+def test_shadowing_is_splitmix64_of_the_pair_and_the_runs_key_through_box_muller():
+    model = LinkModel(heights(4, 4), budget_preset(sigma=4.0), Streams(9))
+    state = Streams(9).sequence("radio", link._SHADOW_KEY).generate_state(2, np.uint64)
+    k0, k1 = int(state[0]), int(state[1])
+
+    def splitmix(x):  # the published finaliser, written out again
+        m = (1 << 64) - 1
+        x = (x + 0x9E3779B97F4A7C15) & m
+        x = ((x ^ (x >> 30)) * 0xBF58476D1CE4E5B9) & m
+        x = ((x ^ (x >> 27)) * 0x94D049BB133111EB) & m
+        return x ^ (x >> 31)
+
+    for lo, hi in ((0, 1), (3, 17), (5, 30), (12, 12)):
+        h1 = splitmix(k0 ^ splitmix(lo ^ splitmix(hi ^ k1)))
+        h2 = splitmix(h1 ^ k1)
+        u1 = ((h1 >> 11) + 0.5) / 2.0**53
+        u2 = (h2 >> 11) / 2.0**53
+        want = math.sqrt(-2.0 * math.log(u1)) * math.cos(2.0 * math.pi * u2)
+        assert model._shadow(hi, lo) == model._shadow(lo, hi) == pytest.approx(want, abs=1e-15)
+
+
 # -------------------------------------------------------------------------- heights, figure
 def test_radio_heights_are_the_physics_bodys_and_cached_by_content():
     from marsbullet.terrain.heightfield import HeightfieldConfig, build_heightfield
