@@ -297,3 +297,11 @@ def test_reachable_is_the_component_of_the_start_under_the_corner_rule():
         assert np.array_equal(GridGraph(m).reachable(start, view), want)
     blocked = int(np.flatnonzero(~ok)[0])
     assert not GridGraph(m).reachable(blocked).any()  # from an impassable cell: nothing
+    assert GridGraph(m).reachable(start).dtype == bool  # a mask callers negate and index with
+
+
+def test_astar_ties_go_to_the_first_found_route():
+    # (0,0) -> (2,1) on open ground: two moves either way; the route through (1,0), found
+    # first (straight moves first), is kept; so is the straight-first route of a longer trip
+    assert GridGraph(np.ones((3, 3), dtype=bool)).astar(0, 5) == [0, 1, 5]
+    assert GridGraph(np.ones((4, 6), dtype=bool)).astar(0, 22) == [0, 1, 8, 15, 22]

@@ -582,6 +582,79 @@ def test_shadowing_is_splitmix64_of_the_pair_and_the_runs_key_through_box_muller
         assert model._shadow(hi, lo) == model._shadow(lo, hi) == pytest.approx(want, abs=1e-15)
 
 
+def test_a_budget_at_the_edge_of_range():
+    # half a dB of margin left: up, with a packet error rate just under max_per; bandwidth
+    # twice the bit rate, so Eb/N0 is the SNR plus 3 dB
+    r = radio(bandwidth=8e3, bit_rate=4e3, packet_bytes=64, exponent=2.5)
+    b = link._budget(r, r.range_free(0.5), True, 0.0, 0.0)
+    assert b.margin == pytest.approx(0.5, abs=1e-9) and b.up
+    ebn0 = b.snr + 10.0 * math.log10(2.0)
+    assert b.per == pytest.approx(link.packet_error_rate(ebn0, 512), rel=1e-12)
+    assert 0.01 < b.per < r.max_per
+    assert b.throughput == pytest.approx(4e3 * (1.0 - b.per), rel=1e-12)
+    past = link._budget(r, r.range_free(-0.2), True, 0.0, 0.0)  # 0.2 dB short: down
+    assert past.margin == pytest.approx(-0.2, abs=1e-9) and not past.up and past.throughput == 0.0
+
+
+def test_deygout_sub_paths_are_searched_one_level_down_with_the_wavelength():
+    # a main edge at 50 m; each sub-path has two samples, its own main edge off its line
+    # (a wavelength-dependent v) and a second edge just above the line behind it, which a
+    # third level would count
+    lam, s0, z0, s1, z1 = 0.9, 0.0, 1.0, 120.0, 2.5
+    s = np.array([15.0, 30.0, 50.0, 75.0, 95.0])
+    z = np.array([3.4, 4.6, 6.0, 5.5, 4.2])
+
+    def v(k, a, za, b, zb):
+        return fresnel_v(z[k] - (za + (zb - za) * (s[k] - a) / (b - a)), s[k] - a, b - s[k], lam)
+
+    main, left, right = v(2, s0, z0, s1, z1), v(0, s0, z0, 50.0, 6.0), v(3, 50.0, 6.0, s1, z1)
+    two = knife_edge_loss(main) + knife_edge_loss(left) + knife_edge_loss(right)
+    assert deygout_loss(s, z, s0, z0, s1, z1, lam, 2) == pytest.approx(two, rel=1e-12)
+    third = knife_edge_loss(v(1, 15.0, 3.4, 50.0, 6.0)) + knife_edge_loss(v(4, 75.0, 5.5, s1, z1))
+    assert deygout_loss(s, z, s0, z0, s1, z1, lam, 3) == pytest.approx(two + third, rel=1e-12)
+
+
+def test_the_profile_reads_heightfields_one_or_two_vertices_wide():
+    rng = np.random.default_rng(1)
+    for shape in ((1, 8), (2, 8), (8, 1), (8, 2)):
+        rows, cols = shape
+        z = rng.normal(0.0, 1.0, shape)
+        hf = Heightfield(z, GridFrame(cols, rows, 0.5), 0.5)  # one vertex per 0.5 m cell
+        model = LinkModel(hf, budget_preset(), Streams(0))
+        x = rng.uniform(-0.5, cols * 0.5 + 0.5, 50)
+        y = rng.uniform(-0.5, rows * 0.5 + 0.5, 50)
+        want = hf.height_at(np.stack([x, y], axis=-1))  # the documented surface (scipy's)
+        assert np.allclose(model._heights(x.copy(), y.copy()), want), shape
+
+
+def test_a_ridge_only_the_true_line_of_sight_clears():
+    # a rover at 0.5 m looks up at a 3 m mast 10 m away over a ridge 7.75 m along: the line is
+    # at 0.5 + 2.5 * 0.775 = 2.4375 m there, so a 2.4 m ridge is under it and a 2.5 m one not
+    for top, clear in ((2.4, True), (2.5, False)):
+        z = np.zeros((4, 24))
+        z[:, 17] = top  # vertex x = 8.75 m; the rover's cell centre is at 1 m, the mast's at 11 m
+        hf = heights(6, 1, z=z)
+        model = LinkModel(hf, preset("ray"), Streams(0), rover_antenna=0.5, base_antenna=3.0)
+        a, b = model.endpoint(0), model.endpoint(5, base=True)
+        assert model.budget(SHORT, a, b).clear is clear, top
+
+
+def test_a_mast_is_read_from_the_endpoints_base_bit():
+    model = LinkModel(heights(6, 4), budget_preset(), Streams(0), base_antenna=2.5)
+    for cell in (10, 12, 13):  # codes 21, 25, 27: bit 1 clear, clear, set
+        assert model._antenna(model.endpoint(cell, base=True))[2] == 2.5
+        assert model._antenna(model.endpoint(cell))[2] == link.ROVER_ANTENNA
+
+
+def test_range_only_radios_have_no_link_model_and_odd_names_are_refused():
+    assert link.link_model(heights(4, 4), "paper", Streams(0)) is None
+    assert isinstance(link.link_model(heights(4, 4), "ray", Streams(0)), LinkModel)
+    for bad in ([1], {"uhf": 1}, None):
+        with pytest.raises(InputError) as exc:
+            preset(bad)
+        assert exc.value.field == "radio"
+
+
 # -------------------------------------------------------------------------- heights, figure
 def test_radio_heights_are_the_physics_bodys_and_cached_by_content():
     from marsbullet.terrain.heightfield import HeightfieldConfig, build_heightfield
