@@ -269,31 +269,28 @@ def test_ties_go_to_the_first_found_route_straight_moves_first():
     assert found == [5] and parent[5] == 1  # (0,0) -> (1,0) -> (2,1): first in MOVES order
 
 
-def test_reachable_is_the_component_of_the_start_under_the_corner_rule():
+def _component(m: np.ndarray, start: int) -> np.ndarray:
+    """The cells scipy's breadth-first search reaches from ``start`` over mask ``m``."""
     from scipy.sparse.csgraph import breadth_first_order
 
+    ok = m.reshape(-1)
+    out = np.zeros(m.size, dtype=bool)
+    reached = breadth_first_order(_reference_graph(m, np.ones(m.size), ok, ok), start)
+    out[reached[0]] = True
+    return out
+
+
+def test_reachable_is_the_component_of_the_start_under_the_corner_rule():
     rng = np.random.default_rng(8)
     for _ in range(10):
         m = rng.random((9, 12)) > 0.35
         ok = m.reshape(-1)
         start = int(rng.choice(np.flatnonzero(ok)))
-        graph = _reference_graph(m, np.ones(m.size), ok, ok)
-        want = np.zeros(m.size, dtype=bool)
-        want[breadth_first_order(graph, start, return_predecessors=False)] = True
-        assert np.array_equal(GridGraph(m).reachable(start), want)
+        assert np.array_equal(GridGraph(m).reachable(start), _component(m, start))
         # over a mask given in the call (the robot's own view), not the graph's
         view = ok & (rng.random(m.size) > 0.2)
         view[start] = True
-        want = np.zeros(m.size, dtype=bool)
-        want[
-            breadth_first_order(
-                _reference_graph(
-                    m.reshape(m.shape) & view.reshape(m.shape), np.ones(m.size), view, view
-                ),
-                start,
-                return_predecessors=False,
-            )
-        ] = True
+        want = _component(view.reshape(m.shape), start)
         assert np.array_equal(GridGraph(m).reachable(start, view), want)
     blocked = int(np.flatnonzero(~ok)[0])
     assert not GridGraph(m).reachable(blocked).any()  # from an impassable cell: nothing
