@@ -107,8 +107,8 @@ def advance(
 ) -> tuple[float, float, float]:
     """Diff-drive kinematics over one control period: (x, y, yaw) after ``dt`` at speed ``v``
     along the surface [m/s] and turn rate ``w`` [rad/s], on ground rising ``slope`` (rise over
-    run) along the heading. Exact for constant (v, w) to second order: the run is taken along
-    the mid-period heading, and the surface speed is projected onto the horizontal."""
+    run) along the heading. Second-order accurate in ``w dt`` for constant (v, w): the run is
+    taken along the mid-period heading, and the surface speed is projected onto the horizontal."""
     heading = yaw + 0.5 * w * dt
     run = v * dt / math.sqrt(1.0 + slope * slope)  # v is along the surface
     return x + run * math.cos(heading), y + run * math.sin(heading), wrap_angle(yaw + w * dt)
