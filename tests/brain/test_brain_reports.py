@@ -282,3 +282,30 @@ def test_a_cell_arrives_whole_when_its_last_unit_does():
     top = int(led.base_bit)
     assert not led.receive(0, top, 2.0) and led.partial == {(0, top): 2.0}
     assert led.receive(0, top, 1.0) and not led.partial and int(led.holders[0]) == top
+
+
+# ---------------------------------------------------------------------- a policy's orders
+def test_a_policys_base_order_sends_the_robot_to_the_base_or_retries_with_no_route():
+    from marsbullet.brain.exploration.state import Order
+
+    b = make(strategy="base", goals="policy")
+    links = Here({0: cell(5, 5), 1: cell(6, 6)})
+    b.begin_tick(12)
+    b.order(0, Order.BASE)
+    r1 = b.robots[1]
+    r1.knowledge.safe[:] = False  # robot 1 cannot plan a way back
+    r1.knowledge.safe[cell(6, 6)] = True
+    b.order(1, Order.BASE)
+    b.carry_out_orders(links)
+    assert b.robots[0].mode is Mode.TO_BASE and list(b.robots[0].path)[-1] == START
+    assert r1.mode is Mode.EXPLORE and r1.retry_at == 12 + b.config.retry_interval
+
+
+def test_a_policys_meeting_order_makes_a_request():
+    from marsbullet.brain.exploration.state import Order
+
+    b = make(strategy="rendezvous", goals="policy")
+    b.begin_tick(3)
+    b.order(0, Order.MEETING)
+    b.carry_out_orders(Here({0: cell(5, 5), 1: cell(6, 6)}))
+    assert b.counters.requests == 1

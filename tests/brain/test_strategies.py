@@ -145,29 +145,45 @@ def test_the_registry_refuses_built_in_names_and_duplicates(near_base):
     clash = type("Clash", (Strategy,), {"name": "near_base"})
     with pytest.raises(ValueError, match="registered already"):
         register_strategy(clash)
-    with pytest.raises(TypeError):
+    with pytest.raises(TypeError, match="is not a Strategy subclass"):
         register_strategy(object)  # type: ignore[arg-type]
+    for bad in (5, "two words"):
+        odd = type("Odd", (Strategy,), {"name": bad})
+        with pytest.raises(ValueError, match=f"must be an identifier, got {bad!r}"):
+            register_strategy(odd)
     assert strategies.strategy_names()[:3] == ["base", "rendezvous", "none"]
 
 
 def test_an_entry_point_adds_a_strategy(tmp_path, monkeypatch):
     (tmp_path / "ep_strategy.py").write_text(
         "from marsbullet.brain.exploration.strategies import Strategy\n\n"
-        "class Quiet(Strategy):\n    name = 'quiet'\n",
+        "class Quiet(Strategy):\n    name = 'quiet'\n\n"
+        "class NotStrategy:\n    name = 'notstrat'\n",
         encoding="utf-8",
     )
     info = tmp_path / "ep_strategy-0.1.dist-info"
     info.mkdir()
     (info / "METADATA").write_text("Metadata-Version: 2.1\nName: ep-strategy\nVersion: 0.1\n")
     (info / "entry_points.txt").write_text(
-        "[marsbullet.strategies]\nquiet = ep_strategy:Quiet\n", encoding="utf-8"
+        # a built-in name, a class that is no Strategy, and one under another name than its
+        # own are passed over; the others still load
+        "[marsbullet.strategies]\nbase = ep_strategy:Quiet\nnotstrat = ep_strategy:NotStrategy\n"
+        "misnamed = ep_strategy:Quiet\nquiet = ep_strategy:Quiet\n",
+        encoding="utf-8",
     )
     monkeypatch.syspath_prepend(str(tmp_path))
     monkeypatch.setattr(strategies, "_loaded_entry_points", False)
     try:
         assert strategies.get_strategy("quiet").__name__ == "Quiet"
+        assert strategies.get_strategy("base") is strategies.BaseStation
+        names = strategies.strategy_names()
+        assert "quiet" in names and "notstrat" not in names and "misnamed" not in names
         record = exploration.run(exploration.Params(**_small("quiet", {})), 0)
         assert record["exchanges"] == 0 and record["params"]["strategy"] == "quiet"
+        # the entry points are read once per process: one unregistered stays away
+        strategies.unregister_strategy("quiet")
+        with pytest.raises(KeyError, match="unknown strategy 'quiet'"):
+            strategies.get_strategy("quiet")
     finally:
         strategies.unregister_strategy("quiet")
         sys.modules.pop("ep_strategy", None)
