@@ -102,11 +102,8 @@ def test_with_a_rover_filling_a_cell_the_explorer_stops_one_short_of_the_post():
     assert b.robots[2].meeting_cell == post
 
 
-@pytest.mark.parametrize(
-    "why", ["post as far as the base", "relay busy", "relay driving to the base", "no long link",
-            "post not safe"],
-)  # fmt: skip
-def test_an_explorer_goes_to_the_base_when_the_relay_cannot_take_its_data(why):
+def explorer_with_a_relay_that_cannot_take_it(why: str):
+    """Explorer 0 at (9, 9), relay 2 posted at (6, 6), and ``why`` the relay will not do."""
     b = make(n=3)
     post = cell(6, 6)
     posted(b, 2, post)
@@ -123,6 +120,16 @@ def test_an_explorer_goes_to_the_base_when_the_relay_cannot_take_its_data(why):
         links.long = False
     else:
         b.robots[0].knowledge.safe[post] = False
+    return b, links
+
+
+@pytest.mark.parametrize(
+    "why", ["post as far as the base", "relay busy", "relay driving to the base", "no long link",
+            "post not safe"],
+)  # fmt: skip
+def test_an_explorer_goes_to_the_base_when_the_relay_cannot_take_its_data(why):
+    b, links = explorer_with_a_relay_that_cannot_take_it(why)
+    relay = b.robots[2]
     b.strategy.threshold(b.robots[0], 40, links)
     r = b.robots[0]
     assert r.mode is Mode.TO_BASE and list(r.path)[-1] == START and r.partner is None
@@ -131,17 +138,10 @@ def test_an_explorer_goes_to_the_base_when_the_relay_cannot_take_its_data(why):
 
 @pytest.mark.parametrize("why", ["relay busy", "no long link", "post not safe"])
 def test_an_explorer_with_no_way_to_the_base_either_retries_later(why):
-    b = make(n=3)
-    post = cell(6, 6)
-    posted(b, 2, post)
-    links = Links({0: cell(9, 9), 1: START, 2: post})
+    b, links = explorer_with_a_relay_that_cannot_take_it(why)
     r = b.robots[0]
     r.knowledge.safe[:] = False
     r.knowledge.safe[cell(9, 9)] = True
-    if why == "relay busy":
-        b.robots[2].partner = 1
-    elif why == "no long link":
-        links.long = False
     b.strategy.threshold(r, 40, links)
     assert r.mode is Mode.EXPLORE and r.retry_at == 40 + b.config.retry_interval
 

@@ -136,16 +136,20 @@ def test_both_sides_send_in_turn():
     assert b.unique_data().tolist() == [2, 1]
 
 
-def test_a_partner_lost_mid_exchange_ends_it_as_partial():
+@pytest.mark.parametrize("gone", [1, 0])
+def test_a_partner_lost_mid_exchange_ends_it_as_partial(gone):
     b = brain({1: 4, 2: 4})
     meet(b)
     links = Links(rate=1.0)
     run_ticks(b, links, until_done=False, limit=2)
-    b.lost(1)
+    b.lost(gone)
     run_ticks(b, links, until_done=False, limit=1)
     assert b.transfer_stats()["partial_exchanges"] == 1
-    assert b.robots[0].mode is Mode.EXPLORE
-    assert b.unique_data()[0] == pytest.approx(8.0)  # robot 1's partial copy went with it
+    kept = b.robots[1 - gone]
+    assert b.robots[gone].mode is Mode.LOST  # the lost end stays lost, the other explores
+    assert kept.mode is Mode.EXPLORE and kept.partner is None
+    if gone == 1:
+        assert b.unique_data()[0] == pytest.approx(8.0)  # robot 1's partial copy went with it
 
 
 def test_timed_grid_runs_take_the_time_the_link_needs():

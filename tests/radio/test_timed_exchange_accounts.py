@@ -160,18 +160,6 @@ def test_only_the_end_that_alone_held_a_cell_is_credited_with_delivering_it():
     assert BASE not in (e.robot for e in b.drain_events())
 
 
-def test_a_lost_requester_ends_the_exchange_and_its_partner_explores_again():
-    b = brain({1: 4, 2: 4})
-    meet(b)
-    links = Links(rate=1.0)
-    run_ticks(b, links, until_done=False, limit=2)
-    b.lost(0)
-    run_ticks(b, links, until_done=False, limit=1)
-    assert b.counters.partial_exchanges == 1
-    assert b.robots[0].mode is Mode.LOST and b.robots[1].mode is Mode.EXPLORE
-    assert b.robots[1].partner is None
-
-
 def test_a_partial_exchange_with_the_base_frees_the_robot():
     b = brain({1: 4, 2: 4}, strategy="base")
     calls = spy_exchanged(b)
