@@ -120,8 +120,23 @@ def test_a_robot_that_keeps_giving_way_goes_round():
         r.path = deque([nxt, cell(2, 0), cell(1, 0), START])
         b.yielded(0, nxt, here)
     assert b.counters.yielded == 3 and r.yields == 0
+    assert [e.cell for e in events(b, EventKind.YIELDED)] == [nxt] * 3
     assert r.avoid[nxt] and r.avoid_until[nxt] == 30 and nxt not in r.path
     assert list(r.path)[-1] == START and not r.failures  # not a terrain failure
+    # a longer wait already set (an earlier blocked report) is kept
+    r.avoid_until[nxt] = 99
+    for _ in range(3):
+        r.path = deque([nxt, cell(2, 0), cell(1, 0), START])
+        b.yielded(0, nxt, here)
+    assert r.avoid_until[nxt] == 99
+
+
+def test_giving_way_with_no_cooldown_leaves_the_cell_out_until_now():
+    b = make(yield_limit=1, block_cooldown=0)
+    r = b.robots[0]
+    r.mode, r.path = Mode.TO_BASE, deque([cell(3, 0), cell(2, 0), cell(1, 0), START])
+    b.yielded(0, cell(3, 0), cell(4, 0))
+    assert r.avoid_until[cell(3, 0)] == 0
 
 
 # ---------------------------------------------------------------------- lost
@@ -179,17 +194,19 @@ def pocket(b, k: int, here: int) -> None:
 
 
 def test_a_robot_with_no_way_out_is_stranded_and_the_others_are_not():
-    b = make(n=3)
+    b = make(n=4)
     here = cell(5, 5)
-    pocket(b, 1, here)
-    pocket(b, 2, here)
-    b.robots[2].avoid_until[cell(4, 4)] = 40  # one comes back soon: it may drive out then
+    for k in range(4):
+        pocket(b, k, here)
+    b.robots[0].avoid_until[cell(4, 4)] = 40  # one comes back soon: it may drive out then
+    b.robots[1].avoid[cell(4, 5)] = False  # a way out: it may drive home
     b.begin_tick(7)
-    b._find_stranded(Here({0: START, 1: here, 2: here}))
-    assert b.stranded == [1] and b.robots[1].mode is Mode.STRANDED
-    assert [(e.robot, e.cell) for e in events(b, EventKind.STRANDED)] == [(1, here)]
-    assert b.take_halted() == [1] and b.active_robots() == [0, 2]
-    assert b.robots[0].mode is Mode.EXPLORE and b.robots[2].mode is Mode.EXPLORE
+    b._find_stranded(Here({0: here, 1: here, 2: here, 3: here}))
+    assert b.stranded == [2, 3] and b.robots[2].mode is Mode.STRANDED
+    stranded = events(b, EventKind.STRANDED)
+    assert [(e.robot, e.cell) for e in stranded] == [(2, here), (3, here)]
+    assert b.take_halted() == [2, 3] and b.active_robots() == [0, 1]
+    assert b.robots[0].mode is Mode.EXPLORE and b.robots[1].mode is Mode.EXPLORE
 
 
 @pytest.mark.parametrize("why", ["plan", "mode", "path", "avoid"])
@@ -213,9 +230,10 @@ def test_a_robot_is_not_stranded_while_it_has_a_plan_a_trip_a_path_or_no_left_ou
 
 def test_the_stall_reasons():
     b = make(n=2, stall_ticks=5)
-    b._tick = 5
+    b._last_progress = 3
+    b._tick = 8
     assert b.stall_reason() == ""
-    b._tick = 6
+    b._tick = 9
     assert b.stall_reason() == "no robot moved or exchanged for 5 ticks"
     b._tick = 0
     b.lost(0)
@@ -229,13 +247,13 @@ def test_the_stall_reasons():
 
 # ---------------------------------------------------------------------- queries
 def test_transfer_figures_are_rounded_to_their_stated_places():
-    b = make(unit_bytes=1.0 / 3.0, tick_seconds=1.0 / 3.0)
+    b = make(unit_bytes=1.0 / 3.0, tick_seconds=3.0 / 7.0)
     b.counters.units_moved = 2.0 / 3.0
-    b.counters.exchange_ticks = 1.0 / 7.0
+    b.counters.exchange_ticks = 1.0 / 3.0
     stats = b.transfer_stats()
     assert stats["units_moved"] == 0.666667
     assert stats["bytes_moved"] == 0.222
-    assert stats["exchange_seconds"] == 0.047619
+    assert stats["exchange_seconds"] == 0.142857
 
 
 def test_a_robots_view_and_its_read_only_known_mask():
@@ -264,7 +282,8 @@ def test_partial_copies_save_their_share_of_unique_data_and_count_for_the_base()
     led.holders[1] = b1  # robot 1 alone
     led.holders[2] = b0 | b1  # both robots: at risk with neither
     led.holders[3] = top  # the base
-    led.partial = {(0, b1): 1.5, (0, top): 2.5, (1, top): 0.5, (2, top): 1.0}
+    # the best partial copy first: a later, smaller one must not replace it
+    led.partial = {(0, top): 2.5, (0, b1): 1.5, (1, top): 0.5, (2, top): 1.0}
     unique, base = led.unique_and_base()
     # robot 0: cell 0 less its best partial copy (2.5); robot 1: cell 1 less 0.5
     assert unique.tolist() == [1.5, 2.5]

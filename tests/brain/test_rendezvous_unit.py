@@ -156,3 +156,13 @@ def test_the_deadline_tick_itself_still_waits():
     assert b.counters.aborted == 0 and b.robots[0].mode is Mode.TO_MEETING
     b.strategy.travel(b.robots[0], 31, links)
     assert b.counters.aborted == 1 and b.robots[0].mode is Mode.EXPLORE
+
+
+def test_the_best_meeting_may_be_cell_zero_and_none_is_none():
+    passable = np.ones((3, 3), dtype=bool)
+    p = Planner(passable.shape, np.ones(9), "numpy")
+    safe = passable.reshape(-1)
+    assert p.best_meeting(8, safe, {0: 0.0, 8: 5.0}) == 0  # max(2, 0) < max(0, 5)
+    walled = safe.copy()
+    walled[[1, 3, 4]] = False  # cell 0 cut off from 8
+    assert p.best_meeting(8, walled, {0: 0.0}) is None

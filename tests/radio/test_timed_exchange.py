@@ -205,4 +205,8 @@ def test_two_timed_exchanges_with_the_base_at_once_both_end():
         b.communicate(ticks, links)
     assert all(r.mode is Mode.EXPLORE for r in b.robots) and ticks < 50
     assert b.ledger.held_by(None) == 8  # the base has both cells, once each
-    assert b.transfer_stats()["exchanges"] == 2
+    stats = b.transfer_stats()
+    assert stats["exchanges"] == 2 and ticks == 3
+    # each cell once at the base: a cell already there is skipped and the tick's budget goes
+    # on to the next (robot 0's second tick sends half of cell 2 after skipping cell 1)
+    assert stats["units_moved"] == 8.0 and stats["exchange_seconds"] == 4.0

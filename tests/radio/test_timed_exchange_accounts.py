@@ -129,6 +129,8 @@ def test_each_end_is_charged_what_it_sent_when_both_send():
     led = b.ledger
     assert int(led.holders[2]) & int(led.bit(1)) and not int(led.holders[11]) & int(led.bit(0))
     assert r.knowledge.known[10] and not r.knowledge.known[11]
+    # a cell's map knowledge travels with its data: known, and known safe, from the sender's
+    assert p.knowledge.known[1] and p.knowledge.safe[1] and r.knowledge.safe[10]
 
 
 def test_only_the_end_that_alone_held_a_cell_is_credited_with_delivering_it():
