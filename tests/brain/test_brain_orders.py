@@ -49,11 +49,12 @@ def test_a_goal_order_drives_to_that_cell_and_a_nearest_order_replaces_the_plan(
         r.knowledge.known[: 2 * W] = True
         r.knowledge.safe[: 2 * W] = True
     r1.path = deque([cell(7, 1)])
+    leave_out(r0, [cell(3, 1)])
     b.order(0, Order.GOAL, cell(5, 2))
     b.order(1, Order.NEAREST)
     b.carry_out_orders(Links({0: cell(2, 1), 1: cell(6, 1)}))
-    # along the known row, then down: no diagonal past the unknown corner (4, 2)
-    assert list(r0.path) == [cell(3, 1), cell(4, 1), cell(5, 1), cell(5, 2)]
+    # over the top row round the left-out (3, 1) (no diagonal cuts its corners), then down
+    assert list(r0.path) == [cell(2, 0), cell(3, 0), cell(4, 0), cell(5, 1), cell(5, 2)]
     assert r0.target == cell(5, 2)
     # the nearest frontier from (6, 1) is one move down: the old plan is gone
     assert len(r1.path) == 1 and r1.path[0] // W == 2 and abs(r1.path[0] % W - 6) <= 1
@@ -70,16 +71,22 @@ def test_an_order_to_an_unreachable_goal_leaves_the_robot_without_a_plan():
 
 
 def test_an_own_order_plans_the_brains_trip_only_for_a_robot_without_one():
-    b = make(goals="policy", know=False, frontier="nearest")
-    for r in b.robots:
-        r.knowledge.known[: 2 * W] = True
-        r.knowledge.safe[: 2 * W] = True
+    def brain():
+        b = make(goals="policy", know=False, frontier="uniform")
+        for r in b.robots:
+            r.knowledge.known[: 2 * W] = True
+            r.knowledge.safe[: 2 * W] = True
+        return b
+
+    b, twin = brain(), brain()
     r0, r1 = b.robots
     r1.path = deque([cell(7, 1)])
     b.order(0, Order.OWN)
     b.order(1, Order.OWN)
-    b.carry_out_orders(Links({0: cell(2, 1), 1: cell(6, 1)}))
-    assert len(r0.path) == 1 and r0.path[0] // W == 2
+    b.carry_out_orders(Links({0: cell(0, 1), 1: cell(6, 1)}))
+    # the brain's own policy (uniform here, not the nearest frontier), from the same stream
+    twin._plan_trip(twin.robots[0], cell(0, 1), "uniform")
+    assert list(r0.path) == list(twin.robots[0].path)
     assert list(r1.path) == [cell(7, 1)]  # kept
 
 
@@ -121,9 +128,11 @@ def test_frontier_targets_leave_out_the_cells_a_robot_avoids():
     got = b.frontier_targets(0, cell(1, 1), n=20, spread=0, reach=100)
     assert got.dtype.kind == "i"
     assert sorted(got[:, 0].tolist()) == [cell(x, 2) for x in range(4, W)]
-    # standing in a left-out cell, the robot still plans from it
-    leave_out(r, [cell(1, 1)])
-    assert b.frontier_targets(0, cell(1, 1), n=20, spread=0, reach=100).shape[0] == W
+    # standing in a left-out row, the robot still plans from its own cell: the frontier
+    # cell below it (the diagonals would cut the corners of left-out cells)
+    leave_out(r, [cell(x, 1) for x in range(W)])
+    got = b.frontier_targets(0, cell(1, 1), n=20, spread=0, reach=100)
+    assert got[:, 0].tolist() == [cell(1, 2)]
 
 
 # ---------------------------------------------------------------------- left-out cells
@@ -262,7 +271,7 @@ def test_an_idle_relay_away_from_the_base_hearing_it_does_not_exchange_there():
     assert b.counters.exchanges == 0
 
 
-def test_an_explorer_standing_at_the_post_with_robots_filling_cells_meets_there():
+def test_an_explorer_next_to_the_post_with_robots_filling_cells_meets_from_where_it_is():
     b = make(n=3, strategy="relay", meeting_pair=True)
     relay, r = b.robots[2], b.robots[0]
     post = cell(5, 5)
@@ -290,3 +299,52 @@ def test_the_data_a_base_sends_on_carries_the_bases_map_knowledge():
     assert r1.knowledge.known[9] and r1.knowledge.safe[9]
     assert int(b.ledger.holders[9]) & int(b.ledger.bit(1))
     assert BASE not in (e.robot for e in b.drain_events())
+
+
+def test_a_base_threshold_with_no_route_retries_later():
+    b = make(strategy="base")
+    r = b.robots[0]
+    r.knowledge.safe[:] = False
+    r.knowledge.safe[cell(5, 5)] = True
+    b.strategy.threshold(r, 7, Links({0: cell(5, 5), 1: START}))
+    assert r.mode is Mode.EXPLORE and r.retry_at == 7 + b.config.retry_interval
+
+
+@pytest.mark.parametrize(("limit", "meets"), [(32, (3, 3)), (2, (4, 4))])
+def test_a_requester_offers_every_step_of_its_way_up_to_its_candidates(limit, meets):
+    # a 6-move way, 7 cells: with 32 candidates all are offered and the partner picks the
+    # middle; with 2, every 4th cell and the last: (0, 0), (4, 4), (6, 6)
+    b = make(strategy="rendezvous", max_candidates=limit)
+    b.strategy.request(b.robots[0], 5, Links({0: cell(0, 0), 1: cell(6, 6)}))
+    assert b.robots[0].meeting_cell == b.robots[1].meeting_cell == cell(*meets)
+
+
+def test_an_explorer_at_the_post_itself_meets_there_with_robots_filling_cells():
+    b = make(n=3, strategy="relay", meeting_pair=True)
+    relay, r = b.robots[2], b.robots[0]
+    post = cell(5, 5)
+    relay.mode, relay.partner, relay.meeting_cell = Mode.TO_MEETING, None, post
+    b.strategy.threshold(r, 5, Links({0: post, 1: START, 2: cell(5, 6)}))
+    assert r.partner == 2 and r.meeting_cell == post and not r.path
+
+
+def test_a_relays_explorer_at_a_silent_base_waits_as_in_base():
+    b = make(n=3, strategy="relay", base_wait=4)
+    r = b.robots[0]
+    r.mode, r.path = Mode.TO_BASE, deque()
+    b.strategy.travel(r, 6, Links({0: START, 1: START, 2: START}))
+    assert r.base_wait_until == 10
+
+
+def test_an_idle_relay_moves_its_post_when_the_way_round_its_left_out_cells_changes_it():
+    b = make(n=3, strategy="relay")
+    relay = b.robots[2]
+    b.strategy.seen_at = {0: cell(7, 3)}
+    straight = b.strategy._choose_post(relay, START)
+    relay.mode, relay.partner, relay.meeting_cell = Mode.TO_MEETING, None, straight
+    b.strategy.post[2] = straight
+    leave_out(relay, [cell(x, y) for x in range(1, 4) for y in range(0, 3)])
+    links = Links({0: cell(7, 3), 1: cell(6, 6), 2: straight})
+    b.strategy.travel(relay, 0, links)
+    moved = b.strategy._choose_post(relay, straight)
+    assert moved != straight and relay.meeting_cell == moved
