@@ -12,6 +12,7 @@ import pytest
 from marsbullet.brain.exploration.mission import ExplorationBrain, ExplorationConfig, Mode
 from marsbullet.brain.exploration.recorder import metrics, moves_metrics
 from marsbullet.brain.planner import Planner
+from tests.brain.test_brain_orders import Links
 from tests.brain.test_brain_reports import START, W, cell, make
 
 
@@ -187,7 +188,7 @@ def test_cells_found_add_up_and_units_are_ints_while_whole():
     assert units(1 / 3) == 0.333333 and units(2 / 3) == 0.666667
     DataLedger(np.ones(4), 15, "numpy")
     for n in (0, 16):
-        with pytest.raises(ValueError, match=r"the ledger supports 1\.\.15 robots"):
+        with pytest.raises(ValueError, match=r"^the ledger supports 1\.\.15 robots$"):
             DataLedger(np.ones(4), n, "numpy")
 
 
@@ -211,3 +212,21 @@ def test_unknown_strategies_and_bad_options_are_named():
         options_of("relay", {"relays": 0})
     with pytest.raises(ValueError, match=r"^bogus: Extra inputs are not permitted$"):
         options_of("relay", {"bogus": 1})
+
+
+def test_a_range_only_link_meeting_reaches_exactly_the_meeting_range():
+    b = make(strategy="rendezvous", meeting="link", meeting_range=2.0)
+    s = b.strategy
+    assert s._in_range(cell(1, 1), cell(3, 1))  # 2 cells: in range
+    assert not s._in_range(cell(1, 1), cell(3, 2))  # 2.24 cells: out
+    assert s._in_range(cell(1, 1), cell(2, 2))
+
+
+def test_a_requester_three_cells_from_a_partner_that_cannot_move_stops_next_to_it():
+    b = make(strategy="rendezvous", meeting_pair=True)
+    p = b.robots[1]
+    p.knowledge.safe[:] = False
+    p.knowledge.safe[cell(3, 0)] = True  # the partner can stay where it is, nothing else
+    b.strategy.request(b.robots[0], 5, Links({0: START, 1: cell(3, 0)}))
+    r = b.robots[0]
+    assert r.partner == 1 and list(r.path) == [cell(1, 0), cell(2, 0)] and not p.path
