@@ -10,6 +10,7 @@ import pytest
 
 from marsbullet.brain.exploration.mission import ExplorationBrain, ExplorationConfig, Mode
 from marsbullet.brain.planner import Planner
+from tests.brain.test_brain_orders import Links
 
 
 def brain(passable: np.ndarray, meeting_link=None, **config) -> ExplorationBrain:
@@ -95,20 +96,6 @@ def test_the_planner_counts_moves_to_every_cell_and_minus_one_where_it_cannot_go
 
 
 # ---------------------------------------------------------------------- closing in
-class Links:
-    def __init__(self, cells: dict[int, int]) -> None:
-        self.cells = cells
-
-    def position(self, k: int) -> int:
-        return self.cells[k]
-
-    def short_link(self, a: int, b: int) -> bool:
-        return False
-
-    def long_link(self, a: int, b: int) -> bool:
-        return True
-
-
 def waiting(b, cells: tuple[int, int], deadline: int = 100) -> None:
     for k in (0, 1):
         r = b.robots[k]
